@@ -1,0 +1,36 @@
+"""GL entry points moderngl has no Python API for, reached through the context's own loader.
+
+Only viewport arrays (the PSM coverage optimization draws into two viewports at once, the
+talk's D3D11 "2 viewports"). moderngl's ``ctx.viewport`` sets viewport 0 only, and it
+re-applies that on framebuffer.use(); call ``set_viewports`` after binding the framebuffer.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import moderngl
+
+from app.errors import GpuError
+
+_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_float, ctypes.c_float, ctypes.c_float, ctypes.c_float)
+_cache: dict[int, object] = {}
+
+
+def _viewport_indexed(ctx: moderngl.Context):
+    fn = _cache.get(id(ctx))
+    if fn is None:
+        try:
+            addr = ctx.mglo._context.load_opengl_function("glViewportIndexedf")
+        except Exception as exc:
+            raise GpuError(f"cannot load glViewportIndexedf (viewport arrays): {exc}") from None
+        if not addr:
+            raise GpuError("this driver has no glViewportIndexedf (viewport arrays, needed by psm.coverage)")
+        fn = _cache[id(ctx)] = _PROTO(addr)
+    return fn
+
+
+def set_viewports(ctx: moderngl.Context, viewports) -> None:
+    """viewports: [(x, y, w, h), ...] for indices 0, 1, ..."""
+    fn = _viewport_indexed(ctx)
+    for i, (x, y, w, h) in enumerate(viewports):
+        fn(i, float(x), float(y), float(w), float(h))

@@ -1,0 +1,137 @@
+"""GPU timing that never stalls the frame: a ring of GL_TIME_ELAPSED queries per scope.
+
+Frame f writes ring slot f % RING of every scope it opens; that slot's previous result (from
+frame f - RING) is read just before the slot is reused, when the GPU has long finished it.
+``drain()`` (after ``ctx.finish()``) reads everything still pending, for captures and benches.
+
+GL timer queries cannot nest, so scopes are flat: a pass with steps times its steps
+("psm.clear", "psm.voxelize", ...) and its total is the sum of its steps.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import moderngl
+import numpy as np
+
+RING = 4
+HISTORY = 240  # frames kept for rolling statistics
+
+
+@dataclass
+class ScopeStats:
+    name: str
+    samples: deque = field(default_factory=lambda: deque(maxlen=HISTORY))
+    last_frame: int = -1
+
+    def add(self, ms: float, frame: int):
+        self.samples.append(ms)
+        self.last_frame = frame
+
+    @property
+    def last(self) -> float:
+        return self.samples[-1] if self.samples else float("nan")
+
+    def summary(self, window: int = 60) -> dict:
+        xs = list(self.samples)[-window:]
+        if not xs:
+            return {"last": None, "mean": None, "min": None, "max": None, "n": 0}
+        return {"last": xs[-1], "mean": float(np.mean(xs)), "min": float(np.min(xs)), "max": float(np.max(xs)), "n": len(xs)}
+
+
+class _Ring:
+    def __init__(self, ctx):
+        self.queries = [ctx.query(time=True) for _ in range(RING)]
+        self.pending = [None] * RING  # frame index each slot holds a result for
+
+    # moderngl 5.13 queries have no release(): rings are pooled and reused, never freed,
+    # so reconfiguring passes does not grow the number of GL query objects.
+
+
+class GpuTimers:
+    def __init__(self, ctx: moderngl.Context, enabled: bool = True):
+        self.ctx = ctx
+        self.enabled = enabled
+        self.frame = 0
+        self._rings: dict[str, _Ring] = {}
+        self.stats: dict[str, ScopeStats] = {}
+        self.order: list[str] = []  # first-seen order, for stable tables
+        self._open: str | None = None
+        self.cpu_ms: deque = deque(maxlen=HISTORY)
+        self._cpu_t0 = 0.0
+        # llvmpipe's first query of a context reads 2^32-1 ns; warm that up here, ignored.
+        self._pool: list[_Ring] = []
+        if enabled:
+            q = ctx.query(time=True)
+            with q:
+                pass
+            _ = q.elapsed
+
+    def begin_frame(self):
+        self._cpu_t0 = time.perf_counter()
+
+    def end_frame(self):
+        self.cpu_ms.append((time.perf_counter() - self._cpu_t0) * 1e3)
+        self.frame += 1
+
+    @contextmanager
+    def scope(self, name: str):
+        if not self.enabled:
+            yield
+            return
+        if self._open is not None:
+            raise RuntimeError(f"GPU timer scope '{name}' opened inside '{self._open}': GL timer queries cannot nest")
+        ring = self._rings.get(name)
+        if ring is None:
+            ring = self._rings[name] = self._pool.pop() if self._pool else _Ring(self.ctx)
+            ring.pending = [None] * RING
+            self.stats[name] = ScopeStats(name)
+            self.order.append(name)
+        slot = self.frame % RING
+        self._collect(name, ring, slot)
+        q = ring.queries[slot]
+        self._open = name
+        try:
+            with q:
+                yield
+        finally:
+            self._open = None
+        ring.pending[slot] = self.frame
+
+    def _collect(self, name, ring, slot):
+        f = ring.pending[slot]
+        if f is not None:
+            ns = ring.queries[slot].elapsed
+            ring.pending[slot] = None
+            if 0 <= ns < 4294967295:
+                self.stats[name].add(ns / 1e6, f)
+
+    def drain(self):
+        """Read every pending query (call after ctx.finish(); this may wait for the GPU)."""
+        for name, ring in self._rings.items():
+            for slot in sorted(range(RING), key=lambda s: ring.pending[s] if ring.pending[s] is not None else -1):
+                self._collect(name, ring, slot)
+
+    def latest(self) -> dict[str, float]:
+        """{scope: ms} of the newest frame each scope has a result for, in first-seen order."""
+        return {n: self.stats[n].last for n in self.order if self.stats[n].samples}
+
+    def table(self, window: int = 60) -> list[tuple[str, dict]]:
+        return [(n, self.stats[n].summary(window)) for n in self.order]
+
+    def rolling_ms(self, name: str, window: int = 60) -> float | None:
+        return self.stats[name].summary(window)["mean"] if name in self.stats else None
+
+    def forget(self, prefix: str = ""):
+        """Drop scopes (e.g. after a pass is reconfigured) so stale numbers are not shown."""
+        for n in [n for n in self.order if n.startswith(prefix)]:
+            self._pool.append(self._rings.pop(n))
+            self.stats.pop(n)
+            self.order.remove(n)
+
+    def release(self):
+        self._pool.extend(self._rings.values())
+        self._rings.clear()

@@ -1,0 +1,89 @@
+"""Particles: soft discs facing the viewer, sorted back to front, alpha-blended over the HDR
+scene and lit by the sun through the particle shadow (self-shadowing).
+
+Sorting is a numpy argsort of view depth on the CPU, uploaded as an index buffer; see
+docs/benchmarks.md for its cost at 1M particles.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.passes.base import Frame, Pass, write_uniform
+from app.passes.composite import set_light_uniforms
+
+
+class ParticlesPass(Pass):
+    name = "particles"
+    reads = ("particles.buffer", "hdr", "gbuffer.depth", "shadow.depth", "particle_shadow")
+    writes = ("hdr",)
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.handles = {}
+        self.vao = None
+        self._vao_key = None
+        self.index_buffer = None
+
+    def needed(self, frame: Frame) -> bool:
+        return frame.particles.count > 0
+
+    def _program(self, per_particle: bool):
+        key = bool(per_particle)
+        if key not in self.handles:
+            self.handles[key] = self.shaders.program(
+                "scene/particle.vert", "scene/particle.frag", "scene/particle.geom",
+                defines={"PSM_FETCH_PER_PARTICLE": int(per_particle)})
+        return self.handles[key]
+
+    def execute(self, frame: Frame):
+        ctx = self.ctx
+        handle = self._program(frame.settings["psm.fetch"] == "particle")
+        n = frame.particles.count
+        order = back_to_front(frame.particles.position, frame.camera.view)
+        data = order.astype(np.uint32).tobytes()
+        if self.index_buffer is None or self.index_buffer.size < len(data):
+            if self.index_buffer is not None:
+                self.index_buffer.release()
+            self.index_buffer = ctx.buffer(reserve=max(len(data), 4096), dynamic=True)
+            self._vao_key = None
+        self.index_buffer.write(data)
+        buf = frame["particles.buffer"]
+        key = (id(buf), id(self.index_buffer), id(handle), handle.generation)
+        if self._vao_key != key:
+            if self.vao is not None:
+                self.vao.release()
+            self.vao = ctx.vertex_array(handle.program, [(buf, "4f 4f", "in_position_radius", "in_color_alpha")],
+                                        index_buffer=self.index_buffer, index_element_size=4)
+            self._vao_key = key
+        p = handle.program
+        frame["hdr.fbo"].use()
+        ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
+        ctx.depth_mask = False
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
+        frame["shadow.depth"].use(0)
+        write_uniform(p, "u_shadow_map", 0)
+        frame["particle_shadow"].bind(p, 1)
+        set_light_uniforms(p, frame)
+        view = frame.camera.view
+        # Rows of the view's rotation part are the camera axes (row-vector layout: columns).
+        write_uniform(p, "u_cam_right", tuple(float(x) for x in view[:3, 0]))
+        write_uniform(p, "u_cam_up", tuple(float(x) for x in view[:3, 1]))
+        write_uniform(p, "u_view_proj", frame.camera.view_proj)
+        write_uniform(p, "u_lit", int(frame.settings["particles.lit"]))
+        self.vao.render(ctx.POINTS, vertices=n)
+        ctx.depth_mask = True
+        ctx.disable(ctx.BLEND)
+
+    def release(self):
+        if self.vao is not None:
+            self.vao.release()
+        if self.index_buffer is not None:
+            self.index_buffer.release()
+        self.vao = self.index_buffer = None
+
+
+def back_to_front(position: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """Indices of particles from farthest to nearest along the view direction."""
+    # View-space z (row-vector layout): z = p . view[:3, 2] + view[3, 2]; farther is more negative.
+    z = position @ view[:3, 2]
+    return np.argsort(z, kind="stable")

@@ -1,0 +1,74 @@
+"""Opaque shadow map: depth of the receivers seen from the directional light.
+
+The orthographic light frustum is fitted to the receivers and the particles, so shadows of
+boxes on the ground and of the ground on particles below it are both covered.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app import math3d
+from app.passes.base import Frame, Pass, Resources, write_uniform
+
+
+class ShadowMapPass(Pass):
+    name = "shadow_map"
+    reads = ("scene.mesh",)
+    writes = ("shadow.depth", "shadow.matrix")
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.program = shaders.program("scene/mesh.vert", "scene/depth_only.frag")
+        self.res = Resources()
+        self._vao_key = None
+        self.vao = None
+
+    def _allocate(self, size):
+        self.res.reset(size)
+        self.depth = self.res.keep(self.ctx.depth_texture((size, size)))
+        self.depth.compare_func = "<="
+        self.depth.repeat_x = self.depth.repeat_y = False
+        self.fbo = self.res.keep(self.ctx.framebuffer(depth_attachment=self.depth))
+
+    def execute(self, frame: Frame):
+        size = frame.settings["render.shadow_map_size"]
+        if self.res.stale(size):
+            self._allocate(size)
+        mesh = frame["scene.mesh"]
+        if self._vao_key != (id(mesh), self.program.generation):
+            if self.vao is not None:
+                self.vao.release()
+            self.vao = self.ctx.vertex_array(self.program.program, [(mesh, "3f 3x4 3x4", "in_position")])
+            self._vao_key = (id(mesh), self.program.generation)
+        matrix = light_matrix(frame)
+        self.fbo.use()
+        self.fbo.clear(depth=1.0)
+        self.ctx.enable(self.ctx.DEPTH_TEST)
+        write_uniform(self.program.program, "u_view_proj", matrix)
+        write_uniform(self.program.program, "u_view", np.eye(4, dtype=np.float32))
+        self.vao.render()
+        frame["shadow.depth"] = self.depth
+        frame["shadow.matrix"] = matrix
+
+    def release(self):
+        if self.vao is not None:
+            self.vao.release()
+        self.res.release()
+
+
+def light_matrix(frame: Frame) -> np.ndarray:
+    """World -> light clip: orthographic, fitted to receivers plus particles."""
+    lo, hi = frame.scene.receiver_bounds()
+    b = frame.particles.bounds()
+    if b is not None:
+        lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    basis = math3d.light_basis(frame.light_dir)
+    center = (lo + hi) / 2
+    view = math3d.view_from_basis(basis, center)
+    p = math3d.transform_points(corners, view)
+    pad = 1e-3 + 1e-3 * float(np.abs(p).max())
+    x0, y0, z0 = p.min(axis=0) - pad
+    x1, y1, z1 = p.max(axis=0) + pad
+    proj = math3d.orthographic(x0, x1, y0, y1, -z1, -z0)
+    return (view @ proj).astype(np.float32)

@@ -1,0 +1,209 @@
+"""The frame: scene + settings -> named passes -> final image and GPU timings.
+
+``PIPELINE`` is the list of passes in the order they run. A pass whose ``needed(frame)`` is
+False (psm.mode=off, ssao.enabled=false, no particles) is not run; what it would have written
+gets a neutral default (no particle shadow, AO = 1) so readers need no special case.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from app import math3d
+from app.errors import PsmlabError
+from app.gpu.programs import ShaderLibrary
+from app.gpu.timers import GpuTimers
+from app.meshes import receiver_vertices
+from app.passes.base import CameraState, Frame
+from app.passes.composite import CompositePass
+from app.passes.geometry import GeometryPass
+from app.passes.output import OutputPass
+from app.passes.particle_shadow import NoParticleShadow
+from app.passes.particles import ParticlesPass
+from app.passes.shadow_map import ShadowMapPass
+from app.scene import ParticleSystem, Scene, effective_emitters, light_direction
+from app.settings import Settings
+
+
+def default_pipeline() -> list[type]:
+    """Pass classes in execution order. Later issues insert their passes here."""
+    passes = [ShadowMapPass, GeometryPass]
+    try:
+        from app.passes.psm import ParticleShadowPass
+        passes.append(ParticleShadowPass)
+    except ImportError:
+        pass
+    try:
+        from app.passes.ssao import SsaoPass
+        passes.append(SsaoPass)
+    except ImportError:
+        pass
+    passes += [CompositePass, ParticlesPass, OutputPass]
+    return passes
+
+
+@dataclass
+class OrbitCamera:
+    """Orbit state; the window's mouse edits it, captures take the scene's."""
+
+    target: np.ndarray
+    distance: float
+    yaw_deg: float
+    pitch_deg: float
+    fov_y_deg: float
+    near: float
+    far: float
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "OrbitCamera":
+        c = scene.camera
+        return cls(np.asarray(c.target, np.float64), c.distance, c.yaw_deg, c.pitch_deg, c.fov_y_deg, c.near, c.far)
+
+    def state(self, size) -> CameraState:
+        w, h = size
+        eye = math3d.orbit_eye(self.target, self.distance, self.yaw_deg, self.pitch_deg)
+        view = math3d.look_at(eye, self.target)
+        proj = math3d.perspective(self.fov_y_deg, w / max(h, 1), self.near, self.far)
+        return CameraState(view, proj, eye, self.near, self.far, self.fov_y_deg)
+
+
+class Renderer:
+    def __init__(self, ctx: moderngl.Context, scene: Scene, settings: Settings,
+                 pipeline: list[type] | None = None, debug: bool = False, timers: bool = True):
+        self.ctx = ctx
+        self.debug = debug
+        self.shaders = ShaderLibrary(ctx)
+        self.timers = GpuTimers(ctx, enabled=timers)
+        self.settings = settings.copy()
+        self.scene = scene
+        self.camera = OrbitCamera.from_scene(scene)
+        self.frame_index = 0
+        self.last_frame: Frame | None = None
+        self.cpu_upload_ms = 0.0
+        self._no_shadow = NoParticleShadow(ctx)
+        self._white = ctx.texture((1, 1), 1, data=b"\xff")
+        self._mesh = None
+        self._mesh_scene = None
+        self._particle_system = None
+        self._particle_key = None
+        self._particle_buffer = None
+        self.passes = []
+        try:
+            self.passes = [cls(ctx, self.shaders) for cls in (pipeline or default_pipeline())]
+        except BaseException:
+            self.release()
+            raise
+
+    # -- inputs -----------------------------------------------------------------------------
+    def set_scene(self, scene: Scene, reset_camera: bool = True):
+        self.scene = scene
+        if reset_camera:
+            self.camera = OrbitCamera.from_scene(scene)
+
+    def pass_named(self, name: str):
+        for p in self.passes:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def _scene_mesh(self):
+        if self._mesh_scene is not self.scene:
+            if self._mesh is not None:
+                self._mesh.release()
+            self._mesh = self.ctx.buffer(receiver_vertices(self.scene).tobytes())
+            self._mesh_scene = self.scene
+        return self._mesh
+
+    def particle_system(self) -> ParticleSystem:
+        emitters = effective_emitters(self.scene, self.settings)
+        key = tuple(emitters)
+        if key != self._particle_key:
+            self._particle_system = ParticleSystem(emitters)
+            self._particle_key = key
+        return self._particle_system
+
+    def _upload_particles(self, particles):
+        data = particles.gpu_records()
+        nbytes = max(data.nbytes, 32)
+        if self._particle_buffer is None or self._particle_buffer.size < nbytes or self._particle_buffer.size > 4 * nbytes:
+            if self._particle_buffer is not None:
+                self._particle_buffer.release()
+            self._particle_buffer = self.ctx.buffer(reserve=nbytes, dynamic=True)
+        if data.nbytes:
+            self._particle_buffer.write(data.tobytes())
+        return self._particle_buffer
+
+    # -- the frame --------------------------------------------------------------------------
+    def render(self, time: float | None = None) -> Frame:
+        s = self.settings
+        t = s["render.time"] if time is None else float(time)
+        size = tuple(s["render.size"])
+        self.timers.begin_frame()
+        t0 = _time.perf_counter()
+        particles = self.particle_system().at(t)
+        frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size),
+                      light_direction(self.scene, s), particles, self.timers, self.frame_index)
+        frame["scene.mesh"] = self._scene_mesh()
+        frame["particles.buffer"] = self._upload_particles(particles)
+        frame["particles.count"] = particles.count
+        frame["particle_shadow"] = self._no_shadow.binding
+        frame["ao"] = self._white
+        self.cpu_upload_ms = (_time.perf_counter() - t0) * 1e3
+        if self.debug:
+            self._check_gl("before the frame")
+        ran = []
+        for p in self.passes:
+            if not p.needed(frame):
+                continue
+            if p.times_own_steps:
+                p.execute(frame)
+            else:
+                with self.timers.scope(p.name):
+                    p.execute(frame)
+            ran.append(p.name)
+            if self.debug:
+                self._check_gl(f"pass '{p.name}'")
+        frame.stats["passes_run"] = ran
+        self.ctx.screen.use() if self.ctx.screen is not None else None
+        self.timers.end_frame()
+        self.frame_index += 1
+        self.last_frame = frame
+        return frame
+
+    def _check_gl(self, where: str):
+        err = self.ctx.error
+        if err != "GL_NO_ERROR":
+            raise RuntimeError(f"OpenGL error {err} after {where}")
+
+    # -- outputs ----------------------------------------------------------------------------
+    def read_color(self) -> np.ndarray:
+        """(H, W, 4) uint8 of the last frame, top row first."""
+        tex = self.last_frame["color"]
+        w, h = tex.size
+        img = np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)
+        return img[::-1].copy()
+
+    def timings(self, window: int = 60) -> list[dict]:
+        """Per scope: last, rolling mean, min, max GPU ms over ``window`` frames; passes with steps
+        also get a total row (the sum of their steps' means)."""
+        rows = []
+        recent = self.timers.frame - 8
+        for name, summary in self.timers.table(window):
+            if summary["n"] and self.timers.stats[name].last_frame >= recent:
+                rows.append({"pass": name, **summary})
+        return rows
+
+    def release(self):
+        for p in self.passes:
+            p.release()
+        self.passes = []
+        self.shaders.release()
+        self.timers.release()
+        for obj in (self._mesh, self._particle_buffer, self._white):
+            if obj is not None:
+                obj.release()
+        self._no_shadow.release()
+        self._mesh = self._particle_buffer = None

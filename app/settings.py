@@ -1,0 +1,370 @@
+"""The one settings schema: every key, its type, range, default and meaning.
+
+Scene files (their ``[settings]`` table), presets, ``--set KEY=VALUE`` and the UI all go
+through this module, so a value is checked the same way wherever it comes from. A refused
+value raises SettingsError naming the key, the value and what is allowed.
+
+Layers, lowest first: schema defaults < scene file < preset < ``--set`` < UI edits.
+A key whose default is ``None`` means "as the scene file says" (the scene's emitters
+and light); setting it overrides the scene.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from app.errors import SettingsError
+from app.fileio import atomic_write_text
+
+
+@dataclass(frozen=True)
+class Setting:
+    key: str
+    kind: str  # "int" | "float" | "bool" | "choice" | "size" | "vec3"
+    default: Any
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple = ()
+    nullable: bool = False  # None = "as the scene says"
+
+    @property
+    def group(self) -> str:
+        return self.key.split(".", 1)[0]
+
+    def allowed(self) -> str:
+        if self.kind == "choice":
+            text = " | ".join(str(c) for c in self.choices)
+        elif self.kind == "bool":
+            text = "true | false"
+        elif self.kind == "size":
+            text = f"WxH with {int(self.lo)} <= W, H <= {int(self.hi)}"
+        elif self.kind == "vec3":
+            text = "three finite numbers, not all zero (e.g. 0.3,-1,0.2)"
+        else:
+            text = f"{self.kind} in [{_fmt(self.lo)}, {_fmt(self.hi)}]"
+        if self.nullable:
+            text += " (or unset: as the scene says)"
+        return text
+
+    def parse(self, value: Any, where: str = "") -> Any:
+        """Turn a TOML value or a --set string into a checked value, or raise SettingsError."""
+        if value is None and self.nullable:
+            return None
+        try:
+            out = _PARSERS[self.kind](self, value)
+        except (TypeError, ValueError, OverflowError):
+            raise SettingsError(self._refusal(value, where)) from None
+        return out
+
+    def _refusal(self, value: Any, where: str) -> str:
+        prefix = f"{where}: " if where else ""
+        return f"{prefix}setting '{self.key}' = {value!r} is not allowed: expected {self.allowed()}"
+
+
+def _fmt(x):
+    return "-inf" if x is None else (str(int(x)) if float(x).is_integer() else repr(x))
+
+
+def _parse_bool(s: Setting, v):
+    if isinstance(v, bool):
+        return v
+    if isinstance(v, str) and v.strip().lower() in ("true", "1", "on", "yes"):
+        return True
+    if isinstance(v, str) and v.strip().lower() in ("false", "0", "off", "no"):
+        return False
+    raise ValueError
+
+
+def _number(v, integer: bool):
+    if isinstance(v, bool):
+        raise TypeError
+    if isinstance(v, str):
+        v = v.strip()
+        v = int(v, 10) if integer else float(v)
+    if integer:
+        if isinstance(v, float):
+            if not v.is_integer():
+                raise ValueError
+            v = int(v)
+        if not isinstance(v, int):
+            raise TypeError
+        return v
+    if not isinstance(v, (int, float)):
+        raise TypeError
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError
+    return v
+
+
+def _in_range(s: Setting, v):
+    if (s.lo is not None and v < s.lo) or (s.hi is not None and v > s.hi):
+        raise ValueError
+    return v
+
+
+def _parse_int(s, v):
+    return _in_range(s, _number(v, True))
+
+
+def _parse_float(s, v):
+    return _in_range(s, _number(v, False))
+
+
+def _parse_choice(s, v):
+    if isinstance(v, bool):
+        raise TypeError
+    for c in s.choices:
+        if isinstance(c, int) and not isinstance(v, str) and v == c:
+            return c
+        if str(c) == str(v).strip():
+            return c
+    raise ValueError
+
+
+def _parse_size(s, v):
+    if isinstance(v, str):
+        parts = v.lower().replace(" ", "").split("x")
+    elif isinstance(v, (list, tuple)):
+        parts = list(v)
+    else:
+        raise TypeError
+    if len(parts) != 2:
+        raise ValueError
+    w, h = (_number(p, True) for p in parts)
+    _in_range(s, w)
+    _in_range(s, h)
+    return (w, h)
+
+
+def _parse_vec3(s, v):
+    if isinstance(v, str):
+        parts = v.replace(" ", "").strip("()[]").split(",")
+    elif isinstance(v, (list, tuple)):
+        parts = list(v)
+    else:
+        raise TypeError
+    if len(parts) != 3:
+        raise ValueError
+    xyz = tuple(_number(p, False) for p in parts)
+    if sum(c * c for c in xyz) < 1e-12:
+        raise ValueError
+    return xyz
+
+
+_PARSERS: dict[str, Callable] = {
+    "int": _parse_int,
+    "float": _parse_float,
+    "bool": _parse_bool,
+    "choice": _parse_choice,
+    "size": _parse_size,
+    "vec3": _parse_vec3,
+}
+
+MAX_PARTICLES = 16_000_000
+
+SCHEMA: tuple[Setting, ...] = (
+    # Render
+    Setting("render.size", "size", (1280, 720), "Render resolution in pixels (WxH).", 1, 16384),
+    Setting("render.frames", "int", 1, "Frames rendered by a headless capture before the image is read.", 1, 100_000),
+    Setting("render.time", "float", 0.0, "Scene time in seconds (particle motion is a function of seed and time).", 0.0, 1e6),
+    Setting("render.animate", "bool", True, "In the window, advance scene time in real time.", None, None),
+    Setting("render.exposure", "float", 1.0, "Linear exposure applied before the sRGB output.", 0.01, 16.0),
+    Setting("render.shadow_map_size", "choice", 2048, "Opaque shadow map resolution (square).", choices=(512, 1024, 2048, 4096)),
+    # Particles (None: as the scene's emitters say)
+    Setting("particles.count", "int", None, "Total particle count, shared among the scene's emitters in their proportions.", 0, MAX_PARTICLES, nullable=True),
+    Setting("particles.radius", "float", None, "Particle radius in world units, for every emitter.", 1e-4, 100.0, nullable=True),
+    Setting("particles.alpha", "float", None, "Peak particle opacity, for every emitter (alpha*(1-(d/r)^2)^2).", 0.0, 1.0, nullable=True),
+    Setting("particles.seed", "int", None, "Random seed; emitter i uses seed + i.", 0, 2**31 - 1, nullable=True),
+    Setting("particles.lit", "bool", True, "Particles are lit by the sun through the particle shadow (self-shadowing).", None, None),
+    # Light
+    Setting("light.direction", "vec3", None, "Direction the light travels (from the light into the scene), world space.", nullable=True),
+    Setting("light.intensity", "float", 3.0, "Sun intensity.", 0.0, 100.0),
+    Setting("light.ambient", "float", 0.35, "Sky (ambient) intensity, modulated by SSAO.", 0.0, 10.0),
+    # PSM
+    Setting("psm.mode", "choice", "psm", "Particle shadows: psm (the talk's 3D map), external (Crytek-style 2D translucency map), off.", choices=("psm", "external", "off")),
+    Setting("psm.resolution", "choice", 256, "PSM width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
+    Setting("psm.depth", "choice", 256, "PSM slices along the light.", choices=(4, 8, 16, 32, 64, 128, 256, 512)),
+    Setting("psm.coverage", "bool", True, "Coverage optimization: 8x8 mask in a second viewport; propagation skips empty rays.", None, None),
+    Setting("psm.format", "choice", "rgba8", "rgba8: the talk's multiplicative 4x8-bit packing; optical_depth: -ln T in 16-bit float, additive.", choices=("rgba8", "optical_depth")),
+    Setting("psm.fetch", "choice", "pixel", "Where particles fetch their self-shadow: per pixel or per particle (once, at the centre).", choices=("pixel", "particle")),
+    Setting("psm.memory_budget_mb", "int", 1024, "Refuse PSM sizes whose GPU memory exceeds this budget.", 1, 65536),
+    # SSAO
+    Setting("ssao.enabled", "bool", True, "Screen-space ambient occlusion on the opaque receivers.", None, None),
+    Setting("ssao.interleave", "choice", 4, "1: full-res jittered (the talk's 'before'); 2 or 4: NxN interleaved rendering.", choices=(1, 2, 4)),
+    Setting("ssao.path", "choice", "raster", "raster: fragment shaders and MRTs as in the talk; compute: compute shaders.", choices=("raster", "compute")),
+    Setting("ssao.radius_px", "float", 128.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
+    Setting("ssao.samples", "int", 16, "Samples per pixel.", 4, 32),
+    Setting("ssao.intensity", "float", 1.0, "AO strength.", 0.0, 4.0),
+    Setting("ssao.blur", "bool", False, "Depth-aware blur of the AO (off in every accuracy comparison).", None, None),
+)
+
+SCHEMA_BY_KEY: dict[str, Setting] = {s.key: s for s in SCHEMA}
+GROUPS: tuple[str, ...] = tuple(dict.fromkeys(s.group for s in SCHEMA))
+
+
+def lookup(key: str, where: str = "") -> Setting:
+    s = SCHEMA_BY_KEY.get(key)
+    if s is None:
+        prefix = f"{where}: " if where else ""
+        close = [k for k in SCHEMA_BY_KEY if k.split(".")[-1] == key.split(".")[-1] or k.startswith(key.split(".")[0] + ".")]
+        hint = f" (keys in that group: {', '.join(close)})" if close else f" (groups: {', '.join(GROUPS)})"
+        raise SettingsError(f"{prefix}unknown setting '{key}'{hint}")
+    return s
+
+
+class Settings:
+    """Checked values for every key of SCHEMA. Copy before editing from another thread of work."""
+
+    def __init__(self, values: dict[str, Any] | None = None):
+        self._values = {s.key: s.default for s in SCHEMA}
+        if values:
+            self.update(values)
+
+    def __getitem__(self, key: str):
+        return self._values[lookup(key).key]
+
+    def get(self, key: str):
+        return self[key]
+
+    def set(self, key: str, value: Any, where: str = "") -> None:
+        self._values[key] = lookup(key, where).parse(value, where)
+
+    __setitem__ = set
+
+    def update(self, values: dict[str, Any], where: str = "") -> None:
+        """All or nothing: a refused value leaves every key as it was."""
+        parsed = {k: lookup(k, where).parse(v, where) for k, v in values.items()}
+        self._values.update(parsed)
+
+    def copy(self) -> "Settings":
+        out = Settings()
+        out._values = dict(self._values)
+        return out
+
+    def as_dict(self, skip_unset: bool = False) -> dict[str, Any]:
+        return {k: v for k, v in self._values.items() if not (skip_unset and v is None)}
+
+    def diff(self, other: "Settings") -> set[str]:
+        return {k for k in self._values if self._values[k] != other._values[k]}
+
+    def __eq__(self, other):
+        return isinstance(other, Settings) and self._values == other._values
+
+    def __repr__(self):
+        return f"Settings({self.as_dict(skip_unset=True)})"
+
+
+# --- parsing from the outside world ------------------------------------------------------
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """'psm.resolution=128' -> ('psm.resolution', 128); raises SettingsError."""
+    if "=" not in text:
+        raise SettingsError(f"--set {text!r}: expected KEY=VALUE (e.g. psm.resolution=128)")
+    key, value = text.split("=", 1)
+    key = key.strip()
+    s = lookup(key, "--set")
+    if s.nullable and value.strip().lower() in ("", "scene", "none"):
+        return key, None
+    return key, s.parse(value, "--set")
+
+
+def apply_assignments(settings: Settings, assignments: Iterable[str]) -> Settings:
+    out = settings.copy()
+    for a in assignments:
+        k, v = parse_assignment(a)
+        out._values[k] = v
+    return out
+
+
+def flatten_table(table: dict, prefix: str = "") -> dict[str, Any]:
+    """{'psm': {'resolution': 128}} -> {'psm.resolution': 128}; dotted keys pass as they are."""
+    flat: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            flat.update(flatten_table(v, key + "."))
+        else:
+            flat[key] = v
+    return flat
+
+
+def read_toml(path, what: str = "file") -> dict:
+    """Read a TOML file; a missing file, a folder or a syntax error is a SettingsError naming it."""
+    path = Path(path)
+    if not path.exists():
+        raise SettingsError(f"{path}: no such {what}")
+    if path.is_dir():
+        raise SettingsError(f"{path}: is a directory, expected a TOML {what}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SettingsError(f"{path}: cannot read {what}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        # tomllib's message already ends with "(at line L, column C)".
+        raise SettingsError(f"{path}: TOML syntax error: {exc}") from None
+
+
+def settings_from_table(table: dict, where: str) -> dict[str, Any]:
+    """Check a settings table (nested or dotted keys); returns {key: parsed value}."""
+    if not isinstance(table, dict):
+        raise SettingsError(f"{where}: expected a table of settings")
+    flat = flatten_table(table)
+    return {k: lookup(k, where).parse(v, f"{where}, key '{k}'") for k, v in flat.items()}
+
+
+def load_preset(path, base: Settings | None = None) -> Settings:
+    """A preset is a TOML file of settings (nested tables by group, or dotted keys)."""
+    table = read_toml(path, "preset")
+    if "settings" in table and isinstance(table["settings"], dict) and len(table) == 1:
+        table = table["settings"]
+    out = (base or Settings()).copy()
+    out.update(settings_from_table(table, str(path)))
+    return out
+
+
+def to_toml(settings: Settings, header: str = "") -> str:
+    """Serialize every set key, grouped by table. Small and exact for this schema's types."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    values = settings.as_dict(skip_unset=True)
+    for group in GROUPS:
+        keys = [s.key for s in SCHEMA if s.group == group and s.key in values]
+        if not keys:
+            continue
+        lines.append(f"\n[{group}]")
+        for key in keys:
+            lines.append(f"{key.split('.', 1)[1]} = {_toml_value(SCHEMA_BY_KEY[key], values[key])}")
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _toml_value(s: Setting, v) -> str:
+    if s.kind == "bool":
+        return "true" if v else "false"
+    if s.kind == "size":
+        return f'"{v[0]}x{v[1]}"'
+    if s.kind == "vec3":
+        return "[" + ", ".join(repr(float(c)) for c in v) + "]"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def save_preset(settings: Settings, path, header: str = "psmlab preset") -> Path:
+    return atomic_write_text(path, to_toml(settings, header))
+
+
+def schema_markdown() -> str:
+    """The schema as a Markdown table (the README's settings reference is made from this)."""
+    rows = ["| key | allowed | default | meaning |", "| --- | --- | --- | --- |"]
+    for s in SCHEMA:
+        default = "scene" if s.default is None else (_toml_value(s, s.default))
+        rows.append(f"| `{s.key}` | {s.allowed()} | {default} | {s.doc} |")
+    return "\n".join(rows)

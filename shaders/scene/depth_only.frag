@@ -1,0 +1,2 @@
+// Opaque shadow map: depth is all that is written.
+void main() {}

@@ -1,0 +1,27 @@
+// Soft disc, alpha-blended back to front, lit by the sun through the particle shadow.
+#include "common/particle.glsl"
+#include "psm/sample.glsl"
+
+in vec2 f_offset;
+in vec3 f_world;
+in vec4 f_color_alpha;
+in float f_shadow;
+
+uniform vec3 u_light_color;
+uniform float u_light_intensity;
+uniform float u_ambient;
+uniform int u_lit;
+
+layout(location = 0) out vec4 out_color;
+
+void main() {
+    float q = dot(f_offset, f_offset);
+    if (q >= 1.0) discard;
+    float a = f_color_alpha.a * particle_falloff(q);
+    float shadow = f_shadow;
+#if !PSM_FETCH_PER_PARTICLE
+    shadow *= particle_transmittance(f_world);
+#endif
+    vec3 light = u_lit != 0 ? u_light_color * u_light_intensity * shadow * 0.35 + u_ambient * 0.6 : vec3(1.0);
+    out_color = vec4(f_color_alpha.rgb * light, a);
+}
