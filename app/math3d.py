@@ -10,13 +10,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pyrr import matrix44, vector3
+from pyrr import matrix44
 
 F4 = np.float32
 
 
 def f32(m) -> np.ndarray:
-    return np.ascontiguousarray(np.asarray(m, dtype=F4))
+    # "+ 0" turns -0.0 into +0.0, so equal matrices have equal bytes.
+    return np.ascontiguousarray(np.asarray(m, dtype=F4) + F4(0))
 
 
 def normalize(v) -> np.ndarray:
@@ -113,5 +114,4 @@ def direction_angles(direction) -> tuple[float, float]:
 __all__ = [
     "f32", "normalize", "perspective", "orthographic", "look_at", "stable_up", "light_basis",
     "view_from_basis", "transform_points", "orbit_eye", "spherical_direction", "direction_angles",
-    "vector3",
 ]

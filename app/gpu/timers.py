@@ -26,6 +26,7 @@ class ScopeStats:
     name: str
     samples: deque = field(default_factory=lambda: deque(maxlen=HISTORY))
     last_frame: int = -1
+    results_read: int = 0  # including invalid ones (llvmpipe reports 2^32-1 ns at times)
 
     def add(self, ms: float, frame: int):
         self.samples.append(ms)
@@ -106,6 +107,7 @@ class GpuTimers:
         if f is not None:
             ns = ring.queries[slot].elapsed
             ring.pending[slot] = None
+            self.stats[name].results_read += 1
             if 0 <= ns < 4294967295:
                 self.stats[name].add(ns / 1e6, f)
 

@@ -1,0 +1,121 @@
+"""Headless rendering: no window, no display, no imgui (EGL only).
+
+``render_headless`` renders ``render.frames`` frames and returns the renderer and the last
+frame with all GPU timings read back; the capture command and the tests build on it.
+"""
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from app.errors import PsmlabError
+from app.fileio import atomic_write_bytes
+
+VIEWS = ("color", "ao", "linear_depth", "normal", "shadow_map")
+
+
+def render_headless(ctx, scene, settings, debug: bool = False):
+    from app.renderer import Renderer
+
+    renderer = Renderer(ctx, scene, settings, debug=debug)
+    try:
+        frame = None
+        for _ in range(settings["render.frames"]):
+            frame = renderer.render()
+        ctx.finish()
+        renderer.timers.drain()
+    except BaseException:
+        renderer.release()
+        raise
+    return renderer, frame
+
+
+def view_array(renderer, frame, view: str) -> np.ndarray:
+    """The named buffer as a numpy array, top row first: uint8 RGBA for color, float32 otherwise."""
+    if view == "color":
+        return renderer.read_color()
+    if view == "ao":
+        from app.reference.ao import read_ao
+
+        return read_ao(frame)
+    if view == "linear_depth":
+        return _read_float(frame["gbuffer.linear_depth"], 1)[..., 0]
+    if view == "normal":
+        return _read_float(frame["gbuffer.normal"], 4, "f2")[..., :3]
+    if view == "shadow_map":
+        tex = frame["shadow.depth"]
+        w, h = tex.size
+        return np.frombuffer(tex.read(), np.float32).reshape(h, w)[::-1].copy()
+    raise PsmlabError(f"--view {view!r} is not allowed: expected one of {', '.join(VIEWS)}")
+
+
+def _read_float(tex, components, dtype="f4"):
+    w, h = tex.size
+    data = np.frombuffer(tex.read(), np.float16 if dtype == "f2" else np.float32).reshape(h, w, components)
+    return data[::-1].astype(np.float32)
+
+
+def encode(array: np.ndarray, view: str, path: str) -> bytes:
+    """PNG (8-bit sRGB for color, 16-bit grey scaled to the buffer's range otherwise) or .npy."""
+    from PIL import Image
+
+    if path.endswith(".npy"):
+        buf = io.BytesIO()
+        np.save(buf, array)
+        return buf.getvalue()
+    if not path.lower().endswith(".png"):
+        raise PsmlabError(f"--out {path}: expected a .png or .npy file name")
+    buf = io.BytesIO()
+    if view == "color":
+        Image.fromarray(array[..., :3]).save(buf, format="PNG")
+    else:
+        a = array if array.ndim == 2 else np.linalg.norm(array, axis=-1) / np.sqrt(3)
+        if view in ("ao", "shadow_map"):
+            scaled = np.clip(a, 0.0, 1.0)  # already in [0, 1]: written as is, exactly
+        else:
+            hi = float(a.max()) or 1.0
+            scaled = np.clip(a / hi, 0.0, 1.0)
+        img16 = np.round(scaled * 65535.0).astype(np.uint16)
+        Image.fromarray(img16).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def capture(ctx, scene, settings, out: str, view: str = "color"):
+    if view not in VIEWS:
+        raise PsmlabError(f"--view {view!r} is not allowed: expected one of {', '.join(VIEWS)}")
+    renderer, frame = render_headless(ctx, scene, settings)
+    try:
+        data = encode(view_array(renderer, frame, view), view, out)
+        atomic_write_bytes(out, data)
+        return report(renderer, frame, settings)
+    finally:
+        renderer.release()
+
+
+def report(renderer, frame, settings) -> dict:
+    from app.gpu.context import describe
+
+    return {
+        "device": describe(renderer.ctx),
+        "settings": {k: _jsonable(v) for k, v in settings.as_dict().items()},
+        "passes_run": frame.stats.get("passes_run", []),
+        "gpu_ms": {row["pass"]: row["last"] for row in renderer.timings()},
+        "gpu_ms_mean": {row["pass"]: row["mean"] for row in renderer.timings()},
+        "cpu_frame_ms": list(renderer.timers.cpu_ms)[-1] if renderer.timers.cpu_ms else None,
+        "stats": {k: _jsonable(v) for k, v in frame.stats.items() if k != "passes_run"},
+    }
+
+
+def _jsonable(v):
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def to_json(d: dict) -> str:
+    return json.dumps(d, indent=2, default=_jsonable)

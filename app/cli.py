@@ -1,0 +1,107 @@
+"""The front door. ``psmlab`` opens the window; subcommands run headless:
+
+  psmlab [--scene F] [--set K=V ...] [--preset P] [--frames N --screenshot FILE] [--debug-view NAME]
+  psmlab capture [...] --out FILE.png [--view NAME] [--json]
+  psmlab export-particles [...] --out P.npz
+  psmlab transmittance [...] --points X.npy --out T.npy
+  psmlab bench [--suite psm|ssao|all] [--quick] ...
+  psmlab settings            (the schema as a Markdown table)
+
+Every subcommand lives in app/commands/<name>.py (add_arguments, run). A PsmlabError
+anywhere becomes its message on stderr and exit code 2, with no traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+
+from app import DEFAULT_SCENE, __version__
+from app.errors import PsmlabError
+
+# subcommand -> module under app.commands
+COMMANDS = {
+    "capture": "capture",
+    "export-particles": "export_particles",
+    "transmittance": "transmittance",
+    "bench": "bench",
+    "settings": "settings_doc",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse exits with 2 on bad usage already; keep its message short and ours."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        raise PsmlabError(f"{self.prog}: {message}")
+
+
+def add_common_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene TOML file (default: assets/scenes/default.toml)")
+    p.add_argument("--preset", help="preset TOML file of settings, applied over the scene's")
+    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one setting (repeatable); `psmlab settings` lists every key")
+    p.add_argument("--time", type=float, default=None, help="scene time in seconds (sets render.time)")
+    p.add_argument("--size", default=None, metavar="WxH", help="render size (sets render.size)")
+
+
+def common_settings(args):
+    """(scene, settings) from --scene, then --preset, --set, --time, --size, in that order."""
+    from app.scene import load_scene, scene_settings
+    from app.settings import apply_assignments, load_preset
+
+    scene = load_scene(args.scene)
+    settings = scene_settings(scene)
+    if getattr(args, "preset", None):
+        settings = load_preset(args.preset, settings)
+    settings = apply_assignments(settings, args.assignments)
+    if getattr(args, "time", None) is not None:
+        settings.set("render.time", args.time, "--time")
+    if getattr(args, "size", None):
+        settings.set("render.size", args.size, "--size")
+    return scene, settings
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="psmlab", description="Particle Shadow Mapping and interleaved SSAO: view, tune, measure.")
+    p.add_argument("--version", action="version", version=f"psmlab {__version__}")
+    add_common_arguments(p)
+    p.add_argument("--frames", type=int, default=None, help="run N frames, then exit (with --screenshot: save the window)")
+    p.add_argument("--screenshot", default=None, help="PNG path for the window image after --frames")
+    p.add_argument("--debug-view", default=None, help="open with this debug view shown")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser)
+    for name, module in COMMANDS.items():
+        if importlib.util.find_spec(f"app.commands.{module}") is None:
+            continue  # a command whose module is not in this checkout
+        mod = importlib.import_module(f"app.commands.{module}")
+        sp = sub.add_parser(name, help=(mod.__doc__ or "").strip().splitlines()[0])
+        mod.add_arguments(sp)
+        sp.set_defaults(_module=mod)
+    return p
+
+
+def main(argv=None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command is None:
+            return _window(args)
+        return int(args._module.run(args) or 0)
+    except PsmlabError as exc:
+        print(f"psmlab: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        return 130
+
+
+def _window(args) -> int:
+    if args.screenshot and not args.frames:
+        raise PsmlabError("--screenshot needs --frames N (how many frames to run before saving)")
+    if args.frames is not None and args.frames < 1:
+        raise PsmlabError(f"--frames {args.frames}: expected a positive number of frames")
+    scene, settings = common_settings(args)  # refuse bad input before a window opens
+    from app.window import run_window
+
+    return run_window(args.scene, settings, frames=args.frames, screenshot=args.screenshot,
+                      debug_view=args.debug_view, preset=args.preset)

@@ -1,0 +1,104 @@
+"""Headless captures of the default scene: reference image, content, GL errors, the CLI."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from app import ROOT, math3d
+from app.capture import render_headless
+from tests.conftest import small_settings
+
+
+def pixel_of(frame, world):
+    """Screen pixel (x, y from the top) of a world point in a frame."""
+    ndc = math3d.transform_points(np.array([world], np.float64), frame.camera.view_proj)[0]
+    w, h = frame.size
+    return int((ndc[0] * 0.5 + 0.5) * w), int((0.5 - ndc[1] * 0.5) * h)
+
+
+def luminance(img, xy, r=2):
+    x, y = xy
+    patch = img[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1, :3].astype(np.float64)
+    return float(patch.mean())
+
+
+@pytest.fixture(scope="module")
+def default_capture(gl_session, default_scene):
+    s = small_settings(default_scene, **{"render.size": (320, 180)})
+    renderer, frame = render_headless(gl_session, default_scene, s, debug=True)
+    img = renderer.read_color()
+    yield renderer, frame, img
+    renderer.release()
+
+
+def test_default_capture_matches_reference(default_capture, compare_image, ctx):
+    _, _, img = default_capture
+    compare_image("default_320x180", img, tol=3.0)
+
+
+def test_ground_under_a_box_is_darker_than_open_ground(default_capture, default_scene):
+    _, frame, img = default_capture
+    box = default_scene.boxes[0]
+    top = np.array(box.center) + np.array([0, box.size[1] / 2, 0])
+    d = frame.light_dir
+    in_shadow = top + d * (top[1] / -d[1])  # where the ray through the box's top centre meets the ground
+    lit = luminance(img, pixel_of(frame, (-1.5, 0.0, 5.0)))
+    shadowed = luminance(img, pixel_of(frame, in_shadow))
+    assert shadowed < 0.75 * lit, (shadowed, lit)
+
+
+def test_particles_are_visible(gl_session, default_scene, default_capture):
+    _, frame, img = default_capture
+    s = small_settings(default_scene, **{"render.size": (320, 180), "particles.count": 0})
+    r, f = render_headless(gl_session, default_scene, s)
+    empty = r.read_color()
+    r.release()
+    x, y = pixel_of(frame, default_scene.emitters[0].center)
+    assert abs(luminance(img, (x, y), 4) - luminance(empty, (x, y), 4)) > 10
+    assert "particles" not in f.stats["passes_run"]  # a pass the scene does not need is not run
+
+
+def test_capture_is_reproducible_bit_for_bit(gl_session, default_scene):
+    s = small_settings(default_scene, **{"render.size": (96, 54), "render.time": 3.5})
+    imgs = []
+    for _ in range(2):
+        r, _ = render_headless(gl_session, default_scene, s)
+        imgs.append(r.read_color())
+        r.release()
+    assert np.array_equal(imgs[0], imgs[1])
+
+
+def run_cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120, **kw)
+
+
+def test_cli_capture_writes_png_and_json(tmp_path):
+    out = tmp_path / "c.png"
+    p = run_cli("capture", "--size", "64x36", "--set", "psm.resolution=64", "--set", "psm.depth=64",
+                "--set", "render.shadow_map_size=512", "--out", str(out), "--json")
+    assert p.returncode == 0, p.stderr
+    report = json.loads(p.stdout)
+    assert report["settings"]["render.size"] == [64, 36]
+    assert "geometry" in report["gpu_ms"] and "composite" in report["passes_run"]
+    from PIL import Image
+
+    assert Image.open(out).size == (64, 36)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["capture", "--set", "psm.resolution=100", "--out", "x.png"], ["psm.resolution", "100", "64 | 128"]),
+    (["capture", "--set", "bogus.key=1", "--out", "x.png"], ["unknown setting", "bogus.key"]),
+    (["capture", "--scene", "no/such.toml", "--out", "x.png"], ["no/such.toml", "no such scene file"]),
+    (["capture", "--size", "10x0", "--out", "x.png"], ["render.size"]),
+    (["capture", "--view", "nope", "--size", "8x8", "--out", "x.png"], ["--view", "nope"]),
+    (["capture"], ["--out"]),
+])
+def test_cli_refuses_bad_input_with_exit_2_and_no_traceback(args, words, tmp_path):
+    p = run_cli(*args)
+    assert p.returncode == 2, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr
+    for w in words:
+        assert w in p.stderr

@@ -1,0 +1,75 @@
+"""The one schema: parse, refuse with a message naming key, value and what is allowed, round trip."""
+import pytest
+
+from app.errors import SettingsError
+from app.settings import (SCHEMA, Settings, apply_assignments, load_preset, parse_assignment, save_preset,
+                          to_toml)
+
+
+def test_every_key_has_doc_and_valid_default():
+    for s in SCHEMA:
+        assert s.doc and "." in s.key
+        if s.default is not None:
+            assert s.parse(s.default) == s.default
+
+
+@pytest.mark.parametrize("text, key, value", [
+    ("psm.resolution=128", "psm.resolution", 128),
+    ("ssao.interleave=2", "ssao.interleave", 2),
+    ("render.size=1921x1201", "render.size", (1921, 1201)),
+    ("psm.coverage=off", "psm.coverage", False),
+    ("light.direction=0,-1,0", "light.direction", (0.0, -1.0, 0.0)),
+    ("particles.count=scene", "particles.count", None),
+    ("ssao.radius_px=0", "ssao.radius_px", 0.0),
+])
+def test_parse_assignment(text, key, value):
+    assert parse_assignment(text) == (key, value)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("psm.resolutoin=128", ["unknown setting", "psm.resolutoin", "psm.resolution"]),
+    ("psm.resolution=100", ["psm.resolution", "'100'", "64 | 128"]),
+    ("ssao.samples=64", ["ssao.samples", "'64'", "[4, 32]"]),
+    ("ssao.radius_px=nan", ["ssao.radius_px", "nan"]),
+    ("ssao.radius_px=inf", ["ssao.radius_px"]),
+    ("particles.count=1000000000000", ["particles.count", "1000000000000"]),
+    ("particles.count=-1", ["particles.count"]),
+    ("light.direction=0,0,0", ["light.direction", "not all zero"]),
+    ("render.size=0x10", ["render.size", "WxH"]),
+    ("psm.coverage=maybe", ["psm.coverage", "true | false"]),
+    ("nokey", ["KEY=VALUE"]),
+])
+def test_refusals_name_key_value_and_allowed(text, words):
+    with pytest.raises(SettingsError) as e:
+        parse_assignment(text)
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_update_is_all_or_nothing():
+    s = Settings()
+    with pytest.raises(SettingsError):
+        s.update({"psm.resolution": 128, "ssao.samples": 999})
+    assert s["psm.resolution"] == 256
+
+
+def test_toml_round_trip(tmp_path):
+    s = apply_assignments(Settings(), ["render.size=640x360", "light.direction=0.1,-1,0.2", "psm.format=optical_depth",
+                                       "ssao.blur=true", "particles.alpha=0.25"])
+    path = save_preset(s, tmp_path / "p.toml")
+    assert load_preset(path) == s
+    assert "[psm]" in to_toml(s)
+
+
+def test_preset_errors_name_the_file_and_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[psm]\nresolution = 128\nmode = \n")
+    with pytest.raises(SettingsError, match=r"bad\.toml.*line 3"):
+        load_preset(bad)
+    bad.write_text("[psm]\nresolution = 100\n")
+    with pytest.raises(SettingsError, match=r"bad\.toml.*psm\.resolution.*100"):
+        load_preset(bad)
+    with pytest.raises(SettingsError, match="no such preset"):
+        load_preset(tmp_path / "missing.toml")
+    with pytest.raises(SettingsError, match="is a directory"):
+        load_preset(tmp_path)
