@@ -13,7 +13,7 @@ import moderngl
 import numpy as np
 
 from app import math3d
-from app.errors import PsmlabError
+from app.gpu.context import check_capabilities
 from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
 from app.meshes import receiver_vertices
@@ -73,6 +73,7 @@ class OrbitCamera:
 class Renderer:
     def __init__(self, ctx: moderngl.Context, scene: Scene, settings: Settings,
                  pipeline: list[type] | None = None, debug: bool = False, timers: bool = True):
+        check_capabilities(ctx)  # a missing feature is one clear message, not a crash in a pass
         self.ctx = ctx
         self.debug = debug
         self.shaders = ShaderLibrary(ctx)
