@@ -23,6 +23,7 @@ from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
 from app.passes.particle_shadow import NoParticleShadow
 from app.passes.particles import ParticlesPass
+from app.passes.psm import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
 from app.scene import ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
@@ -30,12 +31,7 @@ from app.settings import Settings
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order. Later issues insert their passes here."""
-    passes = [ShadowMapPass, GeometryPass]
-    try:
-        from app.passes.psm import ParticleShadowPass
-        passes.append(ParticleShadowPass)
-    except ImportError:
-        pass
+    passes = [ShadowMapPass, GeometryPass, ParticleShadowPass]
     try:
         from app.passes.ssao import SsaoPass
         passes.append(SsaoPass)

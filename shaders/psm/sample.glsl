@@ -15,6 +15,8 @@ uniform mat4 u_ps_matrix;          // world -> volume coordinates, [0, 1]^3 insi
 uniform int u_psm_depth;           // slices D
 uniform int u_psm_optical_depth;   // 1: values are optical depth tau = -ln T (psm.format=optical_depth)
 uniform float u_ps_bias_slices;    // shift toward the light, in slices (self-shadow acne)
+uniform int u_ps_is_particle;      // 1 in the particle pass: the external map has no depth, so
+                                   // it must not shadow the particles that made it (Crytek)
 
 float psm_voxel(vec2 uv, int s) {
     if (s < 0) return u_psm_optical_depth != 0 ? 0.0 : 1.0;
@@ -31,7 +33,9 @@ float particle_transmittance(vec3 world) {
     vec3 p = (u_ps_matrix * vec4(world, 1.0)).xyz;
     if (any(lessThan(p.xy, vec2(0.0))) || any(greaterThan(p.xy, vec2(1.0)))) return 1.0;
     if (u_ps_mode == 2) {
-        // The translucency map has no depth: it shadows whatever lies beyond the volume's near side.
+        // The translucency map has no depth: it shadows the receivers beyond the volume's near
+        // side and never the particles (no self-shadowing, as in the talk's baseline).
+        if (u_ps_is_particle != 0) return 1.0;
         return p.z <= 0.0 ? 1.0 : texture(u_translucency, p.xy).r;
     }
     float x = p.z * float(u_psm_depth) - u_ps_bias_slices;  // in slices

@@ -1,0 +1,278 @@
+"""Particle Shadow Mapping (Part 1 of the talk), and the external translucency map it is
+compared with.
+
+psm.mode=psm, every frame:
+  psm.clear      STEP 1: every voxel to "no shadow" (compute imageStore or raster clear, psm.clear)
+  psm.voxelize   STEP 2: one point per particle -> GS light-facing quad -> layer slice / 4,
+                 channel slice % 4, multiplicative (rgba8) or additive (optical_depth) blending;
+                 with psm.coverage the GS also draws an 8x8 coverage mask (second viewport)
+  psm.copy_local only with psm.keep_local: a copy of the local values for the debug views
+  psm.propagate  STEP 3: compute, one thread per light ray, in place; rays of empty coverage
+                 tiles exit at once
+STEP 4 (sampling) runs in the receivers' and particles' shaders through shaders/psm/sample.glsl,
+bound by the ParticleShadowBinding this pass writes to frame['particle_shadow'].
+
+psm.mode=external: psm.external renders the Crytek-style 2D R8 translucency map (product of
+the particles' 1 - alpha * falloff, order-independent, no depth).
+
+Frame outputs: particle_shadow, psm.volume (app.psm_volume.PsmVolume), psm.texture (the
+propagated array; its last layer is the coverage mask when psm.coverage is on), psm.local
+(psm.keep_local only), psm.coverage_mask (8x8 R8, 1 = tile has a particle; psm.coverage only),
+psm.translucency (external). frame.stats['psm.memory_bytes'] is the GPU memory of all of it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import GpuError
+from app.gpu.glext import set_viewports
+from app.passes.base import Frame, Pass, Resources, write_uniform
+from app.passes.particle_shadow import MODE_EXTERNAL, MODE_PSM, NoParticleShadow, ParticleShadowBinding
+from app.psm_volume import fit_particles
+
+COVERAGE_TILES = 8  # the talk's 8x8 conservative mask
+MIB = 1 << 20
+
+
+@dataclass(frozen=True)
+class PsmLayout:
+    """Sizes of the PSM textures for one set of settings; the resource key of the pass."""
+
+    mode: str
+    resolution: int
+    depth_slices: int
+    format: str  # rgba8 | optical_depth
+    coverage: bool
+    keep_local: bool
+
+    @classmethod
+    def from_settings(cls, s) -> "PsmLayout":
+        mode = s["psm.mode"]
+        if mode == "external":  # only the 2D map: the 3D settings do not change its resources
+            return cls(mode, s["psm.resolution"], 1, "r8", False, False)
+        return cls(mode, s["psm.resolution"], s["psm.depth"], s["psm.format"], s["psm.coverage"], s["psm.keep_local"])
+
+    @property
+    def slice_layers(self) -> int:
+        return max(self.depth_slices // 4, 1)
+
+    @property
+    def layers(self) -> int:
+        return self.slice_layers + (1 if self.coverage else 0)
+
+    @property
+    def optical_depth(self) -> bool:
+        return self.format == "optical_depth"
+
+    @property
+    def bytes_per_texel(self) -> int:
+        return 8 if self.optical_depth else 4
+
+    def memory_bytes(self) -> int:
+        """GPU memory of every texture and buffer this layout allocates."""
+        if self.mode == "external":
+            return self.resolution * self.resolution
+        array = self.resolution * self.resolution * self.layers * self.bytes_per_texel
+        total = array
+        if self.keep_local:
+            total += 2 * array  # the copy and its staging buffer
+        if self.coverage:
+            total += COVERAGE_TILES * COVERAGE_TILES
+        return total
+
+    def describe(self) -> str:
+        if self.mode == "external":
+            return f"psm.mode=external at psm.resolution={self.resolution}"
+        extra = ", psm.coverage" if self.coverage else ""
+        extra += ", psm.keep_local" if self.keep_local else ""
+        return (f"psm.resolution={self.resolution} x psm.depth={self.depth_slices} in psm.format={self.format}{extra} "
+                f"({self.resolution}x{self.resolution}x{self.layers} {'RGBA16F' if self.optical_depth else 'RGBA8'} array)")
+
+
+def check_layout(ctx, layout: PsmLayout, budget_mb: int) -> None:
+    """Refuse a layout over the memory budget or the GPU's limits, before anything is allocated."""
+    need = layout.memory_bytes()
+    if need > budget_mb * MIB:
+        raise GpuError(f"{layout.describe()} needs {need / MIB:.1f} MiB of GPU memory, over "
+                       f"psm.memory_budget_mb={budget_mb}: lower psm.resolution or psm.depth, or raise psm.memory_budget_mb")
+    max_size = ctx.info.get("GL_MAX_TEXTURE_SIZE", 0)
+    max_layers = ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 0)
+    if layout.resolution > max_size:
+        raise GpuError(f"psm.resolution={layout.resolution} exceeds this GPU's largest texture ({max_size})")
+    if layout.layers > max_layers:
+        raise GpuError(f"psm.depth={layout.depth_slices} needs {layout.layers} array layers; this GPU allows {max_layers}")
+
+
+class ParticleShadowPass(Pass):
+    name = "psm"
+    reads = ("particles.buffer",)
+    writes = ("particle_shadow", "psm.volume", "psm.texture", "psm.local", "psm.coverage_mask", "psm.translucency")
+    times_own_steps = True
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.res = Resources()
+        # Sampler types may not share a unit: each mode binds a real texture to one sampler
+        # and a 1x1 white dummy of the other type to the other.
+        self.dummies = NoParticleShadow(ctx)
+        # moderngl 5.13 re-binds the last used framebuffer after creating one, even when that
+        # one was released (GL_INVALID_OPERATION): bind this live one before releasing ours.
+        self._parking_fbo = ctx.framebuffer([self.dummies.plain])
+        self.vao = None
+        self._vao_key = None
+        self.layout: PsmLayout | None = None
+
+    def needed(self, frame: Frame) -> bool:
+        return frame.settings["psm.mode"] != "off" and frame.particles.count > 0
+
+    # -- resources ------------------------------------------------------------------------
+    def _allocate(self, layout: PsmLayout):
+        ctx = self.ctx
+        check_layout(ctx, layout, self.budget_mb)
+        self._parking_fbo.use()
+        self.res.reset(layout)
+        self.layout = layout
+        self.local = self.local_buffer = self.coverage_out = self.psm = self.translucency = None
+        n = layout.resolution
+        if layout.mode == "external":
+            self.translucency = self.res.keep(ctx.texture((n, n), 1))
+            self._linear_clamped(self.translucency)
+            self.fbo = self.res.keep(ctx.framebuffer([self.translucency]))
+            return
+        dtype = "f2" if layout.optical_depth else "f1"
+        self.psm = self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype))
+        self._linear_clamped(self.psm)
+        self.fbo = self.res.keep(ctx.framebuffer([self.psm]))
+        if layout.coverage:
+            self.coverage_out = self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1))
+            self.coverage_out.filter = (ctx.NEAREST, ctx.NEAREST)
+        if layout.keep_local:
+            self.local = self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype))
+            self._linear_clamped(self.local)
+            self.local_buffer = self.res.keep(ctx.buffer(reserve=n * n * layout.layers * layout.bytes_per_texel))
+
+    def _linear_clamped(self, tex):
+        tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+        tex.repeat_x = tex.repeat_y = False
+
+    def _defines(self, layout: PsmLayout) -> dict:
+        return {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
+                "PSM_EXTERNAL": int(layout.mode == "external")}
+
+    def _voxelize_program(self, layout: PsmLayout):
+        handle = self.shaders.program("psm/voxelize.vert", "psm/voxelize.frag", "psm/voxelize.geom",
+                                      defines=self._defines(layout))
+        buf = self._buffer
+        key = (id(buf), id(handle), handle.generation)
+        if self._vao_key != key:
+            if self.vao is not None:
+                self.vao.release()
+            self.vao = self.ctx.vertex_array(handle.program, [(buf, "4f 4f", "in_position_radius", "in_color_alpha")])
+            self._vao_key = key
+        return handle.program
+
+    # -- the frame ------------------------------------------------------------------------
+    def execute(self, frame: Frame):
+        s = frame.settings
+        self.budget_mb = s["psm.memory_budget_mb"]
+        layout = PsmLayout.from_settings(s)
+        if self.res.stale(layout):
+            self._allocate(layout)
+        self._buffer = frame["particles.buffer"]
+        volume = fit_particles(frame.particles, frame.light_dir)
+        frame["psm.volume"] = volume
+        frame.stats["psm.memory_bytes"] = layout.memory_bytes()
+        if layout.mode == "external":
+            self._external(frame, layout, volume)
+        else:
+            self._psm(frame, layout, volume)
+
+    def _draw_particles(self, frame, layout, volume, program, viewports):
+        ctx = self.ctx
+        write_uniform(program, "u_world_to_volume", volume.world_to_volume)
+        write_uniform(program, "u_inv_extent", tuple(float(1.0 / e) for e in volume.extent))
+        write_uniform(program, "u_depth_slices", int(layout.depth_slices))
+        write_uniform(program, "u_mask_layer", int(layout.slice_layers))
+        write_uniform(program, "u_mask_texel_uv", 1.0 / COVERAGE_TILES)
+        ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
+        ctx.enable(ctx.BLEND)
+        # rgba8: dst * src (DST_COLOR, ZERO), the talk's multiplicative blending;
+        # optical depth: dst + src. Both are order-independent.
+        ctx.blend_func = (ctx.ONE, ctx.ONE) if layout.optical_depth else (ctx.DST_COLOR, ctx.ZERO)
+        if viewports is not None:
+            set_viewports(ctx, viewports)  # after fbo.use(), which resets every viewport
+        self.vao.render(ctx.POINTS, vertices=frame.particles.count)
+        if viewports is not None:
+            n = layout.resolution
+            set_viewports(ctx, [(0, 0, n, n)] * len(viewports))  # what moderngl believes is set
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
+        ctx.disable(ctx.BLEND)
+
+    def _psm(self, frame: Frame, layout: PsmLayout, volume):
+        ctx = self.ctx
+        n = layout.resolution
+        empty = 0.0 if layout.optical_depth else 1.0
+        defines = self._defines(layout)
+        with frame.step("psm.clear"):
+            if frame.settings["psm.clear"] == "raster":
+                self.fbo.use()
+                self.fbo.clear(empty, empty, empty, empty)
+            else:
+                clear = self.shaders.compute("psm/clear.comp", defines=defines).program
+                self.psm.bind_to_image(0, read=False, write=True)
+                write_uniform(clear, "u_mask_layer", int(layout.slice_layers) if layout.coverage else -1)
+                groups = math.ceil(n / 8)
+                clear.run(groups, groups, layout.layers)
+                ctx.memory_barrier(ctx.FRAMEBUFFER_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+        with frame.step("psm.voxelize"):
+            program = self._voxelize_program(layout)
+            self.fbo.use()
+            viewports = [(0, 0, COVERAGE_TILES, COVERAGE_TILES), (0, 0, n, n)] if layout.coverage else None
+            self._draw_particles(frame, layout, volume, program, viewports)
+        if layout.keep_local:
+            with frame.step("psm.copy_local"):
+                self.psm.read_into(self.local_buffer)
+                self.local.write(self.local_buffer)
+        with frame.step("psm.propagate"):
+            propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
+            ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+            self.psm.bind_to_image(0, read=True, write=True)
+            if layout.coverage:
+                self.coverage_out.bind_to_image(1, read=False, write=True)
+            write_uniform(propagate, "u_layers", int(layout.slice_layers))
+            write_uniform(propagate, "u_mask_layer", int(layout.slice_layers))
+            write_uniform(propagate, "u_tile_texels", max(n // COVERAGE_TILES, 1))
+            groups = math.ceil(n / 8)
+            propagate.run(groups, groups, 1)
+            ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+                               | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+        frame["psm.texture"] = self.psm
+        if layout.keep_local:
+            frame["psm.local"] = self.local
+        if layout.coverage:
+            frame["psm.coverage_mask"] = self.coverage_out
+        frame["particle_shadow"] = ParticleShadowBinding(
+            MODE_PSM, self.psm, self.dummies.plain, volume.world_to_volume,
+            depth_slices=layout.depth_slices, optical_depth=layout.optical_depth, bias_slices=0.0)
+
+    def _external(self, frame: Frame, layout: PsmLayout, volume):
+        with frame.step("psm.external"):
+            program = self._voxelize_program(layout)
+            self.fbo.use()
+            self.fbo.clear(1.0, 1.0, 1.0, 1.0)
+            self._draw_particles(frame, layout, volume, program, None)
+        frame["psm.translucency"] = self.translucency
+        frame["particle_shadow"] = ParticleShadowBinding(
+            MODE_EXTERNAL, self.dummies.array, self.translucency, volume.world_to_volume)
+
+    def release(self):
+        if self.vao is not None:
+            self.vao.release()
+        self.vao = self._vao_key = None
+        self._parking_fbo.use()
+        self.res.release()
+        self._parking_fbo.release()
+        self.dummies.release()

@@ -1,0 +1,46 @@
+// What a PSM voxel stores, for both psm.format values (a define, not a copy of the pass):
+//   PSM_OPTICAL_DEPTH 0 (rgba8, the talk's): transmittance T, multiplicative blending,
+//                        propagation is a running product; empty space is 1.
+//   PSM_OPTICAL_DEPTH 1 (optical_depth, RGBA16F): tau = -ln T, additive blending,
+//                        propagation is a prefix sum; empty space is 0.
+// The coverage mask (reserved layer, see voxelize.geom) uses the same blending: a covered
+// tile moves away from PSM_EMPTY by a whole unit.
+#ifndef PSM_OPTICAL_DEPTH
+#define PSM_OPTICAL_DEPTH 0
+#endif
+
+#if PSM_OPTICAL_DEPTH
+#define PSM_IMAGE_FORMAT rgba16f
+const float PSM_EMPTY = 0.0;
+const float PSM_COVERED = 1.0;
+// One particle's tau is capped at 16 (T = 1e-7; -ln 0 is undefined in GLSL) and a ray's at
+// 1e4, far below half-float's 65504, so blending overflow (inf) never survives propagation.
+const float PSM_TAU_MAX_LOCAL = 16.0;
+const float PSM_TAU_MAX = 1.0e4;
+
+float psm_local_value(float opacity) {
+    // -ln(1 - a) loses digits for small a in float32: use its series there (error < a^4/4).
+    if (opacity < 1.0e-3) return opacity * (1.0 + opacity * (0.5 + opacity / 3.0));
+    return min(-log(max(1.0 - opacity, 1.0e-30)), PSM_TAU_MAX_LOCAL);
+}
+
+float psm_accumulate(float along_ray, float local) {
+    return min(along_ray + max(local, 0.0), PSM_TAU_MAX);
+}
+#else
+#define PSM_IMAGE_FORMAT rgba8
+const float PSM_EMPTY = 1.0;
+const float PSM_COVERED = 0.0;
+
+float psm_local_value(float opacity) {
+    return 1.0 - opacity;
+}
+
+float psm_accumulate(float along_ray, float local) {
+    return along_ray * clamp(local, 0.0, 1.0);
+}
+#endif
+
+bool psm_tile_covered(float mask_value) {
+    return abs(mask_value - PSM_EMPTY) > 0.5;
+}
