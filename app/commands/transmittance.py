@@ -1,0 +1,60 @@
+"""Sample the PSM (psm.mode as set) at world points through shaders/psm/sample.glsl (.npy in, .npy out)."""
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from app.cli import add_common_arguments, common_settings
+from app.errors import PsmlabError
+
+
+def add_arguments(p):
+    add_common_arguments(p)
+    p.add_argument("--points", required=True, help="input .npy of world points, shape (M, 3)")
+    p.add_argument("--out", required=True, help="output .npy of transmittances, shape (M,), float32")
+
+
+def load_points(path) -> np.ndarray:
+    try:
+        points = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise PsmlabError(f"--points {path}: cannot read a .npy array: {exc}") from None
+    if not isinstance(points, np.ndarray):  # an .npz archive loads as a mapping
+        raise PsmlabError(f"--points {path}: expected a .npy array of shape (M, 3), not an .npz archive")
+    if points.ndim != 2 or points.shape[1] != 3 or points.dtype.kind not in "fiu":
+        raise PsmlabError(f"--points {path}: expected a numeric array of shape (M, 3), got {points.dtype} {points.shape}")
+    if not np.isfinite(points).all():
+        raise PsmlabError(f"--points {path}: contains NaN or Inf")
+    return points.astype(np.float64)
+
+
+def sample_transmittance(ctx, scene, settings, points) -> np.ndarray:
+    """One frame of the PSM pass alone, then particle_transmittance() at ``points``."""
+    from app.passes.psm import ParticleShadowPass
+    from app.reference.transmittance import psm_sample_points
+    from app.renderer import Renderer
+
+    renderer = Renderer(ctx, scene, settings, pipeline=[ParticleShadowPass])
+    try:
+        renderer.render()
+        return psm_sample_points(renderer, points)
+    finally:
+        renderer.release()
+
+
+def run(args) -> int:
+    from app.fileio import atomic_write_bytes
+    from app.gpu.context import create_headless_context
+
+    scene, settings = common_settings(args)
+    points = load_points(args.points)
+    ctx = create_headless_context()
+    try:
+        t = sample_transmittance(ctx, scene, settings, points)
+    finally:
+        ctx.release()
+    data = io.BytesIO()
+    np.save(data, t.astype(np.float32))
+    atomic_write_bytes(args.out, data.getvalue())
+    return 0
