@@ -128,9 +128,7 @@ class _Table:
 
     def number(self, key, default, lo=-math.inf, hi=math.inf, integer=False):
         v = self.data.get(key, default)
-        bad = isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not float(v).is_integer())
-        if not bad:
-            bad = not math.isfinite(v) or not (lo <= v <= hi)
+        bad = not _finite_number(v) or (integer and not float(v).is_integer()) or not (lo <= v <= hi)
         if bad:
             kind = "an integer" if integer else "a finite number"
             raise SceneError(f"{self.where}: '{key}' = {v!r} is not allowed: expected {kind} in [{lo:g}, {hi:g}]")
@@ -139,7 +137,7 @@ class _Table:
     def vec(self, key, default, n=3, lo=-1e6, hi=1e6, nonzero=False):
         v = self.data.get(key, default)
         ok = isinstance(v, (list, tuple)) and len(v) == n and all(
-            isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c) and lo <= c <= hi for c in v)
+            _finite_number(c) and lo <= c <= hi for c in v)
         if ok and nonzero:
             ok = sum(float(c) ** 2 for c in v) > 1e-12
         if not ok:
@@ -152,6 +150,16 @@ class _Table:
         if v not in choices:
             raise SceneError(f"{self.where}: '{key}' = {v!r} is not allowed: expected one of {', '.join(map(repr, choices))}")
         return v
+
+
+def _finite_number(v) -> bool:
+    """A TOML int or float that is finite as a float (TOML integers can exceed float range)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def _list_of_tables(data, key, where) -> list:

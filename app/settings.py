@@ -151,7 +151,8 @@ def _parse_vec3(s, v):
     if len(parts) != 3:
         raise ValueError
     xyz = tuple(_number(p, False) for p in parts)
-    if sum(c * c for c in xyz) < 1e-12:
+    # Too large a vector would overflow to an infinite length and normalize to zero.
+    if not 1e-12 <= sum(c * c for c in xyz) < math.inf:
         raise ValueError
     return xyz
 
@@ -311,6 +312,8 @@ def read_toml(path, what: str = "file") -> dict:
     except tomllib.TOMLDecodeError as exc:
         # tomllib's message already ends with "(at line L, column C)".
         raise SettingsError(f"{path}: TOML syntax error: {exc}") from None
+    except ValueError as exc:  # tomllib lets int() refuse integers of more than 4300 digits
+        raise SettingsError(f"{path}: a number in the file is out of range: {exc}") from None
 
 
 def settings_from_table(table: dict, where: str) -> dict[str, Any]:
