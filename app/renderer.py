@@ -25,18 +25,14 @@ from app.passes.particle_shadow import NoParticleShadow
 from app.passes.particles import ParticlesPass
 from app.passes.psm import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
+from app.passes.ssao import SsaoPass
 from app.scene import ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
 
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order. Later issues insert their passes here."""
-    passes = [ShadowMapPass, GeometryPass, ParticleShadowPass]
-    try:
-        from app.passes.ssao import SsaoPass
-        passes.append(SsaoPass)
-    except ImportError:
-        pass
+    passes = [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass]
     passes += [CompositePass, ParticlesPass, OutputPass]
     return passes
 

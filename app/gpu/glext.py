@@ -1,8 +1,12 @@
 """GL entry points moderngl has no Python API for, reached through the context's own loader.
 
-Only viewport arrays (the PSM coverage optimization draws into two viewports at once, the
+Viewport arrays (the PSM coverage optimization draws into two viewports at once, the
 talk's D3D11 "2 viewports"). moderngl's ``ctx.viewport`` sets viewport 0 only, and it
 re-applies that on framebuffer.use(); call ``set_viewports`` after binding the framebuffer.
+
+Single layers of a texture array as colour attachments (SSAO deinterleaving writes 8 layers
+with 8 MRTs): moderngl attaches an array whole (layered); ``attach_layers`` re-points the
+attachments of a framebuffer made from that array with glFramebufferTextureLayer.
 """
 from __future__ import annotations
 
@@ -34,3 +38,22 @@ def set_viewports(ctx: moderngl.Context, viewports) -> None:
     fn = _viewport_indexed(ctx)
     for i, (x, y, w, h) in enumerate(viewports):
         fn(i, float(x), float(y), float(w), float(h))
+
+
+_LAYER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uint, ctypes.c_int, ctypes.c_int)
+_layer_cache: dict[int, object] = {}
+_GL_FRAMEBUFFER = 0x8D40
+_GL_COLOR_ATTACHMENT0 = 0x8CE0
+
+
+def attach_layers(ctx: moderngl.Context, fbo: moderngl.Framebuffer, array: moderngl.TextureArray, first_layer: int) -> None:
+    """Colour attachment i of ``fbo`` (made as ctx.framebuffer([array] * n)) -> layer first_layer + i."""
+    fn = _layer_cache.get(id(ctx))
+    if fn is None:
+        addr = ctx.mglo._context.load_opengl_function("glFramebufferTextureLayer")
+        if not addr:
+            raise GpuError("this driver has no glFramebufferTextureLayer (needed by SSAO deinterleaving)")
+        fn = _layer_cache[id(ctx)] = _LAYER_PROTO(addr)
+    fbo.use()
+    for i in range(len(fbo.color_attachments)):
+        fn(_GL_FRAMEBUFFER, _GL_COLOR_ATTACHMENT0 + i, array.glo, 0, first_layer + i)

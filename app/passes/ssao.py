@@ -1,0 +1,321 @@
+"""SSAO on a large, sparse, jittered kernel, as the talk's Part 2: full-res jittered baseline
+(ssao.interleave=1) or NxN interleaved rendering (2, 4), by fragment shaders (the talk) or
+compute shaders (ssao.path=compute), with an optional depth-aware blur.
+
+Interleaved steps, each GPU-timed:
+  ssao.deinterleave  depth -> N*N-layer R32F array of iDivUp(W,N) x iDivUp(H,N)
+                     (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4)
+  ssao.ao            one jitter-free draw (or dispatch) per layer, the layer's jitter a constant
+  ssao.interleave    one draw, one texture-array fetch per pixel
+  ssao.blur          two separable depth-aware passes (ssao.blur)
+The baseline is the single step ssao.ao (plus the blur). All paths share shaders/ssao/ao.glsl;
+SSAO_COMPUTE and SSAO_INTERLEAVED select entry points of the same files. The sample offsets
+come from app/ssao_kernel.py as a small integer texture, so every path (and the Python
+mirror) uses the same addresses.
+
+Writes frame["ao"] (R16F, render.size, 1 = unoccluded) and, when interleaved, the debug arrays
+frame["ssao.depth_layers"] and frame["ssao.ao_layers"].
+"""
+from __future__ import annotations
+
+from contextlib import nullcontext
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from app.errors import GpuError
+from app.gpu.glext import attach_layers
+from app.passes.base import Frame, Pass, Resources, fullscreen_triangle, write_uniform
+from app.ssao_kernel import Kernel, layer_size
+
+MAX_SIZE = (7680, 4320)
+MAX_MRT = 8
+GROUP = 8  # compute work-group edge, as local_size in shaders/ssao/*.glsl
+
+# Texture units
+U_DEPTH, U_NORMAL, U_OFFSETS, U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = range(6)
+
+
+@dataclass(frozen=True)
+class SsaoParams:
+    """What one SSAO run computes; the pass builds it from the settings, the reference by hand."""
+
+    interleave: int = 4
+    path: str = "raster"
+    radius_px: float = 128.0
+    samples: int = 16
+    intensity: float = 1.0
+    blur: bool = False
+    jitter_tile: int = 4
+    reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
+
+    @classmethod
+    def from_settings(cls, s) -> "SsaoParams":
+        return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
+                   float(s["ssao.intensity"]), bool(s["ssao.blur"]))
+
+    def kernel(self) -> Kernel:
+        if self.reference:
+            return Kernel.reference_kernel(self.radius_px, self.samples)
+        return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile)
+
+
+def check_size(size) -> None:
+    w, h = size
+    if w > MAX_SIZE[0] or h > MAX_SIZE[1]:
+        raise GpuError(f"setting 'render.size' = {w}x{h} is too large for SSAO: expected at most "
+                       f"{MAX_SIZE[0]}x{MAX_SIZE[1]}")
+
+
+class SsaoPass(Pass):
+    name = "ssao"
+    reads = ("gbuffer.linear_depth", "gbuffer.normal")
+    writes = ("ao", "ssao.depth_layers", "ssao.ao_layers")
+    times_own_steps = True
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.full = Resources()     # key: size -> AO output and its framebuffer
+        self.blur_res = Resources()  # key: size -> blur intermediate and output
+        self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
+        self.table = Resources()    # key: Kernel -> offsets texture
+        self._vaos: dict = {}
+        self._default_fbo = None
+
+    def needed(self, frame: Frame) -> bool:
+        return bool(frame.settings["ssao.enabled"])
+
+    def execute(self, frame: Frame):
+        params = SsaoParams.from_settings(frame.settings)
+        frame["ao"] = self.run(frame, params)
+        if params.interleave > 1:
+            frame["ssao.depth_layers"] = self.depth_layers
+            frame["ssao.ao_layers"] = self.ao_layers
+        frame.stats["ssao.jitter_tile"] = params.kernel().tile
+
+    # -- one run ----------------------------------------------------------------------------
+    def run(self, frame: Frame, params: SsaoParams, timed: bool = True) -> moderngl.Texture:
+        """Compute AO for ``params`` from the frame's G-buffer; returns the AO texture (owned by
+        this pass, valid until the next run or a size change)."""
+        check_size(frame.size)
+        step = frame.step if timed else (lambda name: nullcontext())
+        kernel = params.kernel()
+        self._ensure_full(frame.size)
+        self._ensure_table(kernel)
+        compute = params.path == "compute"
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        n = kernel.interleave
+        if n == 1:
+            with step("ssao.ao"):
+                self._baseline(frame, params, kernel, compute)
+        else:
+            self._ensure_layers(frame.size, n)
+            with step("ssao.deinterleave"):
+                self._deinterleave(frame, n, compute)
+            with step("ssao.ao"):
+                self._layer_ao(frame, params, kernel, compute)
+            with step("ssao.interleave"):
+                self._interleave(frame, n, compute)
+        if not params.blur:
+            return self.ao
+        self._ensure_blur(frame.size)
+        with step("ssao.blur"):
+            self._blur(frame, compute)
+        return self.ao_blurred
+
+    # -- resources --------------------------------------------------------------------------
+    def _ensure_full(self, size):
+        if not self.full.stale(size):
+            return
+        self._park()
+        self.full.reset(size)
+        self.ao = self.full.keep(self._texture(size))
+        self.ao_fbo = self.full.keep(self.ctx.framebuffer([self.ao]))
+
+    def _ensure_blur(self, size):
+        if not self.blur_res.stale(size):
+            return
+        self._park()
+        self.blur_res.reset(size)
+        self.ao_half_blurred = self.blur_res.keep(self._texture(size))
+        self.ao_blurred = self.blur_res.keep(self._texture(size))
+        self.half_fbo = self.blur_res.keep(self.ctx.framebuffer([self.ao_half_blurred]))
+        self.blurred_fbo = self.blur_res.keep(self.ctx.framebuffer([self.ao_blurred]))
+
+    def _ensure_layers(self, size, n):
+        key = (tuple(size), n)
+        if not self.layers.stale(key):
+            return
+        self._park()
+        self.layers.reset(key)
+        ctx, ls, count = self.ctx, layer_size(size, n), n * n
+        self.depth_layers = self.layers.keep(ctx.texture_array((*ls, count), 1, dtype="f4"))
+        self.ao_layers = self.layers.keep(ctx.texture_array((*ls, count), 1, dtype="f2"))
+        for t in (self.depth_layers, self.ao_layers):
+            t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        mrt = min(count, MAX_MRT)
+        self.deinterleave_fbos = []
+        for first in range(0, count, mrt):
+            fbo = self.layers.keep(ctx.framebuffer([self.depth_layers] * mrt))
+            attach_layers(ctx, fbo, self.depth_layers, first)
+            self.deinterleave_fbos.append((first, fbo))
+        self.ao_layer_fbos = []
+        for k in range(count):
+            fbo = self.layers.keep(ctx.framebuffer([self.ao_layers]))
+            attach_layers(ctx, fbo, self.ao_layers, k)
+            self.ao_layer_fbos.append(fbo)
+
+    def _ensure_table(self, kernel: Kernel):
+        if not self.table.stale(kernel):
+            return
+        self.table.reset(kernel)
+        offsets = np.ascontiguousarray(kernel.offset_table(), dtype=np.int32)  # (cells, samples, 2)
+        cells, samples, _ = offsets.shape
+        self.offsets = self.table.keep(self.ctx.texture((samples, cells), 2, data=offsets.tobytes(), dtype="i4"))
+        self.offsets.filter = (moderngl.NEAREST, moderngl.NEAREST)
+
+    def _texture(self, size):
+        t = self.ctx.texture(size, 1, dtype="f2")
+        t.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        t.repeat_x = t.repeat_y = False
+        return t
+
+    # -- programs ---------------------------------------------------------------------------
+    def _program(self, stage: str, compute: bool, **defines):
+        defines["SSAO_COMPUTE"] = int(compute)
+        if compute:
+            return self.shaders.compute(f"ssao/{stage}.glsl", defines)
+        return self.shaders.program("common/fullscreen.vert", f"ssao/{stage}.glsl", defines=defines)
+
+    def _draw(self, handle):
+        vao_gen = self._vaos.get(id(handle))
+        if vao_gen is None or vao_gen[1] != handle.generation:
+            if vao_gen is not None:
+                vao_gen[0].release()
+            vao_gen = self._vaos[id(handle)] = (fullscreen_triangle(self.ctx, handle.program), handle.generation)
+        vao_gen[0].render(vertices=3)
+
+    def _kernel_uniforms(self, p, frame: Frame, params: SsaoParams, kernel: Kernel):
+        proj = frame.camera.proj
+        frame["gbuffer.normal"].use(U_NORMAL)
+        self.offsets.use(U_OFFSETS)
+        for name, value in (("u_normal", U_NORMAL), ("u_offsets", U_OFFSETS), ("u_depth", U_DEPTH),
+                            ("u_depth_layers", U_DEPTH_LAYERS), ("u_size", tuple(frame.size)),
+                            ("u_grid", kernel.interleave), ("u_samples", kernel.samples),
+                            ("u_radius_px", kernel.radius_px), ("u_far", float(frame.camera.far)),
+                            ("u_inv_proj", (1.0 / float(proj[0, 0]), 1.0 / float(proj[1, 1]))),
+                            ("u_intensity", params.intensity), ("u_tile", kernel.tile)):
+            write_uniform(p, name, value)
+        write_uniform(p, "u_view", frame.camera.view)
+
+    # -- steps ------------------------------------------------------------------------------
+    def _baseline(self, frame, params, kernel, compute):
+        handle = self._program("ao_main", compute, SSAO_INTERLEAVED=0)
+        p = handle.program
+        frame["gbuffer.linear_depth"].use(U_DEPTH)
+        self._kernel_uniforms(p, frame, params, kernel)
+        if compute:
+            write_uniform(p, "u_grid_size", tuple(frame.size))
+            self.ao.bind_to_image(0, read=False, write=True)
+            self._dispatch(p, frame.size)
+            self._barrier()
+        else:
+            self.ao_fbo.use()
+            self._draw(handle)
+
+    def _deinterleave(self, frame, n, compute):
+        count = n * n
+        mrt = min(count, MAX_MRT)
+        handle = self._program("deinterleave", compute, SSAO_MRT=mrt)
+        p = handle.program
+        frame["gbuffer.linear_depth"].use(U_DEPTH)
+        for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size)), ("u_grid", n),
+                            ("u_grid_size", layer_size(frame.size, n))):
+            write_uniform(p, name, value)
+        if compute:
+            self.depth_layers.bind_to_image(0, read=False, write=True)
+            self._dispatch(p, layer_size(frame.size, n))
+            self._barrier()
+            return
+        for first, fbo in self.deinterleave_fbos:
+            fbo.use()
+            write_uniform(p, "u_first_layer", first)
+            self._draw(handle)
+
+    def _layer_ao(self, frame, params, kernel, compute):
+        n = kernel.interleave
+        handle = self._program("ao_main", compute, SSAO_INTERLEAVED=1)
+        p = handle.program
+        self.depth_layers.use(U_DEPTH_LAYERS)
+        self._kernel_uniforms(p, frame, params, kernel)
+        ls = layer_size(frame.size, n)
+        if compute:
+            write_uniform(p, "u_grid_size", ls)
+            self.ao_layers.bind_to_image(0, read=False, write=True)
+        for k in range(n * n):
+            write_uniform(p, "u_layer", k)
+            write_uniform(p, "u_cell", kernel.cell_of_layer(k))
+            if compute:
+                self._dispatch(p, ls)
+            else:
+                self.ao_layer_fbos[k].use()
+                self._draw(handle)
+        if compute:
+            self._barrier()
+
+    def _interleave(self, frame, n, compute):
+        handle = self._program("interleave", compute)
+        p = handle.program
+        self.ao_layers.use(U_AO_LAYERS)
+        for name, value in (("u_ao_layers", U_AO_LAYERS), ("u_size", tuple(frame.size)), ("u_grid", n)):
+            write_uniform(p, name, value)
+        if compute:
+            self.ao.bind_to_image(0, read=False, write=True)
+            self._dispatch(p, frame.size)
+            self._barrier()
+        else:
+            self.ao_fbo.use()
+            self._draw(handle)
+
+    def _blur(self, frame, compute):
+        handle = self._program("blur", compute)
+        p = handle.program
+        frame["gbuffer.linear_depth"].use(U_DEPTH)
+        for name, value in (("u_ao_in", U_AO_IN), ("u_depth", U_DEPTH), ("u_size", tuple(frame.size)),
+                            ("u_far", float(frame.camera.far))):
+            write_uniform(p, name, value)
+        for src, dst, fbo, direction in ((self.ao, self.ao_half_blurred, self.half_fbo, (1, 0)),
+                                         (self.ao_half_blurred, self.ao_blurred, self.blurred_fbo, (0, 1))):
+            src.use(U_AO_IN)
+            write_uniform(p, "u_dir", direction)
+            if compute:
+                dst.bind_to_image(0, read=False, write=True)
+                self._dispatch(p, frame.size)
+                self._barrier()
+            else:
+                fbo.use()
+                self._draw(handle)
+
+    def _dispatch(self, program, grid):
+        w, h = grid
+        program.run(-(-w // GROUP), -(-h // GROUP), 1)
+
+    def _barrier(self):
+        # imageStore results are read next by texture fetches (later steps, the composite).
+        self.ctx.memory_barrier()
+
+    def _park(self):
+        # moderngl 5.13 re-binds the last used framebuffer after creating one, even a released
+        # one (GL_INVALID_OPERATION): bind framebuffer 0, which always exists, before releasing.
+        if self._default_fbo is None:
+            self._default_fbo = self.ctx.detect_framebuffer(0)
+        self._default_fbo.use()
+
+    def release(self):
+        self._park()
+        for vao, _ in self._vaos.values():
+            vao.release()
+        self._vaos.clear()
+        for r in (self.full, self.blur_res, self.layers, self.table):
+            r.release()

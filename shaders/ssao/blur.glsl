@@ -1,0 +1,47 @@
+// "ssao.blur": one direction (u_dir) of a separable depth-aware Gaussian on the full-res AO.
+// A tap's weight falls with its depth difference relative to the centre depth, so AO does not
+// bleed across silhouettes; sky and far-plane taps are left out. SSAO_COMPUTE selects the
+// entry point.
+const int BLUR_RADIUS_PX = 4;
+const float BLUR_SIGMA_PX = 2.0;
+const float BLUR_DEPTH_TOLERANCE = 0.04;  // relative depth difference that costs 1/e of weight
+
+uniform sampler2D u_ao_in;
+uniform sampler2D u_depth;
+uniform ivec2 u_size;
+uniform ivec2 u_dir;
+uniform float u_far;
+
+float blurred_ao(ivec2 p) {
+    float a = texelFetch(u_ao_in, p, 0).r;
+    float zc = texelFetch(u_depth, p, 0).r;
+    if (!(zc > 0.0 && zc < u_far)) return a;
+    float sum = a;
+    float wsum = 1.0;
+    for (int i = -BLUR_RADIUS_PX; i <= BLUR_RADIUS_PX; ++i) {
+        ivec2 q = p + u_dir * i;
+        if (i == 0 || any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, u_size))) continue;
+        float z = texelFetch(u_depth, q, 0).r;
+        if (!(z > 0.0 && z < u_far)) continue;
+        float dz = (z - zc) / (BLUR_DEPTH_TOLERANCE * zc);
+        float w = exp(-float(i * i) / (2.0 * BLUR_SIGMA_PX * BLUR_SIGMA_PX) - dz * dz);
+        sum += w * texelFetch(u_ao_in, q, 0).r;
+        wsum += w;
+    }
+    return sum / wsum;
+}
+
+#if SSAO_COMPUTE
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(r16f, binding = 0) writeonly uniform image2D u_out;
+void main() {
+    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
+    if (any(greaterThanEqual(p, u_size))) return;
+    imageStore(u_out, p, vec4(blurred_ao(p)));
+}
+#else
+layout(location = 0) out float out_ao;
+void main() {
+    out_ao = blurred_ao(ivec2(gl_FragCoord.xy));
+}
+#endif
