@@ -1,0 +1,219 @@
+"""Debug views: a frame resource drawn as an image with a colour scale, full-window or
+picture-in-picture.
+
+Every view is one ``ViewSpec`` (which resource, how its texels are laid out, which value,
+which scale) rendered by the one ``DebugView`` class through shaders/ui/debug_view.frag.
+A view whose resource no pass wrote this frame (psm.mode=off, SSAO disabled, a pass not in
+this build) says so instead of drawing; a 1x1 resource is a pass's neutral default.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import moderngl
+
+from app.errors import PsmlabError
+from app.passes.base import Resources, fullscreen_triangle, write_uniform
+
+MAX_VIEW_SIDE = 2048
+
+LAYOUT_WHOLE, LAYOUT_PSM_SLICE, LAYOUT_TILED = 0, 1, 2
+VALUE_SCALAR, VALUE_OPTICAL_DEPTH, VALUE_VECTOR = 0, 1, 2
+COLORMAPS = ("grey", "heat")
+
+
+@dataclass(frozen=True)
+class ViewSpec:
+    name: str
+    resource: str
+    doc: str
+    layout: int = LAYOUT_WHOLE
+    value: int = VALUE_SCALAR
+    channel: int = 0
+    lo: float = 0.0
+    hi: float = 1.0
+    range_max: float = 1.0  # top of the range sliders
+    colormap: str = "grey"
+    optical_depth_setting: bool = False  # value is -ln T when psm.format = optical_depth
+    requires: tuple = ()  # (key, value) settings under which a pass writes the resource
+    first_slice: str = "last"  # slice shown first: "last" (after the whole volume) or "middle"
+
+    def missing(self, settings) -> dict:
+        """The required settings that ``settings`` does not have: {key: value to set}."""
+        return {k: v for k, v in self.requires if settings[k] != v}
+
+
+_PSM = (("psm.mode", "psm"),)
+_SSAO_LAYERS = (("ssao.enabled", True), ("ssao.interleave", 4))
+
+VIEWS: tuple[ViewSpec, ...] = (
+    ViewSpec("shadow_map", "shadow.depth", "Opaque shadow map: depth from the light (0 near, 1 far).", hi=1.0),
+    ViewSpec("linear_depth", "gbuffer.linear_depth", "View-space depth of the opaque receivers (world units; 0 = sky).",
+             hi=40.0, range_max=300.0, colormap="heat"),
+    ViewSpec("normal", "gbuffer.normal", "World-space normals of the receivers (xyz * 0.5 + 0.5).", value=VALUE_VECTOR),
+    ViewSpec("ao", "ao", "The AO buffer the composite reads (1 = unoccluded).", requires=(("ssao.enabled", True),)),
+    ViewSpec("psm.transmittance", "psm.texture", "PSM after propagation: transmittance from the light to the far side "
+             "of the chosen slice.", layout=LAYOUT_PSM_SLICE, colormap="heat", optical_depth_setting=True, requires=_PSM),
+    ViewSpec("psm.local", "psm.local", "PSM before propagation: each voxel's own (local) transmittance.",
+             layout=LAYOUT_PSM_SLICE, colormap="heat", optical_depth_setting=True,
+             requires=(*_PSM, ("psm.keep_local", True)), first_slice="middle"),
+    ViewSpec("psm.coverage", "psm.coverage_mask", "Coverage mask: light-space cells that hold particles "
+             "(propagation skips the empty rays).", colormap="heat", requires=(*_PSM, ("psm.coverage", True))),
+    ViewSpec("ssao.depth_layers", "ssao.depth_layers", "Deinterleaved linear depth: one quarter-res layer per "
+             "interleave offset, tiled.", layout=LAYOUT_TILED, hi=40.0, range_max=300.0, colormap="heat",
+             requires=_SSAO_LAYERS),
+    ViewSpec("ssao.ao_layers", "ssao.ao_layers", "Deinterleaved AO before interleaving back, tiled.",
+             layout=LAYOUT_TILED, requires=_SSAO_LAYERS),
+)
+VIEW_NAMES = tuple(v.name for v in VIEWS)
+
+
+def view_spec(name: str) -> ViewSpec:
+    for v in VIEWS:
+        if v.name == name:
+            return v
+    raise PsmlabError(f"debug view {name!r} is not allowed: expected one of {', '.join(VIEW_NAMES)}")
+
+
+def _is_array(tex) -> bool:
+    return isinstance(tex, moderngl.TextureArray)
+
+
+def _layers(tex) -> int:
+    return tex.layers if _is_array(tex) else 1
+
+
+def grid_for(layers: int) -> tuple[int, int]:
+    """Columns x rows for tiling ``layers`` layers (4 -> 2x2, 16 -> 4x4)."""
+    cols = 1
+    while cols * cols < layers:
+        cols += 1
+    rows = -(-layers // cols)
+    return cols, rows
+
+
+class DebugView:
+    """Renders one ViewSpec's resource into an RGBA8 image; owns its programs, sampler and image."""
+
+    def __init__(self, ctx: moderngl.Context, shaders, spec: ViewSpec):
+        self.ctx = ctx
+        self.shaders = shaders
+        self.spec = spec
+        self.slice = None  # chosen on the first frame, from spec.first_slice
+        self.lo, self.hi = spec.lo, spec.hi
+        self.colormap = spec.colormap
+        self.status = "not rendered yet"
+        self.image: moderngl.Texture | None = None
+        self.legend: moderngl.Texture | None = None
+        self.slice_count = 1
+        self.res = Resources()
+        self.legend_res = Resources()
+        # Samplers override the texture's own state: depth textures are read as values
+        # (no compare mode) and every view reads texels unfiltered.
+        self.sampler = ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="",
+                                   repeat_x=False, repeat_y=False)
+        self._vaos: dict = {}
+
+    def _program(self, array: bool):
+        handle = self.shaders.program("common/fullscreen.vert", "ui/debug_view.frag", defines={"ARRAY": int(array)})
+        vao, gen = self._vaos.get(array, (None, None))
+        if gen != handle.generation:
+            if vao is not None:
+                vao.release()
+            vao = fullscreen_triangle(self.ctx, handle.program)
+            self._vaos[array] = (vao, handle.generation)
+        return handle.program, vao
+
+    def absent_reason(self, frame) -> str | None:
+        tex = frame.resources.get(self.spec.resource) if frame is not None else None
+        if tex is None:
+            missing = self.spec.missing(frame.settings) if frame is not None else {}
+            why = ("it needs " + ", ".join(f"{k} = {v}" for k, v in missing.items())) if missing \
+                else "its pass is not in this build or did not run"
+            return f"'{self.spec.resource}' is absent this frame: {why}"
+        if not isinstance(tex, (moderngl.Texture, moderngl.TextureArray)):
+            return f"'{self.spec.resource}' is a {type(tex).__name__}, not a texture this view can show"
+        if tex.dtype[0] in "iu":
+            return f"'{self.spec.resource}' holds integer texels ({tex.dtype}); this view reads normalized or float textures"
+        if tex.size[:2] == (1, 1) and _layers(tex) == 1:
+            return f"'{self.spec.resource}' is the 1x1 neutral default: the pass that writes it did not run"
+        if self.spec.layout != LAYOUT_WHOLE and not _is_array(tex):
+            return f"'{self.spec.resource}' is a 2D texture; this view expects a texture array"
+        return None
+
+    def _out_size(self, tex) -> tuple[int, int]:
+        w, h = tex.size[:2]
+        if self.spec.layout == LAYOUT_TILED:
+            cols, rows = grid_for(_layers(tex))
+            w, h = w * cols, h * rows
+        scale = min(1.0, MAX_VIEW_SIDE / max(w, h))
+        return max(1, int(w * scale)), max(1, int(h * scale))
+
+    def render(self, frame) -> moderngl.Texture | None:
+        """Draw the view of this frame; None (and ``status`` says why) when it cannot."""
+        reason = self.absent_reason(frame)
+        if reason is not None:
+            self.status = reason
+            return None
+        tex = frame[self.spec.resource]
+        spec = self.spec
+        array = _is_array(tex)
+        layers = _layers(tex)
+        if spec.layout == LAYOUT_PSM_SLICE:
+            # The array may hold more than the slices (psm.py reserves a layer for the coverage mask).
+            self.slice_count = min(int(frame.settings["psm.depth"]), 4 * layers)
+        else:
+            self.slice_count = layers if spec.layout == LAYOUT_WHOLE else 1
+        if self.slice is None:
+            self.slice = self.slice_count - 1 if spec.first_slice == "last" else self.slice_count // 2
+        self.slice = min(max(self.slice, 0), self.slice_count - 1)
+        size = self._out_size(tex)
+        if self.res.stale(size):
+            self.res.reset(size)
+            self.image = self.res.keep(self.ctx.texture(size, 4))
+            self.fbo = self.res.keep(self.ctx.framebuffer([self.image]))
+        optical = spec.optical_depth_setting and frame.settings["psm.format"] == "optical_depth"
+        value = VALUE_OPTICAL_DEPTH if optical else spec.value
+        program, vao = self._program(array)
+        self.fbo.use()
+        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
+        self.sampler.texture = tex
+        self.sampler.use(0)
+        try:
+            self._set_uniforms(program, value, grid_for(layers), legend=False)
+            vao.render(vertices=3)
+        finally:
+            self.sampler.clear(0)  # a bound sampler object would override the next pass's texture state
+        self._render_legend()
+        shape = f"{tex.size[0]}x{tex.size[1]}" + (f"x{layers} layers" if array else "")
+        self.status = f"{spec.resource}: {shape}, {tex.dtype}"
+        return self.image
+
+    def _set_uniforms(self, program, value, grid, legend: bool):
+        write_uniform(program, "u_source", 0)
+        write_uniform(program, "u_layout", self.spec.layout)
+        write_uniform(program, "u_slice", int(self.slice or 0))
+        write_uniform(program, "u_grid", tuple(grid))
+        write_uniform(program, "u_channel", self.spec.channel)
+        write_uniform(program, "u_value", value)
+        write_uniform(program, "u_range", (float(self.lo), float(self.hi)))
+        write_uniform(program, "u_colormap", COLORMAPS.index(self.colormap))
+        write_uniform(program, "u_legend", int(legend))
+
+    def _render_legend(self):
+        if self.legend_res.stale(self.colormap):
+            self.legend_res.reset(self.colormap)
+            self.legend = self.legend_res.keep(self.ctx.texture((256, 1), 4))
+            fbo = self.legend_res.keep(self.ctx.framebuffer([self.legend]))
+            program, vao = self._program(False)
+            fbo.use()
+            self._set_uniforms(program, VALUE_SCALAR, (1, 1), legend=True)
+            vao.render(vertices=3)
+
+    def release(self):
+        for vao, _ in self._vaos.values():
+            vao.release()
+        self._vaos.clear()
+        self.sampler.release()
+        self.res.release()
+        self.legend_res.release()

@@ -1,0 +1,288 @@
+"""The window's panels: settings (generated from the schema), GPU timings, presets, debug views.
+
+Panels only edit settings and read results (the house's one-way data flow): each ``draw``
+returns the new Settings when the user changed something, and the window hands that copy to
+the renderer. An edit goes through ``Setting.parse``, so it is always a valid value; a
+refused preset file leaves the current settings as they are and its message is shown.
+"""
+from __future__ import annotations
+
+import time
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from app import PRESET_DIR
+from app.errors import PsmlabError
+from app.scene import Scene, scene_settings
+from app.settings import GROUPS, SCHEMA, Settings, load_preset, save_preset
+from app.ui.widgets import Nullable, SizePicker, widget_for
+
+GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
+
+ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
+OK_COLOR = imgui.ImVec4(0.55, 0.9, 0.55, 1.0)
+
+
+def scene_value(scene: Scene, key: str):
+    """What a nullable key means when unset: the scene's own value (first emitter's, for
+    per-emitter values; the total for the count)."""
+    if key == "light.direction":
+        return tuple(float(c) for c in scene.light.direction)
+    emitters = scene.emitters
+    if not emitters:
+        return None
+    if key == "particles.count":
+        return int(sum(e.count for e in emitters))
+    attr = key.split(".", 1)[1]
+    return getattr(emitters[0], attr)
+
+
+class SettingsPanel:
+    """A control for every key of the schema, grouped by Setting.group."""
+
+    def __init__(self):
+        self.widgets = {s.key: widget_for(s) for s in SCHEMA}
+        self.drawn_keys: set[str] = set()  # keys drawn by the last draw() (the tests check all are)
+        self.error: str | None = None
+
+    @property
+    def size_picker(self) -> SizePicker:
+        return self.widgets["render.size"]
+
+    def apply(self, settings: Settings, key: str, raw) -> Settings:
+        """A copy of ``settings`` with the widget's value for ``key``; SettingsError if refused."""
+        s = self.widgets[key].s
+        value = s.parse(self.widgets[key].write(raw), "UI")
+        out = settings.copy()
+        out.set(key, value, "UI")
+        return out
+
+    def draw(self, settings: Settings, scene: Scene, window_size=(1280, 720), open_all: bool = False) -> Settings | None:
+        changed_to = None
+        self.drawn_keys = set()
+        for group in GROUPS:
+            if open_all:
+                imgui.set_next_item_open(True)
+            if not imgui.collapsing_header(GROUP_TITLES.get(group, group)):
+                continue
+            for s in SCHEMA:
+                if s.group != group:
+                    continue
+                widget = self.widgets[s.key]
+                label = s.key.split(".", 1)[1]
+                current = (changed_to or settings)[s.key]
+                if isinstance(widget, SizePicker):
+                    changed, raw = widget.draw(label, current, window_size)
+                elif isinstance(widget, Nullable):
+                    changed, raw = widget.draw(label, current, scene_value(scene, s.key))
+                else:
+                    changed, raw = widget.draw(label, current)
+                if imgui.is_item_hovered():
+                    imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
+                self.drawn_keys.add(s.key)
+                if changed:
+                    try:
+                        changed_to = self.apply(changed_to or settings, s.key, raw)
+                        self.error = None
+                    except PsmlabError as exc:
+                        self.error = str(exc)
+        if self.error:
+            imgui.text_colored(ERROR_COLOR, self.error)
+        return changed_to
+
+
+class TimingsPanel:
+    """Per-pass GPU table (last, mean, min, max over ``window`` frames) and a rolling stacked graph."""
+
+    def __init__(self, history: int = 240, window: int = 60):
+        self.window = window
+        self.history: deque = deque(maxlen=history)  # per frame: {pass: last gpu ms}
+        self.cpu_ms: deque = deque(maxlen=history)
+        self.order: list[str] = []
+
+    def record(self, rows: list[dict], cpu_ms: float | None):
+        self.history.append({r["pass"]: r["last"] for r in rows if r["last"] is not None})
+        for r in rows:
+            if r["pass"] not in self.order:
+                self.order.append(r["pass"])
+        if cpu_ms is not None:
+            self.cpu_ms.append(cpu_ms)
+
+    def draw(self, rows: list[dict]):
+        total = {k: sum(r[k] for r in rows if r[k] is not None) for k in ("last", "mean")}
+        flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
+        if imgui.begin_table("gpu_timings", 5, flags):
+            for col, weight in (("pass", 2.2), ("last ms", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
+                imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
+            imgui.table_headers_row()
+            for r in rows:
+                imgui.table_next_row()
+                imgui.table_next_column()
+                imgui.text(r["pass"])
+                for k in ("last", "mean", "min", "max"):
+                    imgui.table_next_column()
+                    imgui.text("-" if r[k] is None else f"{r[k]:.3f}")
+            imgui.table_next_row()
+            imgui.table_next_column()
+            imgui.text("total")
+            imgui.table_next_column()
+            imgui.text(f"{total['last']:.3f}")
+            imgui.table_next_column()
+            imgui.text(f"{total['mean']:.3f}")
+            imgui.end_table()
+        cpu = list(self.cpu_ms)
+        if cpu:
+            imgui.text(f"frame CPU: {cpu[-1]:.2f} ms (mean {np.mean(cpu[-self.window:]):.2f} ms over {min(len(cpu), self.window)} frames)")
+        imgui.text_disabled(f"GPU timer queries, rolling over {self.window} frames; graph: last {self.history.maxlen} frames")
+        self._plot()
+
+    def stacked(self) -> tuple[np.ndarray, list[tuple[str, np.ndarray, np.ndarray]], np.ndarray]:
+        """x, [(pass, bottom, top)] cumulative per pass in first-seen order, and the total."""
+        n = len(self.history)
+        xs = np.arange(n, dtype=np.float64)
+        bottom = np.zeros(n)
+        bands = []
+        for name in self.order:
+            ys = np.array([h.get(name, 0.0) for h in self.history], np.float64)
+            top = bottom + ys
+            bands.append((name, bottom, top))
+            bottom = top
+        return xs, bands, bottom
+
+    def _plot(self):
+        if len(self.history) < 2:
+            return
+        xs, bands, total = self.stacked()
+        width = imgui.get_content_region_avail().x
+        if implot.begin_plot("GPU ms per frame (stacked)", imgui.ImVec2(width, 180)):
+            implot.setup_axes("frame", "GPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
+            for name, lo, hi in bands:
+                implot.plot_shaded(name, xs, lo, hi, spec=implot.Spec(fill_alpha=0.6))
+            implot.plot_line("total", xs, total)
+            implot.end_plot()
+        cpu = np.array(self.cpu_ms, np.float64)
+        if len(cpu) >= 2 and implot.begin_plot("frame CPU ms", imgui.ImVec2(width, 110)):
+            implot.setup_axes("frame", "CPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
+            implot.plot_line("cpu", np.arange(len(cpu), dtype=np.float64), cpu)
+            implot.end_plot()
+
+
+class PresetsPanel:
+    """Load and save all settings as TOML presets (atomic writes, via app.settings)."""
+
+    def __init__(self, folder: Path = PRESET_DIR, current: str | None = None):
+        self.folder = Path(folder)
+        self.name = Path(current).stem if current else "my_preset"
+        self.message: str | None = None
+        self.error: str | None = None
+
+    def presets(self) -> list[Path]:
+        return sorted(self.folder.glob("*.toml")) if self.folder.is_dir() else []
+
+    def load(self, path, settings: Settings, scene: Scene, keep_size: bool) -> Settings:
+        """The preset over the scene's settings; an invalid preset raises and changes nothing."""
+        out = load_preset(path, scene_settings(scene))
+        if keep_size:
+            out.set("render.size", settings["render.size"])
+        return out
+
+    def save(self, settings: Settings) -> Path:
+        stem = "".join(c for c in self.name.strip() if c.isalnum() or c in "-_.")
+        if not stem:
+            raise PsmlabError(f"preset name {self.name!r} is not allowed: use letters, digits, '-', '_' or '.'")
+        return save_preset(settings, self.folder / f"{stem}.toml", header=f"psmlab preset '{stem}', saved {time.strftime('%Y-%m-%d %H:%M')}")
+
+    def draw(self, settings: Settings, scene: Scene, keep_size: bool) -> Settings | None:
+        new = None
+        for path in self.presets():
+            if imgui.button(f"load {path.stem}"):
+                try:
+                    new = self.load(path, settings, scene, keep_size)
+                    self.name = path.stem
+                    self.message, self.error = f"loaded {path}", None
+                except PsmlabError as exc:
+                    self.message, self.error = None, str(exc)
+            imgui.same_line()
+        imgui.new_line()
+        _, self.name = imgui.input_text("name", self.name)
+        imgui.same_line()
+        if imgui.button("save"):
+            try:
+                self.message, self.error = f"saved {self.save(settings)}", None
+            except PsmlabError as exc:
+                self.message, self.error = None, str(exc)
+        if self.error:
+            imgui.text_colored(ERROR_COLOR, self.error)
+            imgui.text_disabled("(the current settings are kept)")
+        elif self.message:
+            imgui.text_colored(OK_COLOR, self.message)
+        return new
+
+
+class DebugViewPanel:
+    """Picks the debug view, full-window or picture-in-picture, and its slice, range and scale."""
+
+    MODES = ("full window", "picture-in-picture")
+
+    def __init__(self, views: dict, active: str | None = None):
+        self.views = views  # name -> DebugView
+        self.active = active
+        self.mode = 0
+
+    @property
+    def full_window(self) -> bool:
+        return self.active is not None and self.mode == 0
+
+    def draw(self, ui, settings: Settings) -> Settings | None:
+        """Returns new settings when the user asks to turn on what the view needs."""
+        names = ["(none)", *self.views]
+        current = names.index(self.active) if self.active in self.views else 0
+        changed, current = imgui.combo("view", current, names)
+        if changed:
+            self.active = None if current == 0 else names[current]
+        _, self.mode = imgui.combo("show as", self.mode, list(self.MODES))
+        view = self.views.get(self.active)
+        if view is None:
+            return None
+        imgui.text_wrapped(view.spec.doc)
+        imgui.text_wrapped(view.status)
+        missing = view.spec.missing(settings)
+        if view.image is None or missing:
+            if missing and imgui.button("enable: " + ", ".join(f"{k} = {v}" for k, v in missing.items())):
+                out = settings.copy()
+                out.update(missing, "debug view")
+                return out
+        if view.slice_count > 1:
+            what = "PSM slice" if view.spec.layout == 1 else "layer"
+            _, view.slice = imgui.slider_int(f"{what} (0 = nearest the light)" if view.spec.layout == 1 else what,
+                                             view.slice, 0, view.slice_count - 1)
+        if view.spec.value != 2:
+            _, (view.lo, view.hi) = imgui.drag_float2("range", [view.lo, view.hi], view.spec.range_max / 500, 0.0,
+                                                     view.spec.range_max, "%.3g")
+            _, cm = imgui.combo("colour scale", ["grey", "heat"].index(view.colormap), ["grey", "heat"])
+            view.colormap = ("grey", "heat")[cm]
+            if view.legend is not None and view.image is not None:
+                imgui.text(f"{view.lo:.3g}")
+                imgui.same_line()
+                ui.image(view.legend, (max(imgui.get_content_region_avail().x - 60, 40), 14))
+                imgui.same_line()
+                imgui.text(f"{view.hi:.3g}")
+                if view.spec.optical_depth_setting:
+                    imgui.text_disabled("value: transmittance (optical depth formats shown as exp(-tau))")
+        return None
+
+
+def draw_help(keys):
+    imgui.text("Mouse: left drag orbits, right drag pans, wheel zooms (outside the panel).")
+    for key, what in keys:
+        imgui.bullet_text(f"{key}: {what}")
+    imgui.text_disabled("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
+
+
+def draw_errors(errors: list[str]):
+    for e in errors:
+        imgui.text_colored(ERROR_COLOR, e)
+
