@@ -1,0 +1,423 @@
+"""Particle Shadow Mapping on llvmpipe: the pass, its variants, its accuracy against the exact
+reference, the 8-bit failure modes, and soundness at the extremes."""
+import numpy as np
+import pytest
+
+from app import DEFAULT_SCENE
+from app.errors import GpuError, PsmlabError
+from app.gpu.timers import GpuTimers
+from app.passes.base import CameraState, Frame
+from app.passes.psm import ParticleShadowPass
+from app.psm_volume import fit_particles
+from app.reference.transmittance import (error_table, psm_sample_points, reference_points,
+                                         reference_transmittance)
+from app.scene import Particles, light_direction, particles_at, scene_from_dict
+from app.settings import Settings
+
+from conftest import small_settings
+
+LIGHT = np.array([-0.55, -1.0, -0.35]) / np.linalg.norm([-0.55, -1.0, -0.35])
+
+
+@pytest.fixture(autouse=True)
+def _park(gl_session):
+    # moderngl 5.13 re-binds the last used framebuffer when it creates one; a renderer
+    # released by a test leaves a deleted one "bound", so bind framebuffer 0 after each test.
+    yield
+    gl_session.detect_framebuffer(0).use()
+
+
+class PsmRunner:
+    """The PSM pass alone on hand-made particles: a Frame with just what the pass reads."""
+
+    def __init__(self, ctx, shaders):
+        self.ctx = ctx
+        self.pass_ = ParticleShadowPass(ctx, shaders)
+        self.timers = GpuTimers(ctx, enabled=False)
+        self.buffer = None
+
+    def run(self, particles: Particles, light_dir=LIGHT, **overrides) -> Frame:
+        s = Settings({"psm.resolution": 64, "psm.depth": 64})
+        s.update({k.replace("__", "."): v for k, v in overrides.items()})
+        if self.buffer is not None:
+            self.buffer.release()
+        self.buffer = self.ctx.buffer(particles.gpu_records().tobytes() or b"\0" * 32)
+        eye = np.zeros(3)
+        cam = CameraState(np.eye(4, dtype=np.float32), np.eye(4, dtype=np.float32), eye, 0.1, 100.0, 50.0)
+        light = np.asarray(light_dir, np.float64) / np.linalg.norm(light_dir)
+        frame = Frame(self.ctx, s, None, 0.0, (64, 64), cam, light, particles, self.timers)
+        frame["particles.buffer"] = self.buffer
+        assert self.pass_.needed(frame) == (s["psm.mode"] != "off" and particles.count > 0)
+        self.pass_.execute(frame)
+        assert self.ctx.error == "GL_NO_ERROR"
+        return frame
+
+    def release(self):
+        self.pass_.release()
+        if self.buffer is not None:
+            self.buffer.release()
+
+
+@pytest.fixture
+def psm(ctx):
+    from app.gpu.programs import ShaderLibrary
+
+    shaders = ShaderLibrary(ctx)
+    runner = PsmRunner(ctx, shaders)
+    yield runner
+    runner.release()
+    shaders.release()
+
+
+def make_particles(position, radius=0.3, alpha=0.2) -> Particles:
+    position = np.asarray(position, np.float32).reshape(-1, 3)
+    n = len(position)
+    return Particles(position, np.broadcast_to(np.float32(radius), (n,)).astype(np.float32),
+                     np.broadcast_to(np.float32(alpha), (n,)).astype(np.float32), np.full((n, 3), 0.8, np.float32))
+
+
+def cloud(n, seed=1, alpha=0.2, radius=0.3, centre=(0, 3, 0), spread=(2, 1, 2)):
+    rng = np.random.default_rng(seed)
+    return make_particles(rng.normal(size=(n, 3)) * spread + centre, radius, alpha)
+
+
+def read_transmittance(frame, name="psm.texture") -> np.ndarray:
+    """(D, res, res) float64 transmittance per slice s (layer s // 4, channel s % 4)."""
+    tex = frame[name]
+    d = frame.settings["psm.depth"]
+    raw = tex.read()
+    if tex.dtype == "f2":
+        v = np.exp(-np.frombuffer(raw, np.float16).astype(np.float64))
+    else:
+        v = np.frombuffer(raw, np.uint8).astype(np.float64) / 255.0
+    v = v.reshape(tex.layers, tex.height, tex.width, 4)[: d // 4]
+    return v.transpose(0, 3, 1, 2).reshape(d, tex.height, tex.width)
+
+
+def assert_sound(frame, particles):
+    """No NaN/Inf, T in [0, 1], non-increasing along each ray, 1 in front of every particle."""
+    tex = frame["psm.texture"]
+    if tex.dtype == "f2":
+        raw = np.frombuffer(tex.read(), np.float16)
+        assert np.isfinite(raw).all() and raw.min() >= 0
+    t = read_transmittance(frame)
+    assert np.isfinite(t).all()
+    assert t.min() >= 0.0 and t.max() <= 1.0
+    assert (np.diff(t, axis=0) <= 0).all(), "transmittance increases along a light ray"
+    # First slice per texel column that any particle's disc could touch (one texel margin).
+    d, n = t.shape[0], t.shape[1]
+    vol = frame["psm.volume"]
+    uvw = vol.to_volume(particles.position)
+    keep = particles.alpha > 0
+    uvw, rad = uvw[keep], particles.radius[keep].astype(np.float64)
+    first = np.full((n, n), d)
+    if len(uvw):
+        # The GPU finds the slice in float32: a centre within 1e-3 slices of a boundary may
+        # land in the slice before.
+        s = np.clip(np.floor(uvw[:, 2] * d - 1e-3), 0, d - 1).astype(int)
+        x0 = np.clip(np.floor((uvw[:, 0] - rad / vol.extent[0]) * n) - 1, 0, n - 1).astype(int)
+        x1 = np.clip(np.ceil((uvw[:, 0] + rad / vol.extent[0]) * n) + 1, 0, n - 1).astype(int)
+        y0 = np.clip(np.floor((uvw[:, 1] - rad / vol.extent[1]) * n) - 1, 0, n - 1).astype(int)
+        y1 = np.clip(np.ceil((uvw[:, 1] + rad / vol.extent[1]) * n) + 1, 0, n - 1).astype(int)
+        span = int(max((x1 - x0).max(), (y1 - y0).max())) + 1
+        if span <= 16:  # many small particles: loop over footprint offsets
+            for dy in range(span):
+                for dx in range(span):
+                    ok = (x0 + dx <= x1) & (y0 + dy <= y1)
+                    np.minimum.at(first, (y0[ok] + dy, x0[ok] + dx), s[ok])
+        else:  # few large particles: loop over them
+            assert len(s) <= 5000
+            for i in range(len(s)):
+                block = first[y0[i]:y1[i] + 1, x0[i]:x1[i] + 1]
+                np.minimum(block, s[i], out=block)
+    in_front = np.arange(d)[:, None, None] < first[None]
+    assert (t[in_front] == 1.0).all(), "shadow in front of every particle"
+
+
+# --- accuracy --------------------------------------------------------------------------------
+
+def test_psm_agrees_with_exact_reference_at_64_and_128(ctx, default_scene):
+    rows = error_table(default_scene, [
+        small_settings(default_scene, **{"psm.resolution": r, "psm.depth": r, "psm.format": f})
+        for r in (64, 128) for f in ("rgba8", "optical_depth")], ctx=ctx, n_cloud=1024, grid=24)
+    by = {(r["resolution"], r["format"]): r for r in rows}
+    for (res, fmt), r in by.items():
+        assert r["particles"] == 2048 and r["cloud_n"] == 1024 and r["receivers_n"] > 500
+        # Stated tolerances (the one-slice smear inside the cloud, texel size on receivers).
+        assert r["cloud_rmse"] < (0.03 if res == 64 else 0.02), r
+        assert r["receivers_rmse"] < (0.012 if res == 64 else 0.006), r
+        assert r["all_max"] < 0.25, r
+    for fmt in ("rgba8", "optical_depth"):
+        assert by[(128, fmt)]["all_rmse"] < by[(64, fmt)]["all_rmse"]
+
+
+def test_sampling_reads_the_documented_voxel_convention(psm):
+    """One particle, centre in slice s: T = 1 up to the slice's near side, the particle's full
+    factor from its far side on, a lerp inside it (psm/sample.glsl)."""
+    p = make_particles([[0, 0, 0], [1.0, 0.2, 0.3]], radius=0.5, alpha=0.4)
+    for fmt in ("rgba8", "optical_depth"):
+        frame = psm.run(p, light_dir=(0, -1, 0), psm__format=fmt)
+        vol = frame["psm.volume"]
+        d = 64
+        uvw0 = vol.to_volume(p.position[:1])[0]
+        s = int(np.floor(uvw0[2] * d))
+        ws = np.array([s - 1, s, s + 0.5, s + 1, s + 2, d]) / d
+        pts = vol.to_world(np.stack([np.full(len(ws), uvw0[0]), np.full(len(ws), uvw0[1]), ws], axis=1))
+        t = psm_sample_points(frame, pts)
+        # The exact centre factor, as the PSM stores it.
+        centre = 0.6 if fmt == "optical_depth" else round(0.6 * 255) / 255
+        texel = read_transmittance(frame)[:, int(uvw0[1] * 64), int(uvw0[0] * 64)]
+        assert t[0] == pytest.approx(1.0) and t[1] == pytest.approx(1.0)
+        assert t[3] == pytest.approx(texel[s], abs=0.01) and t[4] == pytest.approx(t[3], abs=1e-6)  # bilinear
+        # Mid-slice: the lerp of the stored values (T for rgba8, tau for optical depth).
+        mid = (1 + t[3]) / 2 if fmt == "rgba8" else np.sqrt(t[3])
+        assert t[2] == pytest.approx(mid, abs=2e-3)
+        assert t[3] == pytest.approx(centre, abs=0.02)  # bilinear, near the disc centre
+
+
+def test_ground_is_darker_under_the_cloud_with_psm_and_external(ctx, make_renderer, default_scene):
+    s = small_settings(default_scene, **{"ssao.enabled": False, "render.size": (256, 144)})
+    images = {}
+    for mode in ("off", "psm", "external"):
+        sm = s.copy()
+        sm["psm.mode"] = mode
+        r = make_renderer(default_scene, sm)
+        r.render()
+        images[mode] = r.read_color()[..., :3].astype(np.float64)
+        frame = r.last_frame
+    # A ground point whose light ray goes through the plume's centre; and one far from it.
+    centre = frame.particles.position.mean(axis=0).astype(np.float64)
+    shadowed = centre - frame.light_dir * (centre[1] / frame.light_dir[1])
+    lit = np.array([-8.0, 0.0, 8.0])
+
+    def pixel(img, p):
+        clip = np.append(p, 1.0) @ frame.camera.view_proj.astype(np.float64)
+        ndc = clip[:3] / clip[3]
+        w, h = frame.size
+        x, y = int((ndc[0] * 0.5 + 0.5) * w), int((0.5 - ndc[1] * 0.5) * h)
+        return img[y - 1:y + 2, x - 1:x + 2].mean()
+
+    for mode in ("psm", "external"):
+        assert pixel(images[mode], shadowed) < pixel(images["off"], shadowed) - 10, mode
+        assert abs(pixel(images[mode], lit) - pixel(images["off"], lit)) < 1.0, mode
+
+
+def test_external_does_not_self_shadow_particles(ctx, make_renderer):
+    # Nothing but sky behind the particles: their pixels show their own lighting only.
+    scene = scene_from_dict({"ground": {"size": 0.001}, "camera": {"target": [0, 3, 0], "distance": 9, "pitch": 0},
+                             "emitters": [{"count": 1500, "center": [0, 3, 0], "extent": [1.5, 1.0, 1.5],
+                                           "alpha": 0.4, "radius": 0.35, "motion": 0}]})
+    images = {}
+    for mode in ("off", "external", "psm"):
+        r = make_renderer(scene, small_settings(scene, **{"psm.mode": mode, "particles.count": 1500, "ssao.enabled": False}))
+        r.render()
+        images[mode] = r.read_color()[..., :3].astype(np.int32)
+    assert np.array_equal(images["external"], images["off"])
+    covered = np.abs(images["psm"] - images["off"]).max(axis=2) > 0
+    assert covered.mean() > 0.02  # the PSM does self-shadow them
+    assert (images["psm"] <= images["off"]).all()
+
+
+# --- variants that must not change the answer ------------------------------------------------
+
+def test_coverage_and_clear_variants_give_the_same_psm(psm):
+    # Two clusters in opposite corners: most coverage tiles are empty.
+    p = make_particles(np.concatenate([cloud(300, 1, spread=(0.3, 0.3, 0.3), centre=(-3, 2, -3)).position,
+                                       cloud(300, 2, spread=(0.3, 0.3, 0.3), centre=(3, 4, 3)).position]), 0.25, 0.3)
+    for fmt in ("rgba8", "optical_depth"):
+        results = {}
+        for coverage in (True, False):
+            for clear in ("compute", "raster"):
+                frame = psm.run(p, psm__format=fmt, psm__coverage=coverage, psm__clear=clear)
+                results[coverage, clear] = read_transmittance(frame)
+                if coverage:
+                    mask = np.frombuffer(frame["psm.coverage_mask"].read(), np.uint8).reshape(8, 8)
+        ref = results[False, "compute"]
+        for key, t in results.items():
+            assert np.array_equal(t, ref), (fmt, key)
+        # The mask is conservative (every shadowed column is in a covered tile) and early exit
+        # has empty tiles to skip.
+        shadowed = (ref[-1] < 1.0).reshape(8, 8, 8, 8).any(axis=(1, 3))
+        assert (mask[shadowed] == 255).all()
+        assert (mask == 0).sum() >= 16 and shadowed.sum() >= 2
+    assert_sound(frame, p)
+
+
+def test_live_switching_and_memory_budget(psm):
+    p = cloud(400)
+    sizes = {}
+    for res, depth, fmt, cov in ((64, 64, "rgba8", True), (128, 32, "optical_depth", False), (32, 128, "rgba8", False),
+                                 (64, 64, "optical_depth", True)):
+        frame = psm.run(p, psm__resolution=res, psm__depth=depth, psm__format=fmt, psm__coverage=cov)
+        tex = frame["psm.texture"]
+        assert tex.size == (res, res, depth // 4 + cov)
+        layers = depth // 4 + cov
+        assert frame.stats["psm.memory_bytes"] == res * res * layers * (8 if fmt == "optical_depth" else 4) + 64 * cov
+        sizes[res, depth, fmt] = frame.stats["psm.memory_bytes"]
+        assert_sound(frame, p)
+    # 512^2 x 512 RGBA8 needs 129 layers x 1 MiB: refused against a 100 MiB budget, by name.
+    with pytest.raises(GpuError, match=r"psm.resolution=512 x psm.depth=512.*needs 129.0 MiB.*psm.memory_budget_mb=100"):
+        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=100)
+    assert psm.pass_.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
+    frame = psm.run(p)
+    assert_sound(frame, p)
+
+
+def test_keep_local_copies_the_voxelized_values_only_when_asked(psm):
+    p = cloud(500, alpha=0.3)
+    frame = psm.run(p)
+    assert "psm.local" not in frame.resources
+    for fmt in ("rgba8", "optical_depth"):
+        frame = psm.run(p, psm__keep_local=True, psm__format=fmt)
+        local, total = read_transmittance(frame, "psm.local"), read_transmittance(frame)
+        assert local.min() < 0.9 and local.max() == 1.0
+        # Propagation is the running product of the local values (stored at 8 bits or as half).
+        assert np.abs(np.cumprod(local, axis=0) - total).max() < (0.01 if fmt == "rgba8" else 2e-3)
+
+
+# --- the 8-bit failure modes, fixed by optical depth -------------------------------------------
+
+def test_rgba8_loses_faint_particles_optical_depth_keeps_them(psm):
+    """alpha * falloff < 1/510 rounds to 255: 200 faint particles in a column never dim it."""
+    column = make_particles([[0, y, 0] for y in np.linspace(0, 10, 200)], radius=0.5, alpha=1e-3)
+    centre = np.array([[0.0, -0.6, 0.0]])  # below the column, on the ray through every centre
+    exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), centre)[0]
+    assert exact == pytest.approx((1 - float(np.float32(1e-3))) ** 200, rel=1e-9)
+    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0)), centre)[0]
+    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth"), centre)[0]
+    assert t8 == 1.0
+    assert tod == pytest.approx(exact, abs=2e-3)
+
+
+def test_rgba8_underflows_on_long_dense_rays_optical_depth_does_not(psm):
+    column = make_particles([[0, y, 0] for y in np.linspace(0, 10, 64)], radius=0.5, alpha=0.5)
+    points = np.array([[0.0, y, 0.0] for y in (3.0, 6.0, -0.6)])
+    exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), points)
+    assert (exact > 0).all() and exact[-1] < 1e-15
+    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0)), points)
+    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth"), points)
+    assert (t8[1:] == 0.0).all()  # 8 bits hold nothing below 1/510
+    assert (tod > 0).all()
+    assert np.abs(np.log(tod) - np.log(exact)).max() < 0.05 * np.abs(np.log(exact)).max()
+
+
+def test_rgba8_bands_smooth_shadows_optical_depth_does_not(psm):
+    """A large faint particle: a smooth radial gradient of T in [0.95, 1] becomes 8-bit rings."""
+    one = make_particles([[0, 0, 0]], radius=2.0, alpha=0.05)
+    rows = {}
+    for fmt in ("rgba8", "optical_depth"):
+        frame = psm.run(one, light_dir=(0, -1, 0), psm__format=fmt)
+        rows[fmt] = read_transmittance(frame)[-1, 32, :]  # far side, a row through the centre
+    x = (np.arange(64) + 0.5) / 64 * 2 - 1  # texel centres, in radii
+    q = x * x + ((32 + 0.5) / 64 * 2 - 1) ** 2
+    exact = np.where(q < 1, 1 - 0.05 * np.clip(1 - q, 0, None) ** 2, 1.0)
+    levels = {fmt: len(np.unique(np.round(r, 6))) for fmt, r in rows.items()}
+    assert levels["rgba8"] <= 14 < 25 <= levels["optical_depth"]
+    assert np.abs(rows["rgba8"] - exact).max() > 1 / 700
+    assert np.abs(rows["optical_depth"] - exact).max() < 5e-4
+
+
+# --- soundness at the extremes -----------------------------------------------------------------
+
+@pytest.mark.parametrize("fmt", ["rgba8", "optical_depth"])
+@pytest.mark.parametrize("alpha", [0.0, 1e-6, 1e-3, 0.5, 1.0])
+def test_sound_for_every_alpha(psm, alpha, fmt):
+    p = cloud(400, alpha=alpha)
+    frame = psm.run(p, psm__format=fmt)
+    assert_sound(frame, p)
+    t = read_transmittance(frame)
+    if alpha == 0.0:
+        assert (t == 1.0).all()
+    if alpha == 1.0:
+        assert t.min() < 1e-4
+
+
+@pytest.mark.parametrize("fmt", ["rgba8", "optical_depth"])
+def test_sound_for_degenerate_particle_sets_and_lights(psm, fmt):
+    cases = {
+        "one particle": (make_particles([[1, 2, 3]], 0.4, 0.6), LIGHT),
+        "all in one voxel": (make_particles(np.random.default_rng(0).normal(size=(1000, 3)) * 1e-3 + [0, 2, 0], 0.01, 0.05), LIGHT),
+        "all at one point": (make_particles([[0, 2, 0]] * 300, 0.3, 0.5), LIGHT),
+        "light straight down": (cloud(400), (0, -1, 0)),
+        "light along an axis": (cloud(400), (1, 0, 0)),
+    }
+    # The default camera's forward direction, as the light: parallel to the view.
+    scene_cam = scene_from_dict({}).camera
+    from app import math3d
+    eye = math3d.orbit_eye(scene_cam.target, scene_cam.distance, scene_cam.yaw_deg, scene_cam.pitch_deg)
+    cases["light parallel to the camera"] = (cloud(400), np.asarray(scene_cam.target) - eye)
+    for name, (p, light) in cases.items():
+        frame = psm.run(p, light_dir=light, psm__format=fmt)
+        assert_sound(frame, p)
+        assert read_transmittance(frame).min() < 1.0, name
+
+
+def test_points_outside_the_volume(psm):
+    p = cloud(300, alpha=0.4)
+    frame = psm.run(p, light_dir=(0, -1, 0))
+    vol = frame["psm.volume"]
+    uvw = np.array([[0.5, 0.5, -0.5], [-0.2, 0.5, 0.5], [0.5, 1.3, 0.5], [0.5, 0.5, 1.0], [0.5, 0.5, 7.0],
+                    [0.5, 0.5, 40.0]])
+    pts = np.concatenate([vol.to_world(uvw), [[1e7, -1e7, 3e6], [0, -1e6, 0]]])
+    t = psm_sample_points(frame, pts)
+    assert np.isfinite(t).all() and (t >= 0).all() and (t <= 1).all()
+    assert t[0] == 1.0 and t[1] == 1.0 and t[2] == 1.0  # before and beside the volume
+    assert t[3] == t[4] == t[5] < 1.0  # beyond its far side: the far side's value
+    assert t[6] == 1.0
+
+
+def test_one_million_particles_at_a_small_psm(psm):
+    p = cloud(1_000_000, seed=5, alpha=0.05, radius=0.15, spread=(2, 1, 2))
+    frame = psm.run(p, psm__resolution=32, psm__depth=32)
+    assert_sound(frame, p)
+    assert read_transmittance(frame)[-1].min() < 1e-3  # the dense core is dark
+
+
+def test_extreme_512x512x256(psm):
+    p = cloud(300, alpha=0.3)
+    frame = psm.run(p, psm__resolution=512, psm__depth=256)
+    tex = frame["psm.texture"]
+    assert tex.size == (512, 512, 65)
+    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64
+    assert_sound(frame, p)
+
+
+# --- fetch variants and commands -------------------------------------------------------------
+
+def test_fetch_per_particle_renders_close_to_per_pixel(make_renderer, default_scene):
+    images = {}
+    for fetch in ("pixel", "particle"):
+        r = make_renderer(default_scene, small_settings(default_scene, **{"psm.fetch": fetch, "ssao.enabled": False}))
+        r.render()
+        images[fetch] = r.read_color()[..., :3].astype(np.int32)
+    diff = np.abs(images["pixel"] - images["particle"])
+    assert 0 < diff.mean() < 3.0
+
+
+def test_commands_round_trip_against_the_reference(ctx, tmp_path):
+    from app.cli import main
+
+    common = ["--set", "particles.count=800", "--set", "psm.resolution=64", "--set", "psm.depth=64", "--time", "1.5"]
+    assert main(["export-particles", *common, "--out", str(tmp_path / "p.npz")]) == 0
+    d = np.load(tmp_path / "p.npz")
+    assert d["position"].shape == (800, 3) and d["radius"].shape == (800,) and d["alpha"].shape == (800,)
+    from app.scene import load_scene, scene_settings
+
+    scene = load_scene(DEFAULT_SCENE)
+    s = scene_settings(scene)
+    s.update({"particles.count": 800, "render.time": 1.5})
+    assert np.array_equal(d["position"], particles_at(scene, s).position)
+    assert np.allclose(d["light_dir"], light_direction(scene, s)) and np.linalg.norm(d["light_dir"]) == pytest.approx(1)
+    class P:
+        count = 800
+        position, radius, alpha = d["position"], d["radius"], d["alpha"]
+    ps = reference_points(scene, P, d["light_dir"], n_cloud=400, grid=12)
+    np.save(tmp_path / "x.npy", ps.points)
+    assert main(["transmittance", *common, "--points", str(tmp_path / "x.npy"), "--out", str(tmp_path / "t.npy")]) == 0
+    t = np.load(tmp_path / "t.npy")
+    exact = reference_transmittance(d["position"], d["radius"], d["alpha"], d["light_dir"], ps.points)
+    assert t.shape == (len(ps.points),) and np.isfinite(t).all()
+    assert np.sqrt(np.mean((t - exact) ** 2)) < 0.03
+    np.save(tmp_path / "bad.npy", np.zeros((4, 2)))
+    assert main(["transmittance", "--points", str(tmp_path / "bad.npy"), "--out", str(tmp_path / "t2.npy")]) == 2
+    assert not (tmp_path / "t2.npy").exists()

@@ -1,0 +1,59 @@
+"""The PSM's light-space volume (app/psm_volume.py): fit, orientation, degenerate cases."""
+import numpy as np
+import pytest
+
+from app.psm_volume import fit_volume
+
+
+def _homogeneous(points, m):
+    p = np.concatenate([np.asarray(points, np.float64), np.ones((len(points), 1))], axis=1)
+    return p @ np.asarray(m, np.float64)
+
+
+LIGHTS = [(-0.55, -1.0, -0.35), (0, -1, 0), (0, 1, 0), (1, 0, 0), (0, 0, -1), (1e-9, -1, 0)]
+
+
+@pytest.mark.parametrize("light", LIGHTS)
+def test_fit_contains_every_disc_and_w_grows_along_the_light(light):
+    rng = np.random.default_rng(3)
+    pos = rng.normal(size=(500, 3)) * [3, 1, 2] + [1, 4, -2]
+    rad = rng.uniform(0.05, 0.5, 500)
+    vol = fit_volume(pos, rad, light)
+    assert vol.world_to_volume.dtype == np.float32 and vol.world_to_volume.shape == (4, 4)
+    l = np.asarray(light, np.float64) / np.linalg.norm(light)
+    assert np.allclose(vol.basis[2], l)
+    # Each sphere's extremes along the volume's axes (across and along the light) stay inside.
+    for sign in (-1, 1):
+        for axis in vol.basis:
+            uvw = _homogeneous(pos + sign * rad[:, None] * axis, vol.world_to_volume)[:, :3]
+            assert uvw.min() > -1e-5 and uvw.max() < 1 + 1e-5
+    # Tight: some disc touches each face.
+    uvw = vol.to_volume(pos)
+    r_uvw = rad[:, None] / vol.extent
+    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-9)
+    assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=1e-9)
+    # w = 0 nearest the light: moving along the light increases w, not u or v.
+    a = _homogeneous(pos[:1], vol.world_to_volume)[0]
+    b = _homogeneous(pos[:1] + 0.1 * l, vol.world_to_volume)[0]
+    assert b[2] > a[2] and np.allclose(a[:2], b[:2], atol=1e-5)
+    # The float32 matrix and the float64 mapping agree; the inverse undoes it.
+    assert np.allclose(_homogeneous(pos, vol.world_to_volume)[:, :3], uvw, atol=2e-5)
+    assert np.allclose(_homogeneous(_homogeneous(pos, vol.world_to_volume)[:, :3], vol.volume_to_world)[:, :3], pos, atol=1e-4)
+
+
+@pytest.mark.parametrize("case", ["one", "one_point", "zero", "far_from_origin", "tiny"])
+@pytest.mark.parametrize("light", [(0, -1, 0), (0, 0, 1), (-0.55, -1.0, -0.35)])
+def test_degenerate_volumes_are_valid(case, light):
+    pos = {"one": [[1, 2, 3]], "one_point": [[0.5, 2, -1]] * 1000, "zero": np.zeros((0, 3)),
+           "far_from_origin": [[1e5, 2e5, -3e5], [1e5 + 1, 2e5, -3e5]], "tiny": [[0, 1, 0]] * 3}[case]
+    rad = {"tiny": 1e-7}.get(case, 0.3)
+    pos = np.asarray(pos, np.float64)
+    vol = fit_volume(pos, np.full(len(pos), rad), light)
+    for m in (vol.world_to_volume, vol.volume_to_world):
+        assert np.isfinite(m).all()
+    assert (vol.extent > 0).all()
+    if len(pos):
+        uvw = _homogeneous(pos, vol.world_to_volume)[:, :3]
+        assert np.isfinite(uvw).all() and uvw.min() >= -1e-3 and uvw.max() <= 1 + 1e-3
+    ident = np.asarray(vol.world_to_volume, np.float64) @ np.asarray(vol.volume_to_world, np.float64)
+    assert np.allclose(ident, np.eye(4), atol=1e-3 * max(1.0, float(np.abs(pos).max(initial=0)) / 1e3))
