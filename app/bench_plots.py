@@ -1,0 +1,176 @@
+"""Plots of a bench run (matplotlib, an optional extra: ``pip install 'psmlab[plots]'``).
+
+  psm_pareto.png, ssao_pareto.png   error vs GPU ms of every configuration, Pareto front marked
+  psm_talk_bars.png                 PSM 256³ 8K: clear / voxelize / propagate, talk vs here
+  ssao_talk_bars.png                SSAO 4x4 vs full-res at the talk's sizes, talk vs here
+"""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+from app.fileio import atomic_write_bytes
+
+PSM_STEPS = (("psm.clear", "clear"), ("psm.voxelize", "render (voxelize)"), ("psm.propagate", "propagation"))
+SSAO_STEPS = (("ssao.deinterleave", "deinterleave"), ("ssao.ao", "SSAO"), ("ssao.interleave", "interleave"))
+TALK_PSM_MS = {False: (0.01, 0.23, 0.33), True: (0.01, 0.26, 0.23)}
+TALK_SSAO_MS = {(1920, 1200): ((0.12, 1.50, 0.12), 3.47), (2560, 1600): ((0.21, 2.69, 0.24), 9.25)}
+
+
+def write_plots(doc: dict, folder) -> tuple[list, str]:
+    """(paths written, a note for the user: why some or all plots were skipped, or '')."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return [], "matplotlib is not installed: no plots (install the optional extra: pip install 'psmlab[plots]')"
+    folder = Path(folder)
+    paths, skipped = [], []
+    for suite, group in (("psm", "scene"), ("ssao", "size")):
+        fig = _pareto_figure(plt, doc, suite, group)
+        if fig is None:
+            skipped.append(f"{suite}_pareto.png (no {suite.upper()} configuration has both a time and an error)")
+        else:
+            paths.append(_save(plt, fig, folder / f"{suite}_pareto.png"))
+    for name, make in (("psm_talk_bars.png", _psm_bars), ("ssao_talk_bars.png", _ssao_bars)):
+        fig = make(plt, doc)
+        if fig is None:
+            skipped.append(f"{name} (the talk's configurations were not measured)")
+        else:
+            paths.append(_save(plt, fig, folder / name))
+    return paths, ("skipped plots: " + "; ".join(skipped)) if skipped else ""
+
+
+def _save(plt, fig, path: Path) -> Path:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return atomic_write_bytes(path, buf.getvalue())
+
+
+def _points(doc, suite):
+    out = []
+    for c in doc["configs"]:
+        if c["suite"] != suite or not c.get("totals"):
+            continue
+        ms = (c["totals"].get(f"{suite}.total") or {}).get("median_ms")
+        err = c["accuracy"]["value"]
+        if ms is not None and err is not None:
+            out.append((c, ms, err))
+    return out
+
+
+def _pareto_figure(plt, doc, suite, group):
+    from app.bench import pareto_front
+
+    pts = _points(doc, suite)
+    if not pts:
+        return None
+    key = (lambda c: c["scene"]) if group == "scene" else (lambda c: "x".join(map(str, c["settings"]["render.size"])))
+    groups = list(dict.fromkeys(key(c) for c, _, _ in pts))
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.2 * len(groups), 4.8), squeeze=False)
+    for ax, g in zip(axes[0], groups):
+        sub = [p for p in pts if key(p[0]) == g]
+        series = _series(suite, [c for c, _, _ in sub])
+        for name in dict.fromkeys(series):
+            xs = [ms for (c, ms, e), s in zip(sub, series) if s == name]
+            ys = [e for (c, ms, e), s in zip(sub, series) if s == name]
+            ax.scatter(xs, ys, s=18, alpha=0.75, label=name)
+        front = pareto_front([(ms, e) for _, ms, e in sub])
+        fx = [sub[i][1] for i in front]
+        fy = [sub[i][2] for i in front]
+        ax.step(fx, fy, where="post", color="black", linewidth=1.0, label="Pareto front")
+        ax.scatter(fx, fy, s=70, facecolors="none", edgecolors="black")
+        for i in front:
+            ax.annotate(_short(sub[i][0]), (sub[i][1], sub[i][2]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        xs_all = [p[1] for p in sub]
+        if min(xs_all) > 0 and max(xs_all) / min(xs_all) > 20:
+            ax.set_xscale("log")
+        ys_pos = [p[2] for p in sub if p[2] > 0]
+        if ys_pos and len(ys_pos) == len(sub) and max(ys_pos) / min(ys_pos) > 20:
+            ax.set_yscale("log")
+        ax.set_xlabel(f"GPU ms ({suite}.total, median)")
+        ax.set_ylabel(sub[0][0]["accuracy"]["metric"])
+        ax.set_title(f"{suite.upper()} {g}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{doc['device'].get('renderer')} — {doc['date'][:10]}", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _series(suite, configs) -> list[str]:
+    out = []
+    for c in configs:
+        s = c["settings"]
+        if suite == "psm":
+            out.append("external" if s["psm.mode"] == "external" else
+                       f"{s['psm.format']}{' coverage' if s['psm.coverage'] else ''}")
+        else:
+            n = s["ssao.interleave"]
+            out.append(f"{'full-res' if n == 1 else f'{n}x{n}'} {s['ssao.path']}")
+    return out
+
+
+def _short(c) -> str:
+    s = c["settings"]
+    if c["suite"] == "psm":
+        return f"{s['psm.resolution']}²" if s["psm.mode"] == "external" else f"{s['psm.resolution']}²x{s['psm.depth']}"
+    return f"r{s['ssao.radius_px']:g} s{s['ssao.samples']}"
+
+
+def _stack(ax, x, parts, labels, colors, show_labels):
+    bottom = 0.0
+    for v, lab, col in zip(parts, labels, colors):
+        ax.bar(x, v or 0.0, bottom=bottom, color=col, label=lab if show_labels else None, width=0.7)
+        bottom += v or 0.0
+    ax.annotate(f"{bottom:.3f}", (x, bottom), ha="center", va="bottom", fontsize=7)
+
+
+def _psm_bars(plt, doc):
+    from app.bench import _psm_talk, scope_ms
+
+    here = {cov: _psm_talk(doc, "dense", cov) for cov in (False, True)}
+    if not any(here.values()):
+        return None
+    colors = ("#8da0cb", "#66c2a5", "#fc8d62")
+    labels = [lab for _, lab in PSM_STEPS]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    bars = [("talk GTX 680\nno opt", TALK_PSM_MS[False]), ("here\ncoverage off", here[False]),
+            ("talk GTX 680\ncoverage opt", TALK_PSM_MS[True]), ("here\ncoverage on", here[True])]
+    for x, (name, v) in enumerate(bars):
+        parts = v if isinstance(v, tuple) else [scope_ms(v, s) for s, _ in PSM_STEPS]
+        _stack(ax, x, parts, labels, colors, x == 0)
+    ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=8)
+    ax.set_ylabel("GPU ms (median)")
+    ax.set_title(f"PSM 256³, 8K large particles — {doc['device'].get('renderer')}", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _ssao_bars(plt, doc):
+    from app.bench import TALK_SIZES, _ssao, scope_ms
+
+    if not any(_ssao(doc, size, n, path) for size in TALK_SIZES for n in (1, 4) for path in ("raster", "compute")):
+        return None
+    colors = ("#8da0cb", "#66c2a5", "#fc8d62")
+    labels = [lab for _, lab in SSAO_STEPS]
+    fig, axes = plt.subplots(1, len(TALK_SIZES), figsize=(11, 4.4), squeeze=False)
+    for ax, size in zip(axes[0], TALK_SIZES):
+        steps, full = TALK_SSAO_MS[size]
+        bars = [("talk\nfull-res", (0.0, full, 0.0)), ("talk\n4x4", steps)]
+        for path in ("raster", "compute"):
+            bars += [(f"{path}\nfull-res", _ssao(doc, size, 1, path)), (f"{path}\n4x4", _ssao(doc, size, 4, path))]
+        for x, (name, v) in enumerate(bars):
+            parts = v if isinstance(v, tuple) else [scope_ms(v, s) for s, _ in SSAO_STEPS]
+            _stack(ax, x, parts, labels, colors, x == 1)
+        ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=7)
+        ax.set_ylabel("GPU ms (median)")
+        ax.set_title(f"SSAO {size[0]}x{size[1]}", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"talk: GTX 680; here: {doc['device'].get('renderer')}", fontsize=9)
+    fig.tight_layout()
+    return fig

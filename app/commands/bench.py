@@ -1,0 +1,56 @@
+"""Measure GPU time per pass and accuracy over sweeps of settings; write JSON, CSV, tables, plots."""
+from __future__ import annotations
+
+import json
+import sys
+
+from app.cli import add_common_arguments, common_settings
+from app.errors import PsmlabError
+
+
+def add_arguments(p):
+    from app.bench import DEFAULT_FRAMES, DEFAULT_WARMUP
+
+    add_common_arguments(p)
+    p.add_argument("--suite", default="all", choices=("psm", "ssao", "cpu", "all"),
+                   help="psm: PSM sweep + bandwidth probe; ssao: SSAO sweep; cpu: CPU time per frame; all (default)")
+    p.add_argument("--quick", action="store_true", help="a tiny sweep with few frames (a smoke test; numbers mean nothing)")
+    p.add_argument("--frames", type=int, default=None, help=f"timed frames per configuration (default {DEFAULT_FRAMES})")
+    p.add_argument("--warmup", type=int, default=None, help=f"warm-up frames per configuration (default {DEFAULT_WARMUP})")
+    p.add_argument("--out", default="bench-out", help="output folder (default bench-out/)")
+    p.add_argument("--json", action="store_true", help="print the results document (results.json) on stdout")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (made when matplotlib is installed)")
+
+
+def run(args) -> int:
+    from app import bench
+    from app.gpu.context import create_headless_context
+    from app.gpu.timers import HISTORY
+
+    common_settings(args)  # refuse a bad --scene / --preset / --set before the GPU starts
+    quick = bool(args.quick)
+    frames = args.frames if args.frames is not None else (bench.QUICK_FRAMES if quick else bench.DEFAULT_FRAMES)
+    warmup = args.warmup if args.warmup is not None else (bench.QUICK_WARMUP if quick else bench.DEFAULT_WARMUP)
+    if not 1 <= frames <= HISTORY:
+        raise PsmlabError(f"--frames {frames}: expected 1 to {HISTORY} (the GPU timers keep {HISTORY} frames)")
+    if warmup < 0:
+        raise PsmlabError(f"--warmup {warmup}: expected 0 or more frames")
+    suites = bench.SUITES if args.suite == "all" else (args.suite,)
+    ctx = create_headless_context()
+    try:
+        doc = bench.run_bench(ctx, args, suites, quick, frames, warmup)
+    finally:
+        ctx.release()
+    written = bench.write_results(doc, args.out, plots=not args.no_plots)
+    if args.json:
+        print(json.dumps(doc, indent=1))
+    else:
+        for t in doc["targets"]:
+            if t["met"] is not None:
+                print(f"{'met   ' if t['met'] else 'MISSED'} {t['target']}: {t['measured']:.3f} ({t['goal']})")
+    for note in doc["notes"]:
+        print(f"psmlab bench: note: {note}", file=sys.stderr)
+    files = [written["json"], written["csv"], written["tables"], *written["plots"]]
+    print(f"psmlab bench: {len(doc['configs'])} configurations in {doc['wall_s']:.1f} s; wrote "
+          + ", ".join(str(f) for f in files), file=sys.stderr)
+    return 0

@@ -1,0 +1,145 @@
+"""The CPU side of a frame (issue 6, item 4): Python and driver time per frame at many particles.
+
+A frame's CPU time is the renderer's own measure (``timers.cpu_ms``: wall time of
+``Renderer.render``). GPU waits are kept out of it: timer queries are off (no query read can
+block) and ``ctx.finish()`` runs between frames, outside the measure, so every frame starts
+with the GPU idle. The breakdown wraps, for the measured frames only, the functions that touch
+every particle: the particle update (``ParticleSystem.at``), the upload (records + buffer
+write), the back-to-front sort (``app.passes.particles.back_to_front``) and the PSM's volume
+fit; "rest" is the frame minus those. A cProfile of a few more frames names the costliest
+functions, and any function called about once per particle (a per-particle Python loop).
+"""
+from __future__ import annotations
+
+import cProfile
+import importlib
+import pstats
+import time
+from collections import defaultdict
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
+
+# (module, attribute, scope): module-level functions the passes call by name.
+MODULE_PARTS = (("app.passes.particles", "back_to_front", "cpu.sort"),
+                ("app.passes.psm", "fit_particles", "cpu.psm_fit"))
+# Fixed settings of the CPU suite: the default pipeline at a modest image size.
+CPU_FIXED = {"render.size": (640, 360)}
+CPU_FIXED_QUICK = {"render.size": (160, 90), "psm.resolution": 64, "psm.depth": 64}
+
+
+class Stopwatch:
+    """Accumulates the wall time of wrapped callables, per name, until ``reset``."""
+
+    def __init__(self):
+        self.ms = defaultdict(float)
+
+    def reset(self):
+        self.ms.clear()
+
+    def wrap(self, name, fn):
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.ms[name] += (time.perf_counter() - t0) * 1e3
+
+        return timed
+
+
+@contextmanager
+def patched(obj, attr, value):
+    """Set ``obj.attr`` for the block; restore it (or remove an instance attribute) after."""
+    own = attr in getattr(obj, "__dict__", {})
+    old = getattr(obj, attr)
+    setattr(obj, attr, value)
+    try:
+        yield
+    finally:
+        if own:
+            setattr(obj, attr, old)
+        else:
+            delattr(obj, attr)
+
+
+def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: int = 0) -> dict:
+    """{'frame': [ms...], 'parts': {scope: [ms...]}, 'profile': [...]} for ``frames`` frames."""
+    from app.renderer import Renderer
+
+    renderer = Renderer(ctx, scene, settings, timers=False)
+    try:
+        for _ in range(max(warmup, 1)):
+            renderer.render()
+            ctx.finish()
+        watch = Stopwatch()
+        targets = [(renderer.particle_system(), "at", "cpu.particles_at"), (renderer, "_upload_particles", "cpu.upload")]
+        for module_name, attr, scope in MODULE_PARTS:
+            try:
+                module = importlib.import_module(module_name)
+            except ImportError:
+                continue
+            if hasattr(module, attr):
+                targets.append((module, attr, scope))
+        names = [scope for _, _, scope in targets]
+        frame_ms, parts = [], {name: [] for name in names + ["cpu.rest"]}
+        with ExitStack() as stack:
+            for obj, attr, scope in targets:
+                stack.enter_context(patched(obj, attr, watch.wrap(scope, getattr(obj, attr))))
+            for _ in range(frames):
+                watch.reset()
+                renderer.render()
+                total = renderer.timers.cpu_ms[-1]
+                ctx.finish()  # outside the measure: the next frame starts with the GPU idle
+                frame_ms.append(total)
+                for name in names:
+                    parts[name].append(watch.ms.get(name, 0.0))
+                parts["cpu.rest"].append(total - sum(watch.ms.get(n, 0.0) for n in names))
+        profile = top_functions(renderer, ctx, profile_frames) if profile_frames else []
+    finally:
+        renderer.release()
+    return {"frame": frame_ms, "parts": parts, "profile": profile}
+
+
+def top_functions(renderer, ctx, frames: int, limit: int = 10) -> list[dict]:
+    """The functions with the most own time (cProfile tottime) per frame over ``frames`` frames."""
+    prof = cProfile.Profile()
+    for _ in range(frames):
+        prof.enable()
+        renderer.render()
+        prof.disable()
+        ctx.finish()
+    stats = pstats.Stats(prof).stats  # (file, line, name) -> (cc, ncalls, tottime, cumtime, callers)
+    top = sorted(stats.items(), key=lambda kv: kv[1][2], reverse=True)[:limit]
+    return [{"function": f"{Path(f).name}:{line}({name})", "own_ms_per_frame": tt * 1e3 / frames,
+             "cumulative_ms_per_frame": ct * 1e3 / frames, "calls_per_frame": nc / frames}
+            for (f, line, name), (_cc, nc, tt, ct, _callers) in top]
+
+
+def per_particle_calls(renderer_profile: list[dict], particles: int) -> list[str]:
+    """Functions called at least once per particle per frame: a per-particle Python loop."""
+    if particles < 1000:
+        return []
+    return [p["function"] for p in renderer_profile if p["calls_per_frame"] >= particles]
+
+
+def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profile_frames: int = 3) -> list[dict]:
+    from app.bench import SWEPT_KEYS, Config, _json_value, _plain_settings, percentiles
+
+    fixed = CPU_FIXED_QUICK if scenes.args and getattr(scenes.args, "quick", False) else CPU_FIXED
+    rows = []
+    for i, count in enumerate(counts):
+        cfg = Config("cpu", "default", tuple({**fixed, "particles.count": int(count)}.items()))
+        settings = scenes.settings(cfg)
+        label = f"cpu {count} particles"
+        progress.show(label)
+        m = measure_cpu(ctx, scenes.scenes["default"], settings, frames, warmup, profile_frames)
+        values = settings.as_dict()
+        rows.append({
+            "id": f"cpu-{i + 1:03d}", "scene": "default", "particles": int(values["particles.count"]),
+            "settings": _plain_settings(settings), "swept": {k: _json_value(values[k]) for k in SWEPT_KEYS},
+            "frame": percentiles(m["frame"]), "parts": {k: percentiles(v) for k, v in m["parts"].items()},
+            "profile": m["profile"],
+            "per_particle_python_calls": per_particle_calls(m["profile"], int(values["particles.count"])),
+        })
+        progress.advance(label)
+    return rows
