@@ -175,6 +175,9 @@ class DebugView:
         optical = spec.optical_depth_setting and frame.settings["psm.format"] == "optical_depth"
         value = VALUE_OPTICAL_DEPTH if optical else spec.value
         program, vao = self._program(array)
+        # Restored after: a released framebuffer left bound makes moderngl's next ctx.framebuffer()
+        # rebind a dead name (GL_INVALID_OPERATION). EGL contexts start with none bound: use name 0.
+        bound_before = self.ctx.fbo or self.ctx.detect_framebuffer(0)
         self.fbo.use()
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
         self.sampler.texture = tex
@@ -185,6 +188,7 @@ class DebugView:
         finally:
             self.sampler.clear(0)  # a bound sampler object would override the next pass's texture state
         self._render_legend()
+        bound_before.use()
         shape = f"{tex.size[0]}x{tex.size[1]}" + (f"x{layers} layers" if array else "")
         self.status = f"{spec.resource}: {shape}, {tex.dtype}"
         return self.image

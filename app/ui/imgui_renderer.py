@@ -25,6 +25,7 @@ from imgui_bundle import imgui
 from app.gpu.programs import ShaderLibrary
 
 _INITIAL_VERTICES = 1 << 14
+_GL45_MIN_MAX_TEXTURE_SIZE = 16384
 
 
 def orthographic_projection(pos, size) -> np.ndarray:
@@ -55,10 +56,10 @@ class ImguiRenderer:
         self._vao_key = None
         io = imgui.get_io()
         io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
+        # OpenGL 4.5 guarantees 16384 texels a side. (Not ctx.info: it also queries framebuffer
+        # state, which raises GL_INVALID_OPERATION while no framebuffer is complete.)
         pio = imgui.get_platform_io()
-        max_size = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 8192))
-        pio.renderer_texture_max_width = max_size
-        pio.renderer_texture_max_height = max_size
+        pio.renderer_texture_max_width = pio.renderer_texture_max_height = _GL45_MIN_MAX_TEXTURE_SIZE
 
     # -- user images --------------------------------------------------------------------------
     def image(self, texture: moderngl.Texture, size, flip_y: bool = True) -> None:

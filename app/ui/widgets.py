@@ -20,6 +20,7 @@ from app.settings import Setting
 SIZE_PRESETS = ((1280, 720), (1920, 1200), (2560, 1600))
 FOLLOW_WINDOW = "window size"
 CUSTOM = "custom"
+_SLIDER_INT_LIMIT = 2**30 - 1
 
 
 def wide_range(lo: float, hi: float) -> bool:
@@ -34,9 +35,13 @@ class Slider:
         self.s = s
         self.integer = s.kind == "int"
         self.log = wide_range(float(s.lo), float(s.hi))
+        # ImGui's integer sliders assert on ranges beyond +-2^30 (particles.seed): type those.
+        self.typed = self.integer and max(abs(int(s.lo)), abs(int(s.hi))) > _SLIDER_INT_LIMIT
 
     def draw(self, label: str, value) -> tuple[bool, Any]:
         flags = imgui.SliderFlags_.logarithmic if self.log else 0
+        if self.typed:
+            return imgui.input_int(label, int(value))
         if self.integer:
             return imgui.slider_int(label, int(value), int(self.s.lo), int(self.s.hi), flags=flags)
         return imgui.slider_float(label, float(value), float(self.s.lo), float(self.s.hi), format="%.4g", flags=flags)

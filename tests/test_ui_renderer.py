@@ -1,0 +1,192 @@
+"""The moderngl Dear ImGui renderer (1.92 texture protocol) and the debug views, on the EGL
+context: real draws read back and checked for content."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("imgui_bundle")
+from imgui_bundle import imgui  # noqa: E402
+
+from conftest import small_settings  # noqa: E402
+
+W, H = 320, 200
+
+
+@pytest.fixture
+def ui(ctx):
+    from app.gpu.programs import ShaderLibrary
+    from app.ui.imgui_renderer import ImguiRenderer
+
+    context = imgui.create_context()
+    io = imgui.get_io()
+    io.set_ini_filename(None)
+    io.display_size = imgui.ImVec2(W, H)
+    io.delta_time = 1 / 60
+    lib = ShaderLibrary(ctx)
+    renderer = ImguiRenderer(ctx, lib)
+    target = ctx.texture((W, H), 4)
+    fbo = ctx.framebuffer([target])
+    yield renderer, fbo
+    renderer.release()
+    # moderngl rebinds the bound framebuffer after creating one: never release it while bound.
+    ctx.detect_framebuffer(0).use()
+    fbo.release()
+    target.release()
+    lib.release()
+    imgui.destroy_context(context)
+
+
+def _read(fbo):
+    return np.frombuffer(fbo.read(components=3), np.uint8).reshape(H, W, 3)[::-1]
+
+
+def _frame(renderer, fbo, draw):
+    imgui.new_frame()
+    imgui.set_next_window_pos(imgui.ImVec2(10, 10))
+    imgui.set_next_window_size(imgui.ImVec2(200, 150))
+    imgui.begin("test")
+    draw()
+    imgui.end()
+    imgui.render()
+    fbo.clear(0.0, 0.0, 0.0, 1.0)
+    renderer.render(imgui.get_draw_data(), fbo)
+
+
+def test_window_text_and_user_image_are_drawn(ctx, ui):
+    renderer, fbo = ui
+    red = ctx.texture((4, 4), 4, data=bytes([255, 0, 0, 255]) * 16)
+    try:
+        def draw():
+            imgui.text("hello psmlab")
+            imgui.set_cursor_pos(imgui.ImVec2(20, 60))
+            renderer.image(red, (50, 40))
+
+        for _ in range(3):  # the first frames size the window and build the font atlas
+            _frame(renderer, fbo, draw)
+        img = _read(fbo)
+    finally:
+        red.release()
+    # Every ImGui texture was created through the protocol and is in use.
+    assert all(t.status == imgui.ImTextureStatus.ok for t in imgui.get_platform_io().textures)
+    outside = img[170:, 250:]
+    assert outside.max() == 0  # nothing drawn outside the ImGui window
+    window = img[12:158, 12:208]
+    assert window.mean() > 15  # the window background
+    image = img[10 + 60 + 5:10 + 60 + 35, 10 + 20 + 5:10 + 20 + 45]
+    assert (image[..., 0] > 240).all() and (image[..., 1:] < 15).all()
+    title_row = img[12:28, 40:200]  # the title bar has text: bright glyph pixels on a dark bar
+    assert title_row.max() > 180 and title_row.min() < 120
+
+
+def test_new_glyphs_arrive_as_texture_updates(ctx, ui):
+    renderer, fbo = ui
+    _frame(renderer, fbo, lambda: imgui.text("a"))
+    before = _read(fbo).copy()
+    seen = []
+
+    def big_text():
+        imgui.push_font(None, 48.0)  # a new size: glyphs are rasterized into the atlas on demand
+        imgui.text("WM")
+        imgui.pop_font()
+        seen.extend(t.status for t in imgui.get_platform_io().textures)
+
+    for _ in range(2):
+        _frame(renderer, fbo, big_text)
+    after = _read(fbo)
+    assert imgui.ImTextureStatus.want_updates in seen or imgui.ImTextureStatus.want_create in seen
+    assert all(t.status == imgui.ImTextureStatus.ok for t in imgui.get_platform_io().textures)
+    assert np.abs(after.astype(int) - before).sum() > 0
+    assert (after[40:120, 20:120] > 200).sum() > 200  # large white glyphs
+
+
+def test_unknown_texture_is_refused(ctx, ui):
+    renderer, fbo = ui
+
+    def stray():
+        imgui.image(imgui.ImTextureRef(987654), imgui.ImVec2(10, 10))
+
+    with pytest.raises(RuntimeError, match="987654"):
+        for _ in range(2):  # a window without a set size is hidden on its first frame
+            _frame(renderer, fbo, stray)
+
+
+@pytest.fixture
+def rendered_frame(make_renderer, default_scene):
+    s = small_settings(default_scene, **{"psm.keep_local": True, "ssao.interleave": 4, "render.animate": False})
+    r = make_renderer(default_scene, s)
+    return r, r.render()
+
+
+def _view_pixels(tex):
+    w, h = tex.size
+    return np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[..., :3]
+
+
+def test_every_debug_view_draws_its_resource(ctx, rendered_frame):
+    from app.ui.debug_views import VIEWS, DebugView
+
+    renderer, frame = rendered_frame
+    images = {}
+    for spec in VIEWS:
+        view = DebugView(ctx, renderer.shaders, spec)
+        try:
+            img = view.render(frame)
+            assert img is not None, f"{spec.name}: {view.status}"
+            px = _view_pixels(img).astype(np.int16)
+            assert px.std() > 2.0, f"{spec.name} is flat"
+            images[spec.name] = px
+            assert view.legend is not None
+            legend = _view_pixels(view.legend)[0]
+            assert legend[0].sum() < legend[-1].sum()  # the scale runs low to high
+        finally:
+            view.release()
+    names = list(images)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if images[a].shape == images[b].shape:
+                assert np.abs(images[a] - images[b]).mean() > 2.0, f"{a} and {b} look the same"
+
+
+def test_psm_slices_and_tiles(ctx, rendered_frame):
+    from app.ui.debug_views import DebugView, grid_for, view_spec
+
+    renderer, frame = rendered_frame
+    view = DebugView(ctx, renderer.shaders, view_spec("psm.transmittance"))
+    try:
+        view.render(frame)
+        assert view.slice_count == frame.settings["psm.depth"] and view.slice == view.slice_count - 1
+        far = _view_pixels(view.image).astype(int)
+        view.slice = 0
+        view.render(frame)
+        near = _view_pixels(view.image).astype(int)
+        # Nearest the light almost nothing is in shadow yet; after the whole volume much is.
+        assert near.mean() > far.mean() + 10
+    finally:
+        view.release()
+    assert grid_for(4) == (2, 2) and grid_for(16) == (4, 4) and grid_for(5) == (3, 2)
+    tiled = DebugView(ctx, renderer.shaders, view_spec("ssao.ao_layers"))
+    try:
+        img = tiled.render(frame)
+        layers = frame["ssao.ao_layers"]
+        assert img.size == (layers.size[0] * 4, layers.size[1] * 4)
+    finally:
+        tiled.release()
+
+
+def test_absent_resources_are_named_not_drawn(ctx, make_renderer, default_scene):
+    from app.ui.debug_views import VIEWS, DebugView
+
+    s = small_settings(default_scene, **{"psm.mode": "off", "ssao.enabled": False})
+    r = make_renderer(default_scene, s)
+    frame = r.render()
+    for spec in VIEWS:
+        if not spec.requires:
+            continue
+        view = DebugView(ctx, r.shaders, spec)
+        try:
+            assert view.render(frame) is None, spec.name
+            key = spec.requires[0][0]
+            assert key in view.status or "neutral default" in view.status, view.status
+        finally:
+            view.release()
