@@ -49,15 +49,29 @@ def test_ground_under_a_box_is_darker_than_open_ground(default_capture, default_
     assert shadowed < 0.75 * lit, (shadowed, lit)
 
 
-def test_particles_are_visible(gl_session, default_scene, default_capture):
-    _, frame, img = default_capture
-    s = small_settings(default_scene, **{"render.size": (320, 180), "particles.count": 0})
-    r, f = render_headless(gl_session, default_scene, s)
-    empty = r.read_color()
-    r.release()
-    x, y = pixel_of(frame, default_scene.emitters[0].center)
-    assert abs(luminance(img, (x, y), 4) - luminance(empty, (x, y), 4)) > 10
-    assert "particles" not in f.stats["passes_run"]  # a pass the scene does not need is not run
+def test_particles_are_visible_against_the_sky(gl_session):
+    """Look up at the plume from below its centre: sky behind it, particles must show."""
+    import tomllib
+
+    from app import DEFAULT_SCENE
+    from app.scene import scene_from_dict
+
+    data = tomllib.loads(DEFAULT_SCENE.read_text())
+    data["camera"].update({"target": data["emitters"][0]["center"], "pitch": -8.0, "distance": 12.0})
+    scene = scene_from_dict(data, "default, looking up")
+    imgs = {}
+    for count in (2048, 0):
+        s = small_settings(scene, **{"render.size": (160, 90), "particles.count": count})
+        r, f = render_headless(gl_session, scene, s)
+        imgs[count] = r.read_color().astype(np.int16)
+        passes = f.stats["passes_run"]
+        r.release()
+    assert "particles" not in passes  # a pass the scene does not need is not run
+    x, y = 80, 45
+    sky = imgs[0][y - 8:y + 9, x - 8:x + 9, :3]
+    assert sky[..., 2].mean() > sky[..., 0].mean() + 20  # it is sky behind the plume's centre
+    change = np.abs(imgs[2048][y - 8:y + 9, x - 8:x + 9, :3] - sky).mean()
+    assert change > 20, change
 
 
 def test_capture_is_reproducible_bit_for_bit(gl_session, default_scene):
