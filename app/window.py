@@ -40,6 +40,12 @@ SCRIPTED_DT_S = 1.0 / 60.0
 ORBIT_DEG_PER_PX = 0.3
 ZOOM_PER_NOTCH = 0.9
 PANEL_WIDTH_PX = 420
+PANEL_MARGIN_PX = 6
+
+
+def panel_width_px(window_width: int) -> int:
+    """The panel's first width: at most PANEL_WIDTH_PX, leaving over half of a small window to the image."""
+    return int(min(PANEL_WIDTH_PX, max(window_width * 0.45, 280)))
 
 
 def run_window(scene_path, settings: Settings, frames: int | None = None, screenshot=None,
@@ -333,8 +339,8 @@ class Viewer:
 
         imgui = self.imgui
         w, h = self.wnd.size
-        imgui.set_next_window_pos(imgui.ImVec2(6, 6), imgui.Cond_.first_use_ever)
-        imgui.set_next_window_size(imgui.ImVec2(min(PANEL_WIDTH_PX, max(w * 0.45, 280)), h - 12), imgui.Cond_.first_use_ever)
+        imgui.set_next_window_pos(imgui.ImVec2(PANEL_MARGIN_PX, PANEL_MARGIN_PX), imgui.Cond_.first_use_ever)
+        imgui.set_next_window_size(imgui.ImVec2(panel_width_px(w), h - 12), imgui.Cond_.first_use_ever)
         imgui.begin("psmlab")
         scale_x = self.wnd.buffer_size[0] / max(w, 1)
         self.panel_right_px = (imgui.get_window_pos().x + imgui.get_window_size().x) * scale_x

@@ -1,0 +1,162 @@
+"""The real window under Xvfb: `python -m app --frames N --screenshot F` opens it, draws the panel
+over the scene, saves the window's pixels and exits 0; one run per debug view.
+
+Needs a display: $DISPLAY if set, else an Xvfb server this module starts (`apt-get install -y
+xvfb xauth`; .ci/run installs it). Skipped, with that reason, only when there is neither.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app import ROOT
+from app.ui.debug_views import VIEW_NAMES
+
+pytestmark = pytest.mark.window
+
+W, H = 512, 320
+# Small and fast on llvmpipe; animation off so the window and a headless render see one time.
+SETTINGS = ["render.animate=false", "render.shadow_map_size=512", "psm.resolution=64", "psm.depth=64",
+            "particles.count=2048", "ssao.samples=8"]
+FRAMES = 3
+
+
+@pytest.fixture(scope="module")
+def display():
+    if os.environ.get("DISPLAY"):
+        yield os.environ["DISPLAY"]
+        return
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.skip("no DISPLAY and no Xvfb: install it with `apt-get install -y xvfb xauth` to run the window tests")
+    read_fd, write_fd = os.pipe()
+    # -displayfd: Xvfb picks a free display number and writes it when it is ready to accept clients.
+    proc = subprocess.Popen([xvfb, "-displayfd", str(write_fd), "-screen", "0", "1280x800x24", "-nolisten", "tcp"],
+                            pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(write_fd)
+    with os.fdopen(read_fd) as f:
+        number = f.readline().strip()
+    if not number:
+        proc.kill()
+        pytest.fail("Xvfb did not start")
+    try:
+        yield f":{number}"
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def run_app(display, out: Path, *args, frames=FRAMES):
+    env = {**os.environ, "DISPLAY": display, "PYTHONPATH": str(ROOT)}
+    cmd = [sys.executable, "-m", "app", "--frames", str(frames), "--screenshot", str(out), "--size", f"{W}x{H}"]
+    for s in SETTINGS:
+        cmd += ["--set", s]
+    proc = subprocess.run([*cmd, *args], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    return proc
+
+
+def load(path: Path) -> np.ndarray:
+    from PIL import Image
+
+    return np.asarray(Image.open(path).convert("RGB")).astype(np.int16)
+
+
+def panel_columns() -> int:
+    """Right edge of the panel, as the window lays it out (it sits at the left)."""
+    from app.window import PANEL_MARGIN_PX, panel_width_px
+
+    return PANEL_MARGIN_PX + panel_width_px(W)
+
+
+def dark_grey(area) -> float:
+    """Fraction of pixels in ImGui's dark grey window colour (equal channels, below 70)."""
+    return float(((np.abs(area - area.mean(axis=2, keepdims=True)).max(axis=2) < 8) & (area.mean(axis=2) < 70)).mean())
+
+
+def test_window_shows_panel_over_the_scene(display, tmp_path, ctx, default_scene):
+    out = tmp_path / "window.png"
+    proc = run_app(display, out, frames=6)
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    img = load(out)
+    assert img.shape == (H, W, 3)
+    assert img.std() > 20  # not blank
+
+    # The same frame headless (EGL, no window): the scene right of the panel must match it,
+    # and the panel's pixels must not.
+    from app.capture import render_headless
+    from app.settings import apply_assignments
+    from conftest import small_settings
+
+    s = apply_assignments(small_settings(default_scene), [*SETTINGS, f"render.size={W}x{H}"])
+    renderer, frame = render_headless(ctx, default_scene, s)
+    try:
+        scene_img = renderer.read_color()[..., :3].astype(np.int16)
+    finally:
+        renderer.release()
+    right = panel_columns()
+    panel_area = slice(20, right - 20)
+    assert dark_grey(img[:, panel_area]) > 0.25 > 0.05 > dark_grey(scene_img[:, panel_area])
+    view = slice(right + 8, W)
+    diff_view = np.abs(img[:, view] - scene_img[:, view]).mean()
+    diff_panel = np.abs(img[:, 10:right - 10] - scene_img[:, 10:right - 10]).mean()
+    assert diff_view < 4.0, f"the scene beside the panel differs from the headless render by {diff_view:.1f}"
+    assert diff_panel > 25.0, f"the panel area looks like the scene (diff {diff_panel:.1f})"
+    # The panel has text: bright glyphs on the dark window.
+    panel = img[40:H - 20, 10:right - 10].mean(axis=2)
+    assert (panel > 180).mean() > 0.005
+
+
+def test_refusals_before_the_window_opens(display, tmp_path):
+    proc = run_app(display, tmp_path / "x.png", "--debug-view", "no_such_view")
+    assert proc.returncode == 2 and "no_such_view" in proc.stderr and "shadow_map" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_every_debug_view_is_drawn_and_distinct(display, tmp_path):
+    outs = {name: tmp_path / f"{name}.png" for name in VIEW_NAMES}
+    with ThreadPoolExecutor(max_workers=2) as pool:  # llvmpipe runs each on its own threads too
+        procs = dict(zip(outs, pool.map(lambda n: run_app(display, outs[n], "--debug-view", n), outs)))
+    images = {}
+    for name, proc in procs.items():
+        assert proc.returncode == 0, f"{name}: {proc.stderr}"
+        img = load(outs[name])
+        right = panel_columns()
+        assert dark_grey(img[:, 20:right - 20]) > 0.25, f"{name}: no panel"
+        area = img[:, right + 4:]
+        assert area.std() > 8.0, f"debug view {name} is blank beside the panel"
+        images[name] = area
+    names = list(images)
+    width = min(a.shape[1] for a in images.values())
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            differ = (np.abs(images[a][:, -width:] - images[b][:, -width:]).max(axis=2) > 24).mean()
+            assert differ > 0.02, f"debug views {a} and {b} look the same ({differ:.1%} of pixels differ)"
+
+
+def test_headless_path_imports_no_ui_toolkit(tmp_path):
+    code = ("import sys, app.cli, app.capture, app.renderer\n"
+            "from app.gpu.context import create_headless_context\n"
+            "from app.capture import render_headless\n"
+            "from app.scene import load_scene, scene_settings\n"
+            "from app import DEFAULT_SCENE\n"
+            "sc = load_scene(DEFAULT_SCENE); s = scene_settings(sc)\n"
+            "s.update({'render.size': (64, 36), 'psm.resolution': 32, 'psm.depth': 32, 'particles.count': 256,"
+            " 'render.shadow_map_size': 512})\n"
+            "r, f = render_headless(create_headless_context(), sc, s); r.release()\n"
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('imgui_bundle', 'pyglet', 'moderngl_window', 'glfw')"
+            " or m.startswith('app.ui') or m == 'app.window']\n"
+            "print('UI MODULES:', bad)\n"
+            "assert not bad\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    env.pop("DISPLAY", None)
+    proc = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
