@@ -203,6 +203,7 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("ssao.radius_px", "float", 128.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
     Setting("ssao.samples", "int", 16, "Samples per pixel.", 4, 32),
     Setting("ssao.intensity", "float", 1.0, "AO strength.", 0.0, 4.0),
+    Setting("ssao.jitter_tile", "choice", 4, "Jitter tile of the full-res baseline and of 4x4 (4: the talk's 4x4 jitter texture; 2: matches 2x2 interleaving pixel by pixel). 2x2 interleaving always uses 2.", choices=(2, 4)),
     Setting("ssao.blur", "bool", False, "Depth-aware blur of the AO (off in every accuracy comparison).", None, None),
 )
 

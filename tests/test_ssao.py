@@ -255,6 +255,9 @@ def test_in_the_pipeline(make_renderer, ctx, default_scene):
     assert frame["ssao.depth_layers"].layers == 16 and frame["ssao.ao_layers"].size == (25, 16, 16)
     assert {"ssao.deinterleave", "ssao.ao", "ssao.interleave", "ssao.blur"} <= set(r.timers.order)
     lit = r.read_color().astype(np.float64)
+    assert frame.stats["ssao.jitter_tile"] == 4
+    r.settings.update({"ssao.interleave": 2, "ssao.jitter_tile": 4})
+    assert r.render().stats["ssao.jitter_tile"] == 2  # 2x2 layers hold one jitter cell only with a 2x2 tile
     r.settings["ssao.enabled"] = False
     frame = r.render()
     assert "ssao" not in frame.stats["passes_run"]

@@ -53,7 +53,7 @@ class SsaoParams:
     @classmethod
     def from_settings(cls, s) -> "SsaoParams":
         return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
-                   float(s["ssao.intensity"]), bool(s["ssao.blur"]))
+                   float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]))
 
     def kernel(self) -> Kernel:
         if self.reference:
@@ -182,11 +182,12 @@ class SsaoPass(Pass):
         return t
 
     # -- programs ---------------------------------------------------------------------------
-    def _program(self, stage: str, compute: bool, **defines):
+    def _program(self, path: str, compute: bool, **defines):
+        """One shader file, two entry points: SSAO_COMPUTE picks the compute or fragment main."""
         defines["SSAO_COMPUTE"] = int(compute)
         if compute:
-            return self.shaders.compute(f"ssao/{stage}.glsl", defines)
-        return self.shaders.program("common/fullscreen.vert", f"ssao/{stage}.glsl", defines=defines)
+            return self.shaders.compute(path, defines)
+        return self.shaders.program("common/fullscreen.vert", path, defines=defines)
 
     def _draw(self, handle):
         vao_gen = self._vaos.get(id(handle))
@@ -211,7 +212,7 @@ class SsaoPass(Pass):
 
     # -- steps ------------------------------------------------------------------------------
     def _baseline(self, frame, params, kernel, compute):
-        handle = self._program("ao_main", compute, SSAO_INTERLEAVED=0)
+        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=0)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         self._kernel_uniforms(p, frame, params, kernel)
@@ -227,7 +228,7 @@ class SsaoPass(Pass):
     def _deinterleave(self, frame, n, compute):
         count = n * n
         mrt = min(count, MAX_MRT)
-        handle = self._program("deinterleave", compute, SSAO_MRT=mrt)
+        handle = self._program("ssao/deinterleave.glsl", compute, SSAO_MRT=mrt)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size)), ("u_grid", n),
@@ -245,7 +246,7 @@ class SsaoPass(Pass):
 
     def _layer_ao(self, frame, params, kernel, compute):
         n = kernel.interleave
-        handle = self._program("ao_main", compute, SSAO_INTERLEAVED=1)
+        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=1)
         p = handle.program
         self.depth_layers.use(U_DEPTH_LAYERS)
         self._kernel_uniforms(p, frame, params, kernel)
@@ -265,7 +266,7 @@ class SsaoPass(Pass):
             self._barrier()
 
     def _interleave(self, frame, n, compute):
-        handle = self._program("interleave", compute)
+        handle = self._program("ssao/interleave.glsl", compute)
         p = handle.program
         self.ao_layers.use(U_AO_LAYERS)
         for name, value in (("u_ao_layers", U_AO_LAYERS), ("u_size", tuple(frame.size)), ("u_grid", n)):
@@ -279,7 +280,7 @@ class SsaoPass(Pass):
             self._draw(handle)
 
     def _blur(self, frame, compute):
-        handle = self._program("blur", compute)
+        handle = self._program("ssao/blur.glsl", compute)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         for name, value in (("u_ao_in", U_AO_IN), ("u_depth", U_DEPTH), ("u_size", tuple(frame.size)),
