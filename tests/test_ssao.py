@@ -226,7 +226,7 @@ def test_reference_error_table(bench, ctx):
     assert len(rows) == 2 * 3
     by = {(r.radius_px, r.interleave): r for r in rows}
     for r in rows:
-        assert 0.0 <= r.mean_abs <= r.p99_abs + 1e-9 <= 1.0
+        assert 0.0 <= r.mean_abs <= r.p99_abs + 1e-9 <= 1.0 and 0.0 <= r.mean_abs_occluded <= 1.0
     # the talk: small kernels lose detail when interleaved, large ones look the same
     assert by[(4, 4)].p99_abs > 2 * by[(4, 1)].p99_abs
     assert by[(64, 4)].p99_abs < 1.3 * by[(64, 1)].p99_abs

@@ -3,7 +3,9 @@
 The reference is the same estimator (shaders/ssao/ao.glsl) run full-res by the baseline entry
 point with a one-cell, unjittered kernel of many samples (app/ssao_kernel.Kernel.reference_kernel,
 256 by default): no jitter, no snapping beyond the pixel grid. Errors are taken over the pixels
-that have a surface (sky is AO = 1 in every mode and would only dilute the numbers).
+that have a surface (sky is AO = 1 in every mode and would only dilute the numbers); a third
+figure keeps only the pixels the reference finds occluded (AO < OCCLUDED_BELOW), where the
+open ground, 1 in every mode, does not dilute it either.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import numpy as np
 from app.ssao_kernel import REFERENCE_SAMPLES
 
 DEFAULT_RADII_PX = (4, 8, 16, 32, 64, 128)
+OCCLUDED_BELOW = 0.98
 
 
 def read_ao(frame) -> np.ndarray:
@@ -53,6 +56,7 @@ class AoError:
     path: str
     mean_abs: float
     p99_abs: float
+    mean_abs_occluded: float  # over the pixels with reference AO < OCCLUDED_BELOW
 
 
 def ao_errors(ao: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
@@ -82,19 +86,21 @@ def ao_error_table(renderer, radii=DEFAULT_RADII_PX, interleaves=(1, 2, 4), path
             for n in interleaves:
                 for path in paths:
                     ao = texture_to_array(ssao.run(frame, replace(base, interleave=n, path=path), timed=False))
-                    rows.append(AoError(float(radius), n, path, *ao_errors(ao, ref, mask)))
+                    occluded = mask & (ref < OCCLUDED_BELOW)
+                    rows.append(AoError(float(radius), n, path, *ao_errors(ao, ref, mask),
+                                        ao_errors(ao, ref, occluded)[0]))
     finally:
         ssao.release()
     return rows
 
 
 def error_table_markdown(rows: list[AoError]) -> str:
-    """Radius down, mode across: 'mean / p99' of |AO - reference|."""
+    """Radius down, mode across: 'mean / p99 / mean where occluded' of |AO - reference|."""
     modes = list(dict.fromkeys((r.interleave, r.path) for r in rows))
     head = "| radius (px) | " + " | ".join(f"{'full-res' if n == 1 else f'{n}x{n}'} {p}" for n, p in modes) + " |"
     lines = [head, "| --- |" + " --- |" * len(modes)]
     for radius in dict.fromkeys(r.radius_px for r in rows):
         cells = {(r.interleave, r.path): r for r in rows if r.radius_px == radius}
         lines.append(f"| {radius:g} | " + " | ".join(
-            f"{cells[m].mean_abs:.4f} / {cells[m].p99_abs:.3f}" for m in modes) + " |")
+            f"{cells[m].mean_abs:.4f} / {cells[m].p99_abs:.3f} / {cells[m].mean_abs_occluded:.3f}" for m in modes) + " |")
     return "\n".join(lines)
