@@ -501,6 +501,20 @@ def bandwidth_probe(ctx, sizes_bytes, reps: int, warmup: int) -> list[dict]:
     return out
 
 
+def modeled_cache(sizes) -> list[dict]:
+    """Modeled texture-cache hit rates of the SSAO depth fetches (app/reference/cache_model.py:
+    a model, not a measurement; OpenGL exposes no cache counters) at the talk's radius."""
+    try:
+        from app.reference.cache_model import modeled_hit_rates
+    except ImportError as exc:
+        return [{"note": f"no modeled hit rates: app/reference/cache_model.py is missing ({exc})"}]
+    radius, samples = TALK_SSAO["ssao.radius_px"], TALK_SSAO["ssao.samples"]
+    return [{"size": list(size), "radius_px": radius, "samples": samples,
+             "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
+                           modeled_hit_rates(size, radius_px=radius, samples=samples).items()]}
+            for size in sizes]
+
+
 def expected_work(suites, quick: bool) -> dict:
     counts = {}
     if "psm" in suites:
@@ -543,6 +557,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
             cpu_frames = QUICK_FRAMES if quick else 30
             run.cpu = run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
                                     profile_frames=1 if quick else 3)
+        cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
     finally:
         progress.close()
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
@@ -560,6 +575,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "configs": run.configs,
         "bandwidth": run.bandwidth,
         "cpu": run.cpu,
+        "cache_model": cache,
         "notes": run.notes,
     }
     doc["targets"] = check_targets(doc)
@@ -655,6 +671,10 @@ def _fmt(x, spec=".3f") -> str:
     return "—" if x is None else format(x, spec)
 
 
+def _pct(x) -> str:
+    return "—" if x is None else f"{x:.1%}"
+
+
 def _fmt_ms(x) -> str:
     return _fmt(x, ".3f")
 
@@ -715,6 +735,20 @@ def tables_markdown(doc: dict) -> str:
         sp_r = _ratio(scope_ms(r1, "ssao.total"), scope_ms(r4, "ssao.total"))
         sp_c = _ratio(scope_ms(c1, "ssao.total"), scope_ms(c4, "ssao.total"))
         out += [f"| speed-up | {t[4] / t[3]:.1f}x | {_fmt(sp_r, '.2f')}x | {_fmt(sp_c, '.2f')}x |", ""]
+    talk_hits = {(1920, 1200): (0.38, 0.67), (2560, 1600): (0.32, 0.62)}
+    cache_rows = [c for c in doc.get("cache_model", []) if "hit_rates" in c]
+    if cache_rows:
+        out += ["### Texture-cache hit rates: modeled (app/reference/cache_model.py), beside the talk's measured ones", "",
+                "| size | talk non-interleaved | model full-res | model 2x2 | talk 4x4 | model 4x4 |",
+                "| --- | ---: | ---: | ---: | ---: | ---: |"]
+        for c in cache_rows:
+            hits = {h["interleave"]: h["hit_rate"] for h in c["hit_rates"]}
+            talk_h = talk_hits.get(tuple(c["size"]))
+            t1, t4 = (f"{talk_h[0]:.0%}", f"{talk_h[1]:.0%}") if talk_h else ("—", "—")
+            out.append(f"| {c['size'][0]}x{c['size'][1]} | {t1} | {_pct(hits.get(1))} | {_pct(hits.get(2))} | {t4} | "
+                       f"{_pct(hits.get(4))} |")
+        out.append("")
+    out += [c["note"] for c in doc.get("cache_model", []) if "note" in c]
     # Targets
     out += ["## Performance targets (issue 6), from this run", "",
             "| target | goal | measured | status | baseline, for comparison | configuration |", "| --- | --- | ---: | --- | --- | --- |"]
@@ -747,7 +781,12 @@ def tables_markdown(doc: dict) -> str:
                        f"{_fmt_ms(c['frame']['p90_ms'])}] | " + " | ".join(
                            _fmt_ms(p.get(k, {}).get("median_ms")) for k in ("cpu.particles_at", "cpu.upload", "cpu.sort",
                                                                             "cpu.psm_fit", "cpu.rest")) + " |")
-        out += ["", "Target: at most 1 ms per frame at 8K particles."]
+        out += ["", "Target: at most 1 ms per frame at 8K particles. Costliest functions (cProfile, own time per frame):", ""]
+        for c in doc["cpu"]:
+            top = ", ".join(f"`{p['function']}` {p['own_ms_per_frame']:.2f} ms" for p in c["profile"][:4])
+            out.append(f"- {c['particles']} particles: {top or '—'}")
+            if c["per_particle_python_calls"]:
+                out.append(f"  - **per-particle Python calls**: {', '.join(c['per_particle_python_calls'])}")
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
     return "\n".join(out) + "\n"
@@ -810,8 +849,9 @@ def _csv_value(v):
     return v
 
 
-def write_results(doc: dict, out_dir, plots: bool = True, stream=None) -> dict:
-    """results.json, results.csv, tables.md and (with matplotlib) plots/*.png under ``out_dir``."""
+def write_results(doc: dict, out_dir, plots: bool = True, stream=None, plots_dir=None) -> dict:
+    """results.json, results.csv, tables.md and (with matplotlib) PNGs in ``plots_dir``
+    (default ``out_dir``/plots)."""
     stream = stream or sys.stderr
     out_dir = Path(out_dir)
     written = {"json": atomic_write_text(out_dir / "results.json", json.dumps(doc, indent=1) + "\n"),
@@ -825,7 +865,7 @@ def write_results(doc: dict, out_dir, plots: bool = True, stream=None) -> dict:
     if plots:
         from app.bench_plots import write_plots
 
-        paths, note = write_plots(doc, out_dir / "plots")
+        paths, note = write_plots(doc, Path(plots_dir) if plots_dir else out_dir / "plots")
         written["plots"] = paths
         if note:
             stream.write(f"psmlab bench: {note}\n")

@@ -48,6 +48,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
         assert float(r["p10_ms"]) <= float(r["median_ms"]) <= float(r["p90_ms"]), r
     tables = (out / "tables.md").read_text()
     assert "0.58" in tables and "3.47" in tables and doc["device"]["renderer"] in tables
+    assert "model 4x4" in tables and "cpu.frame" in {r["scope"] for r in rows}
 
 
 def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
@@ -132,6 +133,8 @@ def _hand_made_run():
     scenes = bench.BenchScenes(args)
     doc = {"configs": [], "date": "2013-03-25T00:00:00", "device": {"renderer": "hand-made", "vendor": "-", "version": "-"},
            "command": "test", "frames": 5, "warmup": 0, "quick": False, "notes": [], "cpu": [],
+           "cache_model": [{"size": [1920, 1200], "radius_px": 128.0, "samples": 16,
+                            "hit_rates": [{"interleave": 1, "hit_rate": 0.1}, {"interleave": 4, "hit_rate": 0.7}]}],
            "bandwidth": [{"id": "bench.copy_256MiB", "scope": "bench.copy_256MiB", "bytes_copied": 256 << 20,
                           "bytes_moved": 512 << 20, "median_ms": 0.2, "p10_ms": 0.2, "p90_ms": 0.2, "n": 5,
                           "gb_per_s": (512 << 20) / 0.2e-3 / 1e9}]}
@@ -188,6 +191,7 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
     md = bench.tables_markdown(doc)
     assert "| total | 0.58 | 0.100 [0.100–0.100] | 0.50 | 0.100 [0.100–0.100] |" in md
     assert "| full-res jittered | 3.47 |" in md and "| full-res jittered | 9.25 |" in md
+    assert "| 1920x1200 | 38% | 10.0% | — | 67% | 70.0% |" in md
     assert md.count("**missed**") == 4 and "hand-made" in md and "2013-03-25" in md
     written = bench.write_results(doc, tmp_path, plots=importlib.util.find_spec("matplotlib") is not None)
     assert Path(written["tables"]).read_text() == md

@@ -19,6 +19,7 @@ def add_arguments(p):
     p.add_argument("--warmup", type=int, default=None, help=f"warm-up frames per configuration (default {DEFAULT_WARMUP})")
     p.add_argument("--out", default="bench-out", help="output folder (default bench-out/)")
     p.add_argument("--json", action="store_true", help="print the results document (results.json) on stdout")
+    p.add_argument("--plots-dir", default=None, help="folder for the PNG plots (default OUT/plots; e.g. docs/plots)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (made when matplotlib is installed)")
 
 
@@ -41,7 +42,7 @@ def run(args) -> int:
         doc = bench.run_bench(ctx, args, suites, quick, frames, warmup)
     finally:
         ctx.release()
-    written = bench.write_results(doc, args.out, plots=not args.no_plots)
+    written = bench.write_results(doc, args.out, plots=not args.no_plots, plots_dir=args.plots_dir)
     if args.json:
         print(json.dumps(doc, indent=1))
     else:
