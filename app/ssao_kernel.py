@@ -28,8 +28,9 @@ What is exact between baseline and interleaved. The jitter tile T of an interlea
 divide N so that each layer sees one jitter cell (a constant per draw): layer (a, b) uses
 cell (a % T, b % T), exactly the baseline's cell at every pixel the layer holds. With N = 4
 that holds for T = 4 (the talk's 4x4 jitter texture) and T = 2; with N = 2 only for T = 2,
-so interleave 2 always runs with a 2x2 tile (``effective_tile``). A baseline run with the same
-tile then uses the same rotation and radial offset at every pixel; the only difference left
+so interleave 2 always runs with a 2x2 tile (``effective_tile``); the setting ssao.jitter_tile
+picks T for the baseline and for 4x4. A baseline run with the same tile then uses the same
+rotation and radial offset at every pixel; the only difference left
 is the snapping (round to the N-grid instead of the pixel grid): at most N/2 px per axis per
 sample, which matters for small kernels and not for large ones.
 
