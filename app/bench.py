@@ -407,6 +407,8 @@ def add_timings(row: dict, samples: dict) -> None:
 
 def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: BenchRun, progress: Progress,
                   accuracy) -> None:
+    import moderngl
+
     from app.renderer import Renderer
 
     renderer = None
@@ -434,7 +436,7 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                 row["passes_run"] = list(frame.stats.get("passes_run", []))
                 row["memory_bytes"] = frame.stats.get("psm.memory_bytes")
                 row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
-            except PsmlabError as exc:  # e.g. a PSM size over this GPU's limits: say so, go on
+            except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on
                 row.update(scopes={}, totals={}, note=f"not measured: {exc}",
                            accuracy={"metric": accuracy.metric, "value": None, "note": ""})
                 if renderer is not None:
@@ -664,6 +666,12 @@ def check_targets(doc: dict) -> list[dict]:
           "ssao.total", 0.15, "H100 prototype: AO step alone 0.089 ms")
     speedup("SSAO compute 2560x1600: 4x4 vs full-res jittered (total)", _ssao(doc, (2560, 1600), 1, "compute"),
             _ssao(doc, (2560, 1600), 4, "compute"), "ssao.total", 3.0, "H100 prototype: 0.357 ms full-res")
+    cpu = next((c for c in doc.get("cpu", []) if c["particles"] == 8192), None)
+    frame_ms = cpu["frame"]["median_ms"] if cpu else None
+    rows.append({"target": "CPU time per frame at 8K particles (Python + driver)", "goal": "<= 1 ms", "measured": frame_ms,
+                 "unit": "ms", "baseline": "the GPU, not Python, should bound the frame",
+                 "ratio": _ratio(1.0, frame_ms), "met": None if frame_ms is None else frame_ms <= 1.0,
+                 "config": f"default scene, {cpu['settings']['render.size'][0]}x{cpu['settings']['render.size'][1]}" if cpu else None})
     return rows
 
 

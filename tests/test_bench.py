@@ -158,6 +158,10 @@ def _hand_made_run():
         row["accuracy"] = {"metric": "rmse", "value": 1.0 / v["psm.resolution"] if cfg.suite == "psm" else 0.01 * n,
                            "note": ""}
         doc["configs"].append(row)
+    doc["cpu"] = [{"id": "cpu-001", "scene": "default", "particles": 8192, "settings": {"render.size": [640, 360]},
+                   "swept": {"particles.count": 8192}, "frame": bench.percentiles([1.2] * 3),
+                   "parts": {"cpu.sort": bench.percentiles([0.3] * 3), "cpu.rest": bench.percentiles([0.9] * 3)},
+                   "profile": [], "per_particle_python_calls": []}]
     doc["targets"] = bench.check_targets(doc)
     return doc
 
@@ -192,7 +196,9 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
     assert "| total | 0.58 | 0.100 [0.100–0.100] | 0.50 | 0.100 [0.100–0.100] |" in md
     assert "| full-res jittered | 3.47 |" in md and "| full-res jittered | 9.25 |" in md
     assert "| 1920x1200 | 38% | 10.0% | — | 67% | 70.0% |" in md
-    assert md.count("**missed**") == 4 and "hand-made" in md and "2013-03-25" in md
+    cpu = next(r for r in doc["targets"] if r["target"].startswith("CPU"))
+    assert cpu["measured"] == pytest.approx(1.2) and cpu["met"] is False
+    assert md.count("**missed**") == 5 and "hand-made" in md and "2013-03-25" in md
     written = bench.write_results(doc, tmp_path, plots=importlib.util.find_spec("matplotlib") is not None)
     assert Path(written["tables"]).read_text() == md
     if importlib.util.find_spec("matplotlib") is not None:
