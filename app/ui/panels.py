@@ -90,7 +90,7 @@ class SettingsPanel:
                     except PsmlabError as exc:
                         self.error = str(exc)
         if self.error:
-            imgui.text_colored(ERROR_COLOR, self.error)
+            error_text(self.error)
         return changed_to
 
 
@@ -215,7 +215,7 @@ class PresetsPanel:
             except PsmlabError as exc:
                 self.message, self.error = None, str(exc)
         if self.error:
-            imgui.text_colored(ERROR_COLOR, self.error)
+            error_text(self.error)
             imgui.text_disabled("(the current settings are kept)")
         elif self.message:
             imgui.text_colored(OK_COLOR, self.message)
@@ -282,7 +282,14 @@ def draw_help(keys):
     imgui.text_disabled("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
 
 
+def error_text(text: str):
+    """An error message, wrapped to the panel (shader logs are long)."""
+    imgui.push_style_color(imgui.Col_.text, ERROR_COLOR)
+    imgui.text_wrapped(text)
+    imgui.pop_style_color()
+
+
 def draw_errors(errors: list[str]):
     for e in errors:
-        imgui.text_colored(ERROR_COLOR, e)
+        error_text(e)
 
