@@ -1,5 +1,7 @@
 """Particle Shadow Mapping on llvmpipe: the pass, its variants, its accuracy against the exact
 reference, the 8-bit failure modes, and soundness at the extremes."""
+import os
+
 import numpy as np
 import pytest
 
@@ -394,11 +396,21 @@ def test_fetch_per_particle_renders_close_to_per_pixel(make_renderer, default_sc
     assert 0 < diff.mean() < 3.0
 
 
-def test_commands_round_trip_against_the_reference(ctx, tmp_path):
-    from app.cli import main
+def psmlab(*args) -> int:
+    """The CLI in its own process: it makes (and releases) its own EGL context, which must not
+    happen inside the test session's (the thread's current context would change)."""
+    import subprocess
+    import sys
 
+    from app import ROOT
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "app", *args], cwd=ROOT, env=env, capture_output=True).returncode
+
+
+def test_commands_round_trip_against_the_reference(tmp_path):
     common = ["--set", "particles.count=800", "--set", "psm.resolution=64", "--set", "psm.depth=64", "--time", "1.5"]
-    assert main(["export-particles", *common, "--out", str(tmp_path / "p.npz")]) == 0
+    assert psmlab("export-particles", *common, "--out", str(tmp_path / "p.npz")) == 0
     d = np.load(tmp_path / "p.npz")
     assert d["position"].shape == (800, 3) and d["radius"].shape == (800,) and d["alpha"].shape == (800,)
     from app.scene import load_scene, scene_settings
@@ -413,11 +425,27 @@ def test_commands_round_trip_against_the_reference(ctx, tmp_path):
         position, radius, alpha = d["position"], d["radius"], d["alpha"]
     ps = reference_points(scene, P, d["light_dir"], n_cloud=400, grid=12)
     np.save(tmp_path / "x.npy", ps.points)
-    assert main(["transmittance", *common, "--points", str(tmp_path / "x.npy"), "--out", str(tmp_path / "t.npy")]) == 0
+    assert psmlab("transmittance", *common, "--points", str(tmp_path / "x.npy"), "--out", str(tmp_path / "t.npy")) == 0
     t = np.load(tmp_path / "t.npy")
     exact = reference_transmittance(d["position"], d["radius"], d["alpha"], d["light_dir"], ps.points)
     assert t.shape == (len(ps.points),) and np.isfinite(t).all()
     assert np.sqrt(np.mean((t - exact) ** 2)) < 0.03
     np.save(tmp_path / "bad.npy", np.zeros((4, 2)))
-    assert main(["transmittance", "--points", str(tmp_path / "bad.npy"), "--out", str(tmp_path / "t2.npy")]) == 2
+    assert psmlab("transmittance", "--points", str(tmp_path / "bad.npy"), "--out", str(tmp_path / "t2.npy")) == 2
     assert not (tmp_path / "t2.npy").exists()
+
+
+def test_reference_transmittance_by_hand(monkeypatch):
+    import app.reference.transmittance as ref
+
+    light = np.array([0.0, -1.0, 0.0])
+    pos, r, a = np.array([[0.0, 2.0, 0.0], [0.0, 1.0, 0.0]]), np.array([1.0, 0.5]), np.array([0.5, 1.0])
+    pts = np.array([[0, 3, 0], [0, 1.5, 0], [0.5, 1.5, 0], [1.2, 1.5, 0], [0, 0, 0], [0.25, 0, 0], [0, 1.0, 0]])
+    t = ref.reference_transmittance(pos, r, a, light, pts)
+    assert t[0] == 1.0  # before every disc
+    assert t[1] == pytest.approx(0.5) and t[2] == pytest.approx(1 - 0.5 * 0.75 ** 2) and t[3] == 1.0
+    assert t[4] == 0.0  # through the centre of an opaque disc
+    assert t[5] == pytest.approx((1 - 0.5 * (1 - 0.0625) ** 2) * (1 - (1 - 0.25) ** 2))
+    assert t[6] == pytest.approx(0.5)  # a disc through the point itself is not "before" it
+    monkeypatch.setattr(ref, "CHUNK_PAIRS", 3)  # chunked over points: the same answer
+    assert np.array_equal(ref.reference_transmittance(pos, r, a, light, pts), t)

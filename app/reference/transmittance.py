@@ -199,7 +199,8 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
             finally:
                 renderer.release()
             row = {"mode": s["psm.mode"], "resolution": s["psm.resolution"], "depth": s["psm.depth"],
-                   "format": s["psm.format"], "coverage": s["psm.coverage"], "particles": particles.count}
+                   "format": s["psm.format"], "coverage": s["psm.coverage"], "particles": particles.count,
+                   "particles_alpha": s["particles.alpha"]}  # None: as the scene's emitters say
             for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"),
                               ("all", np.ones(len(ps.subset), bool))):
                 for metric, value in error_metrics(t_psm[sel], t_ref[sel]).items():
@@ -213,10 +214,13 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
 
 def format_error_table(rows: list[dict]) -> str:
     """Markdown: |T_psm - T_ref| per resolution and format (cloud / receivers)."""
-    out = ["| PSM | format | cloud RMSE | cloud p99 | cloud max | receivers RMSE | receivers p99 | receivers max |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    alpha = any(r.get("particles_alpha") is not None for r in rows)
+    out = ["| PSM | format |" + (" particles.alpha |" if alpha else "")
+           + " cloud RMSE | cloud p99 | cloud max | receivers RMSE | receivers p99 | receivers max |",
+           "| --- | --- |" + (" --- |" if alpha else "") + " --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         size = f"{r['resolution']}²x{r['depth']}" if r["mode"] == "psm" else f"{r['mode']} {r['resolution']}²"
-        out.append(f"| {size} | {r['format']} | {r['cloud_rmse']:.4f} | {r['cloud_p99']:.4f} | {r['cloud_max']:.4f} | "
+        a = f" {r['particles_alpha'] if r.get('particles_alpha') is not None else 'scene'} |" if alpha else ""
+        out.append(f"| {size} | {r['format']} |{a} {r['cloud_rmse']:.4f} | {r['cloud_p99']:.4f} | {r['cloud_max']:.4f} | "
                    f"{r['receivers_rmse']:.4f} | {r['receivers_p99']:.4f} | {r['receivers_max']:.4f} |")
     return "\n".join(out)
