@@ -52,6 +52,6 @@ def run(args) -> int:
     for note in doc["notes"]:
         print(f"psmlab bench: note: {note}", file=sys.stderr)
     files = [written["json"], written["csv"], written["tables"], *written["plots"]]
-    print(f"psmlab bench: {len(doc['configs'])} configurations in {doc['wall_s']:.1f} s; wrote "
+    print(f"psmlab bench: {len(doc['configs']) + len(doc['cpu'])} configurations in {doc['wall_s']:.1f} s; wrote "
           + ", ".join(str(f) for f in files), file=sys.stderr)
     return 0
