@@ -10,6 +10,7 @@ GL timer queries cannot nest, so scopes are flat: a pass with steps times its st
 from __future__ import annotations
 
 import time
+import weakref
 from collections import deque
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -48,8 +49,24 @@ class _Ring:
         self.queries = [ctx.query(time=True) for _ in range(RING)]
         self.pending = [None] * RING  # frame index each slot holds a result for
 
-    # moderngl 5.13 queries have no release(): rings are pooled and reused, never freed,
-    # so reconfiguring passes does not grow the number of GL query objects.
+    # moderngl 5.13 queries have no release(): rings are pooled per context and reused by
+    # every GpuTimers on it, never freed, so neither reconfigured passes nor new renderers
+    # grow the number of GL query objects.
+
+
+_POOLS: "weakref.WeakKeyDictionary[moderngl.Context, list[_Ring]]" = weakref.WeakKeyDictionary()
+
+
+def _context_pool(ctx) -> list:
+    pool = _POOLS.get(ctx)
+    if pool is None:
+        pool = _POOLS[ctx] = []
+        # llvmpipe's first query of a context reads 2^32-1 ns; warm that up here, ignored.
+        q = ctx.query(time=True)
+        with q:
+            pass
+        _ = q.elapsed
+    return pool
 
 
 class GpuTimers:
@@ -63,13 +80,7 @@ class GpuTimers:
         self._open: str | None = None
         self.cpu_ms: deque = deque(maxlen=HISTORY)
         self._cpu_t0 = 0.0
-        # llvmpipe's first query of a context reads 2^32-1 ns; warm that up here, ignored.
-        self._pool: list[_Ring] = []
-        if enabled:
-            q = ctx.query(time=True)
-            with q:
-                pass
-            _ = q.elapsed
+        self._pool: list[_Ring] = _context_pool(ctx) if enabled else []
 
     def begin_frame(self):
         self._cpu_t0 = time.perf_counter()

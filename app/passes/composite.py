@@ -27,7 +27,7 @@ class CompositePass(Pass):
             self._depth_key = None
         depth = frame["gbuffer.depth"]
         if getattr(self, "_depth_key", None) != id(depth):
-            if getattr(self, "fbo", None) is not None and self._depth_key is not None:
+            if getattr(self, "fbo", None) is not None:
                 self.fbo.release()
             self.fbo = ctx.framebuffer([self.hdr], depth_attachment=depth)
             self._depth_key = id(depth)
