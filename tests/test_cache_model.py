@@ -172,3 +172,12 @@ def test_model_streams_are_the_ssao_kernels_addresses(interleave):
         np.testing.assert_array_equal(gx[i][inside], want[inside, 0])
         np.testing.assert_array_equal(gy[i][inside], want[inside, 1])
         assert (gx[i][~inside] == -1).all()
+
+
+@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao_kernel.py (SSAO engineer) is not in this checkout")
+def test_command_prints_modeled_rates(capsys):
+    from app.reference.cache_model import main
+
+    assert main(["--size", "320x192", "--radius-px", "64", "--samples", "8"]) == 0
+    out = capsys.readouterr().out
+    assert "full-res jittered" in out and "4x4 interleaved" in out and out.count("(modeled)") == 3

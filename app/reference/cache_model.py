@@ -19,9 +19,10 @@ The model
   distinct lines one such lock step touches are one query each; with ``coalesce=False``
   every texel fetch is a query.
 * **Schedule.** Pixels are grouped into warps of ``warp = (8, 4)`` pixels, warps into screen
-  tiles of ``tile = (16, 16)`` pixels; tiles go round-robin to ``sm_count = 8`` SMs (a GTX 680
-  has 8), each with its own cache, and each SM runs its tiles, their warps, the samples and
-  the lanes in that order. Interleaved rendering draws each of the n x n layers as its own
+  tiles of ``tile = (16, 16)`` pixels; tile (tx, ty) runs on SM ``(tx mod 4) + 4 (ty mod 2)``
+  (``sm_grid = (4, 2)``: 8 SMs as on a GTX 680, a fixed screen interleave that does not depend
+  on the region simulated), each SM with its own cache, running its tiles in raster order,
+  then their warps, the samples and the lanes in that order. Interleaved rendering draws each of the n x n layers as its own
   low-resolution image, so its warps and tiles are laid out in the layer's grid and read the
   layer's own texture (``iDivUp(W, n) x iDivUp(H, n)`` texels).
 
@@ -71,11 +72,15 @@ class CacheConfig:
 class Schedule:
     warp: tuple[int, int] = (8, 4)
     tile: tuple[int, int] = (16, 16)
-    sm_count: int = 8
+    sm_grid: tuple[int, int] = (4, 2)  # tile (tx, ty) runs on SM (tx mod 4) + 4 (ty mod 2)
+
+    @property
+    def sm_count(self) -> int:
+        return self.sm_grid[0] * self.sm_grid[1]
 
     def __post_init__(self):
-        if min(self.warp) < 1 or self.sm_count < 1 or self.tile[0] % self.warp[0] or self.tile[1] % self.warp[1]:
-            raise PsmlabError(f"cache model: schedule {self}: tiles must be whole numbers of warps, sm_count >= 1")
+        if min(self.warp) < 1 or min(self.sm_grid) < 1 or self.tile[0] % self.warp[0] or self.tile[1] % self.warp[1]:
+            raise PsmlabError(f"cache model: schedule {self}: tiles must be whole numbers of warps, sm_grid >= 1")
 
 
 @dataclass(frozen=True)
@@ -259,7 +264,8 @@ def interleaved_trace(size, interleave: int, radius_px: float, samples: int, reg
         lane = (gy % wy) * wx + gx % wx
         warp_key = tile * (warps_x * (th // wy)) + warp_in_tile
         warp_rank = np.unique(warp_key, return_inverse=True)[1]
-        sm = np.unique(tile, return_inverse=True)[1] % schedule.sm_count  # tiles round-robin over the SMs
+        sx, sy = schedule.sm_grid
+        sm = (gx // tw) % sx + sx * ((gy // th) % sy)
         step = (warp_base + warp_rank[:, None]) * samples + np.arange(samples)[None, :]
         issue = step * (wx * wy) + lane[:, None]
         parts.append((issue.ravel(), tex_x.ravel(), tex_y.ravel(), np.full(tex_x.size, layer),
@@ -298,3 +304,28 @@ def modeled_stats(size, interleave, radius_px, samples, region=None, cfg: CacheC
                   schedule: Schedule = Schedule(), kernel: Kernel | None = None) -> CacheStats:
     (x, y, layer, step, sm), tex_size = interleaved_trace(size, interleave, radius_px, samples, region, kernel, schedule)
     return stats_of_trace(x, y, layer, step, sm, tex_size, cfg)
+
+
+def main(argv=None) -> int:
+    """``python -m app.reference.cache_model [--size WxH] [--radius-px R] [--samples S]``: the
+    modeled hit rates (a table for the README); the talk measured 38% -> 67% at 1920x1200."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m app.reference.cache_model", description=main.__doc__)
+    p.add_argument("--size", default="1920x1200")
+    p.add_argument("--radius-px", type=float, default=128.0)
+    p.add_argument("--samples", type=int, default=16)
+    p.add_argument("--per-texel", action="store_true", help="count every texel fetch, not distinct lines per lock step")
+    args = p.parse_args(argv)
+    size = tuple(int(v) for v in args.size.lower().split("x"))
+    cfg = CacheConfig(coalesce=not args.per_texel)
+    rates = modeled_hit_rates(size, args.radius_px, args.samples, cfg=cfg)
+    print(f"modeled texture-cache hit rate, {size[0]}x{size[1]}, radius {args.radius_px:g} px, {args.samples} samples, "
+          f"{cfg.capacity_bytes // 1024} KiB {cfg.ways}-way, {cfg.line_texels[0]}x{cfg.line_texels[1]}-texel lines:")
+    for n, rate in rates.items():
+        print(f"  {'full-res jittered' if n == 1 else f'{n}x{n} interleaved':>18}: {rate:6.1%} (modeled)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
