@@ -11,7 +11,6 @@ from app.reference.cache_model import (CacheConfig, Schedule, modeled_hit_rates,
                                        stats_of_trace)
 
 TEX = (256, 256)
-ONE_CACHE = dict(step=None, sm=0)
 
 
 def run_stream(x, y, cfg=CacheConfig(), steps=None):

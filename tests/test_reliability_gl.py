@@ -5,7 +5,6 @@ from __future__ import annotations
 import gc
 
 import numpy as np
-import pytest
 
 from tests.conftest import small_settings
 from tests.gl_objects import GlObjectCounter, resident_bytes
