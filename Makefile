@@ -22,8 +22,13 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 # The README's pictures, made by the capture command (never by hand).
+SHOT = $(BIN)/psmlab capture --size 640x360 --set render.shadow_map_size=2048
 screenshots: $(STAMP)
 	$(BIN)/psmlab capture --size 960x540 --out screenshots/default.png
+	$(SHOT) --set psm.mode=psm --out screenshots/psm_mode_psm.png
+	$(SHOT) --set psm.mode=external --out screenshots/psm_mode_external.png
+	$(SHOT) --set psm.mode=off --out screenshots/psm_mode_off.png
+	for n in 1 2 4; do $(SHOT) --set ssao.interleave=$$n --view ao --out screenshots/ao_interleave_$$n.png; done
 
 bench: $(STAMP)
 	$(BIN)/psmlab bench --suite all --out bench-out

@@ -78,6 +78,7 @@ class Renderer:
         self.cpu_upload_ms = 0.0
         self._no_shadow = NoParticleShadow(ctx)
         self._white = ctx.texture((1, 1), 1, data=b"\xff")
+        self._fb0 = None
         self._mesh = None
         self._mesh_scene = None
         self._particle_system = None
@@ -126,7 +127,7 @@ class Renderer:
                 self._particle_buffer.release()
             self._particle_buffer = self.ctx.buffer(reserve=nbytes, dynamic=True)
         if data.nbytes:
-            self._particle_buffer.write(data.tobytes())
+            self._particle_buffer.write(data)  # buffer protocol: no extra bytes copy
         return self._particle_buffer
 
     # -- the frame --------------------------------------------------------------------------
@@ -160,11 +161,18 @@ class Renderer:
             if self.debug:
                 self._check_gl(f"pass '{p.name}'")
         frame.stats["passes_run"] = ran
-        self.ctx.screen.use() if self.ctx.screen is not None else None
+        self._park_framebuffer()
         self.timers.end_frame()
         self.frame_index += 1
         self.last_frame = frame
         return frame
+
+    def _park_framebuffer(self):
+        """Bind framebuffer 0 (the window's, or none headless). moderngl rebinds a dead name
+        if a framebuffer is released while bound, so nothing of ours stays bound between frames."""
+        if self._fb0 is None:
+            self._fb0 = self.ctx.detect_framebuffer(0)
+        self._fb0.use()
 
     def _check_gl(self, where: str):
         err = self.ctx.error
@@ -190,6 +198,7 @@ class Renderer:
         return rows
 
     def release(self):
+        self._park_framebuffer()
         for p in self.passes:
             p.release()
         self.passes = []

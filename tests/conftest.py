@@ -36,6 +36,9 @@ def ctx(gl_session):
     assert gl_session.error == "GL_NO_ERROR"
     yield gl_session
     err = gl_session.error
+    # moderngl re-binds the last framebuffer it used when it makes a new one, even a released
+    # one: leave framebuffer 0 bound so the next test starts clean.
+    gl_session.detect_framebuffer(0).use()
     assert err == "GL_NO_ERROR", f"GL error left by the test: {err}"
 
 
