@@ -2,13 +2,17 @@
 picture-in-picture.
 
 Every view is one ``ViewSpec`` (which resource, how its texels are laid out, which value,
-which scale) rendered by the one ``DebugView`` class through shaders/ui/debug_view.frag.
+which scale) rendered by the one ``DebugView`` class through shaders/ui/debug_view.frag, or
+through the spec's own fragment shader (receivers.transmittance samples the particle shadow).
+A spec may ask for a baseline the view computes itself (ssao.diff: the full-res AO, by the
+SSAO pass's own code path into a pass instance the view owns, only while it is shown) and
+for an overlay drawn by ImGui over the displayed image (sampling_grid).
 A view whose resource no pass wrote this frame (psm.mode=off, SSAO disabled, a pass not in
 this build) says so instead of drawing; a 1x1 resource is a pass's neutral default.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import moderngl
 
@@ -18,8 +22,12 @@ from app.passes.base import Resources, fullscreen_triangle, write_uniform
 MAX_VIEW_SIDE = 2048
 
 LAYOUT_WHOLE, LAYOUT_PSM_SLICE, LAYOUT_TILED = 0, 1, 2
-VALUE_SCALAR, VALUE_OPTICAL_DEPTH, VALUE_VECTOR = 0, 1, 2
-COLORMAPS = ("grey", "heat")
+VALUE_SCALAR, VALUE_OPTICAL_DEPTH, VALUE_VECTOR, VALUE_DIFF = 0, 1, 2, 3
+COLORMAPS = ("grey", "heat", "diverging")  # as COLORMAP_* in shaders/ui/colormap.glsl
+DEFAULT_SHADER = "ui/debug_view.frag"
+BASELINE_SSAO_FULL_RES = "ssao_full_res"
+OVERLAY_SAMPLING_GRID = "sampling_grid"
+U_SOURCE, U_BASELINE, U_PARTICLE_SHADOW = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -33,10 +41,15 @@ class ViewSpec:
     lo: float = 0.0
     hi: float = 1.0
     range_max: float = 1.0  # top of the range sliders
+    range_min: float = 0.0  # bottom of the range sliders
     colormap: str = "grey"
     optical_depth_setting: bool = False  # value is -ln T when psm.format = optical_depth
     requires: tuple = ()  # (key, value) settings under which a pass writes the resource
     first_slice: str = "last"  # slice shown first: "last" (after the whole volume) or "middle"
+    shader: str = DEFAULT_SHADER  # fragment shader; others read u_source, u_range, u_colormap
+    particle_shadow: bool = False  # binds frame["particle_shadow"] for psm/sample.glsl
+    baseline: str = ""  # BASELINE_SSAO_FULL_RES: value = resource - the view's full-res AO
+    overlay: str = ""  # OVERLAY_SAMPLING_GRID: marks drawn over the displayed image
 
     def missing(self, settings) -> dict:
         """The required settings that ``settings`` does not have: {key: value to set}."""
@@ -64,6 +77,18 @@ VIEWS: tuple[ViewSpec, ...] = (
              requires=_SSAO_LAYERS),
     ViewSpec("ssao.ao_layers", "ssao.ao_layers", "Deinterleaved AO before interleaving back, tiled.",
              layout=LAYOUT_TILED, requires=_SSAO_LAYERS),
+    # Grey depth under coloured marks: the marks stay readable on any depth.
+    ViewSpec("sampling_grid", "gbuffer.linear_depth", "SSAO sample positions of one pixel (click to choose) for "
+             "full-res jittered, 2x2 and 4x4 interleaved kernels, and which texels each sample index of one "
+             "warp fetches, over the linear depth; modeled texture-cache hit rates beside.",
+             hi=40.0, range_max=300.0, overlay=OVERLAY_SAMPLING_GRID),
+    ViewSpec("ssao.diff", "ao", "AO of this interleave factor minus the full-res jittered AO (ssao.interleave = 1, "
+             "same settings), computed while this view is shown. Blue: darker than full-res; red: lighter.",
+             value=VALUE_DIFF, lo=-0.1, hi=0.1, range_min=-1.0, colormap="diverging",
+             baseline=BASELINE_SSAO_FULL_RES, requires=(("ssao.enabled", True),)),
+    ViewSpec("receivers.transmittance", "gbuffer.position", "Particle shadow on the opaque receivers: "
+             "particle_transmittance() of each receiver pixel, as the composite samples it (sky: dark blue).",
+             colormap="heat", shader="ui/receiver_transmittance.frag", particle_shadow=True),
 )
 VIEW_NAMES = tuple(v.name for v in VIEWS)
 
@@ -113,15 +138,22 @@ class DebugView:
         self.sampler = ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="",
                                    repeat_x=False, repeat_y=False)
         self._vaos: dict = {}
+        self._baseline_pass = None  # an SsaoPass of this view's own (BASELINE_SSAO_FULL_RES)
+        self.overlay = None
+        if spec.overlay == OVERLAY_SAMPLING_GRID:
+            from app.ui.sampling_grid import SamplingGrid
 
-    def _program(self, array: bool):
-        handle = self.shaders.program("common/fullscreen.vert", "ui/debug_view.frag", defines={"ARRAY": int(array)})
-        vao, gen = self._vaos.get(array, (None, None))
+            self.overlay = SamplingGrid()
+
+    def _program(self, shader: str, array: bool):
+        defines = {"ARRAY": int(array)} if shader == DEFAULT_SHADER else {}
+        handle = self.shaders.program("common/fullscreen.vert", shader, defines=defines)
+        vao, gen = self._vaos.get((shader, array), (None, None))
         if gen != handle.generation:
             if vao is not None:
                 vao.release()
             vao = fullscreen_triangle(self.ctx, handle.program)
-            self._vaos[array] = (vao, handle.generation)
+            self._vaos[(shader, array)] = (vao, handle.generation)
         return handle.program, vao
 
     def absent_reason(self, frame) -> str | None:
@@ -139,6 +171,14 @@ class DebugView:
             return f"'{self.spec.resource}' is the 1x1 neutral default: the pass that writes it did not run"
         if self.spec.layout != LAYOUT_WHOLE and not _is_array(tex):
             return f"'{self.spec.resource}' is a 2D texture; this view expects a texture array"
+        if _is_array(tex) and (self.spec.baseline or self.spec.shader != DEFAULT_SHADER):
+            return f"'{self.spec.resource}' is a texture array; this view reads a 2D texture"
+        if self.spec.particle_shadow:
+            from app.passes.particle_shadow import MODE_OFF
+
+            binding = frame.resources.get("particle_shadow")
+            if binding is None or binding.mode == MODE_OFF:
+                return "no particle shadow this frame: it needs psm.mode = psm or external"
         return None
 
     def _out_size(self, tex) -> tuple[int, int]:
@@ -174,27 +214,46 @@ class DebugView:
             self.fbo = self.res.keep(self.ctx.framebuffer([self.image]))
         optical = spec.optical_depth_setting and frame.settings["psm.format"] == "optical_depth"
         value = VALUE_OPTICAL_DEPTH if optical else spec.value
-        program, vao = self._program(array)
         # Restored after: a released framebuffer left bound makes moderngl's next ctx.framebuffer()
         # rebind a dead name (GL_INVALID_OPERATION). EGL contexts start with none bound: use name 0.
         bound_before = self.ctx.fbo or self.ctx.detect_framebuffer(0)
+        baseline = self._baseline(frame) if spec.baseline else None
+        program, vao = self._program(spec.shader, array)
         self.fbo.use()
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
         self.sampler.texture = tex
-        self.sampler.use(0)
+        self.sampler.use(U_SOURCE)
+        if baseline is not None:
+            baseline.use(U_BASELINE)
+        write_uniform(program, "u_baseline", U_BASELINE)
+        if spec.particle_shadow:
+            frame["particle_shadow"].bind(program, U_PARTICLE_SHADOW)
         try:
             self._set_uniforms(program, value, grid_for(layers), legend=False)
             vao.render(vertices=3)
         finally:
-            self.sampler.clear(0)  # a bound sampler object would override the next pass's texture state
+            self.sampler.clear(U_SOURCE)  # a bound sampler object would override the next pass's texture state
         self._render_legend()
         bound_before.use()
         shape = f"{tex.size[0]}x{tex.size[1]}" + (f"x{layers} layers" if array else "")
         self.status = f"{spec.resource}: {shape}, {tex.dtype}"
+        if baseline is not None:
+            self.status += f"; minus the full-res jittered AO (interleave {frame.settings['ssao.interleave']} vs 1)"
+        if self.overlay is not None:
+            self.overlay.update(frame.size, frame.settings)
         return self.image
 
+    def _baseline(self, frame) -> moderngl.Texture:
+        """The full-res jittered AO with this frame's SSAO settings: the SSAO pass's own run()."""
+        from app.passes.ssao import SsaoParams, SsaoPass
+
+        if self._baseline_pass is None:
+            self._baseline_pass = SsaoPass(self.ctx, self.shaders)
+        params = replace(SsaoParams.from_settings(frame.settings), interleave=1)
+        return self._baseline_pass.run(frame, params, timed=False)
+
     def _set_uniforms(self, program, value, grid, legend: bool):
-        write_uniform(program, "u_source", 0)
+        write_uniform(program, "u_source", U_SOURCE)
         write_uniform(program, "u_layout", self.spec.layout)
         write_uniform(program, "u_slice", int(self.slice or 0))
         write_uniform(program, "u_grid", tuple(grid))
@@ -209,7 +268,7 @@ class DebugView:
             self.legend_res.reset(self.colormap)
             self.legend = self.legend_res.keep(self.ctx.texture((256, 1), 4))
             fbo = self.legend_res.keep(self.ctx.framebuffer([self.legend]))
-            program, vao = self._program(False)
+            program, vao = self._program(DEFAULT_SHADER, False)
             fbo.use()
             self._set_uniforms(program, VALUE_SCALAR, (1, 1), legend=True)
             vao.render(vertices=3)
@@ -219,5 +278,8 @@ class DebugView:
             vao.release()
         self._vaos.clear()
         self.sampler.release()
+        if self._baseline_pass is not None:
+            self._baseline_pass.release()
+            self._baseline_pass = None
         self.res.release()
         self.legend_res.release()

@@ -18,6 +18,7 @@ from app import PRESET_DIR
 from app.errors import PsmlabError
 from app.scene import Scene, scene_settings
 from app.settings import GROUPS, SCHEMA, Settings, load_preset, save_preset
+from app.ui.debug_views import COLORMAPS
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
@@ -260,10 +261,11 @@ class DebugViewPanel:
             _, view.slice = imgui.slider_int(f"{what} (0 = nearest the light)" if view.spec.layout == 1 else what,
                                              view.slice, 0, view.slice_count - 1)
         if view.spec.value != 2:
-            _, (view.lo, view.hi) = imgui.drag_float2("range", [view.lo, view.hi], view.spec.range_max / 500, 0.0,
-                                                     view.spec.range_max, "%.3g")
-            _, cm = imgui.combo("colour scale", ["grey", "heat"].index(view.colormap), ["grey", "heat"])
-            view.colormap = ("grey", "heat")[cm]
+            spec = view.spec
+            _, (view.lo, view.hi) = imgui.drag_float2("range", [view.lo, view.hi], (spec.range_max - spec.range_min) / 500,
+                                                     spec.range_min, spec.range_max, "%.3g")
+            _, cm = imgui.combo("colour scale", COLORMAPS.index(view.colormap), list(COLORMAPS))
+            view.colormap = COLORMAPS[cm]
             if view.legend is not None and view.image is not None:
                 imgui.text(f"{view.lo:.3g}")
                 imgui.same_line()
