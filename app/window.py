@@ -41,6 +41,7 @@ ORBIT_DEG_PER_PX = 0.3
 ZOOM_PER_NOTCH = 0.9
 PANEL_WIDTH_PX = 420
 PANEL_MARGIN_PX = 6
+CLICK_SLOP_PX = 4  # a press and release closer than this pick a pixel instead of orbiting
 
 
 def panel_width_px(window_width: int) -> int:
@@ -115,6 +116,8 @@ class Viewer:
         self.render_error: str | None = None
         self._last_reload = time.perf_counter()
         self._drag = None  # "scene" while a drag that started outside the UI is on
+        self._press_at = None  # where a press outside the UI began (a click picks a pixel)
+        self.shown_rect = (0.0, 0.0, 1.0, 1.0)  # the full-window image, UI coordinates (x, y, w, h)
 
         imgui.create_context()
         implot.create_context()
@@ -167,9 +170,14 @@ class Viewer:
     def _on_press(self, x, y, button):
         captured = self.input.mouse_button(x, y, button, True)
         self._drag = None if captured else "scene"
+        self._press_at = (x, y) if not captured and button == self.wnd.mouse.left else None
 
     def _on_release(self, x, y, button):
         self.input.mouse_button(x, y, button, False)
+        press = self._press_at
+        if press is not None and button == self.wnd.mouse.left and np.hypot(x - press[0], y - press[1]) < CLICK_SLOP_PX:
+            self._pick((x, y), self.shown_rect)
+        self._press_at = None
         if not any((self.wnd.mouse_states.left, self.wnd.mouse_states.right, self.wnd.mouse_states.middle)):
             self._drag = None
 
@@ -186,6 +194,14 @@ class Viewer:
             right, up = view[:3, 0].astype(np.float64), view[:3, 1].astype(np.float64)
             px_world = cam.distance * 2.0 * np.tan(np.radians(cam.fov_y_deg) / 2) / max(self.wnd.height, 1)
             cam.target = cam.target - right * dx * px_world + up * dy * px_world
+
+    def _pick(self, pos, rect):
+        """A click on an image of the whole frame picks the sampling grid's pixel (when that view is on)."""
+        from app.ui.sampling_grid import screen_to_texel
+
+        view = self.views.get(self.views_panel.active)
+        if view is not None and view.overlay is not None:
+            view.overlay.pick(screen_to_texel(pos, tuple(self.renderer.settings["render.size"]), rect))
 
     def _on_scroll(self, dx, dy):
         if self.input.scroll(dx, dy):
@@ -232,9 +248,10 @@ class Viewer:
         with timers.scope("present"):
             view_image = view.render(frame) if view is not None else None
             if view_image is not None and self.views_panel.full_window:
-                self._blit_fit(view_image, self._free_area((bw, bh)), screen)
+                shown = self._blit_fit(view_image, self._free_area((bw, bh)), screen)
             else:
-                self._blit_fit(frame["color"], (0, 0, bw, bh), screen)
+                shown = self._blit_fit(frame["color"], (0, 0, bw, bh), screen)
+        self.shown_rect = self._ui_rect(shown)
         self.timings_panel.record(self.renderer.timings(), timers.cpu_ms[-1] if timers.cpu_ms else None)
         with timers.scope("ui"):
             self._draw_ui(dt, view, view_image)
@@ -310,7 +327,16 @@ class Viewer:
         image.use(0)
         write_uniform(self.blit.program, "u_image", 0)
         self._blit_vao.render(vertices=3)
+        shown = self.ctx.viewport
         self.ctx.viewport = (0, 0, *screen.size)
+        return shown
+
+    def _ui_rect(self, viewport):
+        """A GL viewport (framebuffer pixels, origin bottom-left) in UI coordinates (origin top-left)."""
+        x, y, w, h = viewport
+        bw, bh = self.wnd.buffer_size
+        sx, sy = self.wnd.size[0] / max(bw, 1), self.wnd.size[1] / max(bh, 1)
+        return (x * sx, (bh - y - h) * sy, w * sx, h * sy)
 
     def _save_window(self, path: Path) -> Path:
         from PIL import Image
@@ -386,7 +412,16 @@ class Viewer:
             imgui.text_wrapped(view.status)
             imgui.end()
             return
+        overlay = view.overlay
         if self.views_panel.full_window:
+            if overlay is not None:
+                # Under every ImGui window, over the image blitted right of the panel.
+                overlay.draw(imgui.get_background_draw_list(), self.shown_rect)
+                imgui.set_next_window_pos(imgui.ImVec2(w - 8, h - 8), imgui.Cond_.first_use_ever, imgui.ImVec2(1.0, 1.0))
+                imgui.set_next_window_bg_alpha(0.8)
+                imgui.begin(f"debug view: {view.spec.name}", None, imgui.WindowFlags_.always_auto_resize)
+                overlay.draw_info()
+                imgui.end()
             return
         side = w * 0.34
         iw, ih = view_image.size
@@ -394,6 +429,14 @@ class Viewer:
         imgui.set_next_window_pos(imgui.ImVec2(w - 8, 8), imgui.Cond_.first_use_ever, imgui.ImVec2(1.0, 0.0))
         imgui.begin(f"debug view: {view.spec.name}", None, imgui.WindowFlags_.always_auto_resize)
         self.ui.image(view_image, shown)
+        if overlay is not None:
+            lo = imgui.get_item_rect_min()
+            rect = (lo.x, lo.y, shown[0], shown[1])
+            overlay.draw(imgui.get_window_draw_list(), rect)
+            if imgui.is_item_clicked():
+                pos = imgui.get_mouse_pos()
+                self._pick((pos.x, pos.y), rect)
+            overlay.draw_info()
         imgui.end()
 
     def release(self):
