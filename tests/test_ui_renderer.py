@@ -137,8 +137,11 @@ def test_every_debug_view_draws_its_resource(ctx, rendered_frame):
             assert px.std() > 2.0, f"{spec.name} is flat"
             images[spec.name] = px
             assert view.legend is not None
-            legend = _view_pixels(view.legend)[0]
-            assert legend[0].sum() < legend[-1].sum()  # the scale runs low to high
+            legend = _view_pixels(view.legend)[0].astype(int)
+            if spec.colormap == "diverging":  # two colours apart, white at mid-scale
+                assert legend[128].min() > 240 and np.abs(legend[0] - legend[-1]).max() > 150
+            else:
+                assert legend[0].sum() < legend[-1].sum()  # the scale runs low to high
         finally:
             view.release()
     names = list(images)
@@ -190,3 +193,109 @@ def test_absent_resources_are_named_not_drawn(ctx, make_renderer, default_scene)
             assert key in view.status or "neutral default" in view.status, view.status
         finally:
             view.release()
+
+
+def test_ssao_diff_is_the_difference_to_a_full_res_run(ctx, rendered_frame):
+    from dataclasses import replace
+
+    from app.passes.ssao import SsaoParams, SsaoPass
+    from app.ui.debug_views import DebugView, view_spec
+
+    renderer, frame = rendered_frame
+    view = DebugView(ctx, renderer.shaders, view_spec("ssao.diff"))
+    ssao = SsaoPass(ctx, renderer.shaders)
+    try:
+        shown = _view_pixels(view.render(frame)).astype(int)
+        current = np.frombuffer(frame["ao"].read(), np.float16).astype(np.float32)
+        params = replace(SsaoParams.from_settings(frame.settings), interleave=1)
+        full = np.frombuffer(ssao.run(frame, params, timed=False).read(), np.float16).astype(np.float32)
+    finally:
+        ssao.release()
+        view.release()
+    diff = (current - full).reshape(shown.shape[:2])
+    assert np.abs(diff).max() > 0.02  # 4x4 interleaved differs from full-res somewhere
+    # Darker than full-res (negative) is blue, lighter is red, equal is white.
+    neg, pos, same = diff < -0.03, diff > 0.03, diff == 0.0
+    assert neg.any() and pos.any()
+    assert (shown[neg][:, 2] > shown[neg][:, 0] + 20).all()
+    assert (shown[pos][:, 0] > shown[pos][:, 2] + 20).all()
+    assert (shown[same] > 250).all()
+
+
+def test_receiver_transmittance_follows_the_particle_shadow(ctx, make_renderer, default_scene, rendered_frame):
+    from app.ui.debug_views import DebugView, view_spec
+
+    renderer, frame = rendered_frame
+    view = DebugView(ctx, renderer.shaders, view_spec("receivers.transmittance"))
+    try:
+        shadowed = _view_pixels(view.render(frame)).astype(int)
+        receivers = np.frombuffer(frame["gbuffer.position"].read(), np.float32).reshape(*shadowed.shape[:2], 4)[..., 3] > 0
+        # Heat scale: white where unshadowed, dark in the plume's shadow, never on the sky colour.
+        assert (shadowed[receivers].min(axis=1) > 250).mean() > 0.3
+        assert (shadowed[receivers].max(axis=1) < 100).sum() > 20
+        off = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off", "render.animate": False}))
+        assert view.render(off.render()) is None and "psm.mode" in view.status
+    finally:
+        view.release()
+
+
+def test_sampling_grid_marks_sit_on_the_kernel_texels(ctx, ui, rendered_frame):
+    from app.ssao_kernel import inside_image, sample_texels
+    from app.ui.debug_views import DebugView, view_spec
+    from app.ui.sampling_grid import (MODE_COLORS, model_region, screen_to_texel, texel_to_screen, warp_pixels,
+                                      warp_region)
+
+    # The geometry: texel centres of a 64x32 texture shown at 2x in a rect at (10, 20); GL y is up.
+    rect = (10.0, 20.0, 128.0, 64.0)
+    assert np.allclose(texel_to_screen([[0, 0], [63, 31], [5, 7]], (64, 32), rect),
+                       [[11.0, 83.0], [137.0, 21.0], [21.0, 69.0]])
+    for t in ((0, 0), (63, 31), (5, 7)):
+        assert screen_to_texel(texel_to_screen(t, (64, 32), rect), (64, 32), rect) == t
+    assert screen_to_texel((5.0, 30.0), (64, 32), rect) is None
+    # A warp is 8x4 pixels of its draw's grid, inside the image; the model regions too.
+    assert warp_pixels(3, 5, 1, (64, 32)).tolist()[:2] == [[3, 5], [4, 5]]
+    w4 = warp_pixels(62, 30, 4, (64, 32))
+    assert len(w4) == 32 and (w4 % 4 == (2, 2)).all() and inside_image(w4, (64, 32)).all()
+    assert warp_region(62, 30, 4, (64, 32)) == (32, 16, 32, 16)
+    assert model_region(2, 2, (320, 200)) == (0, 0, 128, 128)
+
+    renderer, frame = rendered_frame
+    view = DebugView(ctx, renderer.shaders, view_spec("sampling_grid"))
+    target, fbo = ui
+    size = tuple(frame.size)
+    try:
+        view.render(frame)
+        grid = view.overlay
+        grid.pick((60, 50))
+        grid.update(size, frame.settings)
+        s = frame.settings
+        for n in (1, 2, 4):
+            expect = sample_texels(60, 50, n, s["ssao.radius_px"], s["ssao.samples"], size, s["ssao.jitter_tile"])
+            assert np.array_equal(grid.kernels[n], expect)
+        assert set(grid.warp_rates) == set(grid.region_rates) == {1, 2, 4}
+        assert all(0.0 <= r <= 1.0 for r in (*grid.warp_rates.values(), *grid.region_rates.values()))
+        # Draw the marks over a black screen, the image filling it: the 2x2 kernel's cyan dots
+        # are where texel_to_screen puts the texels sample_texels names.
+        screen_rect = (0.0, 0.0, float(W), float(H))
+        grid.warp = grid.warp[:0]  # only the kernels, so no warp mark covers a dot
+        imgui.new_frame()
+        grid.draw(imgui.get_background_draw_list(), screen_rect)
+        imgui.render()
+        fbo.clear(0.0, 0.0, 0.0, 1.0)
+        target.render(imgui.get_draw_data(), fbo)
+        img = _read(fbo).astype(int)
+    finally:
+        view.release()
+    texels = grid.kernels[2][inside_image(grid.kernels[2], size)]
+    assert len(texels) >= 4
+    cyan = np.array(MODE_COLORS[2])
+    hits = 0
+    for sx, sy in texel_to_screen(texels, size, screen_rect):
+        patch = img[int(sy) - 1:int(sy) + 2, int(sx) - 1:int(sx) + 2].reshape(-1, 3)
+        hits += (np.abs(patch - cyan).max(axis=1) < 40).any()
+    assert hits >= 0.9 * len(texels), f"{hits} of {len(texels)} 2x2 kernel texels carry a cyan mark"
+    # And nothing cyan far from every mark.
+    yy, xx = np.nonzero((np.abs(img - cyan).max(axis=2) < 40))
+    marks = texel_to_screen(texels, size, screen_rect)
+    far = np.min(np.hypot(xx[:, None] - marks[None, :, 0], yy[:, None] - marks[None, :, 1]), axis=1) > 5
+    assert not far.any()
