@@ -26,6 +26,10 @@ W, H = 512, 320
 SETTINGS = ["render.animate=false", "render.shadow_map_size=512", "psm.resolution=64", "psm.depth=64",
             "particles.count=2048", "ssao.samples=8"]
 FRAMES = 3
+# Per-view extras: 4x4 interleaving with the baseline's jitter tile only moves samples by the
+# snapping (at most 2 px), so on this mostly unoccluded scene the difference view would be as
+# near-white as the AO view; 2x2 (tile 2 against the baseline's 4) and a strong AO make it show.
+VIEW_SETTINGS = {"ssao.diff": ["--set", "ssao.interleave=2", "--set", "ssao.intensity=4"]}
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +128,7 @@ def test_refusals_before_the_window_opens(display, tmp_path):
 def test_every_debug_view_is_drawn_and_distinct(display, tmp_path):
     outs = {name: tmp_path / f"{name}.png" for name in VIEW_NAMES}
     with ThreadPoolExecutor(max_workers=2) as pool:  # llvmpipe runs each on its own threads too
-        procs = dict(zip(outs, pool.map(lambda n: run_app(display, outs[n], "--debug-view", n), outs)))
+        procs = dict(zip(outs, pool.map(lambda n: run_app(display, outs[n], "--debug-view", n, *VIEW_SETTINGS.get(n, [])), outs)))
     images = {}
     for name, proc in procs.items():
         assert proc.returncode == 0, f"{name}: {proc.stderr}"
