@@ -22,6 +22,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 # The README's pictures, made by the capture command (never by hand).
+DEBUG_VIEWS = shadow_map ao psm.transmittance psm.local psm.coverage ssao.depth_layers ssao.ao_layers sampling_grid ssao.diff receivers.transmittance
 SHOT = $(BIN)/psmlab capture --size 640x360 --set render.shadow_map_size=2048
 screenshots: $(STAMP)
 	$(BIN)/psmlab capture --size 960x540 --out screenshots/default.png
@@ -29,6 +30,10 @@ screenshots: $(STAMP)
 	$(SHOT) --set psm.mode=external --out screenshots/psm_mode_external.png
 	$(SHOT) --set psm.mode=off --out screenshots/psm_mode_off.png
 	for n in 1 2 4; do $(SHOT) --set ssao.interleave=$$n --view ao --out screenshots/ao_interleave_$$n.png; done
+	xvfb-run -a -s "-screen 0 1280x800x24" $(BIN)/psmlab --size 1280x720 --frames 20 --screenshot screenshots/window.png
+	for v in $(DEBUG_VIEWS); do \
+	  xvfb-run -a -s "-screen 0 1280x800x24" $(BIN)/psmlab --frames 20 --debug-view $$v --screenshot screenshots/view_$$v.png || exit 1; \
+	done
 
 bench: $(STAMP)
 	$(BIN)/psmlab bench --suite all --out bench-out

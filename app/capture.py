@@ -106,7 +106,20 @@ def report(renderer, frame, settings) -> dict:
         "gpu_ms_mean": {row["pass"]: row["mean"] for row in renderer.timings()},
         "cpu_frame_ms": list(renderer.timers.cpu_ms)[-1] if renderer.timers.cpu_ms else None,
         "stats": {k: _jsonable(v) for k, v in frame.stats.items() if k != "passes_run"},
+        "modeled_texture_cache_hit_rate": modeled_cache(settings),
     }
+
+
+def modeled_cache(settings) -> dict:
+    """The texture-cache model (app/reference/cache_model.py) over this capture's SSAO kernel:
+    modeled, not measured (OpenGL exposes no cache counters)."""
+    from app.reference.cache_model import modeled_hit_rates
+
+    w, h = settings["render.size"]
+    region = (max(w // 2 - 64, 0), max(h // 2 - 64, 0), min(128, w), min(128, h))
+    rates = modeled_hit_rates((w, h), settings["ssao.radius_px"], settings["ssao.samples"], region=region)
+    return {"note": "modeled, not measured", "region": list(region),
+            "by_interleave": {str(n): round(r, 4) for n, r in rates.items()}}
 
 
 def _jsonable(v):

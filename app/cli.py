@@ -35,7 +35,8 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.print_usage(sys.stderr)
-        raise PsmlabError(f"{self.prog}: {message}")
+        sub = self.prog.removeprefix("psmlab").strip()
+        raise PsmlabError(f"{sub}: {message}" if sub else message)
 
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:

@@ -3,6 +3,8 @@ resizes and scene switches; no GL error, no NaN, outputs in range, no growth of 
 memory. CI runs a reduced form; the full 10,000-frame soak is `pytest -m soak`."""
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -87,6 +89,61 @@ def soak(ctx, make_renderer, frames, seed=1234):
 
 def test_random_setting_flips_reduced(ctx, make_renderer):
     soak(ctx, make_renderer, frames=150)
+
+
+def canonical_sweep(renderer, start):
+    """Every value of every choice and bool key, one at a time, then ``start``: afterwards each
+    pass holds the resources of the last configuration in this fixed order that used it, so
+    the live GL objects no longer depend on what came before."""
+    for s in SCHEMA:
+        if s.kind in ("choice", "bool") and s.key not in SKIP:
+            values = s.choices if s.kind == "choice" else (False, True)
+            for v in values:
+                if isinstance(v, int) and not isinstance(v, bool) and s.key in SMALL_CAPS and v > SMALL_CAPS[s.key]:
+                    continue
+                settings = start.copy()
+                settings.set(s.key, v)
+                renderer.settings = settings
+                renderer.render()
+    renderer.settings = start
+    renderer.render()
+
+
+SMALL_CAPS = {"render.size": 48, "psm.resolution": 64, "psm.depth": 64, "particles.count": 400,
+              "render.shadow_map_size": 512}
+
+
+def test_thousand_frames_of_flips_leave_gl_objects_and_memory_flat(ctx, make_renderer, monkeypatch):
+    """Flip random settings for 2 x 500 frames, the same flips twice: the first run fills every
+    bounded cache (program variants, timer query rings, VAOs per variant), so after the second
+    (and the same fixed sweep) the live GL objects are exactly those after the first, and
+    resident memory has not grown."""
+    import gc
+
+    from tests.gl_objects import GlObjectCounter, resident_bytes
+
+    monkeypatch.setattr(sys.modules[__name__], "CAPS", {**CAPS, **SMALL_CAPS})
+    counter = GlObjectCounter(ctx)
+    r = soak(ctx, make_renderer, frames=10, seed=7)
+    start = r.settings.copy()
+    start.update({"render.size": (48, 30), "psm.resolution": 64, "psm.depth": 64, "particles.count": 400})
+
+    def flips():
+        rng = np.random.default_rng(11)
+        for i in range(500):
+            flip_settings(r, rng, int(rng.integers(1, 4)))
+            r.render(time=i * 0.05)
+            if i % 100 == 0:
+                assert ctx.error == "GL_NO_ERROR"
+        canonical_sweep(r, start)
+        gc.collect()
+
+    flips()
+    objects_before, rss_before = counter.counts(), resident_bytes()
+    flips()
+    assert counter.counts() == objects_before
+    growth_mb = (resident_bytes() - rss_before) / 2**20
+    assert growth_mb < 32, f"resident memory grew by {growth_mb:.1f} MiB over 500 frames"
 
 
 @pytest.mark.soak
