@@ -5,6 +5,7 @@
   psmlab export-particles [...] --out P.npz
   psmlab transmittance [...] --points X.npy --out T.npy
   psmlab bench [--suite psm|ssao|all] [--quick] ...
+  psmlab accuracy [--suite psm|ssao|all]  (error tables against the exact references)
   psmlab settings            (the schema as a Markdown table)
 
 Every subcommand lives in app/commands/<name>.py (add_arguments, run). A PsmlabError
@@ -26,6 +27,7 @@ COMMANDS = {
     "export-particles": "export_particles",
     "transmittance": "transmittance",
     "bench": "bench",
+    "accuracy": "accuracy",
     "settings": "settings_doc",
 }
 

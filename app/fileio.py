@@ -19,6 +19,8 @@ def atomic_write_bytes(path, data: bytes) -> Path:
     except OSError as exc:
         raise PsmlabError(f"cannot write {path}: {exc.strerror or exc}") from None
     try:
+        # mkstemp makes 0600 files; give the result the mode a plain open() would have.
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -37,6 +39,12 @@ def atomic_write_bytes(path, data: bytes) -> Path:
 
 def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _remove_quietly(tmp):

@@ -1,0 +1,58 @@
+"""Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius (Markdown)."""
+from __future__ import annotations
+
+from app.cli import add_common_arguments, common_settings
+
+PSM_SIZES = (64, 128, 256)
+PSM_FORMATS = ("rgba8", "optical_depth")
+SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
+
+
+def add_arguments(p):
+    add_common_arguments(p)
+    p.add_argument("--suite", choices=("psm", "ssao", "all"), default="all")
+    p.add_argument("--faint", action="store_true",
+                   help="PSM table also at particles.alpha=0.002, where 8-bit blending loses faint particles")
+
+
+def run(args) -> int:
+    scene, settings = common_settings(args)
+    if args.suite in ("psm", "all"):
+        print(psm_table(scene, settings, args.faint))
+    if args.suite in ("ssao", "all"):
+        print(ssao_table(scene, settings))
+    return 0
+
+
+def psm_table(scene, settings, faint: bool) -> str:
+    from app.reference.transmittance import error_table, format_error_table
+
+    alphas = [settings["particles.alpha"]] + ([0.002] if faint else [])
+    runs = []
+    for alpha in alphas:
+        for n in PSM_SIZES:
+            for fmt in PSM_FORMATS:
+                s = settings.copy()
+                s.update({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": fmt, "particles.alpha": alpha})
+                runs.append(s)
+    return "PSM: |T_psm - T_ref| (exact float64 reference)\n\n" + format_error_table(error_table(scene, runs)) + "\n"
+
+
+def ssao_table(scene, settings) -> str:
+    from app.gpu.context import create_headless_context
+    from app.reference.ao import REFERENCE_SAMPLES, ao_error_table, error_table_markdown
+    from app.renderer import Renderer
+
+    ctx = create_headless_context()
+    s = settings.copy()
+    s.update({"ssao.blur": False})
+    renderer = Renderer(ctx, scene, s)
+    try:
+        rows = ao_error_table(renderer, radii=SSAO_RADII_PX, samples=s["ssao.samples"], jitter_tile=s["ssao.jitter_tile"])
+    finally:
+        renderer.release()
+        ctx.release()
+    w, h = s["render.size"]
+    return (f"SSAO at {w}x{h}, {s['ssao.samples']} samples, against a {REFERENCE_SAMPLES}-sample unjittered reference; "
+            "cells: mean |AO - ref| over surfaces / p99 / mean where the reference is occluded\n\n"
+            + error_table_markdown(rows) + "\n")
