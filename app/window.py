@@ -94,7 +94,7 @@ class Viewer:
         from app.renderer import OrbitCamera, Renderer
         from app.ui.debug_views import VIEWS, DebugView, view_spec
         from app.ui.imgui_renderer import ImguiRenderer, WindowInput
-        from app.ui.panels import DebugViewPanel, PresetsPanel, SettingsPanel, TimingsPanel
+        from app.ui.panels import DebugViewPanel, PresetsPanel, ScenePanel, SettingsPanel, TimingsPanel
 
         self.imgui, self.implot, self._orbit_camera = imgui, implot, OrbitCamera
         self.wnd = wnd
@@ -129,6 +129,7 @@ class Viewer:
         self.settings_panel = SettingsPanel()
         self.timings_panel = TimingsPanel()
         self.presets_panel = PresetsPanel(current=preset)
+        self.scene_panel = ScenePanel()
         self.views_panel = DebugViewPanel(self.views, debug_view)
         self.blit = self.renderer.shaders.program("common/fullscreen.vert", "ui/blit.frag")
         self._blit_vao = None
@@ -349,6 +350,16 @@ class Viewer:
         return atomic_write_bytes(path, buf.getvalue())
 
     # -- the UI -----------------------------------------------------------------------------------
+    def switch_scene(self, scene):
+        """A new scene, live: its [settings] table over the current settings, its camera."""
+        settings = self.renderer.settings.copy()
+        settings.update(scene.settings)
+        self.scene = scene
+        self.renderer.set_scene(scene)
+        self.renderer.settings = settings
+        self.renderer.camera = self._orbit_camera.from_scene(scene)
+        self.messages.append(f"opened {scene.path}")
+
     def _draw_ui(self, dt, view, view_image):
         imgui = self.imgui
         io = imgui.get_io()
@@ -388,6 +399,10 @@ class Viewer:
                 self.renderer.settings = new
         if imgui.collapsing_header("GPU timings", imgui.TreeNodeFlags_.default_open):
             self.timings_panel.draw(self.renderer.timings())
+        if imgui.collapsing_header("Scene"):
+            scene = self.scene_panel.draw(self.scene)
+            if scene is not None:
+                self.switch_scene(scene)
         if imgui.collapsing_header("Presets"):
             new = self.presets_panel.draw(self.renderer.settings, self.scene,
                                           keep_size=self.settings_panel.size_picker.follow_window)

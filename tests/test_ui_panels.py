@@ -208,3 +208,19 @@ def test_crash_in_the_middle_of_a_preset_save_keeps_the_old_file(tmp_path, scene
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["p.toml"]  # no temporary file left behind
     assert not math.isnan(load_preset(path)["render.exposure"])
+
+
+def test_scene_panel_switches_scenes_and_keeps_the_current_one_on_error(tmp_path):
+    from app import DEFAULT_SCENE
+    from app.scene import load_scene
+    from app.ui.panels import ScenePanel
+
+    (tmp_path / "good.toml").write_text(DEFAULT_SCENE.read_text())
+    (tmp_path / "bad.toml").write_text("[camera]\nfov = 500\n")
+    panel = ScenePanel(tmp_path)
+    assert [p.name for p in panel.scenes()] == ["bad.toml", "good.toml"]
+    current = load_scene(DEFAULT_SCENE)
+    assert panel._try(tmp_path / "bad.toml") is None
+    assert "fov" in panel.error and "500" in panel.error
+    scene = panel._try(tmp_path / "good.toml")
+    assert scene is not None and panel.error is None and scene.boxes == current.boxes

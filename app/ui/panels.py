@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from imgui_bundle import imgui, implot
 
-from app import PRESET_DIR
+from app import PRESET_DIR, SCENE_DIR
 from app.errors import PsmlabError
-from app.scene import Scene, scene_settings
+from app.scene import Scene, load_scene, scene_settings
 from app.settings import GROUPS, SCHEMA, Settings, load_preset, save_preset
 from app.ui.debug_views import COLORMAPS
 from app.ui.widgets import Nullable, SizePicker, widget_for
@@ -221,6 +221,47 @@ class PresetsPanel:
         elif self.message:
             imgui.text_colored(OK_COLOR, self.message)
         return new
+
+
+class ScenePanel:
+    """Switch scenes live: assets/scenes/*.toml or a typed path. A scene file that does not load
+    shows its error here and the current scene and settings stay."""
+
+    def __init__(self, folder: Path = SCENE_DIR):
+        self.folder = Path(folder)
+        self.path_text = ""
+        self.error: str | None = None
+
+    def scenes(self) -> list[Path]:
+        return sorted(self.folder.glob("*.toml")) if self.folder.is_dir() else []
+
+    def load(self, path) -> Scene:
+        scene = load_scene(path)
+        self.error = None
+        return scene
+
+    def draw(self, current: Scene) -> Scene | None:
+        new = None
+        for path in self.scenes():
+            if imgui.button(f"open {path.stem}"):
+                new = self._try(path)
+            imgui.same_line()
+        imgui.new_line()
+        _, self.path_text = imgui.input_text("scene file", self.path_text)
+        imgui.same_line()
+        if imgui.button("open") and self.path_text.strip():
+            new = self._try(self.path_text.strip())
+        if self.error:
+            error_text(self.error)
+            imgui.text_disabled(f"(kept {Path(current.path).name})")
+        return new
+
+    def _try(self, path):
+        try:
+            return self.load(path)
+        except PsmlabError as exc:
+            self.error = str(exc)
+            return None
 
 
 class DebugViewPanel:
