@@ -124,6 +124,33 @@ def fullscreen_triangle(ctx: moderngl.Context, program) -> moderngl.VertexArray:
     return ctx.vertex_array(program, [])
 
 
+class FullscreenDraw:
+    """A fragment shader over the whole target; its VAO follows hot reloads of the program."""
+
+    def __init__(self, ctx: moderngl.Context, shaders: ShaderLibrary, fragment: str, defines: dict | None = None):
+        self.ctx = ctx
+        self.handle = shaders.program("common/fullscreen.vert", fragment, defines=defines)
+        self.vao = None
+        self._generation = None
+
+    @property
+    def program(self):
+        return self.handle.program
+
+    def render(self):
+        if self._generation != self.handle.generation:
+            if self.vao is not None:
+                self.vao.release()
+            self.vao = fullscreen_triangle(self.ctx, self.handle.program)
+            self._generation = self.handle.generation
+        self.vao.render(vertices=3)
+
+    def release(self):
+        if self.vao is not None:
+            self.vao.release()
+            self.vao = None
+
+
 def write_uniform(program, name: str, value) -> None:
     """Set a uniform if the program uses it (drivers strip unused ones)."""
     if name in program:

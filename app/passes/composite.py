@@ -2,7 +2,7 @@
 plus sky ambient x SSAO."""
 from __future__ import annotations
 
-from app.passes.base import Frame, Pass, Resources, fullscreen_triangle, write_uniform
+from app.passes.base import Frame, FullscreenDraw, Pass, Resources, write_uniform
 
 
 class CompositePass(Pass):
@@ -12,10 +12,10 @@ class CompositePass(Pass):
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
-        self.program = shaders.program("common/fullscreen.vert", "scene/composite.frag")
+        self.draw = FullscreenDraw(ctx, shaders, "scene/composite.frag")
         self.res = Resources()
-        self.vao = None
-        self._gen = None
+        self.fbo = None
+        self._fbo_targets = None  # (hdr, depth) the framebuffer was made of
 
     def execute(self, frame: Frame):
         ctx = self.ctx
@@ -23,20 +23,14 @@ class CompositePass(Pass):
             self.res.reset(frame.size)
             self.hdr = self.res.keep(ctx.texture(frame.size, 4, dtype="f2"))
             self.hdr.repeat_x = self.hdr.repeat_y = False
-            # Particles depth-test against the opaque depth, so it is attached here too (read-only use).
-            self._depth_key = None
+        # Particles depth-test against the opaque depth, so it is attached here too (read-only use).
         depth = frame["gbuffer.depth"]
-        if getattr(self, "_depth_key", None) != id(depth):
-            if getattr(self, "fbo", None) is not None:
+        if self._fbo_targets is None or self._fbo_targets[0] is not self.hdr or self._fbo_targets[1] is not depth:
+            if self.fbo is not None:
                 self.fbo.release()
             self.fbo = ctx.framebuffer([self.hdr], depth_attachment=depth)
-            self._depth_key = id(depth)
-        if self._gen != self.program.generation:
-            if self.vao is not None:
-                self.vao.release()
-            self.vao = fullscreen_triangle(ctx, self.program.program)
-            self._gen = self.program.generation
-        p = self.program.program
+            self._fbo_targets = (self.hdr, depth)
+        p = self.draw.program
         self.fbo.use()
         ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         frame["gbuffer.normal"].use(0)
@@ -49,16 +43,16 @@ class CompositePass(Pass):
         frame["particle_shadow"].bind(p, 5)
         set_light_uniforms(p, frame)
         write_uniform(p, "u_eye", tuple(float(x) for x in frame.camera.eye))
-        self.vao.render(vertices=3)
+        self.draw.render()
         frame["hdr"] = self.hdr
         frame["hdr.fbo"] = self.fbo
 
     def release(self):
-        if self.vao is not None:
-            self.vao.release()
-        if getattr(self, "fbo", None) is not None:
+        self.draw.release()
+        if self.fbo is not None:
             self.fbo.release()
             self.fbo = None
+        self._fbo_targets = None
         self.res.release()
 
 
