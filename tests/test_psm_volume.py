@@ -30,8 +30,9 @@ def test_fit_contains_every_disc_and_w_grows_along_the_light(light):
     # Tight: some disc touches each face.
     uvw = vol.to_volume(pos)
     r_uvw = rad[:, None] / vol.extent
-    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-9)
-    assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=1e-9)
+    # Tight up to the float32 rounding margin the fit adds to stay conservative (app/psm_volume.py).
+    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=2e-6)
+    assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=2e-6)
     # w = 0 nearest the light: moving along the light increases w, not u or v.
     a = _homogeneous(pos[:1], vol.world_to_volume)[0]
     b = _homogeneous(pos[:1] + 0.1 * l, vol.world_to_volume)[0]
