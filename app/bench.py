@@ -60,7 +60,7 @@ TALK_SIZES = ((1920, 1200), (2560, 1600))
 
 # Columns of results.csv (one row per configuration and scope), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.resolution", "psm.depth", "psm.format",
-              "psm.coverage", "psm.clear", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
+              "psm.coverage", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
 CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
                "gb_per_s", "error_metric", "error", "note")
 
@@ -103,6 +103,10 @@ def psm_configs(quick: bool) -> list[Config]:
         out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
         # The H100 prototype's clear was a raster clear and dominated: keep that comparison.
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.clear": "raster"}, {"psm.coverage": (False, True)})
+    # Where particles fetch their self-shadow (the talk fetches per vertex to save work): the
+    # cost shows in the particles pass, at a screen size where particle fill matters.
+    out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "render.size": (1920, 1200)},
+                 {"psm.fetch": ("pixel", "particle")})
     return out
 
 
@@ -127,6 +131,7 @@ def label_of(values: dict, suite: str, scene: str) -> str:
             return f"{scene} external {v('psm.resolution')}²"
         extra = " coverage" if v("psm.coverage") else ""
         extra += " raster-clear" if v("psm.clear") == "raster" else ""
+        extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
         return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')}{extra}"
     if suite == "ssao":
         w, h = v("render.size")

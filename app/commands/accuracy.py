@@ -10,7 +10,7 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "ssao", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "ssao", "fetch", "all"), default="all")
     p.add_argument("--faint", action="store_true",
                    help="PSM table also at particles.alpha=0.002, where 8-bit blending loses faint particles")
 
@@ -19,9 +19,40 @@ def run(args) -> int:
     scene, settings = common_settings(args)
     if args.suite in ("psm", "all"):
         print(psm_table(scene, settings, args.faint))
+    if args.suite in ("fetch", "all"):
+        print(fetch_table(scene, settings))
     if args.suite in ("ssao", "all"):
         print(ssao_table(scene, settings))
     return 0
+
+
+def fetch_table(scene, settings) -> str:
+    """What per-particle fetch (psm.fetch=particle, one PSM sample at the centre) loses against
+    per-pixel fetch: the difference of the final images over the pixels particles cover."""
+    import numpy as np
+
+    from app.capture import render_headless
+    from app.gpu.context import create_headless_context
+
+    ctx = create_headless_context()
+    images = {}
+    try:
+        for name, overrides in (("pixel", {"psm.fetch": "pixel"}), ("particle", {"psm.fetch": "particle"}),
+                                ("none", {"particles.count": 0})):
+            s = settings.copy()
+            s.update({"psm.mode": "psm", "ssao.blur": False, **overrides})
+            renderer, _ = render_headless(ctx, scene, s)
+            images[name] = renderer.read_color()[..., :3].astype(np.float64)
+            renderer.release()
+    finally:
+        ctx.release()
+    covered = np.abs(images["pixel"] - images["none"]).max(axis=2) > 2
+    diff = np.abs(images["particle"] - images["pixel"]).max(axis=2)[covered]
+    w, h = settings["render.size"]
+    return ("psm.fetch: per-particle against per-pixel, final image (8-bit), over the "
+            f"{int(covered.sum())} pixels particles cover at {w}x{h}\n\n"
+            "| mean abs diff | p99 | max | pixels off by > 8 |\n| --- | --- | --- | --- |\n"
+            f"| {diff.mean():.2f} | {np.percentile(diff, 99):.1f} | {diff.max():.0f} | {(diff > 8).mean():.1%} |\n")
 
 
 def psm_table(scene, settings, faint: bool) -> str:
