@@ -31,17 +31,5 @@ float blurred_ao(ivec2 p) {
     return sum / wsum;
 }
 
-#if SSAO_COMPUTE
-layout(local_size_x = 8, local_size_y = 8) in;
-layout(r16f, binding = 0) writeonly uniform image2D u_out;
-void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(p, u_size))) return;
-    imageStore(u_out, p, vec4(blurred_ao(p)));
-}
-#else
-layout(location = 0) out float out_ao;
-void main() {
-    out_ao = blurred_ao(ivec2(gl_FragCoord.xy));
-}
-#endif
+#define SSAO_PIXEL_VALUE blurred_ao
+#include "ssao/image_entry.glsl"
