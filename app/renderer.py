@@ -31,10 +31,8 @@ from app.settings import Settings
 
 
 def default_pipeline() -> list[type]:
-    """Pass classes in execution order. Later issues insert their passes here."""
-    passes = [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass]
-    passes += [CompositePass, ParticlesPass, OutputPass]
-    return passes
+    """Pass classes in execution order."""
+    return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
 @dataclass

@@ -113,6 +113,11 @@ class Resources:
         return obj
 
     def release(self):
+        framebuffers = [o for o in self.objects if isinstance(o, moderngl.Framebuffer)]
+        if framebuffers:
+            # moderngl 5.13 re-binds the last framebuffer it used when it makes a new one, even
+            # a released one (GL_INVALID_OPERATION): bind framebuffer 0 before releasing ours.
+            framebuffers[0].ctx.detect_framebuffer(0).use()
         for o in reversed(self.objects):
             o.release()
         self.objects.clear()

@@ -118,9 +118,6 @@ class ParticleShadowPass(Pass):
         # Sampler types may not share a unit: each mode binds a real texture to one sampler
         # and a 1x1 white dummy of the other type to the other.
         self.dummies = NoParticleShadow(ctx)
-        # moderngl 5.13 re-binds the last used framebuffer after creating one, even when that
-        # one was released (GL_INVALID_OPERATION): bind framebuffer 0 before releasing ours.
-        self._default_fbo = ctx.detect_framebuffer(0)
         self.vao = None
         self._vao_key = None
         self.layout: PsmLayout | None = None
@@ -132,7 +129,6 @@ class ParticleShadowPass(Pass):
     def _allocate(self, layout: PsmLayout):
         ctx = self.ctx
         check_layout(ctx, layout, self.budget_mb)
-        self._default_fbo.use()
         self.res.reset(layout)
         self.layout = layout
         self.local = self.local_buffer = self.coverage_out = self.psm = self.translucency = None
@@ -272,6 +268,5 @@ class ParticleShadowPass(Pass):
         if self.vao is not None:
             self.vao.release()
         self.vao = self._vao_key = None
-        self._default_fbo.use()
         self.res.release()
         self.dummies.release()

@@ -81,7 +81,6 @@ class SsaoPass(Pass):
         self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
         self.table = Resources()    # key: Kernel -> offsets texture
         self._vaos: dict = {}
-        self._default_fbo = None
 
     def needed(self, frame: Frame) -> bool:
         return bool(frame.settings["ssao.enabled"])
@@ -128,7 +127,6 @@ class SsaoPass(Pass):
     def _ensure_full(self, size):
         if not self.full.stale(size):
             return
-        self._park()
         self.full.reset(size)
         self.ao = self.full.keep(self._texture(size))
         self.ao_fbo = self.full.keep(self.ctx.framebuffer([self.ao]))
@@ -136,7 +134,6 @@ class SsaoPass(Pass):
     def _ensure_blur(self, size):
         if not self.blur_res.stale(size):
             return
-        self._park()
         self.blur_res.reset(size)
         self.ao_half_blurred = self.blur_res.keep(self._texture(size))
         self.ao_blurred = self.blur_res.keep(self._texture(size))
@@ -147,7 +144,6 @@ class SsaoPass(Pass):
         key = (tuple(size), n)
         if not self.layers.stale(key):
             return
-        self._park()
         self.layers.reset(key)
         ctx, ls, count = self.ctx, layer_size(size, n), n * n
         self.depth_layers = self.layers.keep(ctx.texture_array((*ls, count), 1, dtype="f4"))
@@ -306,15 +302,7 @@ class SsaoPass(Pass):
         # imageStore results are read next by texture fetches (later steps, the composite).
         self.ctx.memory_barrier()
 
-    def _park(self):
-        # moderngl 5.13 re-binds the last used framebuffer after creating one, even a released
-        # one (GL_INVALID_OPERATION): bind framebuffer 0, which always exists, before releasing.
-        if self._default_fbo is None:
-            self._default_fbo = self.ctx.detect_framebuffer(0)
-        self._default_fbo.use()
-
     def release(self):
-        self._park()
         for vao, _ in self._vaos.values():
             vao.release()
         self._vaos.clear()
