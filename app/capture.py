@@ -37,25 +37,17 @@ def view_array(renderer, frame, view: str) -> np.ndarray:
     """The named buffer as a numpy array, top row first: uint8 RGBA for color, float32 otherwise."""
     if view == "color":
         return renderer.read_color()
-    if view == "ao":
-        from app.reference.ao import read_ao
+    from app.reference.ao import read_ao, texture_to_array
 
+    if view == "ao":
         return read_ao(frame)
     if view == "linear_depth":
-        return _read_float(frame["gbuffer.linear_depth"], 1)[..., 0]
+        return texture_to_array(frame["gbuffer.linear_depth"])
     if view == "normal":
-        return _read_float(frame["gbuffer.normal"], 4, "f2")[..., :3]
+        return texture_to_array(frame["gbuffer.normal"])[..., :3]
     if view == "shadow_map":
-        tex = frame["shadow.depth"]
-        w, h = tex.size
-        return np.frombuffer(tex.read(), np.float32).reshape(h, w)[::-1].copy()
+        return texture_to_array(frame["shadow.depth"])
     raise PsmlabError(f"--view {view!r} is not allowed: expected one of {', '.join(VIEWS)}")
-
-
-def _read_float(tex, components, dtype="f4"):
-    w, h = tex.size
-    data = np.frombuffer(tex.read(), np.float16 if dtype == "f2" else np.float32).reshape(h, w, components)
-    return data[::-1].astype(np.float32)
 
 
 def encode(array: np.ndarray, view: str, path: str) -> bytes:
@@ -83,14 +75,15 @@ def encode(array: np.ndarray, view: str, path: str) -> bytes:
     return buf.getvalue()
 
 
-def capture(ctx, scene, settings, out: str, view: str = "color"):
+def capture(ctx, scene, settings, out: str, view: str = "color", with_report: bool = False):
+    """Render and write ``out``; returns the report (settings, timings, modeled cache) if asked."""
     if view not in VIEWS:
         raise PsmlabError(f"--view {view!r} is not allowed: expected one of {', '.join(VIEWS)}")
     renderer, frame = render_headless(ctx, scene, settings)
     try:
         data = encode(view_array(renderer, frame, view), view, out)
         atomic_write_bytes(out, data)
-        return report(renderer, frame, settings)
+        return report(renderer, frame, settings) if with_report else None
     finally:
         renderer.release()
 

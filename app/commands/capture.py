@@ -21,7 +21,7 @@ def run(args) -> int:
         settings.set("render.frames", args.frames, "--frames")
     ctx = create_headless_context()
     try:
-        result = capture(ctx, scene, settings, args.out, args.view)
+        result = capture(ctx, scene, settings, args.out, args.view, with_report=args.json)
     finally:
         ctx.release()
     if args.json:

@@ -29,9 +29,11 @@ def read_ao(frame) -> np.ndarray:
 
 
 def texture_to_array(tex) -> np.ndarray:
+    """A float texture as float32, top row first: (H, W) for one component, else (H, W, C)."""
     w, h = tex.size
     dtype = {"f2": np.float16, "f4": np.float32}[tex.dtype]
-    return np.frombuffer(tex.read(), dtype).reshape(h, w)[::-1].astype(np.float32)
+    shape = (h, w) if tex.components == 1 else (h, w, tex.components)
+    return np.frombuffer(tex.read(), dtype).reshape(shape)[::-1].astype(np.float32)
 
 
 def surface_mask(frame) -> np.ndarray:
