@@ -59,8 +59,8 @@ TALK_SSAO = {"ssao.radius_px": 128.0, "ssao.samples": 16}
 TALK_SIZES = ((1920, 1200), (2560, 1600))
 
 # Columns of results.csv (one row per configuration and scope), in order.
-SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.resolution", "psm.depth", "psm.format",
-              "psm.coverage", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
+SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
+              "psm.format", "psm.coverage", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
 CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
                "gb_per_s", "error_metric", "error", "note")
 
@@ -92,20 +92,24 @@ def psm_configs(quick: bool) -> list[Config]:
         dense = {**PSM_FIXED, **DENSE_PARTICLES, "particles.count": 1024, "render.size": (96, 60)}
         sparse = {**PSM_FIXED, "render.size": (96, 60)}
         base = {"psm.mode": "psm", "psm.resolution": 64, "psm.depth": 32, "psm.format": "rgba8"}
-        return (_grid("psm", "dense", {**dense, **base}, {"psm.coverage": (False, True)})
+        return (_grid("psm", "dense", {**dense, **base}, {"psm.voxelize": ("raster", "compute"),
+                                                           "psm.coverage": (False, True)})
                 + [Config("psm", "sparse", tuple({**sparse, **base, "psm.coverage": True}.items())),
                    Config("psm", "dense", tuple({**dense, "psm.mode": "external", "psm.resolution": 64}.items()))])
     out = []
     for scene, fixed in (("dense", {**PSM_FIXED, **DENSE_PARTICLES}), ("sparse", dict(PSM_FIXED))):
         out += _grid("psm", scene, {**fixed, "psm.mode": "psm"},
-                     {"psm.resolution": (128, 256, 512), "psm.depth": (64, 128, 256),
-                      "psm.format": ("rgba8", "optical_depth"), "psm.coverage": (False, True)})
+                     {"psm.voxelize": ("raster", "compute"), "psm.resolution": (128, 256, 512),
+                      "psm.depth": (64, 128, 256), "psm.format": ("rgba8", "optical_depth"),
+                      "psm.coverage": (False, True)})
         out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
         # The H100 prototype's clear was a raster clear and dominated: keep that comparison.
-        out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.clear": "raster"}, {"psm.coverage": (False, True)})
+        out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
+                     {"psm.coverage": (False, True)})
     # Where particles fetch their self-shadow (the talk fetches per vertex to save work): the
     # cost shows in the particles pass, at a screen size where particle fill matters.
-    out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "render.size": (1920, 1200)},
+    out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",
+                                  "render.size": (1920, 1200)},
                  {"psm.fetch": ("pixel", "particle")})
     return out
 
@@ -130,9 +134,9 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         if v("psm.mode") == "external":
             return f"{scene} external {v('psm.resolution')}²"
         extra = " coverage" if v("psm.coverage") else ""
-        extra += " raster-clear" if v("psm.clear") == "raster" else ""
+        extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
         extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
-        return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')}{extra}"
+        return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')} {v('psm.voxelize')}-voxelize{extra}"
     if suite == "ssao":
         w, h = v("render.size")
         n = v("ssao.interleave")
@@ -294,11 +298,15 @@ def scope_rows(samples: dict, suite: str) -> tuple[dict, dict]:
 
 
 def propagate_bytes(values: dict) -> int:
-    """Bytes PSM propagation reads plus writes when every ray runs: the array in place, read
-    once and written once (RGBA8: 1 byte per voxel; optical depth: RGBA16F, 2 bytes)."""
+    """Bytes PSM propagation must move when every ray runs (RGBA8: 1 byte per voxel; optical
+    depth: RGBA16F, 2 bytes). psm.voxelize=raster: the array in place, read once and written
+    once. compute: the r32ui accumulator read once and the array written once; the zeros
+    written back to non-empty voxels are not counted (a lower bound, so the GB/s is too)."""
     n, d = values["psm.resolution"], values["psm.depth"]
-    per_texel = 8 if values["psm.format"] == "optical_depth" else 4
-    return 2 * n * n * max(d // 4, 1) * per_texel
+    array = n * n * max(d // 4, 1) * (8 if values["psm.format"] == "optical_depth" else 4)
+    if values.get("psm.voxelize") == "compute":
+        return n * n * d * 4 + array
+    return 2 * array
 
 
 # --- accuracy -----------------------------------------------------------------------------
@@ -550,6 +558,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
     stream.flush()
     progress = Progress(total, stream)
     t0 = time.perf_counter()
+    interrupted = None
     try:
         if "psm" in suites:
             progress.show("bandwidth probe")
@@ -564,9 +573,12 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
             cpu_frames = QUICK_FRAMES if quick else 30
             run.cpu = run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
                                     profile_frames=1 if quick else 3)
-        cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a time limit): keep what was measured
+        interrupted = f"interrupted after {progress.done} of {total} steps: the results hold only those"
+        run.notes.append(interrupted)
     finally:
         progress.close()
+    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {
@@ -576,6 +588,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "device": describe(ctx),
         "suites": list(suites),
         "quick": quick,
+        "interrupted": interrupted,
         "frames": frames,
         "warmup": warmup,
         "wall_s": round(time.perf_counter() - t0, 2),
@@ -609,8 +622,11 @@ def scope_ms(cfg: dict | None, scope: str) -> float | None:
     return stats.get("median_ms")
 
 
-def _psm_talk(doc, scene, coverage, **extra):
-    want = {**{k.replace(".", "__"): v for k, v in TALK_PSM.items()}, "psm__coverage": coverage, **extra}
+def _psm_talk(doc, scene, coverage, voxelize="compute", **extra):
+    want = {**{k.replace(".", "__"): v for k, v in TALK_PSM.items()}, "psm__coverage": coverage,
+            "psm__voxelize": voxelize, **extra}
+    if voxelize == "raster" and "psm__clear" not in extra:
+        want["psm__clear"] = "compute"
     return find_config(doc, "psm", scene, **want)
 
 
@@ -642,27 +658,36 @@ def check_targets(doc: dict) -> list[dict]:
                      "config": fast_cfg["label"] if fast_cfg else None})
 
     for coverage in (False, True):
+        raster = _psm_talk(doc, "dense", coverage, "raster")
         limit(f"PSM 256³ 8K large particles, coverage {'on' if coverage else 'off'}: clear + voxelize + propagate",
               _psm_talk(doc, "dense", coverage), "psm.total", 0.15,
-              f"talk GTX 680: {0.50 if coverage else 0.58} ms; naive H100 prototype: 0.52 ms")
+              f"talk GTX 680: {0.50 if coverage else 0.58} ms; naive H100 prototype: 0.52 ms; "
+              f"the talk's raster voxelization here: {_fmt_ms(scope_ms(raster, 'psm.total'))} ms")
     limit("PSM 512²x256 8K large particles (coverage on): total",
-          _psm_talk(doc, "dense", True, psm__resolution=512), "psm.total", 0.5, "talk: 512²x256 as the 'extreme' setting")
-    speedup("coverage: propagation speed-up on the sparse scene (256³ rgba8)", _psm_talk(doc, "sparse", False),
-            _psm_talk(doc, "sparse", True), "psm.propagate", 1.4, "talk: 1.43x")
-    speedup("coverage: never slower on the dense scene (256³ rgba8, total)", _psm_talk(doc, "dense", False),
-            _psm_talk(doc, "dense", True), "psm.total", 1.0, "talk: total 0.58 -> 0.50 ms")
+          _psm_talk(doc, "dense", True, psm__resolution=512), "psm.total", 0.5,
+          "talk: 512²x256 as the 'extreme' setting; raster voxelization here: "
+          f"{_fmt_ms(scope_ms(_psm_talk(doc, 'dense', True, 'raster', psm__resolution=512), 'psm.total'))} ms")
+    for voxelize in ("compute", "raster"):
+        speedup(f"coverage: propagation speed-up on the sparse scene (256³ rgba8, {voxelize} voxelization)",
+                _psm_talk(doc, "sparse", False, voxelize), _psm_talk(doc, "sparse", True, voxelize), "psm.propagate",
+                1.4, "talk: 1.43x")
+        speedup(f"coverage: never slower on the dense scene (256³ rgba8, {voxelize} voxelization, total)",
+                _psm_talk(doc, "dense", False, voxelize), _psm_talk(doc, "dense", True, voxelize), "psm.total", 1.0,
+                "talk: total 0.58 -> 0.50 ms")
     # Propagation's achieved bandwidth against the DRAM-sized copy of the same run.
-    prop = _psm_talk(doc, "dense", False)
     dram = max(doc["bandwidth"], key=lambda b: b["bytes_copied"]) if doc["bandwidth"] else None
-    achieved = prop.get("propagate_gb_per_s") if prop else None
     copy_gbs = dram["gb_per_s"] if dram else None
-    frac = _ratio(achieved, copy_gbs)
-    rows.append({"target": "PSM propagation bandwidth >= 50% of a plain copy's (256³ rgba8, coverage off)",
-                 "goal": ">= 0.5", "measured": frac, "unit": "fraction",
-                 "baseline": f"propagation {_fmt(achieved, '.4g')} GB/s vs copy of {dram['bytes_copied'] >> 20 if dram else '?'} MiB "
-                             f"{_fmt(copy_gbs, '.4g')} GB/s",
-                 "ratio": None if frac is None else frac / 0.5, "met": None if frac is None else frac >= 0.5,
-                 "config": prop["label"] if prop else None})
+    for voxelize in ("compute", "raster"):
+        prop = _psm_talk(doc, "dense", False, voxelize)
+        achieved = prop.get("propagate_gb_per_s") if prop else None
+        frac = _ratio(achieved, copy_gbs)
+        rows.append({"target": f"PSM propagation bandwidth >= 50% of a plain copy's (256³ rgba8, coverage off, "
+                               f"{voxelize} voxelization)",
+                     "goal": ">= 0.5", "measured": frac, "unit": "fraction",
+                     "baseline": f"propagation {_fmt(achieved, '.4g')} GB/s vs copy of "
+                                 f"{dram['bytes_copied'] >> 20 if dram else '?'} MiB {_fmt(copy_gbs, '.4g')} GB/s",
+                     "ratio": None if frac is None else frac / 0.5, "met": None if frac is None else frac >= 0.5,
+                     "config": prop["label"] if prop else None})
     for size, least, talk in (((1920, 1200), 2.0, "talk: 2.0x; gl_ssao 1.93x; naive H100 prototype 1.47x"),
                               ((2560, 1600), 3.0, "talk: 2.9x")):
         speedup(f"SSAO raster {size[0]}x{size[1]}: 4x4 vs full-res jittered (total)", _ssao(doc, size, 1, "raster"),
@@ -709,25 +734,31 @@ def tables_markdown(doc: dict) -> str:
     out += ["## PSM 256³, 8K large particles", "",
             f"Dense scene: `{_scene_file(doc, 'dense')}` with " + ", ".join(f"{k}={v}" for k, v in DENSE_PARTICLES.items())
             + ", psm.format=rgba8, " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PSM_FIXED.items()) + ".", ""]
-    off, on = _psm_talk(doc, "dense", False), _psm_talk(doc, "dense", True)
-    clear_kind = (on or off or {}).get("settings", {}).get("psm.clear", "?")
-    out += [f"| step | talk GTX 680, no opt | here, coverage off | talk GTX 680, coverage opt | here, coverage on |",
-            "| --- | ---: | ---: | ---: | ---: |"]
-    for step, scope, t_off, t_on in (("clear" + f" ({clear_kind})", "psm.clear", 0.01, 0.01),
+    out += ["Columns: the talk's GTX 680 figures; here with the talk's voxelization (geometry shader + "
+            "multiplicative blending, psm.voxelize=raster, compute clear) and with psm.voxelize=compute (integer "
+            "atomics into an accumulator; its clear is folded into propagation, psm.clear times only the 8x8 mask).", "",
+            "| step | talk GTX 680, no opt | raster, coverage off | compute, coverage off "
+            "| talk GTX 680, coverage opt | raster, coverage on | compute, coverage on |",
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    cols = {(cov, vox): _psm_talk(doc, "dense", cov, vox) for cov in (False, True) for vox in ("raster", "compute")}
+    for step, scope, t_off, t_on in (("clear", "psm.clear", 0.01, 0.01),
                                       ("render (voxelize)", "psm.voxelize", 0.23, 0.26),
                                       ("propagation", "psm.propagate", 0.33, 0.23),
                                       ("total", "psm.total", 0.58, 0.50)):
-        out.append(f"| {step} | {t_off:.2f} | {_cell(off, scope)} | {t_on:.2f} | {_cell(on, scope)} |")
+        out.append(f"| {step} | {t_off:.2f} | {_cell(cols[False, 'raster'], scope)} | {_cell(cols[False, 'compute'], scope)} "
+                   f"| {t_on:.2f} | {_cell(cols[True, 'raster'], scope)} | {_cell(cols[True, 'compute'], scope)} |")
     for scene in ("sparse",):
-        s_off, s_on = _psm_talk(doc, scene, False), _psm_talk(doc, scene, True)
-        if s_off or s_on:
-            out += ["", f"Sparse scene (`{_scene_file(doc, scene)}`), same settings: propagation "
-                        f"{_cell(s_off, 'psm.propagate')} ms without coverage, {_cell(s_on, 'psm.propagate')} ms with "
-                        f"({_fmt(_ratio(scope_ms(s_off, 'psm.propagate'), scope_ms(s_on, 'psm.propagate')), '.2f')}x; talk: 1.43x)."]
-    r_off = _psm_talk(doc, "dense", False, psm__clear="raster")
-    r_on = _psm_talk(doc, "dense", True, psm__clear="raster")
-    if (r_off or r_on) and clear_kind != "raster":
-        out += ["", f"With psm.clear=raster (the naive prototype's): clear {_cell(r_off, 'psm.clear')} / "
+        for vox in ("raster", "compute"):
+            s_off, s_on = _psm_talk(doc, scene, False, vox), _psm_talk(doc, scene, True, vox)
+            if s_off or s_on:
+                out += ["", f"Sparse scene (`{_scene_file(doc, scene)}`), same settings, psm.voxelize={vox}: propagation "
+                            f"{_cell(s_off, 'psm.propagate')} ms without coverage, {_cell(s_on, 'psm.propagate')} ms with "
+                            f"({_fmt(_ratio(scope_ms(s_off, 'psm.propagate'), scope_ms(s_on, 'psm.propagate')), '.2f')}x; "
+                            "talk: 1.43x)."]
+    r_off = _psm_talk(doc, "dense", False, "raster", psm__clear="raster")
+    r_on = _psm_talk(doc, "dense", True, "raster", psm__clear="raster")
+    if r_off or r_on:
+        out += ["", f"Raster voxelization with psm.clear=raster (the naive prototype's): clear {_cell(r_off, 'psm.clear')} / "
                     f"{_cell(r_on, 'psm.clear')} ms, total {_cell(r_off, 'psm.total')} / {_cell(r_on, 'psm.total')} ms "
                     f"(coverage off / on)."]
     # SSAO
@@ -778,7 +809,7 @@ def tables_markdown(doc: dict) -> str:
                        f"{_fmt(b['gb_per_s'], '.4g')} |")
         props = [c for c in doc["configs"] if c.get("propagate_gb_per_s")]
         if props:
-            out += ["", "PSM propagation, coverage off (every ray; bytes = array read once + written once):", "",
+            out += ["", "PSM propagation, coverage off (every ray; bytes: raster voxelization = array read once + written once; compute = accumulator read once + array written once):", "",
                     "| configuration | MiB moved | propagate ms | GB/s |", "| --- | ---: | ---: | ---: |"]
             for c in props:
                 out.append(f"| {c['label']} | {c['propagate_bytes'] / (1 << 20):g} | {_cell(c, 'psm.propagate')} | "

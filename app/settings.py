@@ -194,7 +194,8 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("psm.format", "choice", "rgba8", "rgba8: the talk's multiplicative 4x8-bit packing; optical_depth: -ln T in 16-bit float, additive.", choices=("rgba8", "optical_depth")),
     Setting("psm.fetch", "choice", "pixel", "Where particles fetch their self-shadow: per pixel or per particle (once, at the centre).", choices=("pixel", "particle")),
     Setting("psm.memory_budget_mb", "int", 1024, "Refuse PSM sizes whose GPU memory exceeds this budget.", 1, 65536),
-    Setting("psm.clear", "choice", "compute", "STEP 1: compute (imageStore of every voxel) or raster (framebuffer clear of the layered array).", choices=("compute", "raster")),
+    Setting("psm.voxelize", "choice", "compute", "STEP 2: compute (one workgroup per particle, integer atomics into an optical-depth accumulator; fast where raster units are few, e.g. the H100) or raster (the talk's geometry shader + multiplicative blending).", choices=("compute", "raster")),
+    Setting("psm.clear", "choice", "compute", "STEP 1 of psm.voxelize=raster: compute (imageStore of every voxel) or raster (framebuffer clear of the layered array). The compute voxelization clears in its propagation.", choices=("compute", "raster")),
     Setting("psm.keep_local", "bool", False, "Keep a copy of the voxelized local transmittances before propagation (debug view; costs a copy and its memory).", None, None),
     # SSAO
     Setting("ssao.enabled", "bool", True, "Screen-space ambient occlusion on the opaque receivers.", None, None),

@@ -145,7 +145,8 @@ def _hand_made_run():
         if cfg.suite == "psm":
             scale = (v["psm.resolution"] / 256) ** 2
             prop = 0.04 * scale / (4.0 if v["psm.coverage"] and cfg.scene == "sparse" else 1.0)
-            samples = {"psm.clear": [0.01] * 5, "psm.voxelize": [0.05 * scale] * 5, "psm.propagate": [prop] * 5,
+            voxelize = (0.05 if v["psm.voxelize"] == "raster" else 0.02) * scale
+            samples = {"psm.clear": [0.01] * 5, "psm.voxelize": [voxelize] * 5, "psm.propagate": [prop] * 5,
                        "particles": [0.3] * 5}
         else:
             n = v["ssao.interleave"]
@@ -170,15 +171,19 @@ def test_targets_from_the_full_sweep_configurations():
     doc = _hand_made_run()
     assert all(row["measured"] is not None for row in doc["targets"]), [r["target"] for r in doc["targets"] if r["measured"] is None]
     psm_off = next(r for r in doc["targets"] if "coverage off: clear" in r["target"])
-    assert psm_off["measured"] == pytest.approx(0.10) and psm_off["met"]
+    assert psm_off["measured"] == pytest.approx(0.07) and psm_off["met"]  # the compute voxelization's
+    assert "raster voxelization here: 0.100 ms" in psm_off["baseline"]
     big = next(r for r in doc["targets"] if "512²x256" in r["target"])
-    assert big["measured"] == pytest.approx(0.01 + 4 * 0.09) and big["met"]
+    assert big["measured"] == pytest.approx(0.01 + 4 * 0.06) and big["met"]
     sparse = next(r for r in doc["targets"] if "sparse" in r["target"])
     assert sparse["measured"] == pytest.approx(4.0) and sparse["met"]
     dense = next(r for r in doc["targets"] if "dense" in r["target"])
     assert dense["measured"] == pytest.approx(1.0) and dense["met"]
-    bw = next(r for r in doc["targets"] if "bandwidth" in r["target"])
-    prop_gbs = 2 * 256 * 256 * 64 * 4 / 0.04e-3 / 1e9
+    bw = next(r for r in doc["targets"] if "bandwidth" in r["target"] and "compute" in r["target"])
+    prop_gbs = (256 * 256 * 256 * 4 + 256 * 256 * 64 * 4) / 0.04e-3 / 1e9  # accumulator read + array written
+    assert bw["measured"] == pytest.approx(prop_gbs / ((512 << 20) / 0.2e-3 / 1e9)) and bw["met"]
+    bw = next(r for r in doc["targets"] if "bandwidth" in r["target"] and "raster" in r["target"])
+    prop_gbs = 2 * 256 * 256 * 64 * 4 / 0.04e-3 / 1e9  # in place: the array read + written
     assert bw["measured"] == pytest.approx(prop_gbs / ((512 << 20) / 0.2e-3 / 1e9)) and bw["met"] is False
     raster = [r for r in doc["targets"] if r["target"].startswith("SSAO raster")]
     # full-res 3 units vs 4x4 1 unit + 0.02 ms of (de)interleaving
@@ -193,7 +198,8 @@ def test_targets_from_the_full_sweep_configurations():
 def test_tables_quote_the_talk_beside_this_run(tmp_path):
     doc = _hand_made_run()
     md = bench.tables_markdown(doc)
-    assert "| total | 0.58 | 0.100 [0.100–0.100] | 0.50 | 0.100 [0.100–0.100] |" in md
+    assert ("| total | 0.58 | 0.100 [0.100–0.100] | 0.070 [0.070–0.070] | 0.50 | 0.100 [0.100–0.100] "
+            "| 0.070 [0.070–0.070] |") in md
     assert "| full-res jittered | 3.47 |" in md and "| full-res jittered | 9.25 |" in md
     assert "| 1920x1200 | 38% | 10.0% | — | 67% | 70.0% |" in md
     cpu = next(r for r in doc["targets"] if r["target"].startswith("CPU"))

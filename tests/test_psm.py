@@ -227,22 +227,58 @@ def test_coverage_and_clear_variants_give_the_same_psm(psm):
     p = make_particles(np.concatenate([cloud(300, 1, spread=(0.3, 0.3, 0.3), centre=(-3, 2, -3)).position,
                                        cloud(300, 2, spread=(0.3, 0.3, 0.3), centre=(3, 4, 3)).position]), 0.25, 0.3)
     for fmt in ("rgba8", "optical_depth"):
-        results = {}
-        for coverage in (True, False):
-            for clear in ("compute", "raster"):
-                frame = psm.run(p, psm__format=fmt, psm__coverage=coverage, psm__clear=clear)
-                results[coverage, clear] = read_transmittance(frame)
-                if coverage:
-                    mask = np.frombuffer(frame["psm.coverage_mask"].read(), np.uint8).reshape(8, 8)
-        ref = results[False, "compute"]
-        for key, t in results.items():
-            assert np.array_equal(t, ref), (fmt, key)
-        # The mask is conservative (every shadowed column is in a covered tile) and early exit
-        # has empty tiles to skip.
-        shadowed = (ref[-1] < 1.0).reshape(8, 8, 8, 8).any(axis=(1, 3))
-        assert (mask[shadowed] == 255).all()
-        assert (mask == 0).sum() >= 16 and shadowed.sum() >= 2
-    assert_sound(frame, p)
+        by_path = {}
+        for voxelize, clears in (("raster", ("compute", "raster")), ("compute", ("compute",))):
+            results = {}
+            for coverage in (True, False):
+                for clear in clears:
+                    frame = psm.run(p, psm__format=fmt, psm__coverage=coverage, psm__clear=clear,
+                                    psm__voxelize=voxelize)
+                    results[coverage, clear] = read_transmittance(frame)
+                    if coverage:
+                        mask = np.frombuffer(frame["psm.coverage_mask"].read(), np.uint8).reshape(8, 8)
+                    assert_sound(frame, p)
+            ref = results[False, "compute"]
+            for key, t in results.items():
+                assert np.array_equal(t, ref), (fmt, voxelize, key)
+            # The mask is conservative (every shadowed column is in a covered tile) and early
+            # exit has empty tiles to skip.
+            shadowed = (ref[-1] < 1.0).reshape(8, 8, 8, 8).any(axis=(1, 3))
+            assert (mask[shadowed] == 255).all(), (fmt, voxelize)
+            assert (mask == 0).sum() >= 16 and shadowed.sum() >= 2
+            by_path[voxelize] = ref
+        # Same texels and values on both paths; raster rounds each particle's factor to 8 bits
+        # (rgba8) or half (optical depth) before blending, compute sums in fixed point.
+        diff = np.abs(by_path["raster"] - by_path["compute"])
+        assert diff.max() < 0.02 and diff.mean() < 1e-3, (fmt, diff.max(), diff.mean())
+
+
+def test_compute_voxelization_is_deterministic_and_leaves_the_accumulator_zero(psm):
+    """Integer atomics: the same PSM bit for bit whatever order particles run in, frame after
+    frame (propagation resets the accumulator it read)."""
+    p = cloud(2000, seed=3, alpha=0.4)
+    first = read_transmittance(psm.run(p, psm__voxelize="compute"))
+    shuffled = make_particles(p.position[::-1].copy(), p.radius[::-1].copy(), p.alpha[::-1].copy())
+    for coverage in (True, False):
+        for particles in (p, shuffled, p):
+            frame = psm.run(particles, psm__voxelize="compute", psm__coverage=coverage)
+            assert np.array_equal(read_transmittance(frame), first)
+    accum = np.frombuffer(psm.pass_.accum.read(), np.uint32)
+    assert accum.size == 64 * 64 * 64 and not accum.any()
+
+
+def test_compute_voxelization_saturates_instead_of_wrapping(psm):
+    """Far more opaque particles in one voxel than 2^32 fixed-point units can count: the voxel
+    saturates (T = 0 behind it), it never wraps around to light."""
+    n = 20_000  # 20,000 x tau 8 x 2^16 = 1.0e10 units > 2^32
+    p = make_particles(np.zeros((n, 3)), 0.5, 1.0)
+    frame = psm.run(p, psm__voxelize="compute", light_dir=(0, -1, 0))
+    t = read_transmittance(frame)
+    assert np.isfinite(t).all() and t.min() >= 0.0 and t.max() <= 1.0
+    assert (np.diff(t, axis=0) <= 0).all()
+    assert t[-1, 32, 32] == 0.0 and t[0, 32, 32] == 1.0
+    saturated = np.frombuffer(psm.pass_.accum.read(), np.uint32)
+    assert not saturated.any()  # reset by propagation, like every frame
 
 
 def test_live_switching_and_memory_budget(psm):
@@ -250,16 +286,24 @@ def test_live_switching_and_memory_budget(psm):
     sizes = {}
     for res, depth, fmt, cov in ((64, 64, "rgba8", True), (128, 32, "optical_depth", False), (32, 128, "rgba8", False),
                                  (64, 64, "optical_depth", True)):
-        frame = psm.run(p, psm__resolution=res, psm__depth=depth, psm__format=fmt, psm__coverage=cov)
-        tex = frame["psm.texture"]
-        assert tex.size == (res, res, depth // 4 + cov)
-        layers = depth // 4 + cov
-        assert frame.stats["psm.memory_bytes"] == res * res * layers * (8 if fmt == "optical_depth" else 4) + 64 * cov
-        sizes[res, depth, fmt] = frame.stats["psm.memory_bytes"]
-        assert_sound(frame, p)
+        for voxelize in ("raster", "compute"):
+            frame = psm.run(p, psm__resolution=res, psm__depth=depth, psm__format=fmt, psm__coverage=cov,
+                            psm__voxelize=voxelize)
+            tex = frame["psm.texture"]
+            assert tex.size == (res, res, depth // 4 + cov)
+            layers = depth // 4 + cov
+            array = res * res * layers * (8 if fmt == "optical_depth" else 4)
+            # compute: + the r32ui accumulator (4 bytes a voxel) and the 8x8 r32ui mask
+            expected = array + 64 * cov if voxelize == "raster" else array + 64 * 5 * cov + res * res * depth * 4
+            assert frame.stats["psm.memory_bytes"] == expected, voxelize
+            sizes[res, depth, fmt] = frame.stats["psm.memory_bytes"]
+            assert_sound(frame, p)
     # 512^2 x 512 RGBA8 needs 129 layers x 1 MiB: refused against a 100 MiB budget, by name.
     with pytest.raises(GpuError, match=r"psm.resolution=512 x psm.depth=512.*needs 129.0 MiB.*psm.memory_budget_mb=100"):
-        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=100)
+        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=100, psm__voxelize="raster")
+    # ... and with the compute voxelization's 512 MiB accumulator, against 600 MiB
+    with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 641.0 MiB.*psm.memory_budget_mb=600"):
+        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600)
     assert psm.pass_.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
     frame = psm.run(p)
     assert_sound(frame, p)
@@ -285,10 +329,15 @@ def test_rgba8_loses_faint_particles_optical_depth_keeps_them(psm):
     centre = np.array([[0.0, -0.6, 0.0]])  # below the column, on the ray through every centre
     exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), centre)[0]
     assert exact == pytest.approx((1 - float(np.float32(1e-3))) ** 200, rel=1e-9)
-    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0)), centre)[0]
-    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth"), centre)[0]
+    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), centre)[0]
+    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
+                                    psm__voxelize="raster"), centre)[0]
     assert t8 == 1.0
     assert tod == pytest.approx(exact, abs=2e-3)
+    # The compute voxelization sums the local values in fixed point and rounds to 8 bits once,
+    # after propagation: rgba8 keeps the faint column too.
+    t8c = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="compute"), centre)[0]
+    assert t8c == pytest.approx(exact, abs=3 / 255)
 
 
 def test_rgba8_underflows_on_long_dense_rays_optical_depth_does_not(psm):
@@ -296,8 +345,9 @@ def test_rgba8_underflows_on_long_dense_rays_optical_depth_does_not(psm):
     points = np.array([[0.0, y, 0.0] for y in (3.0, 6.0, -0.6)])
     exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), points)
     assert (exact > 0).all() and exact[-1] < 1e-15
-    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0)), points)
-    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth"), points)
+    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), points)
+    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
+                                    psm__voxelize="raster"), points)
     assert (t8[1:] == 0.0).all()  # 8 bits hold nothing below 1/510
     assert (tod > 0).all()
     assert np.abs(np.log(tod) - np.log(exact)).max() < 0.05 * np.abs(np.log(exact)).max()
@@ -380,7 +430,7 @@ def test_extreme_512x512x256(psm):
     frame = psm.run(p, psm__resolution=512, psm__depth=256)
     tex = frame["psm.texture"]
     assert tex.size == (512, 512, 65)
-    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64
+    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64 * 5 + 512 * 512 * 256 * 4
     assert_sound(frame, p)
 
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 
 from app.cli import add_common_arguments, common_settings
@@ -23,6 +24,10 @@ def add_arguments(p):
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (made when matplotlib is installed)")
 
 
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def run(args) -> int:
     from app import bench
     from app.gpu.context import create_headless_context
@@ -37,6 +42,8 @@ def run(args) -> int:
     if warmup < 0:
         raise PsmlabError(f"--warmup {warmup}: expected 0 or more frames")
     suites = bench.SUITES if args.suite == "all" else (args.suite,)
+    # A time limit (timeout, a batch system) sends SIGTERM: stop like Ctrl-C and keep the results.
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     ctx = create_headless_context()
     try:
         doc = bench.run_bench(ctx, args, suites, quick, frames, warmup)
@@ -54,4 +61,4 @@ def run(args) -> int:
     files = [written["json"], written["csv"], written["tables"], *written["plots"]]
     print(f"psmlab bench: {len(doc['configs']) + len(doc['cpu'])} configurations in {doc['wall_s']:.1f} s; wrote "
           + ", ".join(str(f) for f in files), file=sys.stderr)
-    return 0
+    return 130 if doc["interrupted"] else 0

@@ -1,7 +1,7 @@
 """Particle Shadow Mapping (Part 1 of the talk), and the external translucency map it is
 compared with.
 
-psm.mode=psm, every frame:
+psm.mode=psm with psm.voxelize=raster (the talk's), every frame:
   psm.clear      STEP 1: every voxel to "no shadow" (compute imageStore or raster clear, psm.clear)
   psm.voxelize   STEP 2: one point per particle -> GS light-facing quad -> layer slice / 4,
                  channel slice % 4, multiplicative (rgba8) or additive (optical_depth) blending;
@@ -9,6 +9,14 @@ psm.mode=psm, every frame:
   psm.copy_local only with psm.keep_local: a copy of the local values for the debug views
   psm.propagate  STEP 3: compute, one thread per light ray, in place; rays of empty coverage
                  tiles exit at once
+psm.voxelize=compute (the same texels and values, on every SM instead of the raster units):
+  psm.clear      the 8x8 coverage mask only
+  psm.voxelize   one workgroup per particle adds its local optical depth to an r32ui
+                 accumulator (res x res x D, fixed point, integer atomics: order-independent
+                 and deterministic) and marks its coverage tiles
+  psm.propagate  per ray: prefix sum of the accumulator -> the PSM array (rgba8 or
+                 optical_depth, as above), and the accumulator back to 0 (the clear, folded
+                 in); empty coverage tiles write "no shadow" without reading anything
 STEP 4 (sampling) runs in the receivers' and particles' shaders through shaders/psm/sample.glsl,
 bound by the ParticleShadowBinding this pass writes to frame['particle_shadow'].
 
@@ -47,13 +55,20 @@ class PsmLayout:
     format: str  # rgba8 | optical_depth
     coverage: bool
     keep_local: bool
+    voxelize: str = "raster"  # raster | compute
 
     @classmethod
     def from_settings(cls, s) -> "PsmLayout":
         mode = s["psm.mode"]
         if mode == "external":  # only the 2D map: the 3D settings do not change its resources
             return cls(mode, s["psm.resolution"], 1, "r8", False, False)
-        return cls(mode, s["psm.resolution"], s["psm.depth"], s["psm.format"], s["psm.coverage"], s["psm.keep_local"])
+        return cls(mode, s["psm.resolution"], s["psm.depth"], s["psm.format"], s["psm.coverage"], s["psm.keep_local"],
+                   s["psm.voxelize"])
+
+    @property
+    def accumulate(self) -> bool:
+        """Compute voxelization into the r32ui accumulator (psm/splat.glsl)."""
+        return self.mode == "psm" and self.voxelize == "compute"
 
     @property
     def slice_layers(self) -> int:
@@ -78,9 +93,11 @@ class PsmLayout:
         array = self.resolution * self.resolution * self.layers * self.bytes_per_texel
         total = array
         if self.keep_local:
-            total += 2 * array  # the copy and its staging buffer
+            total += array if self.accumulate else 2 * array  # the copy (and its staging buffer)
         if self.coverage:
-            total += COVERAGE_TILES * COVERAGE_TILES
+            total += COVERAGE_TILES * COVERAGE_TILES * (5 if self.accumulate else 1)
+        if self.accumulate:
+            total += self.resolution * self.resolution * self.depth_slices * 4
         return total
 
     def describe(self) -> str:
@@ -88,8 +105,10 @@ class PsmLayout:
             return f"psm.mode=external at psm.resolution={self.resolution}"
         extra = ", psm.coverage" if self.coverage else ""
         extra += ", psm.keep_local" if self.keep_local else ""
+        accum = (f" + {self.resolution}x{self.resolution}x{self.depth_slices} R32UI accumulator (psm.voxelize=compute)"
+                 if self.accumulate else "")
         return (f"psm.resolution={self.resolution} x psm.depth={self.depth_slices} in psm.format={self.format}{extra} "
-                f"({self.resolution}x{self.resolution}x{self.layers} {'RGBA16F' if self.optical_depth else 'RGBA8'} array)")
+                f"({self.resolution}x{self.resolution}x{self.layers} {'RGBA16F' if self.optical_depth else 'RGBA8'} array{accum})")
 
 
 def check_layout(ctx, layout: PsmLayout, budget_mb: int) -> None:
@@ -102,8 +121,9 @@ def check_layout(ctx, layout: PsmLayout, budget_mb: int) -> None:
     max_layers = ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 0)
     if layout.resolution > max_size:
         raise GpuError(f"psm.resolution={layout.resolution} exceeds this GPU's largest texture ({max_size})")
-    if layout.layers > max_layers:
-        raise GpuError(f"psm.depth={layout.depth_slices} needs {layout.layers} array layers; this GPU allows {max_layers}")
+    layers = layout.depth_slices if layout.accumulate else layout.layers
+    if layers > max_layers:
+        raise GpuError(f"psm.depth={layout.depth_slices} needs {layers} array layers; this GPU allows {max_layers}")
 
 
 class ParticleShadowPass(Pass):
@@ -132,6 +152,7 @@ class ParticleShadowPass(Pass):
         self.res.reset(layout)
         self.layout = layout
         self.local = self.local_buffer = self.coverage_out = self.psm = self.translucency = None
+        self.accum = self.mask = None
         n = layout.resolution
         if layout.mode == "external":
             self.translucency = self.res.keep(ctx.texture((n, n), 1))
@@ -148,7 +169,18 @@ class ParticleShadowPass(Pass):
         if layout.keep_local:
             self.local = self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype))
             self._linear_clamped(self.local)
-            self.local_buffer = self.res.keep(ctx.buffer(reserve=n * n * layout.layers * layout.bytes_per_texel))
+            if not layout.accumulate:  # the compute path's propagation writes it directly
+                self.local_buffer = self.res.keep(ctx.buffer(reserve=n * n * layout.layers * layout.bytes_per_texel))
+        if layout.accumulate:
+            # Zero once; afterwards propagation leaves it zero for the next frame.
+            self.accum = self.res.keep(ctx.texture_array((n, n, layout.depth_slices), 1, dtype="u4"))
+            self.accum.filter = (ctx.NEAREST, ctx.NEAREST)
+            zeros = np.zeros((n, n), np.uint32).tobytes()
+            for layer in range(layout.depth_slices):
+                self.accum.write(zeros, viewport=(0, 0, layer, n, n, 1))
+            if layout.coverage:
+                self.mask = self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1, dtype="u4"))
+                self.mask.filter = (ctx.NEAREST, ctx.NEAREST)
 
     def _linear_clamped(self, tex):
         tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
@@ -156,7 +188,8 @@ class ParticleShadowPass(Pass):
 
     def _defines(self, layout: PsmLayout) -> dict:
         return {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
-                "PSM_EXTERNAL": int(layout.mode == "external")}
+                "PSM_EXTERNAL": int(layout.mode == "external"), "PSM_FROM_ACCUM": int(layout.accumulate),
+                "PSM_KEEP_LOCAL": int(layout.keep_local)}
 
     def _voxelize_program(self, layout: PsmLayout):
         handle = self.shaders.program("psm/voxelize.vert", "psm/voxelize.frag", "psm/voxelize.geom",
@@ -183,6 +216,8 @@ class ParticleShadowPass(Pass):
         frame.stats["psm.memory_bytes"] = layout.memory_bytes()
         if layout.mode == "external":
             self._external(frame, layout, volume)
+        elif layout.accumulate:
+            self._psm_compute(frame, layout, volume)
         else:
             self._psm(frame, layout, volume)
 
@@ -245,6 +280,50 @@ class ParticleShadowPass(Pass):
             propagate.run(groups, groups, 1)
             ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
                                | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+        self._publish(frame, layout, volume)
+
+    def _psm_compute(self, frame: Frame, layout: PsmLayout, volume):
+        ctx = self.ctx
+        n = layout.resolution
+        defines = self._defines(layout)
+        tile_texels = max(n // COVERAGE_TILES, 1)
+        with frame.step("psm.clear"):
+            if layout.coverage:
+                self.mask.write(bytes(4 * COVERAGE_TILES * COVERAGE_TILES))
+        with frame.step("psm.voxelize"):
+            voxelize = self.shaders.compute("psm/voxelize.comp", defines=defines).program
+            frame["particles.buffer"].bind_to_storage_buffer(0)
+            self.accum.bind_to_image(0, read=True, write=True)
+            if layout.coverage:
+                self.mask.bind_to_image(1, read=False, write=True)
+            write_uniform(voxelize, "u_world_to_volume", volume.world_to_volume)
+            write_uniform(voxelize, "u_inv_extent", tuple(float(1.0 / e) for e in volume.extent))
+            write_uniform(voxelize, "u_count", int(frame.particles.count))
+            write_uniform(voxelize, "u_resolution", n)
+            write_uniform(voxelize, "u_depth_slices", int(layout.depth_slices))
+            write_uniform(voxelize, "u_tile_texels", tile_texels)
+            count = frame.particles.count
+            groups_x = min(count, 65535)
+            voxelize.run(groups_x, -(-count // groups_x), 1)
+        with frame.step("psm.propagate"):
+            propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
+            ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+            self.psm.bind_to_image(0, read=True, write=True)
+            self.accum.bind_to_image(2, read=True, write=True)
+            if layout.coverage:
+                self.coverage_out.bind_to_image(1, read=False, write=True)
+                self.mask.bind_to_image(3, read=True, write=False)
+            if layout.keep_local:
+                self.local.bind_to_image(4, read=False, write=True)
+            write_uniform(propagate, "u_layers", int(layout.slice_layers))
+            write_uniform(propagate, "u_tile_texels", tile_texels)
+            groups = math.ceil(n / 8)
+            propagate.run(groups, groups, 1)
+            ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+                               | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+        self._publish(frame, layout, volume)
+
+    def _publish(self, frame: Frame, layout: PsmLayout, volume):
         frame["psm.texture"] = self.psm
         if layout.keep_local:
             frame["psm.local"] = self.local

@@ -27,6 +27,11 @@ float psm_local_value(float opacity) {
 float psm_accumulate(float along_ray, float local) {
     return min(along_ray + max(local, 0.0), PSM_TAU_MAX);
 }
+
+// What the voxel of a slice stores given the ray's optical depth up to it (compute voxelization).
+float psm_encode_tau(float tau) {
+    return min(tau, PSM_TAU_MAX);
+}
 #else
 #define PSM_IMAGE_FORMAT rgba8
 const float PSM_EMPTY = 1.0;
@@ -39,7 +44,15 @@ float psm_local_value(float opacity) {
 float psm_accumulate(float along_ray, float local) {
     return along_ray * clamp(local, 0.0, 1.0);
 }
+
+float psm_encode_tau(float tau) {
+    return exp(-tau);
+}
 #endif
+
+// The ray's running optical depth in the compute voxelization's propagation (T = 0 in float32
+// long before; keeps sums of saturated voxels finite).
+const float PSM_TAU_MAX_RAY = 1.0e4;
 
 bool psm_tile_covered(float mask_value) {
     return abs(mask_value - PSM_EMPTY) > 0.5;

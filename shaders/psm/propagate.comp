@@ -1,39 +1,112 @@
-// STEP 3: one thread per light ray, in place. Slice s (layer s / 4, channel s % 4) holds the
-// local value of the particles voxelized into it; afterwards it holds the product (or sum)
-// over slices 0..s, i.e. the transmittance up to the FAR side of slice s (the convention of
-// psm/sample.glsl). The running value stays in float32; only the stored voxels are 8-bit.
+// STEP 3: one thread per light ray. Afterwards slice s (layer s / 4, channel s % 4) holds the
+// product (or sum) of the local values over slices 0..s, i.e. the transmittance up to the FAR
+// side of slice s (the convention of psm/sample.glsl). The running value stays in float32;
+// only the stored voxels are 8-bit.
+//
+// PSM_FROM_ACCUM 0 (psm.voxelize=raster): in place; slice s holds its local value.
+// PSM_FROM_ACCUM 1 (psm.voxelize=compute): the local optical depths come from the r32ui
+//   accumulator (psm/splat.glsl); every PSM texel is written, and each non-zero accumulator
+//   voxel is reset to 0 for the next frame (the clear, folded into the one pass that reads it).
+//
+// A ray is a chain of dependent steps: the loads of GROUP texels are issued before any of them
+// is used, so their memory latencies overlap instead of adding up.
 #include "psm/encoding.glsl"
+#if PSM_FROM_ACCUM
+#include "psm/splat.glsl"
+#endif
+
+#define GROUP 4
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
-layout(PSM_IMAGE_FORMAT, binding = 0) uniform image2DArray u_psm_image;
+layout(PSM_IMAGE_FORMAT, binding = 0) uniform restrict image2DArray u_psm_image;
 #if PSM_COVERAGE
 // 8x8 debug copy of the mask (1 = some particle in the tile), written by one thread per tile.
 layout(r8, binding = 1) uniform writeonly image2D u_coverage_out;
 #endif
+#if PSM_FROM_ACCUM
+layout(r32ui, binding = 2) uniform restrict uimage2DArray u_accum;
+#if PSM_COVERAGE
+layout(r32ui, binding = 3) uniform readonly uimage2D u_mask;
+#endif
+#if PSM_KEEP_LOCAL
+layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
+#endif
+#endif
 
 uniform int u_layers;      // D / 4
-uniform int u_mask_layer;  // reserved coverage layer
+uniform int u_mask_layer;  // reserved coverage layer (PSM_FROM_ACCUM 0)
 uniform int u_tile_texels; // PSM texels per coverage tile side (resolution / 8)
+
+#if PSM_COVERAGE
+bool tile_covered(ivec2 tile) {
+#if PSM_FROM_ACCUM
+    return imageLoad(u_mask, tile).r != 0u;
+#else
+    return psm_tile_covered(imageLoad(u_psm_image, ivec3(tile, u_mask_layer)).r);
+#endif
+}
+#endif
 
 void main() {
     ivec2 ray = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(ray, imageSize(u_psm_image).xy))) return;
 #if PSM_COVERAGE
     ivec2 tile = ray / u_tile_texels;
-    bool covered = psm_tile_covered(imageLoad(u_psm_image, ivec3(tile, u_mask_layer)).r);
+    bool covered = tile_covered(tile);
     if (all(equal(ray - tile * u_tile_texels, ivec2(0))))
         imageStore(u_coverage_out, tile, vec4(covered ? 1.0 : 0.0));
-    // Empty ray: still all PSM_EMPTY from the clear, which reads as transmittance 1.
-    if (!covered) return;
+    if (!covered) {
+#if PSM_FROM_ACCUM
+        // No particle touched this ray's tile: its accumulator voxels are all 0 already.
+        for (int layer = 0; layer < u_layers; ++layer) {
+            imageStore(u_psm_image, ivec3(ray, layer), vec4(PSM_EMPTY));
+#if PSM_KEEP_LOCAL
+            imageStore(u_local, ivec3(ray, layer), vec4(PSM_EMPTY));
 #endif
-    float along_ray = PSM_EMPTY;
-    for (int layer = 0; layer < u_layers; ++layer) {
-        ivec3 at = ivec3(ray, layer);
-        vec4 v = imageLoad(u_psm_image, at);
-        for (int c = 0; c < 4; ++c) {
-            along_ray = psm_accumulate(along_ray, v[c]);
-            v[c] = along_ray;
         }
-        imageStore(u_psm_image, at, v);
+#endif
+        // (raster voxelization: still all PSM_EMPTY from the clear, transmittance 1)
+        return;
     }
+#endif
+#if PSM_FROM_ACCUM
+    float tau = 0.0;
+    for (int first = 0; first < u_layers; first += GROUP) {
+        uvec4 units[GROUP];
+        for (int g = 0; g < GROUP; ++g) {
+            int layer = min(first + g, u_layers - 1);
+            for (int c = 0; c < 4; ++c)
+                units[g][c] = imageLoad(u_accum, ivec3(ray, 4 * layer + c)).r;
+        }
+        for (int g = 0; g < GROUP && first + g < u_layers; ++g) {
+            int layer = first + g;
+            vec4 v, local;
+            for (int c = 0; c < 4; ++c) {
+                float t = psm_accum_tau(units[g][c]);
+                tau = min(tau + t, PSM_TAU_MAX_RAY);
+                v[c] = psm_encode_tau(tau);
+                local[c] = psm_encode_tau(t);
+                if (units[g][c] != 0u) imageStore(u_accum, ivec3(ray, 4 * layer + c), uvec4(0u));
+            }
+            imageStore(u_psm_image, ivec3(ray, layer), v);
+#if PSM_KEEP_LOCAL
+            imageStore(u_local, ivec3(ray, layer), local);
+#endif
+        }
+    }
+#else
+    float along_ray = PSM_EMPTY;
+    for (int first = 0; first < u_layers; first += GROUP) {
+        vec4 v[GROUP];
+        for (int g = 0; g < GROUP; ++g)
+            v[g] = imageLoad(u_psm_image, ivec3(ray, min(first + g, u_layers - 1)));
+        for (int g = 0; g < GROUP && first + g < u_layers; ++g) {
+            for (int c = 0; c < 4; ++c) {
+                along_ray = psm_accumulate(along_ray, v[g][c]);
+                v[g][c] = along_ray;
+            }
+            imageStore(u_psm_image, ivec3(ray, first + g), v[g]);
+        }
+    }
+#endif
 }

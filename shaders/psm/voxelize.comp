@@ -1,0 +1,65 @@
+// STEP 2 as a compute shader (psm.voxelize=compute): one workgroup per particle splats the
+// particle's disc into its slice of the accumulator (psm/splat.glsl), one thread per texel.
+// The texels and values are those the geometry-shader path rasterizes: texel centres inside
+// the disc of the light-facing quad, falloff at the centre's squared distance, slice
+// floor(z * D). With PSM_COVERAGE it also marks the 8x8 coverage tiles of the texels it
+// touches (exact, hence conservative).
+#include "common/particle.glsl"
+#include "psm/splat.glsl"
+
+// A row of 32 threads walks one texel row: each warp touches one contiguous run of memory.
+layout(local_size_x = 32, local_size_y = 2, local_size_z = 1) in;
+
+struct ParticleRecord {
+    vec4 position_radius;
+    vec4 color_alpha;
+};
+layout(std430, binding = 0) readonly buffer Particles { ParticleRecord particles[]; };
+layout(r32ui, binding = 0) uniform coherent uimage2DArray u_accum;
+#if PSM_COVERAGE
+layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 8x8, 1 = tile has a particle
+#endif
+
+uniform mat4 u_world_to_volume;  // app/psm_volume.py: world -> uvw in [0, 1]^3
+uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right, up, forward
+uniform int u_count;             // particles
+uniform int u_resolution;        // n
+uniform int u_depth_slices;      // D
+uniform int u_tile_texels;       // n / 8
+
+void main() {
+    // 2D grid of workgroups: more than 65535 particles do not fit one dimension.
+    int index = int(gl_WorkGroupID.x + gl_WorkGroupID.y * gl_NumWorkGroups.x);
+    if (index >= u_count) return;
+    ParticleRecord p = particles[index];
+    float alpha = p.color_alpha.a;
+    if (!(alpha > 0.0)) return;  // its factor is exactly 1 (tau 0)
+    vec3 uvw = (u_world_to_volume * vec4(p.position_radius.xyz, 1.0)).xyz;
+    vec2 radius_uv = p.position_radius.w * u_inv_extent.xy;
+    if (!(radius_uv.x > 0.0 && radius_uv.y > 0.0)) return;
+    float n = float(u_resolution);
+    int slice = clamp(int(floor(uvw.z * float(u_depth_slices))), 0, u_depth_slices - 1);
+    // Texels whose centre (i + 0.5) / n lies in [c - r, c + r]; clamped to the grid.
+    ivec2 lo = max(ivec2(ceil((uvw.xy - radius_uv) * n - 0.5)), ivec2(0));
+    ivec2 hi = min(ivec2(floor((uvw.xy + radius_uv) * n - 0.5)), ivec2(u_resolution - 1));
+    if (any(greaterThan(lo, hi))) return;
+#if PSM_COVERAGE
+    ivec2 tile_lo = lo / u_tile_texels, tile_hi = hi / u_tile_texels;
+    ivec2 tiles = tile_hi - tile_lo + 1;
+    for (int t = int(gl_LocalInvocationIndex); t < tiles.x * tiles.y; t += 64)
+        imageStore(u_mask, tile_lo + ivec2(t % tiles.x, t / tiles.x), uvec4(1u));
+#endif
+    vec2 inv_radius_texels = 1.0 / (radius_uv * n);
+    for (int y = lo.y + int(gl_LocalInvocationID.y); y <= hi.y; y += 2) {
+        for (int x = lo.x + int(gl_LocalInvocationID.x); x <= hi.x; x += 32) {
+            vec2 offset = (vec2(x, y) + 0.5 - uvw.xy * n) * inv_radius_texels;
+            float q = dot(offset, offset);
+            if (q >= 1.0) continue;
+            uint units = psm_accum_units(alpha * particle_falloff(q));
+            if (units == 0u) continue;
+            ivec3 at = ivec3(x, y, slice);
+            uint before = imageAtomicAdd(u_accum, at, units);
+            if (before >= PSM_ACCUM_SAT - units) imageAtomicMin(u_accum, at, PSM_ACCUM_SAT);
+        }
+    }
+}
