@@ -15,7 +15,7 @@
 #include "psm/splat.glsl"
 #endif
 
-#define GROUP 4
+#define GROUP 8
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(PSM_IMAGE_FORMAT, binding = 0) uniform restrict image2DArray u_psm_image;
