@@ -8,15 +8,16 @@ Tolerances (AO in [0, 1], R16F output, default scene at 160x96, 16 samples):
 """
 from __future__ import annotations
 
+import moderngl
 import numpy as np
 import pytest
 
 from app.errors import PsmlabError
 from app.passes.geometry import GeometryPass
-from app.passes.ssao import SsaoParams, SsaoPass, check_size
+from app.passes.ssao import BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass, check_size, kernel_entries
 from app.reference.ao import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
                               texture_to_array)
-from app.ssao_kernel import inside_image, kernel_texels
+from app.ssao_kernel import Kernel, inside_image, kernel_texels, layer_size
 from tests.conftest import small_settings
 
 SIZE = (160, 96)
@@ -159,6 +160,57 @@ def test_deinterleaved_depth_layers_hold_the_right_pixels(sized):
         expect = padded[b::4, a::4]
         assert np.array_equal(raster_layers[k * lh:(k + 1) * lh, :, 0], expect), k
         assert np.array_equal(compute_layers[k * lh:(k + 1) * lh, :, 0], expect), k
+
+
+@pytest.mark.parametrize("size", [(97, 61), (203, 131), (5, 3)])
+def test_compute_steps_match_raster_with_partial_tiles(sized, size):
+    """Sizes that are no multiple of the compute tiles (8x8 layer texels, 8N x 8N pixels): the
+    compute deinterleave gives the raster layers exactly, the AO layers agree, and the compute
+    interleave is an exact copy of the layers back to full resolution."""
+    sized.resize(size)
+    w, h = size
+    for n in (2, 4):
+        lw, lh = layer_size(size, n)
+        got = {}
+        for path in ("raster", "compute"):
+            sized.ao(interleave=n, path=path, radius_px=24.0)
+            got[path] = (gl_rows(sized.ssao.depth_layers)[..., 0].copy(),
+                         gl_rows(sized.ssao.ao_layers, 1, np.float16)[..., 0].astype(np.float32),
+                         gl_rows(sized.ssao.ao, 1, np.float16)[..., 0].copy())
+        (depth_r, layers_r, ao_r), (depth_c, layers_c, ao_c) = got["raster"], got["compute"]
+        assert np.array_equal(depth_r, depth_c), n
+        assert np.abs(layers_r - layers_c).max() <= 2e-3, n
+        layers = gl_rows(sized.ssao.ao_layers, 1, np.float16)[..., 0].reshape(n * n, lh, lw)
+        y, x = np.mgrid[0:h, 0:w]
+        assert np.array_equal(ao_c, layers[(x % n) + n * (y % n), y // n, x // n]), n
+        assert np.abs(ao_r.astype(np.float32) - ao_c.astype(np.float32)).max() <= 2e-3, n
+
+
+def test_compute_path_is_one_dispatch_per_step(bench, ctx, monkeypatch):
+    """The interleaved compute path: 3 dispatches (all AO layers in one, layer = work group z)
+    and a barrier after each, for texture fetches between steps."""
+    runs, barriers = [], []
+    run, barrier = moderngl.ComputeShader.run, moderngl.Context.memory_barrier
+    monkeypatch.setattr(moderngl.ComputeShader, "run", lambda self, *g: (runs.append(g), run(self, *g))[1])
+    monkeypatch.setattr(moderngl.Context, "memory_barrier",
+                        lambda self, bits, *a: (barriers.append(bits), barrier(self, bits, *a))[1])
+    bench.ao(interleave=4, path="compute", radius_px=24.0)
+    lw, lh = layer_size(SIZE, 4)
+    groups = (-(-lw // 8), -(-lh // 8))
+    assert runs == [(*groups, 1), (*groups, 16), (*groups, 1)]
+    assert barriers == [BARRIER_NEXT_STEP, BARRIER_NEXT_STEP, BARRIER_OUTPUT]
+
+
+@pytest.mark.parametrize("kernel", [Kernel.for_mode(12, 40.0, 4), Kernel.for_mode(32, 128.0, 1, 2),
+                                    Kernel.reference_kernel(32.0, 256)])
+def test_kernel_entries_are_the_offset_table_sample_major(kernel):
+    table = kernel.offset_table()  # (cells, samples, 2)
+    entries = kernel_entries(kernel)
+    assert entries.shape == (kernel.samples, len(kernel.cells), 4) and entries.dtype == np.int32
+    for cell in range(len(kernel.cells)):
+        for i in range(kernel.samples):
+            assert tuple(entries[i, cell, :2]) == tuple(table[cell, i])
+            assert tuple(entries[i, cell, 2:].view(np.float32)) == tuple(table[cell, i].astype(np.float32))
 
 
 def numpy_ao(frame, kernel, px, py, intensity=1.0):

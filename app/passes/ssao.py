@@ -4,13 +4,16 @@ compute shaders (ssao.path=compute), with an optional depth-aware blur.
 
 Interleaved steps, each GPU-timed:
   ssao.deinterleave  depth -> N*N-layer R32F array of iDivUp(W,N) x iDivUp(H,N)
-                     (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4)
-  ssao.ao            one jitter-free draw (or dispatch) per layer, the layer's jitter a constant
-  ssao.interleave    one draw, one texture-array fetch per pixel
+                     (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4; compute: one
+                     dispatch, a shared-memory transpose per tile)
+  ssao.ao            raster: one jitter-free draw per layer, the layer's jitter a constant;
+                     compute: one dispatch over all layers (layer = work group z)
+  ssao.interleave    raster: one draw, one texture-array fetch per pixel; compute: one
+                     dispatch, the transpose back
   ssao.blur          two separable depth-aware passes (ssao.blur)
 The baseline is the single step ssao.ao (plus the blur). All paths share shaders/ssao/ao.glsl;
 SSAO_COMPUTE and SSAO_INTERLEAVED select entry points of the same files. The sample offsets
-come from app/ssao_kernel.py as a small integer texture, so every path (and the Python
+come from app/ssao_kernel.py as a small storage buffer, so every path (and the Python
 mirror) uses the same addresses.
 
 Writes frame["ao"] (R16F, render.size, 1 = unoccluded) and, when interleaved, the debug arrays
@@ -31,10 +34,16 @@ from app.ssao_kernel import Kernel, layer_size
 
 MAX_SIZE = (7680, 4320)
 MAX_MRT = 8
-GROUP = 8  # compute work-group edge, as local_size in shaders/ssao/*.glsl
+# Compute work-group edge in grid texels: local_size of shaders/ssao/ao_main.glsl and
+# image_entry.glsl, and the layer texels per tile edge of shaders/ssao/layer_tile.glsl.
+GROUP = 8
 
 # Texture units
-U_DEPTH, U_NORMAL, U_OFFSETS, U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = range(6)
+U_DEPTH, U_NORMAL, U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = range(5)
+# Storage-buffer binding of the offset table (SsaoKernel in shaders/ssao/ao.glsl)
+B_KERNEL = 0
+# Uniform array u_layer_cell of shaders/ssao/ao_main.glsl
+MAX_LAYERS = 16
 
 
 @dataclass(frozen=True)
@@ -61,6 +70,25 @@ class SsaoParams:
         return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile)
 
 
+# glMemoryBarrier bits after a compute step's imageStores. The next SSAO step reads them by
+# texelFetch only; the pass's outputs (ao and the debug layer arrays) go on to texture fetches
+# (composite, debug views), read-backs (captures, tests), framebuffer blits and image loads.
+BARRIER_NEXT_STEP = moderngl.TEXTURE_FETCH_BARRIER_BIT
+BARRIER_OUTPUT = (moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.TEXTURE_UPDATE_BARRIER_BIT
+                  | moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+
+
+def kernel_entries(kernel: Kernel) -> np.ndarray:
+    """The offset table as the shaders read it (SsaoSample in shaders/ssao/ao.glsl):
+    (samples, cells, 4) int32, sample-major; per entry the offset (x, y) as int32, then as
+    float32 bits (exact: offsets are small integers)."""
+    offsets = np.asarray(kernel.offset_table(), np.int32).transpose(1, 0, 2)  # (samples, cells, 2)
+    entries = np.empty((*offsets.shape[:2], 4), np.int32)
+    entries[..., :2] = offsets
+    entries[..., 2:] = offsets.astype(np.float32).view(np.int32)
+    return entries
+
+
 def check_size(size) -> None:
     w, h = size
     if w > MAX_SIZE[0] or h > MAX_SIZE[1]:
@@ -79,7 +107,7 @@ class SsaoPass(Pass):
         self.full = Resources()     # key: size -> AO output and its framebuffer
         self.blur_res = Resources()  # key: size -> blur intermediate and output
         self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
-        self.table = Resources()    # key: Kernel -> offsets texture
+        self.table = Resources()    # key: Kernel -> offset-table storage buffer
         self._vaos: dict = {}
 
     def needed(self, frame: Frame) -> bool:
@@ -166,10 +194,8 @@ class SsaoPass(Pass):
         if not self.table.stale(kernel):
             return
         self.table.reset(kernel)
-        offsets = np.ascontiguousarray(kernel.offset_table(), dtype=np.int32)  # (cells, samples, 2)
-        cells, samples, _ = offsets.shape
-        self.offsets = self.table.keep(self.ctx.texture((samples, cells), 2, data=offsets.tobytes(), dtype="i4"))
-        self.offsets.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.kernel_buffer = self.table.keep(self.ctx.buffer(kernel_entries(kernel).tobytes()))
+        self.kernel_cells = len(kernel.cells)
 
     def _texture(self, size):
         t = self.ctx.texture(size, 1, dtype="f2")
@@ -196,8 +222,8 @@ class SsaoPass(Pass):
     def _kernel_uniforms(self, p, frame: Frame, params: SsaoParams, kernel: Kernel):
         proj = frame.camera.proj
         frame["gbuffer.normal"].use(U_NORMAL)
-        self.offsets.use(U_OFFSETS)
-        for name, value in (("u_normal", U_NORMAL), ("u_offsets", U_OFFSETS), ("u_depth", U_DEPTH),
+        self.kernel_buffer.bind_to_storage_buffer(B_KERNEL)
+        for name, value in (("u_normal", U_NORMAL), ("u_depth", U_DEPTH), ("u_kernel_cells", self.kernel_cells),
                             ("u_depth_layers", U_DEPTH_LAYERS), ("u_size", tuple(frame.size)),
                             ("u_grid", kernel.interleave), ("u_samples", kernel.samples),
                             ("u_radius_px", kernel.radius_px), ("u_far", float(frame.camera.far)),
@@ -216,7 +242,7 @@ class SsaoPass(Pass):
             write_uniform(p, "u_grid_size", tuple(frame.size))
             self.ao.bind_to_image(0, read=False, write=True)
             self._dispatch(p, frame.size)
-            self._barrier()
+            self._barrier(BARRIER_OUTPUT)
         else:
             self.ao_fbo.use()
             self._draw(handle)
@@ -224,16 +250,16 @@ class SsaoPass(Pass):
     def _deinterleave(self, frame, n, compute):
         count = n * n
         mrt = min(count, MAX_MRT)
-        handle = self._program("ssao/deinterleave.glsl", compute, SSAO_MRT=mrt)
+        defines = dict(SSAO_GRID=n) if compute else dict(SSAO_GRID=n, SSAO_MRT=mrt)
+        handle = self._program("ssao/deinterleave.glsl", compute, **defines)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size)), ("u_grid", n),
-                            ("u_grid_size", layer_size(frame.size, n))):
+        for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size))):
             write_uniform(p, name, value)
         if compute:
             self.depth_layers.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, layer_size(frame.size, n))
-            self._barrier()
+            self._dispatch(p, layer_size(frame.size, n))  # one work group per GROUP x GROUP layer texels
+            self._barrier(BARRIER_NEXT_STEP)
             return
         for first, fbo in self.deinterleave_fbos:
             fbo.use()
@@ -246,31 +272,31 @@ class SsaoPass(Pass):
         p = handle.program
         self.depth_layers.use(U_DEPTH_LAYERS)
         self._kernel_uniforms(p, frame, params, kernel)
-        ls = layer_size(frame.size, n)
+        cells = np.zeros(MAX_LAYERS, np.int32)
+        cells[:n * n] = [kernel.cell_of_layer(k) for k in range(n * n)]
+        write_uniform(p, "u_layer_cell", cells)
         if compute:
+            ls = layer_size(frame.size, n)
             write_uniform(p, "u_grid_size", ls)
             self.ao_layers.bind_to_image(0, read=False, write=True)
+            self._dispatch(p, ls, layers=n * n)
+            self._barrier(BARRIER_NEXT_STEP)
+            return
         for k in range(n * n):
             write_uniform(p, "u_layer", k)
-            write_uniform(p, "u_cell", kernel.cell_of_layer(k))
-            if compute:
-                self._dispatch(p, ls)
-            else:
-                self.ao_layer_fbos[k].use()
-                self._draw(handle)
-        if compute:
-            self._barrier()
+            self.ao_layer_fbos[k].use()
+            self._draw(handle)
 
     def _interleave(self, frame, n, compute):
-        handle = self._program("ssao/interleave.glsl", compute)
+        handle = self._program("ssao/interleave.glsl", compute, SSAO_GRID=n)
         p = handle.program
         self.ao_layers.use(U_AO_LAYERS)
-        for name, value in (("u_ao_layers", U_AO_LAYERS), ("u_size", tuple(frame.size)), ("u_grid", n)):
+        for name, value in (("u_ao_layers", U_AO_LAYERS), ("u_size", tuple(frame.size))):
             write_uniform(p, name, value)
         if compute:
             self.ao.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, frame.size)
-            self._barrier()
+            self._dispatch(p, layer_size(frame.size, n))  # one work group per GROUP x GROUP layer texels
+            self._barrier(BARRIER_OUTPUT)
         else:
             self.ao_fbo.use()
             self._draw(handle)
@@ -282,25 +308,25 @@ class SsaoPass(Pass):
         for name, value in (("u_ao_in", U_AO_IN), ("u_depth", U_DEPTH), ("u_size", tuple(frame.size)),
                             ("u_far", float(frame.camera.far))):
             write_uniform(p, name, value)
-        for src, dst, fbo, direction in ((self.ao, self.ao_half_blurred, self.half_fbo, (1, 0)),
-                                         (self.ao_half_blurred, self.ao_blurred, self.blurred_fbo, (0, 1))):
+        for src, dst, fbo, direction, barrier in (
+                (self.ao, self.ao_half_blurred, self.half_fbo, (1, 0), BARRIER_NEXT_STEP),
+                (self.ao_half_blurred, self.ao_blurred, self.blurred_fbo, (0, 1), BARRIER_OUTPUT)):
             src.use(U_AO_IN)
             write_uniform(p, "u_dir", direction)
             if compute:
                 dst.bind_to_image(0, read=False, write=True)
                 self._dispatch(p, frame.size)
-                self._barrier()
+                self._barrier(barrier)
             else:
                 fbo.use()
                 self._draw(handle)
 
-    def _dispatch(self, program, grid):
+    def _dispatch(self, program, grid, layers: int = 1):
         w, h = grid
-        program.run(-(-w // GROUP), -(-h // GROUP), 1)
+        program.run(-(-w // GROUP), -(-h // GROUP), layers)
 
-    def _barrier(self):
-        # imageStore results are read next by texture fetches (later steps, the composite).
-        self.ctx.memory_barrier()
+    def _barrier(self, bits):
+        self.ctx.memory_barrier(bits)
 
     def release(self):
         for vao, _ in self._vaos.values():

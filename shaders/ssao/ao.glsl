@@ -19,7 +19,7 @@ const float SSAO_NDOTV_BIAS = 0.1;
 
 uniform ivec2 u_size;          // full-res W, H
 uniform int u_grid;            // N: 1 full-res, 2 or 4 interleaved
-uniform isampler2D u_offsets;  // RG32I, samples x cells: offsets in grid texels (app/ssao_kernel.py)
+uniform int u_kernel_cells;    // rows of the offset table: jitter cells (T*T, 1 for the reference)
 uniform int u_samples;
 uniform float u_radius_px;
 uniform vec2 u_inv_proj;       // (1 / P[0][0], 1 / P[1][1])
@@ -28,48 +28,88 @@ uniform float u_far;
 uniform float u_intensity;
 uniform sampler2D u_normal;    // world-space normal, full res
 
+// The offset table of app/ssao_kernel.py (offsets in grid texels), sample-major: sample i of
+// cell c is entry i * u_kernel_cells + c; each offset also as float (exact), which saves two
+// conversions per sample. A storage buffer rather than a texture: where a warp shares one cell
+// (an interleaved layer) a sample's offset is one broadcast load, not a texture fetch ahead of
+// the depth fetch; where cells vary per pixel (the baseline) a sample's cells are adjacent.
+struct SsaoSample { ivec2 offset; vec2 offset_f; };
+layout(std430, binding = 0) readonly buffer SsaoKernel { SsaoSample ssao_kernel[]; };
+
 #if SSAO_INTERLEAVED
 uniform sampler2DArray u_depth_layers;
-uniform int u_layer;           // k = a + N*b holds full-res pixels (N*i + a, N*j + b)
-float ssao_grid_depth(ivec2 g) { return texelFetch(u_depth_layers, ivec3(g, u_layer), 0).r; }
+float ssao_grid_depth(ivec3 g) { return texelFetch(u_depth_layers, g, 0).r; }
 #else
 uniform sampler2D u_depth;
-float ssao_grid_depth(ivec2 g) { return texelFetch(u_depth, g, 0).r; }
+float ssao_grid_depth(ivec3 g) { return texelFetch(u_depth, g.xy, 0).r; }
 #endif
 
 bool ssao_is_surface(float z) { return z > 0.0 && z < u_far; }  // false for NaN too
 
-vec3 ssao_view_position(ivec2 full_px, float z) {
-    vec2 ndc = (vec2(full_px) + 0.5) / vec2(u_size) * 2.0 - 1.0;
-    return vec3(ndc * u_inv_proj * z, -z);
+// What every sample of one centre pixel needs (ssao_ambient fills it in).
+struct SsaoCentre {
+    ivec3 grid;     // the centre texel in the grid depth is read from, and its layer
+    uvec2 extent;   // grid texels g with 0 <= g < extent are inside the image
+    int cell;       // the offset-table row
+    float zc;
+    vec2 base;      // ndc(centre) * inv_proj
+    vec2 o_scale;   // 2 N inv_proj / size: view xy per grid texel of offset, at depth 1
+    vec3 n;         // view-space normal
+    float inv_r2;
+};
+
+// The term of sample i; count gains 1 when the sample is inside the image. Branch-free, so
+// that the depth fetches of a group of samples can be in flight together (ssao_ambient).
+float ssao_term(SsaoCentre c, int i, inout int count) {
+    SsaoSample s = ssao_kernel[i * u_kernel_cells + c.cell];
+    ivec2 g = c.grid.xy + s.offset;
+    bool inside = all(lessThan(uvec2(g), c.extent));  // unsigned: tests both ends
+    count += int(inside);
+    float z = inside ? ssao_grid_depth(ivec3(g, c.grid.z)) : 0.0;  // outside: not a surface
+    // The view position of full-res pixel f at depth z is (ndc(f) * inv_proj * z, -z). For
+    // f = centre + N * o that is ((base + o * o_scale) * z, -z), so the vector from the centre
+    // is v = (base * dz + o * o_scale * z, -dz), dz = z - zc: no per-sample division, and
+    // exactly 0 for a sample on the centre texel (o = 0, dz = 0), whatever the compiler fuses.
+    float dz = z - c.zc;
+    vec3 v = vec3(c.base * dz + s.offset_f * c.o_scale * z, -dz);
+    float vv = dot(v, v);
+    float cosine = dot(c.n, v) * inversesqrt(max(vv, 1e-20));
+    float term = clamp(cosine - SSAO_NDOTV_BIAS, 0.0, 1.0) * clamp(1.0 - vv * c.inv_r2, 0.0, 1.0);
+    return ssao_is_surface(z) ? term : 0.0;
 }
 
-// full_px: the centre in full-res pixels; grid_px: the same pixel in the grid depth is read
-// from (== full_px when N = 1); cell: the offset-table row (the jitter of this pixel).
-float ssao_ambient(ivec2 full_px, ivec2 grid_px, int cell) {
+// grid: the centre texel in the grid depth is read from, and its layer (0 when N = 1);
+// origin: the layer's full-res offset (a, b) (0 when N = 1), so the centre's full-res pixel is
+// N * grid.xy + origin; cell: the offset-table row (the jitter of this pixel).
+float ssao_ambient(ivec3 grid, ivec2 origin, int cell) {
+    ivec2 full_px = grid.xy * u_grid + origin;
     if (any(greaterThanEqual(full_px, u_size)) || u_radius_px <= 0.0) return 1.0;
-    float zc = ssao_grid_depth(grid_px);
+    float zc = ssao_grid_depth(grid);
     if (!ssao_is_surface(zc)) return 1.0;
     vec3 nw = texelFetch(u_normal, full_px, 0).xyz;
     if (!(dot(nw, nw) > 1e-12)) return 1.0;
-    vec3 n = normalize(mat3(u_view) * nw);
-    vec3 c = ssao_view_position(full_px, zc);
+    SsaoCentre c;
+    c.grid = grid;
+    c.extent = uvec2((u_size - 1 - origin) / u_grid + 1);  // N * g + origin < size
+    c.cell = cell;
+    c.zc = zc;
+    c.base = ((vec2(full_px) + 0.5) / vec2(u_size) * 2.0 - 1.0) * u_inv_proj;
+    c.o_scale = float(2 * u_grid) * u_inv_proj / vec2(u_size);
+    c.n = normalize(mat3(u_view) * nw);
     float r_world = u_radius_px * 2.0 * zc * u_inv_proj.y / float(u_size.y);
-    float inv_r2 = 1.0 / max(r_world * r_world, 1e-30);
+    c.inv_r2 = 1.0 / max(r_world * r_world, 1e-30);
     float sum = 0.0;
     int count = 0;
-    for (int i = 0; i < u_samples; ++i) {
-        ivec2 o = texelFetch(u_offsets, ivec2(i, cell), 0).xy;
-        ivec2 f = full_px + o * u_grid;
-        if (any(lessThan(f, ivec2(0))) || any(greaterThanEqual(f, u_size))) continue;
-        ++count;
-        float z = ssao_grid_depth(grid_px + o);
-        if (!ssao_is_surface(z)) continue;
-        vec3 v = ssao_view_position(f, z) - c;
-        float vv = dot(v, v);
-        float cosine = dot(n, v) * inversesqrt(max(vv, 1e-20));
-        sum += clamp(cosine - SSAO_NDOTV_BIAS, 0.0, 1.0) * clamp(1.0 - vv * inv_r2, 0.0, 1.0);
+    int i = 0;
+    for (; i + 4 <= u_samples; i += 4) {  // four samples' fetches in flight, summed in order
+        float t0 = ssao_term(c, i, count), t1 = ssao_term(c, i + 1, count);
+        float t2 = ssao_term(c, i + 2, count), t3 = ssao_term(c, i + 3, count);
+        sum += t0;
+        sum += t1;
+        sum += t2;
+        sum += t3;
     }
+    for (; i < u_samples; ++i) sum += ssao_term(c, i, count);
     if (count == 0) return 1.0;
     return clamp(1.0 - u_intensity * 2.0 * sum / float(count), 0.0, 1.0);
 }

@@ -1,17 +1,18 @@
 // Step "ssao.ao": the full-res jittered baseline (SSAO_INTERLEAVED 0; also the reference, with
-// a one-cell table) or one layer of interleaved rendering (1), with the layer's jitter as a
-// constant. SSAO_COMPUTE selects the entry point: fragment (0) or compute (1).
+// a one-cell table) or interleaved rendering (1), each layer with its jitter as a constant.
+// SSAO_COMPUTE selects the entry point: fragment (0; one draw per layer) or compute (1; one
+// dispatch for all layers, layer = work group z, so no pipeline drain between layers).
 #include "ssao/ao.glsl"
 
-uniform int u_tile;  // baseline: the jitter tile T; a pixel's cell is (x % T) + T * (y % T)
-uniform int u_cell;  // interleaved: this layer's cell, the same for every pixel of the draw
+const int SSAO_MAX_LAYERS = 16;
+uniform int u_tile;                          // baseline: the jitter tile T; a pixel's cell is (x % T) + T * (y % T)
+uniform int u_layer_cell[SSAO_MAX_LAYERS];   // interleaved: layer k's cell (Kernel.cell_of_layer)
 
-float ao_at(ivec2 p) {
+float ao_at(ivec2 p, int layer) {
 #if SSAO_INTERLEAVED
-    ivec2 origin = ivec2(u_layer % u_grid, u_layer / u_grid);
-    return ssao_ambient(p * u_grid + origin, p, u_cell);
+    return ssao_ambient(ivec3(p, layer), ivec2(layer % u_grid, layer / u_grid), u_layer_cell[layer]);
 #else
-    return ssao_ambient(p, p, (p.x % u_tile) + u_tile * (p.y % u_tile));
+    return ssao_ambient(ivec3(p, 0), ivec2(0), (p.x % u_tile) + u_tile * (p.y % u_tile));
 #endif
 }
 
@@ -27,14 +28,16 @@ void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(p, u_grid_size))) return;
 #if SSAO_INTERLEAVED
-    imageStore(u_out, ivec3(p, u_layer), vec4(ao_at(p)));
+    int layer = int(gl_WorkGroupID.z);
+    imageStore(u_out, ivec3(p, layer), vec4(ao_at(p, layer)));
 #else
-    imageStore(u_out, p, vec4(ao_at(p)));
+    imageStore(u_out, p, vec4(ao_at(p, 0)));
 #endif
 }
 #else
+uniform int u_layer;  // interleaved: the layer this draw renders
 layout(location = 0) out float out_ao;
 void main() {
-    out_ao = ao_at(ivec2(gl_FragCoord.xy));
+    out_ao = ao_at(ivec2(gl_FragCoord.xy), u_layer);
 }
 #endif

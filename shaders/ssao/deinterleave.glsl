@@ -1,33 +1,39 @@
 // STEP 1 "ssao.deinterleave": full-res linear depth -> N*N-layer array of iDivUp(W,N) x
 // iDivUp(H,N). Layer k = a + N*b holds full-res pixels (N*i + a, N*j + b); its texels past the
-// image's right or top edge get 0, which the AO reads as sky. Fragment: SSAO_MRT layers per
-// draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4). Compute: one thread per layer
-// texel writes all N*N layers.
+// image's right or top edge get 0, which the AO reads as sky. Defines: SSAO_GRID (N),
+// SSAO_COMPUTE. Fragment: SSAO_MRT layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 =
+// 1 draw of 4). Compute: one work group per tile of ssao/layer_tile.glsl, every full-res texel
+// read once.
 uniform sampler2D u_depth;
 uniform ivec2 u_size;
-uniform int u_grid;
 
-float full_depth(ivec2 layer_px, int k) {
-    ivec2 p = layer_px * u_grid + ivec2(k % u_grid, k / u_grid);
-    return all(lessThan(p, u_size)) ? texelFetch(u_depth, p, 0).r : 0.0;
-}
+float full_depth(ivec2 p) { return all(lessThan(p, u_size)) ? texelFetch(u_depth, p, 0).r : 0.0; }
 
 #if SSAO_COMPUTE
-layout(local_size_x = 8, local_size_y = 8) in;
+#include "ssao/layer_tile.glsl"
 layout(r32f, binding = 0) writeonly uniform image2DArray u_layers;
-uniform ivec2 u_grid_size;
 void main() {
-    ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-    if (any(greaterThanEqual(p, u_grid_size))) return;
-    for (int k = 0; k < u_grid * u_grid; ++k)
-        imageStore(u_layers, ivec3(p, k), vec4(full_depth(p, k)));
+    for (int s = 0; s < TILE_STEPS; ++s) {
+        ivec2 t = tile_full_px(s);
+        tile_texels[tile_index(t)] = full_depth(tile_full_origin() + t);
+    }
+    barrier();
+    ivec2 layer_size = imageSize(u_layers).xy;
+    for (int s = 0; s < TILE_STEPS; ++s) {
+        ivec3 l = tile_layer_texel(s);
+        ivec2 g = tile_layer_origin() + l.xy;
+        if (all(lessThan(g, layer_size)))
+            imageStore(u_layers, ivec3(g, l.z), vec4(tile_texels[tile_index(l)]));
+    }
 }
 #else
 uniform int u_first_layer;  // 0, or 8 for the second draw of 4x4
 layout(location = 0) out float out_layer[SSAO_MRT];
 void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
-    for (int i = 0; i < SSAO_MRT; ++i)
-        out_layer[i] = full_depth(p, u_first_layer + i);
+    for (int i = 0; i < SSAO_MRT; ++i) {
+        int k = u_first_layer + i;
+        out_layer[i] = full_depth(p * SSAO_GRID + ivec2(k % SSAO_GRID, k / SSAO_GRID));
+    }
 }
 #endif

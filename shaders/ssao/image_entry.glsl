@@ -1,6 +1,7 @@
-// The two entry points of a full-resolution SSAO step: a compute shader writing r16f image
-// u_out, or a fragment shader writing out_ao, each SSAO_PIXEL_VALUE(p) for every pixel p of
-// u_size. The including file defines SSAO_PIXEL_VALUE; SSAO_COMPUTE picks the entry point.
+// The two entry points of a full-resolution SSAO step (the blur; the fragment interleave): a
+// compute shader writing r16f image u_out, or a fragment shader writing out_ao, each
+// SSAO_PIXEL_VALUE(p) for every pixel p of u_size. The including file defines
+// SSAO_PIXEL_VALUE; SSAO_COMPUTE picks the entry point.
 #if SSAO_COMPUTE
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(r16f, binding = 0) writeonly uniform image2D u_out;
