@@ -267,6 +267,18 @@ def test_compute_voxelization_is_deterministic_and_leaves_the_accumulator_zero(p
     assert accum.size == 64 * 64 * 64 and not accum.any()
 
 
+def test_saturation_check_is_conservative():
+    from app.passes.psm import ACCUM_SAT, may_saturate
+
+    few = make_particles(np.zeros((100, 3)), 0.5, 0.5)
+    assert not may_saturate(few)
+    assert not may_saturate(make_particles(np.zeros((0, 3)), 0.5, 0.5))
+    # 4096 opaque particles (tau 8 each) can reach 2^31 units in one voxel; 4095 cannot.
+    assert may_saturate(make_particles(np.zeros((4096, 3)), 0.5, 1.0))
+    assert not may_saturate(make_particles(np.zeros((4000, 3)), 0.5, 1.0))
+    assert 4096 * 8 * 65536 == ACCUM_SAT
+
+
 def test_compute_voxelization_saturates_instead_of_wrapping(psm):
     """Far more opaque particles in one voxel than 2^32 fixed-point units can count: the voxel
     saturates (T = 0 behind it), it never wraps around to light."""
@@ -293,8 +305,8 @@ def test_live_switching_and_memory_budget(psm):
             assert tex.size == (res, res, depth // 4 + cov)
             layers = depth // 4 + cov
             array = res * res * layers * (8 if fmt == "optical_depth" else 4)
-            # compute: + the r32ui accumulator (4 bytes a voxel) and the 8x8 r32ui mask
-            expected = array + 64 * cov if voxelize == "raster" else array + 64 * 5 * cov + res * res * depth * 4
+            # compute: + the r32ui accumulator (4 bytes a voxel) and a pair of 8x8 r32ui masks
+            expected = array + 64 * cov if voxelize == "raster" else array + 64 * 9 * cov + res * res * depth * 4
             assert frame.stats["psm.memory_bytes"] == expected, voxelize
             sizes[res, depth, fmt] = frame.stats["psm.memory_bytes"]
             assert_sound(frame, p)
@@ -430,7 +442,7 @@ def test_extreme_512x512x256(psm):
     frame = psm.run(p, psm__resolution=512, psm__depth=256)
     tex = frame["psm.texture"]
     assert tex.size == (512, 512, 65)
-    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64 * 5 + 512 * 512 * 256 * 4
+    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64 * 9 + 512 * 512 * 256 * 4
     assert_sound(frame, p)
 
 

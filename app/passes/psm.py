@@ -10,10 +10,11 @@ psm.mode=psm with psm.voxelize=raster (the talk's), every frame:
   psm.propagate  STEP 3: compute, one thread per light ray, in place; rays of empty coverage
                  tiles exit at once
 psm.voxelize=compute (the same texels and values, on every SM instead of the raster units):
-  psm.clear      the 8x8 coverage mask only
+  (no clear step: propagation leaves the accumulator and the next frame's mask at 0)
   psm.voxelize   one workgroup per particle adds its local optical depth to an r32ui
                  accumulator (res x res x D, fixed point, integer atomics: order-independent
-                 and deterministic) and marks its coverage tiles
+                 and deterministic) and marks its coverage tiles (8x8 r32ui mask, one of a
+                 pair that alternates by frame)
   psm.propagate  per ray: prefix sum of the accumulator -> the PSM array (rgba8 or
                  optical_depth, as above), and the accumulator back to 0 (the clear, folded
                  in); empty coverage tiles write "no shadow" without reading anything
@@ -95,7 +96,7 @@ class PsmLayout:
         if self.keep_local:
             total += array if self.accumulate else 2 * array  # the copy (and its staging buffer)
         if self.coverage:
-            total += COVERAGE_TILES * COVERAGE_TILES * (5 if self.accumulate else 1)
+            total += COVERAGE_TILES * COVERAGE_TILES * (9 if self.accumulate else 1)  # + a pair of r32ui masks
         if self.accumulate:
             total += self.resolution * self.resolution * self.depth_slices * 4
         return total
@@ -126,6 +127,24 @@ def check_layout(ctx, layout: PsmLayout, budget_mb: int) -> None:
         raise GpuError(f"psm.depth={layout.depth_slices} needs {layers} array layers; this GPU allows {max_layers}")
 
 
+ACCUM_SCALE = 65536.0      # psm/splat.glsl: fixed-point units per unit of optical depth
+ACCUM_TAU_MAX_LOCAL = 8.0  # one particle's largest tau
+ACCUM_SAT = 1 << 31        # where a voxel is clamped
+
+
+def may_saturate(particles) -> bool:
+    """Whether any accumulator voxel could reach saturation this frame: each particle adds
+    to a voxel at most once, and at most the units of the most opaque particle (alpha times
+    a falloff <= 1). When not, voxelize.comp uses atomics whose result it never waits for."""
+    count = int(particles.count)
+    if count == 0:
+        return False
+    alpha = float(np.max(particles.alpha[:count]))
+    tau = -math.log1p(-alpha) if alpha < 1.0 else math.inf
+    units = min(tau, ACCUM_TAU_MAX_LOCAL) * ACCUM_SCALE + 2.0  # + float32 rounding on the GPU
+    return count * units >= ACCUM_SAT
+
+
 class ParticleShadowPass(Pass):
     name = "psm"
     reads = ("particles.buffer",)
@@ -152,7 +171,8 @@ class ParticleShadowPass(Pass):
         self.res.reset(layout)
         self.layout = layout
         self.local = self.local_buffer = self.coverage_out = self.psm = self.translucency = None
-        self.accum = self.mask = None
+        self.accum = None
+        self.masks = []
         n = layout.resolution
         if layout.mode == "external":
             self.translucency = self.res.keep(ctx.texture((n, n), 1))
@@ -179,8 +199,11 @@ class ParticleShadowPass(Pass):
             for layer in range(layout.depth_slices):
                 self.accum.write(zeros, viewport=(0, 0, layer, n, n, 1))
             if layout.coverage:
-                self.mask = self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1, dtype="u4"))
-                self.mask.filter = (ctx.NEAREST, ctx.NEAREST)
+                zeros = bytes(4 * COVERAGE_TILES * COVERAGE_TILES)
+                self.masks = [self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1, zeros, dtype="u4"))
+                              for _ in range(2)]
+                for mask in self.masks:
+                    mask.filter = (ctx.NEAREST, ctx.NEAREST)
 
     def _linear_clamped(self, tex):
         tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
@@ -287,15 +310,15 @@ class ParticleShadowPass(Pass):
         n = layout.resolution
         defines = self._defines(layout)
         tile_texels = max(n // COVERAGE_TILES, 1)
-        with frame.step("psm.clear"):
-            if layout.coverage:
-                self.mask.write(bytes(4 * COVERAGE_TILES * COVERAGE_TILES))
+        if layout.coverage:
+            self.masks.reverse()  # [this frame's, the next frame's]
         with frame.step("psm.voxelize"):
             voxelize = self.shaders.compute("psm/voxelize.comp", defines=defines).program
             frame["particles.buffer"].bind_to_storage_buffer(0)
             self.accum.bind_to_image(0, read=True, write=True)
             if layout.coverage:
-                self.mask.bind_to_image(1, read=False, write=True)
+                self.masks[0].bind_to_image(1, read=False, write=True)
+            write_uniform(voxelize, "u_may_saturate", may_saturate(frame.particles))
             write_uniform(voxelize, "u_world_to_volume", volume.world_to_volume)
             write_uniform(voxelize, "u_inv_extent", tuple(float(1.0 / e) for e in volume.extent))
             write_uniform(voxelize, "u_count", int(frame.particles.count))
@@ -312,7 +335,8 @@ class ParticleShadowPass(Pass):
             self.accum.bind_to_image(2, read=True, write=True)
             if layout.coverage:
                 self.coverage_out.bind_to_image(1, read=False, write=True)
-                self.mask.bind_to_image(3, read=True, write=False)
+                self.masks[0].bind_to_image(3, read=True, write=False)
+                self.masks[1].bind_to_image(5, read=False, write=True)
             if layout.keep_local:
                 self.local.bind_to_image(4, read=False, write=True)
             write_uniform(propagate, "u_layers", int(layout.slice_layers))

@@ -26,7 +26,10 @@ layout(r8, binding = 1) uniform writeonly image2D u_coverage_out;
 #if PSM_FROM_ACCUM
 layout(r32ui, binding = 2) uniform restrict uimage2DArray u_accum;
 #if PSM_COVERAGE
+// The mask voxelization wrote this frame, and the other of the pair, which the next frame's
+// voxelization writes: zeroed here, so the mask needs no clear step of its own.
 layout(r32ui, binding = 3) uniform readonly uimage2D u_mask;
+layout(r32ui, binding = 5) uniform writeonly uimage2D u_mask_next;
 #endif
 #if PSM_KEEP_LOCAL
 layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
@@ -53,8 +56,12 @@ void main() {
 #if PSM_COVERAGE
     ivec2 tile = ray / u_tile_texels;
     bool covered = tile_covered(tile);
-    if (all(equal(ray - tile * u_tile_texels, ivec2(0))))
+    if (all(equal(ray - tile * u_tile_texels, ivec2(0)))) {
         imageStore(u_coverage_out, tile, vec4(covered ? 1.0 : 0.0));
+#if PSM_FROM_ACCUM
+        imageStore(u_mask_next, tile, uvec4(0u));
+#endif
+    }
     if (!covered) {
 #if PSM_FROM_ACCUM
         // No particle touched this ray's tile: its accumulator voxels are all 0 already.

@@ -26,6 +26,9 @@ uniform int u_count;             // particles
 uniform int u_resolution;        // n
 uniform int u_depth_slices;      // D
 uniform int u_tile_texels;       // n / 8
+// False when no voxel can reach PSM_ACCUM_SAT this frame: particles x the units of the most
+// opaque one stays below it (each particle adds to a voxel at most once). app/passes/psm.py.
+uniform bool u_may_saturate;
 
 void main() {
     // 2D grid of workgroups: more than 65535 particles do not fit one dimension.
@@ -58,8 +61,14 @@ void main() {
             uint units = psm_accum_units(alpha * particle_falloff(q));
             if (units == 0u) continue;
             ivec3 at = ivec3(x, y, slice);
-            uint before = imageAtomicAdd(u_accum, at, units);
-            if (before >= PSM_ACCUM_SAT - units) imageAtomicMin(u_accum, at, PSM_ACCUM_SAT);
+            if (u_may_saturate) {
+                uint before = imageAtomicAdd(u_accum, at, units);
+                if (before >= PSM_ACCUM_SAT - units) imageAtomicMin(u_accum, at, PSM_ACCUM_SAT);
+            } else {
+                // The common case: the result is not read, so the atomic is fire-and-forget
+                // (no round trip to wait for before the next texel).
+                imageAtomicAdd(u_accum, at, units);
+            }
         }
     }
 }
