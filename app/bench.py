@@ -57,10 +57,11 @@ SSAO_FIXED = {"psm.mode": "off", "particles.count": 0, "ssao.enabled": True, "ss
 TALK_PSM = {"psm.mode": "psm", "psm.resolution": 256, "psm.depth": 256, "psm.format": "rgba8"}
 TALK_SSAO = {"ssao.radius_px": 128.0, "ssao.samples": 16}
 TALK_SIZES = ((1920, 1200), (2560, 1600))
+FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's 8
 
 # Columns of results.csv (one row per configuration and scope), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
-              "psm.format", "psm.coverage", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
+              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.radius_px", "ssao.samples")
 CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
                "gb_per_s", "error_metric", "error", "note")
 
@@ -102,6 +103,9 @@ def psm_configs(quick: bool) -> list[Config]:
                      {"psm.voxelize": ("raster", "compute"), "psm.resolution": (128, 256, 512),
                       "psm.depth": (64, 128, 256), "psm.format": ("rgba8", "optical_depth"),
                       "psm.coverage": (False, True)})
+        # Finer coverage masks than the talk's 8x8 (psm.coverage_tiles).
+        out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.coverage": True},
+                     {"psm.voxelize": ("raster", "compute"), "psm.coverage_tiles": FINER_TILES})
         out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
         # The H100 prototype's clear was a raster clear and dominated: keep that comparison.
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
@@ -134,6 +138,7 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         if v("psm.mode") == "external":
             return f"{scene} external {v('psm.resolution')}²"
         extra = " coverage" if v("psm.coverage") else ""
+        extra += f"{v('psm.coverage_tiles')}²" if v("psm.coverage") and v("psm.coverage_tiles") != 8 else ""
         extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
         extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
         return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')} {v('psm.voxelize')}-voxelize{extra}"
@@ -624,7 +629,7 @@ def scope_ms(cfg: dict | None, scope: str) -> float | None:
 
 def _psm_talk(doc, scene, coverage, voxelize="compute", **extra):
     want = {**{k.replace(".", "__"): v for k, v in TALK_PSM.items()}, "psm__coverage": coverage,
-            "psm__voxelize": voxelize, **extra}
+            "psm__voxelize": voxelize, "psm__coverage_tiles": 8, **extra}
     if voxelize == "raster" and "psm__clear" not in extra:
         want["psm__clear"] = "compute"
     return find_config(doc, "psm", scene, **want)
@@ -633,6 +638,12 @@ def _psm_talk(doc, scene, coverage, voxelize="compute", **extra):
 def _ssao(doc, size, interleave, path):
     return find_config(doc, "ssao", "default", render__size=size, ssao__interleave=interleave, ssao__path=path,
                        ssao__radius_px=TALK_SSAO["ssao.radius_px"], ssao__samples=TALK_SSAO["ssao.samples"])
+
+
+def default_coverage_tiles() -> int:
+    from app.settings import SCHEMA_BY_KEY
+
+    return SCHEMA_BY_KEY["psm.coverage_tiles"].default
 
 
 def _ratio(a, b):
@@ -667,12 +678,14 @@ def check_targets(doc: dict) -> list[dict]:
           _psm_talk(doc, "dense", True, psm__resolution=512), "psm.total", 0.5,
           "talk: 512²x256 as the 'extreme' setting; raster voxelization here: "
           f"{_fmt_ms(scope_ms(_psm_talk(doc, 'dense', True, 'raster', psm__resolution=512), 'psm.total'))} ms")
+    tiles = default_coverage_tiles()
     for voxelize in ("compute", "raster"):
-        speedup(f"coverage: propagation speed-up on the sparse scene (256³ rgba8, {voxelize} voxelization)",
-                _psm_talk(doc, "sparse", False, voxelize), _psm_talk(doc, "sparse", True, voxelize), "psm.propagate",
-                1.4, "talk: 1.43x")
-        speedup(f"coverage: never slower on the dense scene (256³ rgba8, {voxelize} voxelization, total)",
-                _psm_talk(doc, "dense", False, voxelize), _psm_talk(doc, "dense", True, voxelize), "psm.total", 1.0,
+        speedup(f"coverage: propagation speed-up on the sparse scene (256³ rgba8, {voxelize} voxelization, "
+                f"{tiles}x{tiles} mask)", _psm_talk(doc, "sparse", False, voxelize),
+                _psm_talk(doc, "sparse", True, voxelize, psm__coverage_tiles=tiles), "psm.propagate", 1.4, "talk: 1.43x")
+        speedup(f"coverage: never slower on the dense scene (256³ rgba8, {voxelize} voxelization, {tiles}x{tiles} "
+                "mask, total)", _psm_talk(doc, "dense", False, voxelize),
+                _psm_talk(doc, "dense", True, voxelize, psm__coverage_tiles=tiles), "psm.total", 1.0,
                 "talk: total 0.58 -> 0.50 ms")
     # Propagation's achieved bandwidth against the DRAM-sized copy of the same run.
     dram = max(doc["bandwidth"], key=lambda b: b["bytes_copied"]) if doc["bandwidth"] else None
@@ -755,6 +768,19 @@ def tables_markdown(doc: dict) -> str:
                             f"{_cell(s_off, 'psm.propagate')} ms without coverage, {_cell(s_on, 'psm.propagate')} ms with "
                             f"({_fmt(_ratio(scope_ms(s_off, 'psm.propagate'), scope_ms(s_on, 'psm.propagate')), '.2f')}x; "
                             "talk: 1.43x)."]
+    finer = [(tiles, vox, scene, _psm_talk(doc, scene, True, vox, psm__coverage_tiles=tiles))
+             for tiles in FINER_TILES for vox in ("raster", "compute") for scene in ("dense", "sparse")]
+    if any(f[3] for f in finer):
+        out += ["", "Coverage mask size (psm.coverage_tiles; the talk's is 8), same settings, coverage on: "
+                    "propagation / total ms, against coverage off.", "",
+                "| voxelize | scene | coverage off | 8x8 (talk) | " + " | ".join(f"{t}x{t}" for t in FINER_TILES) + " |",
+                "| --- | --- | ---: | ---: | " + " | ".join("---:" for _ in FINER_TILES) + " |"]
+        for vox in ("raster", "compute"):
+            for scene in ("dense", "sparse"):
+                cells = [_psm_talk(doc, scene, False, vox), _psm_talk(doc, scene, True, vox)]
+                cells += [_psm_talk(doc, scene, True, vox, psm__coverage_tiles=t) for t in FINER_TILES]
+                out.append(f"| {vox} | {scene} | " + " | ".join(
+                    f"{_fmt_ms(scope_ms(c, 'psm.propagate'))} / {_fmt_ms(scope_ms(c, 'psm.total'))}" for c in cells) + " |")
     r_off = _psm_talk(doc, "dense", False, "raster", psm__clear="raster")
     r_on = _psm_talk(doc, "dense", True, "raster", psm__clear="raster")
     if r_off or r_on:

@@ -293,6 +293,28 @@ def test_compute_voxelization_saturates_instead_of_wrapping(psm):
     assert not saturated.any()  # reset by propagation, like every frame
 
 
+@pytest.mark.parametrize("voxelize", ["raster", "compute"])
+def test_finer_coverage_masks_give_the_same_psm_and_skip_more(psm, voxelize):
+    p = make_particles(np.concatenate([cloud(300, 1, spread=(0.3, 0.3, 0.3), centre=(-3, 2, -3)).position,
+                                       cloud(300, 2, spread=(0.3, 0.3, 0.3), centre=(3, 4, 3)).position]), 0.25, 0.3)
+    ref = read_transmittance(psm.run(p, psm__coverage=False, psm__voxelize=voxelize))
+    empty = {}
+    for tiles in (8, 16, 32, 64, 8):
+        frame = psm.run(p, psm__coverage_tiles=tiles, psm__voxelize=voxelize)
+        assert np.array_equal(read_transmittance(frame), ref), tiles
+        # 64 tiles on a 64-texel PSM: one tile per ray
+        mask = np.frombuffer(frame["psm.coverage_mask"].read(), np.uint8).reshape(tiles, tiles)
+        k = 64 // tiles
+        shadowed = (ref[-1] < 1.0).reshape(tiles, k, tiles, k).any(axis=(1, 3))
+        assert (mask[shadowed] == 255).all(), tiles  # conservative
+        empty[tiles] = (mask == 0).mean()
+    assert empty[8] < empty[16] < empty[32] <= empty[64]
+    # Tiles above the resolution are clamped to it (one tile per ray).
+    frame = psm.run(p, psm__resolution=32, psm__depth=32, psm__coverage_tiles=64, psm__voxelize=voxelize)
+    assert frame["psm.coverage_mask"].size == (32, 32)
+    assert_sound(frame, p)
+
+
 def test_live_switching_and_memory_budget(psm):
     p = cloud(400)
     sizes = {}

@@ -5,7 +5,7 @@ psm.mode=psm with psm.voxelize=raster (the talk's), every frame:
   psm.clear      STEP 1: every voxel to "no shadow" (compute imageStore or raster clear, psm.clear)
   psm.voxelize   STEP 2: one point per particle -> GS light-facing quad -> layer slice / 4,
                  channel slice % 4, multiplicative (rgba8) or additive (optical_depth) blending;
-                 with psm.coverage the GS also draws an 8x8 coverage mask (second viewport)
+                 with psm.coverage the GS also draws the coverage mask (second viewport, psm.coverage_tiles^2)
   psm.copy_local only with psm.keep_local: a copy of the local values for the debug views
   psm.propagate  STEP 3: compute, one thread per light ray, in place; rays of empty coverage
                  tiles exit at once
@@ -13,7 +13,7 @@ psm.voxelize=compute (the same texels and values, on every SM instead of the ras
   (no clear step: propagation leaves the accumulator and the next frame's mask at 0)
   psm.voxelize   one workgroup per particle adds its local optical depth to an r32ui
                  accumulator (res x res x D, fixed point, integer atomics: order-independent
-                 and deterministic) and marks its coverage tiles (8x8 r32ui mask, one of a
+                 and deterministic) and marks its coverage tiles (r32ui mask, one of a
                  pair that alternates by frame)
   psm.propagate  per ray: prefix sum of the accumulator -> the PSM array (rgba8 or
                  optical_depth, as above), and the accumulator back to 0 (the clear, folded
@@ -26,7 +26,7 @@ the particles' 1 - alpha * falloff, order-independent, no depth).
 
 Frame outputs: particle_shadow, psm.volume (app.psm_volume.PsmVolume), psm.texture (the
 propagated array; its last layer is the coverage mask when psm.coverage is on), psm.local
-(psm.keep_local only), psm.coverage_mask (8x8 R8, 1 = tile has a particle; psm.coverage only),
+(psm.keep_local only), psm.coverage_mask (psm.coverage_tiles^2 R8, 1 = tile has a particle; psm.coverage only),
 psm.translucency (external). frame.stats['psm.memory_bytes'] is the GPU memory of all of it.
 """
 from __future__ import annotations
@@ -42,7 +42,6 @@ from app.passes.base import Frame, Pass, Resources, write_uniform
 from app.passes.particle_shadow import MODE_EXTERNAL, MODE_PSM, NoParticleShadow, ParticleShadowBinding
 from app.psm_volume import fit_particles
 
-COVERAGE_TILES = 8  # the talk's 8x8 conservative mask
 MIB = 1 << 20
 
 
@@ -57,6 +56,7 @@ class PsmLayout:
     coverage: bool
     keep_local: bool
     voxelize: str = "raster"  # raster | compute
+    coverage_tiles: int = 8  # mask tiles per side (the talk's 8x8), at most the resolution
 
     @classmethod
     def from_settings(cls, s) -> "PsmLayout":
@@ -64,7 +64,12 @@ class PsmLayout:
         if mode == "external":  # only the 2D map: the 3D settings do not change its resources
             return cls(mode, s["psm.resolution"], 1, "r8", False, False)
         return cls(mode, s["psm.resolution"], s["psm.depth"], s["psm.format"], s["psm.coverage"], s["psm.keep_local"],
-                   s["psm.voxelize"])
+                   s["psm.voxelize"], min(s["psm.coverage_tiles"], s["psm.resolution"]))
+
+    @property
+    def tile_texels(self) -> int:
+        """PSM texels per coverage tile side (both are powers of two)."""
+        return max(self.resolution // self.coverage_tiles, 1)
 
     @property
     def accumulate(self) -> bool:
@@ -96,7 +101,7 @@ class PsmLayout:
         if self.keep_local:
             total += array if self.accumulate else 2 * array  # the copy (and its staging buffer)
         if self.coverage:
-            total += COVERAGE_TILES * COVERAGE_TILES * (9 if self.accumulate else 1)  # + a pair of r32ui masks
+            total += self.coverage_tiles ** 2 * (9 if self.accumulate else 1)  # + a pair of r32ui masks
         if self.accumulate:
             total += self.resolution * self.resolution * self.depth_slices * 4
         return total
@@ -184,7 +189,8 @@ class ParticleShadowPass(Pass):
         self._linear_clamped(self.psm)
         self.fbo = self.res.keep(ctx.framebuffer([self.psm]))
         if layout.coverage:
-            self.coverage_out = self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1))
+            t = layout.coverage_tiles
+            self.coverage_out = self.res.keep(ctx.texture((t, t), 1))
             self.coverage_out.filter = (ctx.NEAREST, ctx.NEAREST)
         if layout.keep_local:
             self.local = self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype))
@@ -199,8 +205,8 @@ class ParticleShadowPass(Pass):
             for layer in range(layout.depth_slices):
                 self.accum.write(zeros, viewport=(0, 0, layer, n, n, 1))
             if layout.coverage:
-                zeros = bytes(4 * COVERAGE_TILES * COVERAGE_TILES)
-                self.masks = [self.res.keep(ctx.texture((COVERAGE_TILES, COVERAGE_TILES), 1, zeros, dtype="u4"))
+                t = layout.coverage_tiles
+                self.masks = [self.res.keep(ctx.texture((t, t), 1, bytes(4 * t * t), dtype="u4"))
                               for _ in range(2)]
                 for mask in self.masks:
                     mask.filter = (ctx.NEAREST, ctx.NEAREST)
@@ -250,7 +256,7 @@ class ParticleShadowPass(Pass):
         write_uniform(program, "u_inv_extent", tuple(float(1.0 / e) for e in volume.extent))
         write_uniform(program, "u_depth_slices", int(layout.depth_slices))
         write_uniform(program, "u_mask_layer", int(layout.slice_layers))
-        write_uniform(program, "u_mask_texel_uv", 1.0 / COVERAGE_TILES)
+        write_uniform(program, "u_mask_texel_uv", 1.0 / layout.coverage_tiles)
         ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
         ctx.enable(ctx.BLEND)
         # rgba8: dst * src (DST_COLOR, ZERO), the talk's multiplicative blending;
@@ -278,13 +284,15 @@ class ParticleShadowPass(Pass):
                 clear = self.shaders.compute("psm/clear.comp", defines=defines).program
                 self.psm.bind_to_image(0, read=False, write=True)
                 write_uniform(clear, "u_mask_layer", int(layout.slice_layers) if layout.coverage else -1)
+                write_uniform(clear, "u_mask_tiles", int(layout.coverage_tiles))
                 groups = math.ceil(n / 8)
                 clear.run(groups, groups, layout.layers)
                 ctx.memory_barrier(ctx.FRAMEBUFFER_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         with frame.step("psm.voxelize"):
             program = self._voxelize_program(layout)
             self.fbo.use()
-            viewports = [(0, 0, COVERAGE_TILES, COVERAGE_TILES), (0, 0, n, n)] if layout.coverage else None
+            t = layout.coverage_tiles
+            viewports = [(0, 0, t, t), (0, 0, n, n)] if layout.coverage else None
             self._draw_particles(frame, layout, volume, program, viewports)
         if layout.keep_local:
             with frame.step("psm.copy_local"):
@@ -298,7 +306,7 @@ class ParticleShadowPass(Pass):
                 self.coverage_out.bind_to_image(1, read=False, write=True)
             write_uniform(propagate, "u_layers", int(layout.slice_layers))
             write_uniform(propagate, "u_mask_layer", int(layout.slice_layers))
-            write_uniform(propagate, "u_tile_texels", max(n // COVERAGE_TILES, 1))
+            write_uniform(propagate, "u_tile_texels", layout.tile_texels)
             groups = math.ceil(n / 8)
             propagate.run(groups, groups, 1)
             ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
@@ -309,7 +317,7 @@ class ParticleShadowPass(Pass):
         ctx = self.ctx
         n = layout.resolution
         defines = self._defines(layout)
-        tile_texels = max(n // COVERAGE_TILES, 1)
+        tile_texels = layout.tile_texels
         if layout.coverage:
             self.masks.reverse()  # [this frame's, the next frame's]
         with frame.step("psm.voxelize"):

@@ -20,7 +20,7 @@
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(PSM_IMAGE_FORMAT, binding = 0) uniform restrict image2DArray u_psm_image;
 #if PSM_COVERAGE
-// 8x8 debug copy of the mask (1 = some particle in the tile), written by one thread per tile.
+// Debug copy of the mask (1 = some particle in the tile), written by one thread per tile.
 layout(r8, binding = 1) uniform writeonly image2D u_coverage_out;
 #endif
 #if PSM_FROM_ACCUM
@@ -38,7 +38,7 @@ layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
 
 uniform int u_layers;      // D / 4
 uniform int u_mask_layer;  // reserved coverage layer (PSM_FROM_ACCUM 0)
-uniform int u_tile_texels; // PSM texels per coverage tile side (resolution / 8)
+uniform int u_tile_texels; // PSM texels per coverage tile side (resolution / psm.coverage_tiles)
 
 #if PSM_COVERAGE
 bool tile_covered(ivec2 tile) {

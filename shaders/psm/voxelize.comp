@@ -2,8 +2,8 @@
 // particle's disc into its slice of the accumulator (psm/splat.glsl), one thread per texel.
 // The texels and values are those the geometry-shader path rasterizes: texel centres inside
 // the disc of the light-facing quad, falloff at the centre's squared distance, slice
-// floor(z * D). With PSM_COVERAGE it also marks the 8x8 coverage tiles of the texels it
-// touches (exact, hence conservative).
+// floor(z * D). With PSM_COVERAGE it also marks the coverage tiles of the texels it
+// touches (exact, hence conservative), psm.coverage_tiles per side.
 #include "common/particle.glsl"
 #include "psm/splat.glsl"
 
@@ -17,7 +17,7 @@ struct ParticleRecord {
 layout(std430, binding = 0) readonly buffer Particles { ParticleRecord particles[]; };
 layout(r32ui, binding = 0) uniform coherent uimage2DArray u_accum;
 #if PSM_COVERAGE
-layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 8x8, 1 = tile has a particle
+layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 1 = tile has a particle
 #endif
 
 uniform mat4 u_world_to_volume;  // app/psm_volume.py: world -> uvw in [0, 1]^3
@@ -25,7 +25,7 @@ uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right,
 uniform int u_count;             // particles
 uniform int u_resolution;        // n
 uniform int u_depth_slices;      // D
-uniform int u_tile_texels;       // n / 8
+uniform int u_tile_texels;       // n / psm.coverage_tiles
 // False when no voxel can reach PSM_ACCUM_SAT this frame: particles x the units of the most
 // opaque one stays below it (each particle adds to a voxel at most once). app/passes/psm.py.
 uniform bool u_may_saturate;

@@ -2,11 +2,11 @@
 // because the volume's xy plane is perpendicular to the light) and routes it to its slice:
 // layer = slice / 4, channel = slice % 4.
 //
-// PSM_COVERAGE (the talk's two viewports): output #0 goes to viewport 0 (8x8 pixels) of a
+// PSM_COVERAGE (the talk's two viewports): output #0 goes to viewport 0 (tiles x tiles pixels) of a
 // reserved layer after the slices, a conservative coverage mask; output #1 goes to viewport 1
 // (the whole PSM) of the particle's layer, as without coverage. A reserved LAYER is what makes
 // this free of extra fill in GL: a separate small attachment would clip the whole framebuffer
-// to its 8x8 size (GL renders to the intersection of the attachments) and would be written by
+// to its small size (GL renders to the intersection of the attachments) and would be written by
 // every PSM fragment too (MRT writes every draw buffer), while the talk's "slice 0 reserved"
 // idea without a second viewport rasterizes every particle at full size a second time.
 //
@@ -24,7 +24,7 @@ in float g_alpha[];
 
 uniform int u_depth_slices;     // D
 uniform int u_mask_layer;       // the reserved coverage layer (= D / 4)
-uniform float u_mask_texel_uv;  // one coverage-mask texel in uv (1 / 8)
+uniform float u_mask_texel_uv;  // one coverage-mask texel in uv (1 / psm.coverage_tiles)
 
 flat out int f_channel;  // 0..3; -1 marks the coverage-mask primitive
 flat out float f_alpha;
