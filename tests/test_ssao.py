@@ -14,7 +14,8 @@ import pytest
 
 from app.errors import PsmlabError
 from app.passes.geometry import GeometryPass
-from app.passes.ssao import BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass, check_size, kernel_entries
+from app.passes.ssao import (BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass,
+                             check_size, kernel_entries, layer_buffer_layout)
 from app.reference.ao import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
                               texture_to_array)
 from app.ssao_kernel import Kernel, inside_image, kernel_texels, layer_size
@@ -201,6 +202,55 @@ def test_compute_path_is_one_dispatch_per_step(bench, ctx, monkeypatch):
     assert barriers == [BARRIER_NEXT_STEP, BARRIER_NEXT_STEP, BARRIER_OUTPUT]
 
 
+@pytest.mark.parametrize("size", [SIZE, (97, 61), (5, 3), (1, 1)])
+def test_layer_buffer_fetch_gives_the_texture_fetch_image(sized, ctx, size):
+    """ssao.layer_fetch=buffer (compute): the depth-layer buffer holds the array's texels, and
+    the AO (layers and full-res) is bit-identical to layer_fetch=texture, samples off the
+    image included; full-res and raster ignore the setting."""
+    sized.resize(size)
+    for n in (1, 2, 4):
+        lw, lh = layer_size(size, n)
+        for radius, samples in ((0.4, 16), (24.0, 16), (128.0, 12), (512.0, 32)):
+            got = {}
+            for fetch in ("texture", "buffer"):
+                params = SsaoParams(interleave=n, path="compute", radius_px=radius, samples=samples, layer_fetch=fetch)
+                assert params.layer_buffer == (n > 1 and fetch == "buffer")
+                if params.layer_buffer:  # the buffer run must not read the array: poison it
+                    texture_layers = gl_rows(sized.ssao.depth_layers)[..., 0].reshape(n * n, lh, lw).copy()
+                    sized.ssao.depth_layers.write(np.full((n * n, lh, lw), np.nan, np.float32).tobytes())
+                ao = gl_rows(sized.ssao.run(sized.frame, params, timed=False), 1, np.float16)[..., 0].copy()
+                assert ctx.error == "GL_NO_ERROR", (n, radius, fetch)
+                layers = gl_rows(sized.ssao.ao_layers, 1, np.float16)[..., 0].copy() if n > 1 else None
+                got[fetch] = (ao, layers)
+            assert np.array_equal(got["texture"][0], got["buffer"][0]), (n, radius)
+            if n == 1:
+                continue
+            assert np.array_equal(got["texture"][1], got["buffer"][1]), (n, radius)
+            pitch, rows = layer_buffer_layout(size, n)
+            assert pitch % 32 == 0 and pitch >= lw and rows == lh
+            buffer = np.frombuffer(sized.ssao.depth_layer_buffer.read(), np.float32).reshape(n * n, rows, pitch)
+            assert np.array_equal(buffer[..., :lw], texture_layers), n
+    raster = {f: sized.ao(interleave=4, path="raster", radius_px=24.0, layer_fetch=f) for f in ("texture", "buffer")}
+    assert np.array_equal(raster["texture"], raster["buffer"])
+    assert ctx.error == "GL_NO_ERROR"
+
+
+def test_layer_buffer_step_barriers(bench, ctx, monkeypatch):
+    """With the layer buffer the deinterleave ends in a storage-buffer barrier (the AO loads
+    it); dispatches as with the texture; the depth-layer array is not published then."""
+    runs, barriers = [], []
+    run, barrier = moderngl.ComputeShader.run, moderngl.Context.memory_barrier
+    monkeypatch.setattr(moderngl.ComputeShader, "run", lambda self, *g: (runs.append(g), run(self, *g))[1])
+    monkeypatch.setattr(moderngl.Context, "memory_barrier",
+                        lambda self, bits, *a: (barriers.append(bits), barrier(self, bits, *a))[1])
+    bench.ao(interleave=4, path="compute", radius_px=24.0, layer_fetch="buffer")
+    lw, lh = layer_size(SIZE, 4)
+    groups = (-(-lw // 8), -(-lh // 8))
+    assert runs == [(*groups, 1), (*groups, 16), (*groups, 1)]
+    assert barriers == [BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT]
+    assert ctx.error == "GL_NO_ERROR"
+
+
 @pytest.mark.parametrize("kernel", [Kernel.for_mode(12, 40.0, 4), Kernel.for_mode(32, 128.0, 1, 2),
                                     Kernel.reference_kernel(32.0, 256)])
 def test_kernel_entries_are_the_offset_table_sample_major(kernel):
@@ -306,6 +356,11 @@ def test_in_the_pipeline(make_renderer, ctx, default_scene):
     assert ao.shape == (61, 97) and ao.min() < 0.95 and ao.max() == 1.0
     assert frame["ssao.depth_layers"].layers == 16 and frame["ssao.ao_layers"].size == (25, 16, 16)
     assert {"ssao.deinterleave", "ssao.ao", "ssao.interleave", "ssao.blur"} <= set(r.timers.order)
+    r.settings["ssao.layer_fetch"] = "buffer"
+    frame = r.render()
+    assert np.array_equal(read_ao(frame), ao)
+    assert "ssao.depth_layers" not in frame.resources and frame["ssao.ao_layers"].size == (25, 16, 16)
+    r.settings["ssao.layer_fetch"] = "texture"
     lit = r.read_color().astype(np.float64)
     assert frame.stats["ssao.jitter_tile"] == 4
     r.settings.update({"ssao.interleave": 2, "ssao.jitter_tile": 4})

@@ -5,9 +5,11 @@ compute shaders (ssao.path=compute), with an optional depth-aware blur.
 Interleaved steps, each GPU-timed:
   ssao.deinterleave  depth -> N*N-layer R32F array of iDivUp(W,N) x iDivUp(H,N)
                      (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4; compute: one
-                     dispatch, a shared-memory transpose per tile)
+                     dispatch, a shared-memory transpose per tile; compute with
+                     ssao.layer_fetch=buffer: the same texels into a storage buffer instead)
   ssao.ao            raster: one jitter-free draw per layer, the layer's jitter a constant;
-                     compute: one dispatch over all layers (layer = work group z)
+                     compute: one dispatch over all layers (layer = work group z), the depth
+                     by texelFetch of the array or (buffer) by storage-buffer loads
   ssao.interleave    raster: one draw, one texture-array fetch per pixel; compute: one
                      dispatch, the transpose back
   ssao.blur          two separable depth-aware passes (ssao.blur)
@@ -17,7 +19,9 @@ come from app/ssao_kernel.py as a small storage buffer, so every path (and the P
 mirror) uses the same addresses.
 
 Writes frame["ao"] (R16F, render.size, 1 = unoccluded) and, when interleaved, the debug arrays
-frame["ssao.depth_layers"] and frame["ssao.ao_layers"].
+frame["ssao.depth_layers"] (not with compute + ssao.layer_fetch=buffer: the layers are then in
+the storage buffer only, as a second copy would add a full write of them to the timed step)
+and frame["ssao.ao_layers"].
 """
 from __future__ import annotations
 
@@ -40,8 +44,11 @@ GROUP = 8
 
 # Texture units
 U_DEPTH, U_NORMAL, U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = range(5)
-# Storage-buffer binding of the offset table (SsaoKernel in shaders/ssao/ao.glsl)
-B_KERNEL = 0
+# Storage-buffer bindings: the offset table (SsaoKernel in shaders/ssao/ao.glsl) and the
+# deinterleaved depth of ssao.layer_fetch=buffer (SsaoDepthLayers in shaders/ssao/layer_buffer.glsl)
+B_KERNEL, B_DEPTH_LAYERS = 0, 1
+# Floats per row of a layer in that buffer are a multiple of this (rows on 128-byte lines)
+LAYER_PITCH_ALIGN = 32
 # Uniform array u_layer_cell of shaders/ssao/ao_main.glsl
 MAX_LAYERS = 16
 
@@ -58,11 +65,20 @@ class SsaoParams:
     blur: bool = False
     jitter_tile: int = 4
     reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
+    layer_fetch: str = "texture"  # interleaved compute: how the AO step reads the depth layers
 
     @classmethod
     def from_settings(cls, s) -> "SsaoParams":
         return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
-                   float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]))
+                   float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]),
+                   layer_fetch=s["ssao.layer_fetch"])
+
+    @property
+    def layer_buffer(self) -> bool:
+        """The depth layers go through the storage buffer: interleaved compute with
+        layer_fetch = buffer (the raster path and the full-res baseline read textures; the
+        baseline's per-pixel jitter scatters a warp's loads, so it has nothing to coalesce)."""
+        return self.path == "compute" and self.interleave > 1 and self.layer_fetch == "buffer"
 
     def kernel(self) -> Kernel:
         if self.reference:
@@ -74,6 +90,8 @@ class SsaoParams:
 # texelFetch only; the pass's outputs (ao and the debug layer arrays) go on to texture fetches
 # (composite, debug views), read-backs (captures, tests), framebuffer blits and image loads.
 BARRIER_NEXT_STEP = moderngl.TEXTURE_FETCH_BARRIER_BIT
+# After the deinterleave into the layer buffer: the AO step reads it by storage-buffer loads.
+BARRIER_LAYER_BUFFER = moderngl.SHADER_STORAGE_BARRIER_BIT
 BARRIER_OUTPUT = (moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.TEXTURE_UPDATE_BARRIER_BIT
                   | moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
 
@@ -87,6 +105,13 @@ def kernel_entries(kernel: Kernel) -> np.ndarray:
     entries[..., :2] = offsets
     entries[..., 2:] = offsets.astype(np.float32).view(np.int32)
     return entries
+
+
+def layer_buffer_layout(size, n: int) -> tuple[int, int]:
+    """(pitch, rows) of one layer in the depth-layer buffer, in floats: layer k's texel (x, y)
+    is float (k * rows + y) * pitch + x (ssao_layer_index in shaders/ssao/layer_buffer.glsl)."""
+    lw, lh = layer_size(size, n)
+    return -(-lw // LAYER_PITCH_ALIGN) * LAYER_PITCH_ALIGN, lh
 
 
 def check_size(size) -> None:
@@ -107,6 +132,7 @@ class SsaoPass(Pass):
         self.full = Resources()     # key: size -> AO output and its framebuffer
         self.blur_res = Resources()  # key: size -> blur intermediate and output
         self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
+        self.layer_buffers = Resources()  # key: (size, N) -> depth-layer storage buffer (layer_fetch=buffer)
         self.table = Resources()    # key: Kernel -> offset-table storage buffer
         self._vaos: dict = {}
 
@@ -117,7 +143,8 @@ class SsaoPass(Pass):
         params = SsaoParams.from_settings(frame.settings)
         frame["ao"] = self.run(frame, params)
         if params.interleave > 1:
-            frame["ssao.depth_layers"] = self.depth_layers
+            if not params.layer_buffer:
+                frame["ssao.depth_layers"] = self.depth_layers
             frame["ssao.ao_layers"] = self.ao_layers
         frame.stats["ssao.jitter_tile"] = params.kernel().tile
 
@@ -138,8 +165,10 @@ class SsaoPass(Pass):
                 self._baseline(frame, params, kernel, compute)
         else:
             self._ensure_layers(frame.size, n)
+            if params.layer_buffer:
+                self._ensure_layer_buffer(frame.size, n)
             with step("ssao.deinterleave"):
-                self._deinterleave(frame, n, compute)
+                self._deinterleave(frame, n, compute, params.layer_buffer)
             with step("ssao.ao"):
                 self._layer_ao(frame, params, kernel, compute)
             with step("ssao.interleave"):
@@ -190,6 +219,20 @@ class SsaoPass(Pass):
             attach_layers(ctx, fbo, self.ao_layers, k)
             self.ao_layer_fbos.append(fbo)
 
+    def _ensure_layer_buffer(self, size, n):
+        key = (tuple(size), n)
+        if not self.layer_buffers.stale(key):
+            return
+        self.layer_buffers.reset(key)
+        self.layer_pitch, self.layer_rows = layer_buffer_layout(size, n)
+        floats = n * n * self.layer_rows * self.layer_pitch
+        self.depth_layer_buffer = self.layer_buffers.keep(self.ctx.buffer(reserve=4 * floats))
+
+    def _layer_buffer_uniforms(self, p):
+        self.depth_layer_buffer.bind_to_storage_buffer(B_DEPTH_LAYERS)
+        write_uniform(p, "u_layer_pitch", self.layer_pitch)
+        write_uniform(p, "u_layer_rows", self.layer_rows)
+
     def _ensure_table(self, kernel: Kernel):
         if not self.table.stale(kernel):
             return
@@ -234,7 +277,7 @@ class SsaoPass(Pass):
 
     # -- steps ------------------------------------------------------------------------------
     def _baseline(self, frame, params, kernel, compute):
-        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=0)
+        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         self._kernel_uniforms(p, frame, params, kernel)
@@ -247,19 +290,24 @@ class SsaoPass(Pass):
             self.ao_fbo.use()
             self._draw(handle)
 
-    def _deinterleave(self, frame, n, compute):
+    def _deinterleave(self, frame, n, compute, layer_buffer):
         count = n * n
         mrt = min(count, MAX_MRT)
-        defines = dict(SSAO_GRID=n) if compute else dict(SSAO_GRID=n, SSAO_MRT=mrt)
+        defines = dict(SSAO_GRID=n, SSAO_LAYER_BUFFER=int(layer_buffer))
+        if not compute:
+            defines["SSAO_MRT"] = mrt
         handle = self._program("ssao/deinterleave.glsl", compute, **defines)
         p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size))):
             write_uniform(p, name, value)
         if compute:
-            self.depth_layers.bind_to_image(0, read=False, write=True)
+            if layer_buffer:
+                self._layer_buffer_uniforms(p)
+            else:
+                self.depth_layers.bind_to_image(0, read=False, write=True)
             self._dispatch(p, layer_size(frame.size, n))  # one work group per GROUP x GROUP layer texels
-            self._barrier(BARRIER_NEXT_STEP)
+            self._barrier(BARRIER_LAYER_BUFFER if layer_buffer else BARRIER_NEXT_STEP)
             return
         for first, fbo in self.deinterleave_fbos:
             fbo.use()
@@ -268,10 +316,14 @@ class SsaoPass(Pass):
 
     def _layer_ao(self, frame, params, kernel, compute):
         n = kernel.interleave
-        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=1)
+        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=1,
+                               SSAO_LAYER_BUFFER=int(params.layer_buffer))
         p = handle.program
-        self.depth_layers.use(U_DEPTH_LAYERS)
         self._kernel_uniforms(p, frame, params, kernel)
+        if params.layer_buffer:
+            self._layer_buffer_uniforms(p)
+        else:
+            self.depth_layers.use(U_DEPTH_LAYERS)
         cells = np.zeros(MAX_LAYERS, np.int32)
         cells[:n * n] = [kernel.cell_of_layer(k) for k in range(n * n)]
         write_uniform(p, "u_layer_cell", cells)
@@ -332,5 +384,5 @@ class SsaoPass(Pass):
         for vao, _ in self._vaos.values():
             vao.release()
         self._vaos.clear()
-        for r in (self.full, self.blur_res, self.layers, self.table):
+        for r in (self.full, self.blur_res, self.layers, self.layer_buffers, self.table):
             r.release()

@@ -1,6 +1,8 @@
 // The AO estimator shared by every SSAO path: full-res baseline, interleaved layers, raster
 // and compute, and the reference (app/reference/ao.py). Defines: SSAO_INTERLEAVED (0: depth
-// from the full-res texture; 1: from one layer of the deinterleaved array).
+// from the full-res texture; 1: from one layer of the deinterleaved depth), SSAO_LAYER_BUFFER
+// (interleaved compute only; 0: the layers by texelFetch of the R32F array, 1: by loads from
+// the storage buffer of ssao/layer_buffer.glsl, the same values).
 //
 // Formula: a normal-oriented hemisphere test (the per-sample term of HBAO+ / gl_ssao):
 //   v = P_sample - P_centre (view space)
@@ -36,7 +38,11 @@ uniform sampler2D u_normal;    // world-space normal, full res
 struct SsaoSample { ivec2 offset; vec2 offset_f; };
 layout(std430, binding = 0) readonly buffer SsaoKernel { SsaoSample ssao_kernel[]; };
 
-#if SSAO_INTERLEAVED
+#if SSAO_INTERLEAVED && SSAO_LAYER_BUFFER
+#define SSAO_LAYER_ACCESS readonly
+#include "ssao/layer_buffer.glsl"
+float ssao_grid_depth(ivec3 g) { return ssao_depth_layers[ssao_layer_index(g)]; }
+#elif SSAO_INTERLEAVED
 uniform sampler2DArray u_depth_layers;
 float ssao_grid_depth(ivec3 g) { return texelFetch(u_depth_layers, g, 0).r; }
 #else

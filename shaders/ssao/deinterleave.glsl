@@ -1,7 +1,8 @@
 // STEP 1 "ssao.deinterleave": full-res linear depth -> N*N-layer array of iDivUp(W,N) x
 // iDivUp(H,N). Layer k = a + N*b holds full-res pixels (N*i + a, N*j + b); its texels past the
 // image's right or top edge get 0, which the AO reads as sky. Defines: SSAO_GRID (N),
-// SSAO_COMPUTE. Fragment: SSAO_MRT layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 =
+// SSAO_COMPUTE, SSAO_LAYER_BUFFER (compute only; 1: the layers go to the storage buffer of
+// ssao/layer_buffer.glsl instead of the array). Fragment: SSAO_MRT layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 =
 // 1 draw of 4). Compute: one work group per tile of ssao/layer_tile.glsl, every full-res texel
 // read once.
 uniform sampler2D u_depth;
@@ -11,19 +12,26 @@ float full_depth(ivec2 p) { return all(lessThan(p, u_size)) ? texelFetch(u_depth
 
 #if SSAO_COMPUTE
 #include "ssao/layer_tile.glsl"
+#if SSAO_LAYER_BUFFER
+#define SSAO_LAYER_ACCESS writeonly
+#include "ssao/layer_buffer.glsl"
+void store_layer_texel(ivec3 g, float z) { ssao_depth_layers[ssao_layer_index(g)] = z; }
+#else
 layout(r32f, binding = 0) writeonly uniform image2DArray u_layers;
+void store_layer_texel(ivec3 g, float z) { imageStore(u_layers, g, vec4(z)); }
+#endif
 void main() {
     for (int s = 0; s < TILE_STEPS; ++s) {
         ivec2 t = tile_full_px(s);
         tile_texels[tile_index(t)] = full_depth(tile_full_origin() + t);
     }
     barrier();
-    ivec2 layer_size = imageSize(u_layers).xy;
+    ivec2 layer_size = (u_size + (TILE_N - 1)) / TILE_N;  // iDivUp(size, N)
     for (int s = 0; s < TILE_STEPS; ++s) {
         ivec3 l = tile_layer_texel(s);
         ivec2 g = tile_layer_origin() + l.xy;
         if (all(lessThan(g, layer_size)))
-            imageStore(u_layers, ivec3(g, l.z), vec4(tile_texels[tile_index(l)]));
+            store_layer_texel(ivec3(g, l.z), tile_texels[tile_index(l)]);
     }
 }
 #else
