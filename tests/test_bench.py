@@ -63,7 +63,13 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
         if c["suite"] == "psm":
             assert s["ssao.enabled"] is False  # only what the configuration is about
             assert not any(k.startswith("ssao.") for k in c["scopes"])
-            want = {"psm.external"} if s["psm.mode"] == "external" else {"psm.clear", "psm.voxelize", "psm.propagate"}
+            if s["psm.mode"] == "external":
+                want = {"psm.external"}
+            elif s["psm.voxelize"] == "raster":
+                want = {"psm.clear", "psm.voxelize", "psm.propagate"}
+            else:  # the compute voxelization's clear is folded into its propagation
+                want = {"psm.voxelize", "psm.propagate"}
+                assert "psm.clear" not in c["scopes"]
             assert want <= set(c["scopes"])
             assert "psm.total" in c["totals"]
         else:
@@ -145,9 +151,11 @@ def _hand_made_run():
         if cfg.suite == "psm":
             scale = (v["psm.resolution"] / 256) ** 2
             prop = 0.04 * scale / (4.0 if v["psm.coverage"] and cfg.scene == "sparse" else 1.0)
-            voxelize = (0.05 if v["psm.voxelize"] == "raster" else 0.02) * scale
-            samples = {"psm.clear": [0.01] * 5, "psm.voxelize": [voxelize] * 5, "psm.propagate": [prop] * 5,
+            voxelize = (0.05 if v["psm.voxelize"] == "raster" else 0.03) * scale
+            samples = {"psm.voxelize": [voxelize] * 5, "psm.propagate": [prop] * 5,
                        "particles": [0.3] * 5}
+            if v["psm.voxelize"] == "raster":
+                samples["psm.clear"] = [0.01] * 5
         else:
             n = v["ssao.interleave"]
             w, h = v["render.size"]
@@ -174,7 +182,7 @@ def test_targets_from_the_full_sweep_configurations():
     assert psm_off["measured"] == pytest.approx(0.07) and psm_off["met"]  # the compute voxelization's
     assert "raster voxelization here: 0.100 ms" in psm_off["baseline"]
     big = next(r for r in doc["targets"] if "512²x256" in r["target"])
-    assert big["measured"] == pytest.approx(0.01 + 4 * 0.06) and big["met"]
+    assert big["measured"] == pytest.approx(4 * 0.07) and big["met"]
     sparse = next(r for r in doc["targets"] if "sparse" in r["target"])
     assert sparse["measured"] == pytest.approx(4.0) and sparse["met"]
     dense = next(r for r in doc["targets"] if "dense" in r["target"])
