@@ -50,7 +50,8 @@ QUICK_WARMUP = 1
 # "8K large particles" (the talk's PSM table) on the default scene.
 DENSE_PARTICLES = {"particles.count": 8192, "particles.radius": 0.6}
 # PSM suite: no SSAO, a small image and shadow map, so the PSM's own passes dominate.
-PSM_FIXED = {"ssao.enabled": False, "render.size": (320, 200), "render.shadow_map_size": 512, "psm.keep_local": False}
+PSM_FIXED = {"ssao.enabled": False, "render.size": (320, 200), "render.shadow_map_size": 512, "psm.keep_local": False,
+             "psm.coverage_tiles": 8}  # the talk's mask; FINER_TILES are swept beside it
 # SSAO suite: no particles, no particle shadows, no blur (the talk's numbers have none).
 SSAO_FIXED = {"psm.mode": "off", "particles.count": 0, "ssao.enabled": True, "ssao.blur": False}
 # The talk's configurations (its tables; radius and samples as the H100 prototype's).

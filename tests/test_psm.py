@@ -233,7 +233,7 @@ def test_coverage_and_clear_variants_give_the_same_psm(psm):
             for coverage in (True, False):
                 for clear in clears:
                     frame = psm.run(p, psm__format=fmt, psm__coverage=coverage, psm__clear=clear,
-                                    psm__voxelize=voxelize)
+                                    psm__voxelize=voxelize, psm__coverage_tiles=8)  # the talk's mask
                     results[coverage, clear] = read_transmittance(frame)
                     if coverage:
                         mask = np.frombuffer(frame["psm.coverage_mask"].read(), np.uint8).reshape(8, 8)
@@ -265,6 +265,18 @@ def test_compute_voxelization_is_deterministic_and_leaves_the_accumulator_zero(p
             assert np.array_equal(read_transmittance(frame), first)
     accum = np.frombuffer(psm.pass_.accum.read(), np.uint32)
     assert accum.size == 64 * 64 * 64 and not accum.any()
+
+
+def test_compute_occupancy_follows_particles_that_move_between_frames(psm):
+    """Coverage on: the occupancy bits (and masks) of each frame are those of its particles, so
+    alternating particle sets give exactly the coverage-off PSM every frame."""
+    sets = [cloud(400, seed=s, alpha=0.4, centre=c) for s, c in ((1, (-2, 2, -2)), (2, (2, 4, 2)), (3, (0, 3, 0)))]
+    want = [read_transmittance(psm.run(p, psm__voxelize="compute", psm__coverage=False)) for p in sets]
+    for _ in range(2):
+        for p, ref in zip(sets, want):
+            frame = psm.run(p, psm__voxelize="compute", psm__coverage=True)
+            assert np.array_equal(read_transmittance(frame), ref)
+            assert not np.frombuffer(psm.pass_.accum.read(), np.uint32).any()
 
 
 def test_saturation_check_is_conservative():
@@ -328,7 +340,11 @@ def test_live_switching_and_memory_budget(psm):
             layers = depth // 4 + cov
             array = res * res * layers * (8 if fmt == "optical_depth" else 4)
             # compute: + the r32ui accumulator (4 bytes a voxel) and a pair of 8x8 r32ui masks
-            expected = array + 64 * cov if voxelize == "raster" else array + 64 * 9 * cov + res * res * depth * 4
+            # and, with coverage, a pair of occupancy arrays: (res/8)^2 tiles x ceil(depth/32) words
+            occupancy = 2 * (res // 8) ** 2 * -(-depth // 32) * 4
+            mask = min(32, res) ** 2  # psm.coverage_tiles (default 32) per side, at most the resolution
+            expected = (array + mask * cov if voxelize == "raster"
+                        else array + (mask * 9 + occupancy) * cov + res * res * depth * 4)
             assert frame.stats["psm.memory_bytes"] == expected, voxelize
             sizes[res, depth, fmt] = frame.stats["psm.memory_bytes"]
             assert_sound(frame, p)
@@ -336,7 +352,7 @@ def test_live_switching_and_memory_budget(psm):
     with pytest.raises(GpuError, match=r"psm.resolution=512 x psm.depth=512.*needs 129.0 MiB.*psm.memory_budget_mb=100"):
         psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=100, psm__voxelize="raster")
     # ... and with the compute voxelization's 512 MiB accumulator, against 600 MiB
-    with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 641.0 MiB.*psm.memory_budget_mb=600"):
+    with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 641.5 MiB.*psm.memory_budget_mb=600"):
         psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600)
     assert psm.pass_.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
     frame = psm.run(p)
@@ -464,7 +480,7 @@ def test_extreme_512x512x256(psm):
     frame = psm.run(p, psm__resolution=512, psm__depth=256)
     tex = frame["psm.texture"]
     assert tex.size == (512, 512, 65)
-    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 64 * 9 + 512 * 512 * 256 * 4
+    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 32 * 32 * 9 + 512 * 512 * 256 * 4 + 2 * 64 * 64 * 8 * 4
     assert_sound(frame, p)
 
 

@@ -18,6 +18,8 @@ psm.voxelize=compute (the same texels and values, on every SM instead of the ras
   psm.propagate  per ray: prefix sum of the accumulator -> the PSM array (rgba8 or
                  optical_depth, as above), and the accumulator back to 0 (the clear, folded
                  in); empty coverage tiles write "no shadow" without reading anything
+  With psm.coverage the voxelization also sets occupancy bits per (8x8-ray tile, slice), and
+  propagation reads (and resets) only the accumulator slices a particle touched.
 STEP 4 (sampling) runs in the receivers' and particles' shaders through shaders/psm/sample.glsl,
 bound by the ParticleShadowBinding this pass writes to frame['particle_shadow'].
 
@@ -67,6 +69,11 @@ class PsmLayout:
                    s["psm.voxelize"], min(s["psm.coverage_tiles"], s["psm.resolution"]))
 
     @property
+    def occupancy_size(self) -> tuple[int, int]:
+        """(tiles per side, words per tile) of the compute path's occupancy bits (psm/splat.glsl)."""
+        return max(self.resolution // OCCUPANCY_TILE, 1), -(-self.depth_slices // 32)
+
+    @property
     def tile_texels(self) -> int:
         """PSM texels per coverage tile side (both are powers of two)."""
         return max(self.resolution // self.coverage_tiles, 1)
@@ -102,6 +109,9 @@ class PsmLayout:
             total += array if self.accumulate else 2 * array  # the copy (and its staging buffer)
         if self.coverage:
             total += self.coverage_tiles ** 2 * (9 if self.accumulate else 1)  # + a pair of r32ui masks
+            if self.accumulate:
+                w, words = self.occupancy_size
+                total += 2 * w * w * words * 4  # the pair of occupancy arrays
         if self.accumulate:
             total += self.resolution * self.resolution * self.depth_slices * 4
         return total
@@ -135,6 +145,7 @@ def check_layout(ctx, layout: PsmLayout, budget_mb: int) -> None:
 ACCUM_SCALE = 65536.0      # psm/splat.glsl: fixed-point units per unit of optical depth
 ACCUM_TAU_MAX_LOCAL = 8.0  # one particle's largest tau
 ACCUM_SAT = 1 << 31        # where a voxel is clamped
+OCCUPANCY_TILE = 8         # rays per occupancy tile side (propagate.comp's workgroup)
 
 
 def may_saturate(particles) -> bool:
@@ -177,7 +188,7 @@ class ParticleShadowPass(Pass):
         self.layout = layout
         self.local = self.local_buffer = self.coverage_out = self.psm = self.translucency = None
         self.accum = None
-        self.masks = []
+        self.masks, self.occupancy = [], []
         n = layout.resolution
         if layout.mode == "external":
             self.translucency = self.res.keep(ctx.texture((n, n), 1))
@@ -208,8 +219,11 @@ class ParticleShadowPass(Pass):
                 t = layout.coverage_tiles
                 self.masks = [self.res.keep(ctx.texture((t, t), 1, bytes(4 * t * t), dtype="u4"))
                               for _ in range(2)]
-                for mask in self.masks:
-                    mask.filter = (ctx.NEAREST, ctx.NEAREST)
+                w, words = layout.occupancy_size
+                self.occupancy = [self.res.keep(ctx.texture_array((w, w, words), 1, bytes(4 * w * w * words), dtype="u4"))
+                                  for _ in range(2)]
+                for tex in (*self.masks, *self.occupancy):
+                    tex.filter = (ctx.NEAREST, ctx.NEAREST)
 
     def _linear_clamped(self, tex):
         tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
@@ -320,12 +334,14 @@ class ParticleShadowPass(Pass):
         tile_texels = layout.tile_texels
         if layout.coverage:
             self.masks.reverse()  # [this frame's, the next frame's]
+            self.occupancy.reverse()
         with frame.step("psm.voxelize"):
             voxelize = self.shaders.compute("psm/voxelize.comp", defines=defines).program
             frame["particles.buffer"].bind_to_storage_buffer(0)
             self.accum.bind_to_image(0, read=True, write=True)
             if layout.coverage:
                 self.masks[0].bind_to_image(1, read=False, write=True)
+                self.occupancy[0].bind_to_image(2, read=True, write=True)
             write_uniform(voxelize, "u_may_saturate", may_saturate(frame.particles))
             write_uniform(voxelize, "u_world_to_volume", volume.world_to_volume)
             write_uniform(voxelize, "u_inv_extent", tuple(float(1.0 / e) for e in volume.extent))
@@ -345,6 +361,8 @@ class ParticleShadowPass(Pass):
                 self.coverage_out.bind_to_image(1, read=False, write=True)
                 self.masks[0].bind_to_image(3, read=True, write=False)
                 self.masks[1].bind_to_image(5, read=False, write=True)
+                self.occupancy[0].bind_to_image(6, read=True, write=False)
+                self.occupancy[1].bind_to_image(7, read=False, write=True)
             if layout.keep_local:
                 self.local.bind_to_image(4, read=False, write=True)
             write_uniform(propagate, "u_layers", int(layout.slice_layers))

@@ -34,6 +34,13 @@ layout(r32ui, binding = 5) uniform writeonly uimage2D u_mask_next;
 #if PSM_KEEP_LOCAL
 layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
 #endif
+#if PSM_COVERAGE
+// Occupancy (psm/splat.glsl): bit s % 32 of word (tile, s / 32) says some particle touched
+// slice s in this 8x8-ray tile, this workgroup's. Untouched slices hold 0 in the accumulator:
+// they are neither read nor reset. The pair alternates by frame like the mask.
+layout(r32ui, binding = 6) uniform readonly uimage2DArray u_occupancy;
+layout(r32ui, binding = 7) uniform writeonly uimage2DArray u_occupancy_next;
+#endif
 #endif
 
 uniform int u_layers;      // D / 4
@@ -77,13 +84,28 @@ void main() {
     }
 #endif
 #if PSM_FROM_ACCUM
+#if PSM_COVERAGE
+    ivec2 occupancy_tile = ray / PSM_OCCUPANCY_TILE;
+    if (gl_LocalInvocationIndex == 0u)
+        for (int w = 0; w < imageSize(u_occupancy_next).z; ++w)
+            imageStore(u_occupancy_next, ivec3(occupancy_tile, w), uvec4(0u));
+#endif
     float tau = 0.0;
+    // GROUP layers = 32 slices = one occupancy word (fewer when D < 32).
     for (int first = 0; first < u_layers; first += GROUP) {
         uvec4 units[GROUP];
+#if PSM_COVERAGE
+        // The same word for every thread of the workgroup: a uniform branch.
+        uint touched = imageLoad(u_occupancy, ivec3(occupancy_tile, first / GROUP)).r;
+#else
+        const uint touched = ~0u;
+#endif
         for (int g = 0; g < GROUP; ++g) {
             int layer = min(first + g, u_layers - 1);
-            for (int c = 0; c < 4; ++c)
-                units[g][c] = imageLoad(u_accum, ivec3(ray, 4 * layer + c)).r;
+            for (int c = 0; c < 4; ++c) {
+                bool in_word = ((touched >> uint(4 * (layer - first) + c)) & 1u) != 0u;
+                units[g][c] = in_word ? imageLoad(u_accum, ivec3(ray, 4 * layer + c)).r : 0u;
+            }
         }
         for (int g = 0; g < GROUP && first + g < u_layers; ++g) {
             int layer = first + g;

@@ -11,6 +11,8 @@
 // A voxel is clamped at PSM_ACCUM_SAT = 2^31 (tau 32768) by whoever crosses it; wrapping past
 // 2^32 would need more than 4096 adds landing between one add and its clamp.
 const float PSM_ACCUM_SCALE = 65536.0;
+// Occupancy tiles (coverage on): the propagation's 8x8-ray workgroup, 32 slices per word.
+const int PSM_OCCUPANCY_TILE = 8;
 const float PSM_ACCUM_TAU_MAX_LOCAL = 8.0;
 const uint PSM_ACCUM_SAT = 0x80000000u;
 

@@ -18,6 +18,7 @@ layout(std430, binding = 0) readonly buffer Particles { ParticleRecord particles
 layout(r32ui, binding = 0) uniform coherent uimage2DArray u_accum;
 #if PSM_COVERAGE
 layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 1 = tile has a particle
+layout(r32ui, binding = 2) uniform uimage2DArray u_occupancy;  // psm/splat.glsl
 #endif
 
 uniform mat4 u_world_to_volume;  // app/psm_volume.py: world -> uvw in [0, 1]^3
@@ -51,6 +52,9 @@ void main() {
     ivec2 tiles = tile_hi - tile_lo + 1;
     for (int t = int(gl_LocalInvocationIndex); t < tiles.x * tiles.y; t += 64)
         imageStore(u_mask, tile_lo + ivec2(t % tiles.x, t / tiles.x), uvec4(1u));
+    ivec2 occ_lo = lo / PSM_OCCUPANCY_TILE, occ = hi / PSM_OCCUPANCY_TILE - occ_lo + 1;
+    for (int t = int(gl_LocalInvocationIndex); t < occ.x * occ.y; t += 64)
+        imageAtomicOr(u_occupancy, ivec3(occ_lo + ivec2(t % occ.x, t / occ.x), slice >> 5), 1u << uint(slice & 31));
 #endif
     vec2 inv_radius_texels = 1.0 / (radius_uv * n);
     for (int y = lo.y + int(gl_LocalInvocationID.y); y <= hi.y; y += 2) {
