@@ -62,8 +62,8 @@ FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's 8
 
 # Columns of results.csv (one row per configuration and scope), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
-              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch", "ssao.radius_px",
-              "ssao.samples")
+              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
+              "ssao.fused_interleave", "ssao.radius_px", "ssao.samples")
 CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
                "gb_per_s", "error_metric", "error", "note")
 
@@ -125,11 +125,17 @@ def ssao_configs(quick: bool) -> list[Config]:
         return _grid("ssao", "default", {**SSAO_FIXED, "render.size": (128, 80), "ssao.radius_px": 16.0,
                                          "ssao.samples": 8},
                      {"ssao.interleave": (1, 4), "ssao.path": ("raster", "compute")})
-    return (_grid("ssao", "default", {**SSAO_FIXED, "ssao.layer_fetch": "texture"},
+    return (_grid("ssao", "default", {**SSAO_FIXED, "ssao.layer_fetch": "texture", "ssao.fused_interleave": False},
                   {"render.size": TALK_SIZES, "ssao.interleave": (1, 2, 4), "ssao.path": ("raster", "compute"),
                    "ssao.radius_px": (32.0, 128.0), "ssao.samples": (8, 16, 32)})
             # The compute AO step reading the layers through storage-buffer loads instead of textures.
-            + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "buffer"},
+            + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "buffer",
+                                        "ssao.fused_interleave": False},
+                    {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), "ssao.radius_px": (32.0, 128.0),
+                     "ssao.samples": (8, 16, 32)})
+            # ... and with STEP 3 folded into the AO step's stores.
+            + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "texture",
+                                        "ssao.fused_interleave": True},
                     {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), "ssao.radius_px": (32.0, 128.0),
                      "ssao.samples": (8, 16, 32)}))
 
@@ -152,7 +158,9 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         w, h = v("render.size")
         n = v("ssao.interleave")
         mode = "full-res" if n == 1 else f"{n}x{n}"
-        fetch = " buffer-loads" if v("ssao.path") == "compute" and n > 1 and v("ssao.layer_fetch") == "buffer" else ""
+        variant = v("ssao.path") == "compute" and n > 1
+        fetch = " buffer-loads" if variant and v("ssao.layer_fetch") == "buffer" else ""
+        fetch += " fused" if variant and v("ssao.fused_interleave") else ""
         return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"
     return f"{v('particles.count')} particles"
 
@@ -642,16 +650,19 @@ def _psm_talk(doc, scene, coverage, voxelize="compute", **extra):
     return find_config(doc, "psm", scene, **want)
 
 
-def _ssao(doc, size, interleave, path, layer_fetch="texture"):
+def _ssao(doc, size, interleave, path, layer_fetch="texture", fused=False):
+    variant = path == "compute" and interleave > 1
     return find_config(doc, "ssao", "default", render__size=size, ssao__interleave=interleave, ssao__path=path,
-                       ssao__layer_fetch=layer_fetch if path == "compute" and interleave > 1 else "texture",
+                       ssao__layer_fetch=layer_fetch if variant else "texture",
+                       ssao__fused_interleave=fused if variant else False,
                        ssao__radius_px=TALK_SSAO["ssao.radius_px"], ssao__samples=TALK_SSAO["ssao.samples"])
 
 
-def default_layer_fetch() -> str:
+def default_compute_variant() -> tuple[str, bool]:
+    """(ssao.layer_fetch, ssao.fused_interleave) as the schema's defaults."""
     from app.settings import SCHEMA_BY_KEY
 
-    return SCHEMA_BY_KEY["ssao.layer_fetch"].default
+    return SCHEMA_BY_KEY["ssao.layer_fetch"].default, SCHEMA_BY_KEY["ssao.fused_interleave"].default
 
 
 def default_coverage_tiles() -> int:
@@ -719,12 +730,13 @@ def check_targets(doc: dict) -> list[dict]:
                               ((2560, 1600), 3.0, "talk: 2.9x")):
         speedup(f"SSAO raster {size[0]}x{size[1]}: 4x4 vs full-res jittered (total)", _ssao(doc, size, 1, "raster"),
                 _ssao(doc, size, 4, "raster"), "ssao.total", least, talk)
-    fetch = default_layer_fetch()
-    limit(f"SSAO compute 2560x1600 4x4 ({fetch} loads): deinterleave + AO + interleave",
-          _ssao(doc, (2560, 1600), 4, "compute", fetch),
+    fetch, fused = default_compute_variant()
+    variant = f"{fetch} loads" + (", fused interleave" if fused else "")
+    limit(f"SSAO compute 2560x1600 4x4 ({variant}): deinterleave + AO + interleave",
+          _ssao(doc, (2560, 1600), 4, "compute", fetch, fused),
           "ssao.total", 0.15, "H100 prototype: AO step alone 0.089 ms")
-    speedup(f"SSAO compute 2560x1600: 4x4 ({fetch} loads) vs full-res jittered (total)",
-            _ssao(doc, (2560, 1600), 1, "compute"), _ssao(doc, (2560, 1600), 4, "compute", fetch), "ssao.total", 3.0,
+    speedup(f"SSAO compute 2560x1600: 4x4 ({variant}) vs full-res jittered (total)",
+            _ssao(doc, (2560, 1600), 1, "compute"), _ssao(doc, (2560, 1600), 4, "compute", fetch, fused), "ssao.total", 3.0,
             "H100 prototype: 0.357 ms full-res")
     cpu = next((c for c in doc.get("cpu", []) if c["particles"] == 8192), None)
     frame_ms = cpu["frame"]["median_ms"] if cpu else None
@@ -812,18 +824,19 @@ def tables_markdown(doc: dict) -> str:
     for size in TALK_SIZES:
         w, h = size
         t = talk[size]
-        r4, c4, b4 = (_ssao(doc, size, 4, "raster"), _ssao(doc, size, 4, "compute"),
-                      _ssao(doc, size, 4, "compute", "buffer"))
+        r4, c4, b4, f4 = (_ssao(doc, size, 4, "raster"), _ssao(doc, size, 4, "compute"),
+                          _ssao(doc, size, 4, "compute", "buffer"), _ssao(doc, size, 4, "compute", fused=True))
         r1, c1 = _ssao(doc, size, 1, "raster"), _ssao(doc, size, 1, "compute")
-        out += [f"### {w}x{h}", "", "| step | talk GTX 680 | here, raster | here, compute | here, compute, buffer loads |",
-                "| --- | ---: | ---: | ---: | ---: |"]
+        out += [f"### {w}x{h}", "", "| step | talk GTX 680 | here, raster | here, compute | here, compute, buffer loads "
+                "| here, compute, fused interleave |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
         for step, scope, tv in (("STEP 1: deinterleave", "ssao.deinterleave", t[0]), ("STEP 2: SSAO", "ssao.ao", t[1]),
                                 ("STEP 3: interleave", "ssao.interleave", t[2]), ("4x4 total", "ssao.total", t[3])):
-            out.append(f"| {step} | {tv:.2f} | {_cell(r4, scope)} | {_cell(c4, scope)} | {_cell(b4, scope)} |")
+            out.append(f"| {step} | {tv:.2f} | {_cell(r4, scope)} | {_cell(c4, scope)} | {_cell(b4, scope)} "
+                       f"| {_cell(f4, scope)} |")
         out.append(f"| full-res jittered | {t[4]:.2f} | {_cell(r1, 'ssao.total')} | {_cell(c1, 'ssao.total')} "
-                   f"| {_cell(c1, 'ssao.total')} |")
+                   f"| {_cell(c1, 'ssao.total')} | {_cell(c1, 'ssao.total')} |")
         sp = [_ratio(scope_ms(full, "ssao.total"), scope_ms(four, "ssao.total"))
-              for full, four in ((r1, r4), (c1, c4), (c1, b4))]
+              for full, four in ((r1, r4), (c1, c4), (c1, b4), (c1, f4))]
         out += [f"| speed-up | {t[4] / t[3]:.1f}x | " + " | ".join(f"{_fmt(x, '.2f')}x" for x in sp) + " |", ""]
     talk_hits = {(1920, 1200): (0.38, 0.67), (2560, 1600): (0.32, 0.62)}
     cache_rows = [c for c in doc.get("cache_model", []) if "hit_rates" in c]

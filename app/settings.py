@@ -203,6 +203,7 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("ssao.interleave", "choice", 4, "1: full-res jittered (the talk's 'before'); 2 or 4: NxN interleaved rendering.", choices=(1, 2, 4)),
     Setting("ssao.path", "choice", "raster", "raster: fragment shaders and MRTs as in the talk; compute: compute shaders.", choices=("raster", "compute")),
     Setting("ssao.layer_fetch", "choice", "texture", "How the compute path's interleaved AO step reads the deinterleaved depth: texture (texelFetch of the layer array, the texture units) or buffer (storage-buffer loads, the load/store units). Raster and full-res ignore it.", choices=("texture", "buffer")),
+    Setting("ssao.fused_interleave", "bool", False, "Compute path, 2x2/4x4: the AO step stores each layer texel straight to its full-res pixel (STEP 3 folded in: one dispatch fewer, no AO layers, so no ssao.ao_layers view).", None, None),
     Setting("ssao.radius_px", "float", 128.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
     Setting("ssao.samples", "int", 16, "Samples per pixel.", 4, 32),
     Setting("ssao.intensity", "float", 1.0, "AO strength.", 0.0, 4.0),

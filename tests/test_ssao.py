@@ -370,3 +370,35 @@ def test_in_the_pipeline(make_renderer, ctx, default_scene):
     assert "ssao" not in frame.stats["passes_run"]
     assert np.all(read_ao(frame) == 1.0)
     assert r.read_color().astype(np.float64).mean() > lit.mean()  # AO darkened the ambient
+
+
+@pytest.mark.parametrize("size", [(160, 96), (97, 61), (5, 3), (1, 1)])
+def test_fused_interleave_gives_the_separate_steps_image(sized, ctx, size, monkeypatch):
+    """ssao.fused_interleave (compute, 2x2/4x4): the AO step's stores go straight to the
+    full-res pixels; the image is bit-identical to deinterleave + AO + interleave, in one
+    dispatch fewer, and the AO layers are not published."""
+    sized.resize(size)
+    for n in (2, 4):
+        for fetch in ("texture", "buffer"):
+            for radius, samples in ((0.4, 16), (24.0, 16), (128.0, 12)):
+                got = {}
+                for fused in (False, True):
+                    params = SsaoParams(interleave=n, path="compute", radius_px=radius, samples=samples,
+                                        layer_fetch=fetch, fused_interleave=fused)
+                    assert params.fused == fused
+                    if fused:  # the separate run made the texture: no stale pixel may pass
+                        sized.ssao.ao.write(np.full(size[::-1], np.nan, np.float16).tobytes())
+                    got[fused] = gl_rows(sized.ssao.run(sized.frame, params, timed=False), 1, np.float16)[..., 0].copy()
+                    assert ctx.error == "GL_NO_ERROR", (n, fetch, fused)
+                assert np.isfinite(got[True]).all()
+                assert np.array_equal(got[False], got[True]), (n, fetch, radius)
+    # raster ignores it
+    params = SsaoParams(interleave=4, path="raster", radius_px=24.0, fused_interleave=True)
+    assert not params.fused
+    runs = []
+    run = moderngl.ComputeShader.run
+    monkeypatch.setattr(moderngl.ComputeShader, "run", lambda self, *g: (runs.append(g), run(self, *g))[1])
+    sized.ssao.run(sized.frame, SsaoParams(interleave=4, path="compute", radius_px=24.0, fused_interleave=True),
+                   timed=False)
+    assert len(runs) == 2 and runs[1][2] == 16  # deinterleave, AO over 16 layers; no interleave dispatch
+    assert ctx.error == "GL_NO_ERROR"

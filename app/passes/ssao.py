@@ -66,12 +66,18 @@ class SsaoParams:
     jitter_tile: int = 4
     reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
     layer_fetch: str = "texture"  # interleaved compute: how the AO step reads the depth layers
+    fused_interleave: bool = False  # interleaved compute: the AO step writes full-res AO (no STEP 3)
 
     @classmethod
     def from_settings(cls, s) -> "SsaoParams":
         return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
                    float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]),
-                   layer_fetch=s["ssao.layer_fetch"])
+                   layer_fetch=s["ssao.layer_fetch"], fused_interleave=bool(s["ssao.fused_interleave"]))
+
+    @property
+    def fused(self) -> bool:
+        """Interleaved compute with the interleave folded into the AO step's stores."""
+        return self.path == "compute" and self.interleave > 1 and self.fused_interleave
 
     @property
     def layer_buffer(self) -> bool:
@@ -145,7 +151,8 @@ class SsaoPass(Pass):
         if params.interleave > 1:
             if not params.layer_buffer:
                 frame["ssao.depth_layers"] = self.depth_layers
-            frame["ssao.ao_layers"] = self.ao_layers
+            if not params.fused:  # fused: no AO layers exist
+                frame["ssao.ao_layers"] = self.ao_layers
         frame.stats["ssao.jitter_tile"] = params.kernel().tile
 
     # -- one run ----------------------------------------------------------------------------
@@ -171,8 +178,9 @@ class SsaoPass(Pass):
                 self._deinterleave(frame, n, compute, params.layer_buffer)
             with step("ssao.ao"):
                 self._layer_ao(frame, params, kernel, compute)
-            with step("ssao.interleave"):
-                self._interleave(frame, n, compute)
+            if not params.fused:
+                with step("ssao.interleave"):
+                    self._interleave(frame, n, compute)
         if not params.blur:
             return self.ao
         self._ensure_blur(frame.size)
@@ -317,7 +325,7 @@ class SsaoPass(Pass):
     def _layer_ao(self, frame, params, kernel, compute):
         n = kernel.interleave
         handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=1,
-                               SSAO_LAYER_BUFFER=int(params.layer_buffer))
+                               SSAO_LAYER_BUFFER=int(params.layer_buffer), SSAO_FUSED_INTERLEAVE=int(params.fused))
         p = handle.program
         self._kernel_uniforms(p, frame, params, kernel)
         if params.layer_buffer:
@@ -330,6 +338,11 @@ class SsaoPass(Pass):
         if compute:
             ls = layer_size(frame.size, n)
             write_uniform(p, "u_grid_size", ls)
+            if params.fused:
+                self.ao.bind_to_image(0, read=False, write=True)
+                self._dispatch(p, ls, layers=n * n)
+                self._barrier(BARRIER_OUTPUT)
+                return
             self.ao_layers.bind_to_image(0, read=False, write=True)
             self._dispatch(p, ls, layers=n * n)
             self._barrier(BARRIER_NEXT_STEP)

@@ -2,6 +2,9 @@
 // a one-cell table) or interleaved rendering (1), each layer with its jitter as a constant.
 // SSAO_COMPUTE selects the entry point: fragment (0; one draw per layer) or compute (1; one
 // dispatch for all layers, layer = work group z, so no pipeline drain between layers).
+#ifndef SSAO_FUSED_INTERLEAVE
+#define SSAO_FUSED_INTERLEAVE 0
+#endif
 #include "ssao/ao.glsl"
 
 const int SSAO_MAX_LAYERS = 16;
@@ -19,7 +22,12 @@ float ao_at(ivec2 p, int layer) {
 #if SSAO_COMPUTE
 layout(local_size_x = 8, local_size_y = 8) in;
 uniform ivec2 u_grid_size;  // the layer size, or the full size
-#if SSAO_INTERLEAVED
+#if SSAO_INTERLEAVED && SSAO_FUSED_INTERLEAVE
+// ssao.fused_interleave: STEP 3 folded into the stores, each layer texel straight to its
+// full-res pixel. A warp's stores then scatter N pixels apart, but the whole image is written
+// within one dispatch and merges in L2; one dispatch, one barrier and the layer round trip fewer.
+layout(r16f, binding = 0) writeonly uniform image2D u_out;
+#elif SSAO_INTERLEAVED
 layout(r16f, binding = 0) writeonly uniform image2DArray u_out;
 #else
 layout(r16f, binding = 0) writeonly uniform image2D u_out;
@@ -27,7 +35,11 @@ layout(r16f, binding = 0) writeonly uniform image2D u_out;
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(p, u_grid_size))) return;
-#if SSAO_INTERLEAVED
+#if SSAO_INTERLEAVED && SSAO_FUSED_INTERLEAVE
+    int layer = int(gl_WorkGroupID.z);
+    ivec2 full_px = p * u_grid + ivec2(layer % u_grid, layer / u_grid);
+    if (all(lessThan(full_px, u_size))) imageStore(u_out, full_px, vec4(ao_at(p, layer)));
+#elif SSAO_INTERLEAVED
     int layer = int(gl_WorkGroupID.z);
     imageStore(u_out, ivec3(p, layer), vec4(ao_at(p, layer)));
 #else
