@@ -4,9 +4,10 @@ A frame's CPU time is the renderer's own measure (``timers.cpu_ms``: wall time o
 ``Renderer.render``). GPU waits are kept out of it: timer queries are off (no query read can
 block) and ``ctx.finish()`` runs between frames, outside the measure, so every frame starts
 with the GPU idle. The breakdown wraps, for the measured frames only, the functions that touch
-every particle: the particle update (``ParticleSystem.at``), the upload (records + buffer
-write), the back-to-front sort (``app.passes.particles.back_to_front``) and the PSM's volume
-fit; "rest" is the frame minus those. A cProfile of a few more frames names the costliest
+every particle: the particle update (``ParticleSystem.at``, which also writes the GPU
+records), the upload (the buffer write), the back-to-front sort
+(``app.passes.particles.back_to_front``) and the PSM's volume fit; "rest" is the frame minus
+those. A cProfile of a few more frames names the costliest
 functions, and any function called about once per particle (a per-particle Python loop).
 """
 from __future__ import annotations

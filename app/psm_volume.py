@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app import math3d
+from app.scene import Particles
 
 # A volume is never thinner than this, relative to its distance from the origin (float32
 # keeps ~7 digits; a thinner box would quantize uvw) nor than MIN_EXTENT absolutely.
@@ -25,6 +26,8 @@ MIN_EXTENT = 1e-4
 RELATIVE_MIN_EXTENT = 1e-5
 # Zero particles: a unit cube at the origin (nothing reads it as shadow: the PSM is all 1).
 EMPTY_HALF_EXTENT = 0.5
+# Particles per block of the fit: the block's (3, 3, block) float32 products stay in cache.
+FIT_BLOCK = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -45,26 +48,40 @@ class PsmVolume:
         return light @ self.basis
 
 
+_BASES: dict = {}  # light direction (float64 bytes) -> math3d.light_basis of it
+
+
+def light_basis(light_dir) -> np.ndarray:
+    """math3d.light_basis(light_dir), remembered for the last few directions: the light rarely
+    changes between frames and the basis takes two np.cross (~0.1 ms)."""
+    key = np.asarray(light_dir, np.float64).tobytes()
+    basis = _BASES.get(key)
+    if basis is None:
+        if len(_BASES) >= 8:
+            _BASES.clear()
+        basis = _BASES[key] = math3d.light_basis(light_dir)
+        basis.flags.writeable = False
+    return basis.copy()
+
+
 def fit_volume(position, radius, light_dir) -> PsmVolume:
     """Volume of particles at ``position`` (N,3) with ``radius`` (N,) for light ``light_dir``."""
-    basis = math3d.light_basis(light_dir)
     position = np.asarray(position, np.float32).reshape(-1, 3)
-    radius = np.abs(np.asarray(radius, np.float32).reshape(-1))
-    if len(position) == 0:
+    radius = np.asarray(radius, np.float32).reshape(-1)
+    return fit_particles(Particles(position, radius, alpha=None, color=None), light_dir)
+
+
+def fit_particles(particles, light_dir) -> PsmVolume:
+    """fit_volume for an app.scene.Particles (its per-axis positions and radius runs, reused)
+    or anything with ``position`` and ``radius``."""
+    if not isinstance(particles, Particles):
+        return fit_volume(particles.position, particles.radius, light_dir)
+    basis = light_basis(light_dir)
+    if particles.count == 0:
         lo = np.full(3, -EMPTY_HALF_EXTENT)
         hi = np.full(3, EMPTY_HALF_EXTENT)
     else:
-        # Per axis in float32 (8x faster than a float64 matmul at 1M particles), then widened
-        # by the float32 rounding of the dot products so the fit stays conservative.
-        lo, hi = np.empty(3), np.empty(3)
-        x, y, z = position[:, 0], position[:, 1], position[:, 2]
-        for i, b in enumerate(basis.astype(np.float32)):
-            d = x * b[0] + y * b[1] + z * b[2]
-            lo[i] = float((d - radius).min())
-            hi[i] = float((d + radius).max())
-        slack = 4 * np.finfo(np.float32).eps * (float(np.abs(position).max()) + float(radius.max()))
-        lo -= slack
-        hi += slack
+        lo, hi = _light_extremes(particles, basis)
     centre = (lo + hi) / 2
     floor = max(MIN_EXTENT, RELATIVE_MIN_EXTENT * float(np.abs(centre).max()))
     extent = np.maximum(hi - lo, floor)
@@ -72,9 +89,49 @@ def fit_volume(position, radius, light_dir) -> PsmVolume:
     return PsmVolume(_world_to_volume(basis, lo, extent), _volume_to_world(basis, lo, extent), basis, lo, extent)
 
 
-def fit_particles(particles, light_dir) -> PsmVolume:
-    """fit_volume for an app.scene.Particles."""
-    return fit_volume(particles.position, particles.radius, light_dir)
+def _light_extremes(particles, basis) -> tuple[np.ndarray, np.ndarray]:
+    """min/max(centre . axis -+ radius) along each basis axis, float64, widened by the float32
+    rounding of the dot products so the fit stays conservative.
+
+    In float32, d = (x b0 + y b1) + z b2 for the three axes at once (8x faster than a float64
+    matmul at 1M particles), by blocks that stay in cache. Over a run of one radius r,
+    min(d - r) = min(d) - r exactly (rounding is monotonic), so with few runs the radius
+    costs no pass over the particles.
+    """
+    axes = np.asarray(particles.position_axes(), np.float32)
+    n = axes.shape[1]
+    runs = particles.radius_runs()
+    if runs is None:
+        radius = np.abs(np.asarray(particles.radius, np.float32))
+        r_max, abs_max = radius.max(), np.abs(axes).max()
+    else:
+        run_r = np.abs(np.array([run[2] for run in runs], np.float32))
+        mins, maxs = particles.run_extremes()
+        r_max = run_r.max()
+        abs_max = np.max([np.abs(np.asarray(mins, np.float32)).max(), np.abs(np.asarray(maxs, np.float32)).max()])
+    b = basis.astype(np.float32)[:, :, None]  # (light axis, coordinate, 1)
+    size = min(n, FIT_BLOCK)
+    products, d = np.empty((3, 3, size), np.float32), np.empty((3, size), np.float32)
+    lows, highs = [], []  # per block, (3,) float32
+    for start in range(0, n, FIT_BLOCK):
+        stop = min(start + FIT_BLOCK, n)
+        p = np.multiply(b, axes[None, :, start:stop], out=products[:, :, : stop - start])
+        dd = np.add(p[:, 0], p[:, 1], out=d[:, : stop - start])
+        dd += p[:, 2]
+        if runs is None:
+            r = radius[start:stop]
+            lows.append(np.subtract(dd, r, out=p[:, 0]).min(axis=1))
+            highs.append(np.add(dd, r, out=p[:, 1]).max(axis=1))
+        else:
+            inside = [(max(a, start) - start, r) for (a, b_, _), r in zip(runs, run_r) if a < stop and b_ > start]
+            cuts, r = [c for c, _ in inside], np.array([r for _, r in inside], np.float32)
+            lows.append((np.minimum.reduceat(dd, cuts, axis=1) - r).min(axis=1))
+            highs.append((np.maximum.reduceat(dd, cuts, axis=1) + r).max(axis=1))
+    lo = np.min(lows, axis=0).astype(np.float64)
+    hi = np.max(highs, axis=0).astype(np.float64)
+    # As float(max |position|) + float(max radius), NaN included.
+    slack = 4 * np.finfo(np.float32).eps * (float(abs_max) + float(r_max))
+    return lo - slack, hi + slack
 
 
 def _world_to_volume(basis, lo, extent) -> np.ndarray:

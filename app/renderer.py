@@ -26,7 +26,7 @@ from app.passes.particles import ParticlesPass
 from app.passes.psm import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
 from app.passes.ssao import SsaoPass
-from app.scene import ParticleSystem, Scene, effective_emitters, light_direction
+from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
 
 
@@ -53,11 +53,19 @@ class OrbitCamera:
         return cls(np.asarray(c.target, np.float64), c.distance, c.yaw_deg, c.pitch_deg, c.fov_y_deg, c.near, c.far)
 
     def state(self, size) -> CameraState:
+        """The matrices for ``size``; the same (immutable) object while nothing changed."""
+        key = (*np.asarray(self.target, np.float64).tolist(), self.distance, self.yaw_deg, self.pitch_deg,
+               self.fov_y_deg, self.near, self.far, *size)
+        cached = self.__dict__.get("_state")
+        if cached is not None and cached[0] == key:
+            return cached[1]
         w, h = size
         eye = math3d.orbit_eye(self.target, self.distance, self.yaw_deg, self.pitch_deg)
         view = math3d.look_at(eye, self.target)
         proj = math3d.perspective(self.fov_y_deg, w / max(h, 1), self.near, self.far)
-        return CameraState(view, proj, eye, self.near, self.far, self.fov_y_deg)
+        state = CameraState(view, proj, eye, self.near, self.far, self.fov_y_deg)
+        self.__dict__["_state"] = (key, state)
+        return state
 
 
 class Renderer:
@@ -81,6 +89,7 @@ class Renderer:
         self._mesh_scene = None
         self._particle_system = None
         self._particle_key = None
+        self._particle_inputs = None  # (scene, particles.* settings) the emitters were made from
         self._particle_buffer = None
         self.passes = []
         try:
@@ -110,11 +119,15 @@ class Renderer:
         return self._mesh
 
     def particle_system(self) -> ParticleSystem:
-        emitters = effective_emitters(self.scene, self.settings)
-        key = tuple(emitters)
-        if key != self._particle_key:
-            self._particle_system = ParticleSystem(emitters)
-            self._particle_key = key
+        s = self.settings
+        inputs = tuple(s[k] for k in EMITTER_SETTINGS)
+        if self._particle_inputs is None or self._particle_inputs[0] is not self.scene or self._particle_inputs[1] != inputs:
+            emitters = effective_emitters(self.scene, s)
+            key = tuple(emitters)
+            if key != self._particle_key:
+                self._particle_system = ParticleSystem(emitters)
+                self._particle_key = key
+            self._particle_inputs = (self.scene, inputs)
         return self._particle_system
 
     def _upload_particles(self, particles):
@@ -130,12 +143,14 @@ class Renderer:
 
     # -- the frame --------------------------------------------------------------------------
     def render(self, time: float | None = None) -> Frame:
+        """One frame. Its particles' arrays are the particle system's own: valid until the next
+        render (copy them to keep them)."""
         s = self.settings
         t = s["render.time"] if time is None else float(time)
         size = tuple(s["render.size"])
         self.timers.begin_frame()
         t0 = _time.perf_counter()
-        particles = self.particle_system().at(t)
+        particles = self.particle_system().at(t, reuse=True)
         frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size),
                       light_direction(self.scene, s), particles, self.timers, self.frame_index)
         frame["scene.mesh"] = self._scene_mesh()

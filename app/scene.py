@@ -74,23 +74,42 @@ class Scene:
     settings: dict = field(default_factory=dict)  # the file's [settings] table, checked
 
     def receiver_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        h = self.ground_size / 2
-        lo = np.array([-h, 0.0, -h])
-        hi = np.array([h, 0.0, h])
-        for b in self.boxes:
-            c, s = np.array(b.center), np.array(b.size) / 2
-            lo, hi = np.minimum(lo, c - s), np.maximum(hi, c + s)
-        return lo, hi
+        """World (min, max) of the ground and the boxes; read-only arrays, computed once."""
+        bounds = self.__dict__.get("_receiver_bounds")  # a frozen dataclass: cached by hand
+        if bounds is None:
+            h = self.ground_size / 2
+            lo = np.array([-h, 0.0, -h])
+            hi = np.array([h, 0.0, h])
+            for b in self.boxes:
+                c, s = np.array(b.center), np.array(b.size) / 2
+                lo, hi = np.minimum(lo, c - s), np.maximum(hi, c + s)
+            lo.flags.writeable = hi.flags.writeable = False
+            bounds = self.__dict__["_receiver_bounds"] = (lo, hi)
+        return bounds
+
+
+# A Particles' radius is constant over a few runs (one per emitter); per-run reductions then
+# stand in for per-particle ones. More runs than this: the per-particle path.
+MAX_RADIUS_RUNS = 16
 
 
 @dataclass
 class Particles:
-    """What the renderer draws and what the shadow reference integrates, exactly."""
+    """What the renderer draws and what the shadow reference integrates, exactly.
+
+    ``records``, ``axes`` and ``runs`` are derived views a producer may hand over (the
+    ParticleSystem does); left None, they are built on first use and kept, so the arrays must
+    not change afterwards.
+    """
 
     position: np.ndarray  # (N,3) float32, world
     radius: np.ndarray  # (N,) float32
     alpha: np.ndarray  # (N,) float32
     color: np.ndarray  # (N,3) float32
+    records: np.ndarray | None = None  # (N,8) float32, gpu_records()
+    axes: np.ndarray | None = None  # (3,N) float32, position per axis, each contiguous
+    runs: tuple | None = None  # what radius_runs() returns, () for "too many runs"
+    _extremes: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
     def count(self) -> int:
@@ -98,19 +117,65 @@ class Particles:
 
     def gpu_records(self) -> np.ndarray:
         """(N, 8) float32: vec4(position, radius), vec4(color, alpha) per particle."""
-        out = np.empty((self.count, 8), dtype=np.float32)
-        out[:, 0:3] = self.position
-        out[:, 3] = self.radius
-        out[:, 4:7] = self.color
-        out[:, 7] = self.alpha
-        return out
+        if self.records is None:
+            out = np.empty((self.count, 8), dtype=np.float32)
+            out[:, 0:3] = self.position
+            out[:, 3] = self.radius
+            out[:, 4:7] = self.color
+            out[:, 7] = self.alpha
+            self.records = out
+        return self.records
+
+    def position_axes(self) -> np.ndarray:
+        """(3, N): x, y and z of every particle (position's dtype), each row contiguous."""
+        if self.axes is None:
+            self.axes = np.ascontiguousarray(np.asarray(self.position).reshape(-1, 3).T)
+        return self.axes
+
+    def radius_runs(self) -> tuple | None:
+        """((start, stop, radius), ...): consecutive particles of one radius, or None when
+        there are more than MAX_RADIUS_RUNS of them."""
+        if self.runs is None:
+            self.runs = radius_runs(self.radius)
+        return self.runs or None
+
+    def run_extremes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per radius run, the (runs, 3) min and max of position; None without runs."""
+        runs = self.radius_runs()
+        if runs is None:
+            return None
+        if self._extremes is None:
+            axes, starts = self.position_axes(), [run[0] for run in runs]
+            self._extremes = (np.minimum.reduceat(axes, starts, axis=1).T, np.maximum.reduceat(axes, starts, axis=1).T)
+        return self._extremes
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """World (min, max) float64 of every particle's sphere: min(p - r), max(p + r)."""
         if self.count == 0:
             return None
-        r = self.radius[:, None].astype(np.float64)
-        p = self.position.astype(np.float64)
-        return (p - r).min(axis=0), (p + r).max(axis=0)
+        extremes = self.run_extremes()
+        if extremes is None:
+            r = self.radius[:, None].astype(np.float64)
+            p = self.position.astype(np.float64)
+            return (p - r).min(axis=0), (p + r).max(axis=0)
+        # Rounding is monotonic, so over a run of one radius r, min(p - r) = min(p) - r exactly.
+        r = np.array([run[2] for run in self.radius_runs()], np.float64)[:, None]
+        lo, hi = extremes
+        return (lo.astype(np.float64) - r).min(axis=0), (hi.astype(np.float64) + r).max(axis=0)
+
+
+def radius_runs(radius) -> tuple:
+    """((start, stop, radius), ...) of consecutive bit-equal radii; () when there are more than
+    MAX_RADIUS_RUNS (or no particles)."""
+    r = np.ascontiguousarray(radius).reshape(-1)
+    if len(r) == 0 or r.dtype.kind != "f":
+        return ()
+    bits = r.view(f"u{r.itemsize}")
+    cuts = np.flatnonzero(bits[1:] != bits[:-1]) + 1
+    if len(cuts) >= MAX_RADIUS_RUNS:
+        return ()
+    edges = [0, *cuts.tolist(), len(r)]
+    return tuple((a, b, r[a]) for a, b in zip(edges[:-1], edges[1:]))
 
 
 # --- validation of the TOML tables ---------------------------------------------------------
@@ -233,8 +298,13 @@ def scene_from_dict(data: dict, where: str = "<scene>") -> Scene:
 
 # --- particles ----------------------------------------------------------------------------
 
+# The settings effective_emitters reads (a renderer remakes its particles when one changes).
+EMITTER_SETTINGS = ("particles.count", "particles.radius", "particles.alpha", "particles.seed")
+
+
 def effective_emitters(scene: Scene, settings: Settings) -> list[Emitter]:
-    """The scene's emitters with the particles.* overrides of the settings applied."""
+    """The scene's emitters with the particles.* overrides of the settings applied: the
+    EMITTER_SETTINGS, no others."""
     out = list(scene.emitters)
     count = settings["particles.count"]
     if count is not None and out:
@@ -254,6 +324,11 @@ def effective_emitters(scene: Scene, settings: Settings) -> list[Emitter]:
 
 def _replace(e: Emitter, **kw) -> Emitter:
     return Emitter(**{**e.__dict__, **kw})
+
+
+# Particles per block of ParticleSystem.at: a block's float32 temporaries (~10 of them) stay in
+# the CPU caches, and there are few blocks (a Python loop per block, never per particle).
+UPDATE_BLOCK = 1 << 15
 
 
 class ParticleSystem:
@@ -281,28 +356,55 @@ class ParticleSystem:
             alpha.append(np.full(n, e.alpha))
             color.append(np.tile(np.asarray(e.color), (n, 1)))
         cat = lambda xs, shape: np.concatenate(xs).astype(np.float32) if xs else np.zeros(shape, np.float32)
-        self.base = cat(base, (0, 3))
-        self.freq = cat(freq, (0, 3))
-        self.phase = cat(phase, (0, 3))
-        self.amp = cat(amp, (0, 1))
+        per_axis = lambda xs: np.ascontiguousarray(cat(xs, (0, 3)).T)  # (3, N): each axis contiguous
+        self.base = per_axis(base)
+        self.freq = per_axis(freq)
+        self.phase = per_axis(phase)
+        self.amp = cat(amp, (0, 1)).reshape(-1)
         self.radius = cat(radius, (0,))
         self.alpha = cat(alpha, (0,))
         self.color = cat(color, (0, 3))
-        self._wobble = np.array([1.0, 0.5, 1.0], np.float32)
+        self.runs = radius_runs(self.radius)
+        # The GPU records with everything but the position, which at() fills in.
+        self._records = Particles(np.zeros((self.count, 3), np.float32), self.radius, self.alpha, self.color).gpu_records()
+        self._own = None  # at(reuse=True)'s buffers: (records, axes, scratch)
 
     @property
     def count(self) -> int:
-        return int(len(self.base))
+        return int(len(self.radius))
 
-    def at(self, time: float) -> Particles:
+    def _buffers(self, reuse: bool):
+        if reuse and self._own is not None:
+            return self._own
+        n = self.count
+        buffers = (self._records.copy(), np.empty((3, n), np.float32), np.empty((3, min(n, UPDATE_BLOCK)), np.float32))
+        if reuse:
+            self._own = buffers
+        return buffers
+
+    def at(self, time: float, reuse: bool = False) -> Particles:
+        """The particles at ``time``. With ``reuse`` the arrays are this system's own, rewritten
+        by its next at(reuse=True): no allocation, for a renderer that draws one frame at a time."""
+        records, axes, wave = self._buffers(reuse)
         t = np.float32(time)
-        arg = self.freq * t + self.phase
-        offset = np.empty_like(arg)
-        np.sin(arg[:, 0], out=offset[:, 0])
-        np.sin(arg[:, 1], out=offset[:, 1])
-        np.cos(arg[:, 2], out=offset[:, 2])
-        position = self.base + self.amp * (offset * self._wobble)
-        return Particles(position.astype(np.float32, copy=False), self.radius, self.alpha, self.color)
+        half = np.float32(0.5)
+        # Per block of particles (its temporaries stay in cache), the three axes at once, in
+        # place: the float32 operations of base + amp * (offset * (1, 0.5, 1)) in the same
+        # order, so positions are bit-identical to that form (x 1 is exact: only y is scaled).
+        for start in range(0, self.count, UPDATE_BLOCK):
+            stop = min(start + UPDATE_BLOCK, self.count)
+            w = wave[:, : stop - start]
+            np.multiply(self.freq[:, start:stop], t, out=w)
+            np.add(w, self.phase[:, start:stop], out=w)
+            np.sin(w[:2], out=w[:2])
+            np.cos(w[2], out=w[2])
+            np.multiply(w[1], half, out=w[1])
+            np.multiply(self.amp[start:stop], w, out=w)
+            out = axes[:, start:stop]
+            np.add(self.base[:, start:stop], w, out=out)
+            for k in range(3):
+                records[start:stop, k] = out[k]
+        return Particles(records[:, 0:3], self.radius, self.alpha, self.color, records=records, axes=axes, runs=self.runs)
 
 
 def particles_at(scene: Scene, settings: Settings, time: float | None = None) -> Particles:

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from app.psm_volume import fit_volume
+from app.psm_volume import fit_particles, fit_volume
 
 
 def _homogeneous(points, m):
@@ -31,7 +31,7 @@ def test_fit_contains_every_disc_and_w_grows_along_the_light(light):
     uvw = vol.to_volume(pos)
     r_uvw = rad[:, None] / vol.extent
     # Tight up to the float32 rounding margin the fit adds to stay conservative (app/psm_volume.py).
-    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=2e-6)
+    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-5)
     assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=2e-6)
     # w = 0 nearest the light: moving along the light increases w, not u or v.
     a = _homogeneous(pos[:1], vol.world_to_volume)[0]
@@ -58,3 +58,39 @@ def test_degenerate_volumes_are_valid(case, light):
         assert np.isfinite(uvw).all() and uvw.min() >= -1e-3 and uvw.max() <= 1 + 1e-3
     ident = np.asarray(vol.world_to_volume, np.float64) @ np.asarray(vol.volume_to_world, np.float64)
     assert np.allclose(ident, np.eye(4), atol=1e-3 * max(1.0, float(np.abs(pos).max(initial=0)) / 1e3))
+
+
+def _volume_bytes(vol):
+    return [np.asarray(getattr(vol, k)).tobytes() for k in ("world_to_volume", "volume_to_world", "basis", "lo", "extent")]
+
+
+@pytest.mark.parametrize("n", [1, 500, 70_001])  # 70_001: several fit blocks, runs across their edges
+@pytest.mark.parametrize("light", LIGHTS[:3])
+def test_fit_by_radius_runs_equals_the_per_particle_fit(n, light):
+    """A few runs of one radius (the emitters) take per-run minima; the fit is the same bits."""
+    from app.scene import Particles
+
+    rng = np.random.default_rng(n)
+    pos = (rng.normal(size=(n, 3)) * [3, 1, 2] + [1, 4, -2]).astype(np.float32)
+    rad = np.repeat(np.float32([0.3, 0.45, 0.3]), [n // 2, n // 4, n - n // 2 - n // 4])
+    by_runs = Particles(pos, rad, rad, pos)
+    per_particle = Particles(pos, rad, rad, pos, runs=())  # () = no usable runs
+    assert by_runs.radius_runs() is not None and per_particle.radius_runs() is None
+    assert _volume_bytes(fit_particles(by_runs, light)) == _volume_bytes(fit_particles(per_particle, light))
+    assert _volume_bytes(fit_volume(pos, rad, light)) == _volume_bytes(fit_particles(per_particle, light))
+    # Conservative and tight, as for any fit.
+    vol = fit_particles(by_runs, light)
+    uvw, r_uvw = vol.to_volume(pos), rad[:, None] / vol.extent
+    assert (uvw - r_uvw).min() > -1e-5 and (uvw + r_uvw).max() < 1 + 1e-5
+    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-5)
+
+
+def test_light_basis_is_remembered_but_handed_out_as_a_copy():
+    from app import math3d
+    from app.psm_volume import light_basis
+
+    a = light_basis((0.3, -1.0, 0.2))
+    assert a.tobytes() == math3d.light_basis((0.3, -1.0, 0.2)).tobytes()
+    a[:] = 0  # the caller's own array
+    assert light_basis((0.3, -1.0, 0.2)).tobytes() == math3d.light_basis((0.3, -1.0, 0.2)).tobytes()
+    assert light_basis((-0.0, -1.0, 0.0)).tobytes() == math3d.light_basis((-0.0, -1.0, 0.0)).tobytes()

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 import weakref
 from collections import deque
-from contextlib import contextmanager
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import moderngl
@@ -54,6 +54,31 @@ class _Ring:
     # grow the number of GL query objects.
 
 
+class _Scope:
+    """One timed block (a class, not a generator: it is opened many times a frame)."""
+
+    __slots__ = ("timers", "name", "opened")
+
+    def __init__(self, timers: "GpuTimers", name: str):
+        self.timers, self.name, self.opened = timers, name, None
+
+    def __enter__(self):
+        self.opened = self.timers._open_scope(self.name)
+
+    def __exit__(self, exc_type, exc, tb):
+        ring, slot, q = self.opened
+        try:
+            q.__exit__(exc_type, exc, tb)
+        finally:
+            self.timers._open = None
+        if exc_type is None:
+            ring.pending[slot] = self.timers.frame
+        return False
+
+
+_NO_SCOPE = nullcontext()
+
+
 _POOLS: "weakref.WeakKeyDictionary[moderngl.Context, list[_Ring]]" = weakref.WeakKeyDictionary()
 
 
@@ -89,11 +114,11 @@ class GpuTimers:
         self.cpu_ms.append((time.perf_counter() - self._cpu_t0) * 1e3)
         self.frame += 1
 
-    @contextmanager
     def scope(self, name: str):
-        if not self.enabled:
-            yield
-            return
+        """Context manager timing its block as scope ``name`` (nothing when disabled)."""
+        return _Scope(self, name) if self.enabled else _NO_SCOPE
+
+    def _open_scope(self, name: str):
         if self._open is not None:
             raise RuntimeError(f"GPU timer scope '{name}' opened inside '{self._open}': GL timer queries cannot nest")
         ring = self._rings.get(name)
@@ -107,11 +132,11 @@ class GpuTimers:
         q = ring.queries[slot]
         self._open = name
         try:
-            with q:
-                yield
-        finally:
+            q.__enter__()
+        except BaseException:
             self._open = None
-        ring.pending[slot] = self.frame
+            raise
+        return ring, slot, q
 
     def _collect(self, name, ring, slot):
         f = ring.pending[slot]

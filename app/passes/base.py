@@ -18,18 +18,21 @@ Frame resources (name -> object) the built-in passes agree on:
 """
 from __future__ import annotations
 
-from contextlib import contextmanager, nullcontext
+import struct
+import weakref
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import moderngl
 import numpy as np
+from moderngl import Uniform
 
 from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
 
 
-@dataclass
+@dataclass(frozen=True)
 class CameraState:
     view: np.ndarray  # 4x4 f32, row-vector layout (see app/math3d.py)
     proj: np.ndarray
@@ -38,7 +41,7 @@ class CameraState:
     far: float
     fov_y_deg: float
 
-    @property
+    @cached_property
     def view_proj(self) -> np.ndarray:
         return (self.view @ self.proj).astype(np.float32)
 
@@ -156,11 +159,46 @@ class FullscreenDraw:
             self.vao = None
 
 
+# id(program) -> {name: [uniform or None, bytes last written]}, dropped with the program.
+# Uniforms are program state, so a value whose bytes equal the last ones written is not sent
+# again; every pass sets its uniforms through write_uniform, which keeps this true (a rebuilt
+# program is a new key).
+_UNIFORMS: dict = {}
+
+
 def write_uniform(program, name: str, value) -> None:
-    """Set a uniform if the program uses it (drivers strip unused ones)."""
-    if name in program:
-        u = program[name]
-        if isinstance(value, np.ndarray):
-            u.write(np.ascontiguousarray(value, dtype=np.float32 if value.dtype.kind == "f" else value.dtype).tobytes())
-        else:
-            u.value = value
+    """Set a uniform if the program uses it (drivers strip unused ones), unless it already holds
+    exactly these bytes."""
+    names = _UNIFORMS.get(id(program))
+    if names is None:
+        names = _UNIFORMS[id(program)] = {}
+        weakref.finalize(program, _UNIFORMS.pop, id(program), None)
+    slot = names.get(name)
+    if slot is None:
+        u = program.get(name, None)
+        slot = names[name] = [u, None, _packer(u) if isinstance(u, Uniform) else None]
+    u = slot[0]
+    if u is None:
+        return
+    if slot[2] is None:  # a block's binding (a storage or uniform block): always set
+        u.value = value
+        return
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value, dtype=np.float32 if value.dtype.kind == "f" else value.dtype).tobytes()
+    else:
+        data = slot[2](value)
+    if data != slot[1]:
+        u.write(data)
+        slot[1] = data
+
+
+def _packer(u):
+    """value -> the bytes moderngl's ``Uniform.value = value`` writes (its packing, made once)."""
+    pack = struct.Struct(u.fmt).pack
+    if u.array_length > 1:
+        if u.dimension > 1:
+            return lambda value: b"".join(pack(*row) for row in value)
+        return lambda value: b"".join(pack(item) for item in value)
+    if u.dimension > 1:
+        return lambda value: pack(*value)
+    return pack

@@ -39,8 +39,7 @@ class ParticlesPass(Pass):
         ctx = self.ctx
         handle = self._program(frame.settings["psm.fetch"] == "particle")
         n = frame.particles.count
-        order = back_to_front(frame.particles.position, frame.camera.view)
-        data = order.astype(np.uint32)
+        data = back_to_front(frame.particles.position_axes(), frame.camera.view)
         if self.index_buffer is None or self.index_buffer.size < data.nbytes:
             if self.index_buffer is not None:
                 self.index_buffer.release()
@@ -83,8 +82,9 @@ class ParticlesPass(Pass):
         self.vao = self.index_buffer = None
 
 
-def back_to_front(position: np.ndarray, view: np.ndarray) -> np.ndarray:
-    """Indices of particles from farthest to nearest along the view direction.
+def back_to_front(axes: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """uint32 indices of particles from farthest to nearest along the view direction; ``axes``
+    is (3, N), the particles' positions per axis (Particles.position_axes()).
 
     Depth is quantized to 16 bits and radix-sorted (numpy's stable sort of uint16): at 1M
     particles about 6x faster than an argsort of floats, and 1/65536 of the depth range is far
@@ -92,10 +92,15 @@ def back_to_front(position: np.ndarray, view: np.ndarray) -> np.ndarray:
     """
     # View-space z (row-vector layout): z = p . view[:3, 2]; farther is more negative.
     axis = view[:3, 2].astype(np.float32)
-    z = position[:, 0] * axis[0] + position[:, 1] * axis[1] + position[:, 2] * axis[2]
-    if len(z) == 0:
-        return np.zeros(0, np.int64)
-    lo, hi = float(z.min()), float(z.max())
+    x, y, z = axes
+    if len(x) == 0:
+        return np.zeros(0, np.uint32)
+    depth = np.multiply(x, axis[0])  # x a0 + y a1 + z a2, in this order, in place
+    term = np.multiply(y, axis[1])
+    depth += term
+    depth += np.multiply(z, axis[2], out=term)
+    lo, hi = float(depth.min()), float(depth.max())
     scale = 65535.0 / (hi - lo) if hi > lo else 0.0
-    key = ((z - lo) * scale).astype(np.uint16)
-    return np.argsort(key, kind="stable")
+    depth -= lo
+    depth *= scale
+    return np.argsort(depth.astype(np.uint16), kind="stable").astype(np.uint32)

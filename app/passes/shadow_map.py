@@ -9,6 +9,7 @@ import numpy as np
 
 from app import math3d
 from app.passes.base import Frame, Pass, Resources, write_uniform
+from app.psm_volume import light_basis
 
 
 class ShadowMapPass(Pass):
@@ -63,7 +64,7 @@ def light_matrix(frame: Frame) -> np.ndarray:
     if b is not None:
         lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    basis = math3d.light_basis(frame.light_dir)
+    basis = light_basis(frame.light_dir)
     center = (lo + hi) / 2
     view = math3d.view_from_basis(basis, center)
     p = math3d.transform_points(corners, view)
