@@ -365,8 +365,6 @@ class ParticleSystem:
         self.alpha = cat(alpha, (0,))
         self.color = cat(color, (0, 3))
         self.runs = radius_runs(self.radius)
-        # The GPU records with everything but the position, which at() fills in.
-        self._records = Particles(np.zeros((self.count, 3), np.float32), self.radius, self.alpha, self.color).gpu_records()
         self._own = None  # at(reuse=True)'s buffers: (records, axes, scratch)
 
     @property
@@ -377,7 +375,9 @@ class ParticleSystem:
         if reuse and self._own is not None:
             return self._own
         n = self.count
-        buffers = (self._records.copy(), np.empty((3, n), np.float32), np.empty((3, min(n, UPDATE_BLOCK)), np.float32))
+        # The GPU records with everything but the position, which at() fills in.
+        records = Particles(np.zeros((n, 3), np.float32), self.radius, self.alpha, self.color).gpu_records()
+        buffers = (records, np.empty((3, n), np.float32), np.empty((3, min(n, UPDATE_BLOCK)), np.float32))
         if reuse:
             self._own = buffers
         return buffers
