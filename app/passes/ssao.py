@@ -25,6 +25,8 @@ and frame["ssao.ao_layers"].
 """
 from __future__ import annotations
 
+import functools
+
 from contextlib import nullcontext
 from dataclasses import dataclass
 
@@ -100,6 +102,17 @@ BARRIER_NEXT_STEP = moderngl.TEXTURE_FETCH_BARRIER_BIT
 BARRIER_LAYER_BUFFER = moderngl.SHADER_STORAGE_BARRIER_BIT
 BARRIER_OUTPUT = (moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.TEXTURE_UPDATE_BARRIER_BIT
                   | moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+
+
+@functools.lru_cache(maxsize=16)
+def layer_cells(kernel: Kernel) -> np.ndarray:
+    """u_layer_cell: each interleaved layer's offset-table row (fixed per kernel; built once,
+    not every frame)."""
+    n = kernel.interleave
+    cells = np.zeros(MAX_LAYERS, np.int32)
+    cells[:n * n] = [kernel.cell_of_layer(k) for k in range(n * n)]
+    cells.setflags(write=False)
+    return cells
 
 
 def kernel_entries(kernel: Kernel) -> np.ndarray:
@@ -332,9 +345,7 @@ class SsaoPass(Pass):
             self._layer_buffer_uniforms(p)
         else:
             self.depth_layers.use(U_DEPTH_LAYERS)
-        cells = np.zeros(MAX_LAYERS, np.int32)
-        cells[:n * n] = [kernel.cell_of_layer(k) for k in range(n * n)]
-        write_uniform(p, "u_layer_cell", cells)
+        write_uniform(p, "u_layer_cell", layer_cells(kernel))
         if compute:
             ls = layer_size(frame.size, n)
             write_uniform(p, "u_grid_size", ls)
