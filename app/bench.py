@@ -658,17 +658,11 @@ def _ssao(doc, size, interleave, path, layer_fetch="texture", fused=False):
                        ssao__radius_px=TALK_SSAO["ssao.radius_px"], ssao__samples=TALK_SSAO["ssao.samples"])
 
 
-def default_compute_variant() -> tuple[str, bool]:
-    """(ssao.layer_fetch, ssao.fused_interleave) as the schema's defaults."""
+def schema_default(key: str):
+    """A setting's default: the targets are judged on what a user gets without --set."""
     from app.settings import SCHEMA_BY_KEY
 
-    return SCHEMA_BY_KEY["ssao.layer_fetch"].default, SCHEMA_BY_KEY["ssao.fused_interleave"].default
-
-
-def default_coverage_tiles() -> int:
-    from app.settings import SCHEMA_BY_KEY
-
-    return SCHEMA_BY_KEY["psm.coverage_tiles"].default
+    return SCHEMA_BY_KEY[key].default
 
 
 def _ratio(a, b):
@@ -703,7 +697,7 @@ def check_targets(doc: dict) -> list[dict]:
           _psm_talk(doc, "dense", True, psm__resolution=512), "psm.total", 0.5,
           "talk: 512²x256 as the 'extreme' setting; raster voxelization here: "
           f"{_fmt_ms(scope_ms(_psm_talk(doc, 'dense', True, 'raster', psm__resolution=512), 'psm.total'))} ms")
-    tiles = default_coverage_tiles()
+    tiles = schema_default("psm.coverage_tiles")
     for voxelize in ("compute", "raster"):
         speedup(f"coverage: propagation speed-up on the sparse scene (256³ rgba8, {voxelize} voxelization, "
                 f"{tiles}x{tiles} mask)", _psm_talk(doc, "sparse", False, voxelize),
@@ -730,7 +724,7 @@ def check_targets(doc: dict) -> list[dict]:
                               ((2560, 1600), 3.0, "talk: 2.9x")):
         speedup(f"SSAO raster {size[0]}x{size[1]}: 4x4 vs full-res jittered (total)", _ssao(doc, size, 1, "raster"),
                 _ssao(doc, size, 4, "raster"), "ssao.total", least, talk)
-    fetch, fused = default_compute_variant()
+    fetch, fused = schema_default("ssao.layer_fetch"), schema_default("ssao.fused_interleave")
     variant = f"{fetch} loads" + (", fused interleave" if fused else "")
     limit(f"SSAO compute 2560x1600 4x4 ({variant}): deinterleave + AO + interleave",
           _ssao(doc, (2560, 1600), 4, "compute", fetch, fused),

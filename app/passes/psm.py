@@ -313,22 +313,27 @@ class ParticleShadowPass(Pass):
                 self.psm.read_into(self.local_buffer)
                 self.local.write(self.local_buffer)
         with frame.step("psm.propagate"):
-            propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
-            ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
-            self.psm.bind_to_image(0, read=True, write=True)
-            if layout.coverage:
-                self.coverage_out.bind_to_image(1, read=False, write=True)
-            write_uniform(propagate, "u_layers", int(layout.slice_layers))
-            write_uniform(propagate, "u_mask_layer", int(layout.slice_layers))
-            write_uniform(propagate, "u_tile_texels", layout.tile_texels)
-            groups = math.ceil(n / 8)
-            propagate.run(groups, groups, 1)
-            ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
-                               | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+            self._propagate(layout, defines)
         self._publish(frame, layout, volume)
 
-    def _psm_compute(self, frame: Frame, layout: PsmLayout, volume):
+    def _propagate(self, layout: PsmLayout, defines: dict):
+        """STEP 3 on either voxelization's data; the caller has bound what only its path reads
+        (the accumulator, masks, occupancy, local copy)."""
         ctx = self.ctx
+        propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
+        ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+        self.psm.bind_to_image(0, read=True, write=True)
+        if layout.coverage:
+            self.coverage_out.bind_to_image(1, read=False, write=True)
+        write_uniform(propagate, "u_layers", int(layout.slice_layers))
+        write_uniform(propagate, "u_mask_layer", int(layout.slice_layers))  # raster voxelization only
+        write_uniform(propagate, "u_tile_texels", layout.tile_texels)
+        groups = math.ceil(layout.resolution / 8)
+        propagate.run(groups, groups, 1)
+        ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+                           | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+
+    def _psm_compute(self, frame: Frame, layout: PsmLayout, volume):
         n = layout.resolution
         defines = self._defines(layout)
         tile_texels = layout.tile_texels
@@ -353,24 +358,15 @@ class ParticleShadowPass(Pass):
             groups_x = min(count, 65535)
             voxelize.run(groups_x, -(-count // groups_x), 1)
         with frame.step("psm.propagate"):
-            propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
-            ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
-            self.psm.bind_to_image(0, read=True, write=True)
             self.accum.bind_to_image(2, read=True, write=True)
             if layout.coverage:
-                self.coverage_out.bind_to_image(1, read=False, write=True)
                 self.masks[0].bind_to_image(3, read=True, write=False)
                 self.masks[1].bind_to_image(5, read=False, write=True)
                 self.occupancy[0].bind_to_image(6, read=True, write=False)
                 self.occupancy[1].bind_to_image(7, read=False, write=True)
             if layout.keep_local:
                 self.local.bind_to_image(4, read=False, write=True)
-            write_uniform(propagate, "u_layers", int(layout.slice_layers))
-            write_uniform(propagate, "u_tile_texels", tile_texels)
-            groups = math.ceil(n / 8)
-            propagate.run(groups, groups, 1)
-            ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
-                               | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+            self._propagate(layout, defines)
         self._publish(frame, layout, volume)
 
     def _publish(self, frame: Frame, layout: PsmLayout, volume):
