@@ -15,7 +15,7 @@ collapses; identical configurations are measured once).
 
 Accuracy comes from the references of the PSM and SSAO issues, on the last timed frame:
 |T_psm - T_exact| at the documented point set (app/reference/transmittance.py) and |AO - AO_ref|
-over the surface pixels (app/reference/ao.py). Where a reference is missing the result says
+over the surface pixels (app/ssao/reference.py). Where a reference is missing the result says
 so; no number is ever made up.
 
 The bandwidth probe (shaders/bench/copy.comp) copies a storage buffer with the same timer
@@ -37,7 +37,9 @@ import numpy as np
 
 from app import DEFAULT_SCENE, SCENE_DIR
 from app.errors import PsmlabError
+from app.commands.common import user_layer
 from app.fileio import atomic_write_text
+from app.settings import layered_settings
 
 SUITES = ("psm", "ssao", "cpu")
 SPARSE_SCENE = SCENE_DIR / "sparse.toml"
@@ -263,20 +265,8 @@ class BenchScenes:
         self.scenes = {"default": load_scene(main), "dense": load_scene(main), "sparse": load_scene(SPARSE_SCENE)}
 
     def settings(self, cfg: Config):
-        from app.scene import scene_settings
-        from app.settings import apply_assignments, load_preset
-
-        s = scene_settings(self.scenes[cfg.scene])
-        s.update(cfg.values, where=f"bench {cfg.suite} sweep")
-        args = self.args
-        if getattr(args, "preset", None):
-            s = load_preset(args.preset, s)
-        s = apply_assignments(s, getattr(args, "assignments", []) or [])
-        if getattr(args, "time", None) is not None:
-            s.set("render.time", args.time, "--time")
-        if getattr(args, "size", None):
-            s.set("render.size", args.size, "--size")
-        return s
+        return layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,
+                                sweep_where=f"bench {cfg.suite} sweep", **user_layer(self.args))
 
 
 def _json_value(v):
@@ -380,9 +370,9 @@ class SsaoAccuracy:
     def __init__(self):
         self._cache = {}
         try:
-            from app.reference import ao
+            from app.ssao import reference as ao
         except ImportError as exc:
-            self.module, self.missing = None, f"no SSAO error: app/reference/ao.py is missing ({exc})"
+            self.module, self.missing = None, f"no SSAO error: app/ssao/reference.py is missing ({exc})"
         else:
             self.module, self.missing = ao, None
 
@@ -537,12 +527,12 @@ def bandwidth_probe(ctx, sizes_bytes, reps: int, warmup: int) -> list[dict]:
 
 
 def modeled_cache(sizes) -> list[dict]:
-    """Modeled texture-cache hit rates of the SSAO depth fetches (app/reference/cache_model.py:
+    """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
     a model, not a measurement; OpenGL exposes no cache counters) at the talk's radius."""
     try:
-        from app.reference.cache_model import modeled_hit_rates
+        from app.ssao.cache_model import modeled_hit_rates
     except ImportError as exc:
-        return [{"note": f"no modeled hit rates: app/reference/cache_model.py is missing ({exc})"}]
+        return [{"note": f"no modeled hit rates: app/ssao/cache_model.py is missing ({exc})"}]
     radius, samples = TALK_SSAO["ssao.radius_px"], TALK_SSAO["ssao.samples"]
     return [{"size": list(size), "radius_px": radius, "samples": samples,
              "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
@@ -835,7 +825,7 @@ def tables_markdown(doc: dict) -> str:
     talk_hits = {(1920, 1200): (0.38, 0.67), (2560, 1600): (0.32, 0.62)}
     cache_rows = [c for c in doc.get("cache_model", []) if "hit_rates" in c]
     if cache_rows:
-        out += ["### Texture-cache hit rates: modeled (app/reference/cache_model.py), beside the talk's measured ones", "",
+        out += ["### Texture-cache hit rates: modeled (app/ssao/cache_model.py), beside the talk's measured ones", "",
                 "| size | talk non-interleaved | model full-res | model 2x2 | talk 4x4 | model 4x4 |",
                 "| --- | ---: | ---: | ---: | ---: | ---: |"]
         for c in cache_rows:

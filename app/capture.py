@@ -37,7 +37,7 @@ def view_array(renderer, frame, view: str) -> np.ndarray:
     """The named buffer as a numpy array, top row first: uint8 RGBA for color, float32 otherwise."""
     if view == "color":
         return renderer.read_color()
-    from app.reference.ao import read_ao, texture_to_array
+    from app.ssao.reference import read_ao, texture_to_array
 
     if view == "ao":
         return read_ao(frame)
@@ -104,9 +104,9 @@ def report(renderer, frame, settings) -> dict:
 
 
 def modeled_cache(settings) -> dict:
-    """The texture-cache model (app/reference/cache_model.py) over this capture's SSAO kernel:
+    """The texture-cache model (app/ssao/cache_model.py) over this capture's SSAO kernel:
     modeled, not measured (OpenGL exposes no cache counters)."""
-    from app.reference.cache_model import modeled_hit_rates
+    from app.ssao.cache_model import modeled_hit_rates
 
     w, h = settings["render.size"]
     region = (max(w // 2 - 64, 0), max(h // 2 - 64, 0), min(128, w), min(128, h))

@@ -18,7 +18,8 @@ import importlib
 import importlib.util
 import sys
 
-from app import DEFAULT_SCENE, __version__
+from app import __version__
+from app.commands.common import add_common_arguments, common_settings
 from app.errors import PsmlabError
 
 # subcommand -> module under app.commands
@@ -39,32 +40,6 @@ class _Parser(argparse.ArgumentParser):
         self.print_usage(sys.stderr)
         sub = self.prog.removeprefix("psmlab").strip()
         raise PsmlabError(f"{sub}: {message}" if sub else message)
-
-
-def add_common_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene TOML file (default: assets/scenes/default.toml)")
-    p.add_argument("--preset", help="preset TOML file of settings, applied over the scene's")
-    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
-                   help="override one setting (repeatable); `psmlab settings` lists every key")
-    p.add_argument("--time", type=float, default=None, help="scene time in seconds (sets render.time)")
-    p.add_argument("--size", default=None, metavar="WxH", help="render size (sets render.size)")
-
-
-def common_settings(args):
-    """(scene, settings) from --scene, then --preset, --set, --time, --size, in that order."""
-    from app.scene import load_scene, scene_settings
-    from app.settings import apply_assignments, load_preset
-
-    scene = load_scene(args.scene)
-    settings = scene_settings(scene)
-    if getattr(args, "preset", None):
-        settings = load_preset(args.preset, settings)
-    settings = apply_assignments(settings, args.assignments)
-    if getattr(args, "time", None) is not None:
-        settings.set("render.time", args.time, "--time")
-    if getattr(args, "size", None):
-        settings.set("render.size", args.size, "--size")
-    return scene, settings
 
 
 def build_parser() -> argparse.ArgumentParser:

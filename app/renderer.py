@@ -1,8 +1,13 @@
 """The frame: scene + settings -> named passes -> final image and GPU timings.
 
-``PIPELINE`` is the list of passes in the order they run. A pass whose ``needed(frame)`` is
-False (psm.mode=off, ssao.enabled=false, no particles) is not run; what it would have written
-gets a neutral default (no particle shadow, AO = 1) so readers need no special case.
+``default_pipeline()`` is the list of passes in the order they run. When the pipeline is
+built, every resource a pass ``reads`` must be written by the renderer (``RENDERER_WRITES``)
+or by a pass before it, or building fails with a message naming both. Before each pass runs
+the renderer applies the pass's declared ``state`` (app/gpu/state.py); after the frame, the
+neutral state. A pass whose ``needed(frame)`` is False (psm.mode=off, ssao.enabled=false, no
+particles) is not run; what it would have written keeps the renderer's neutral default (no
+particle shadow, AO = 1) so readers need no special case. With ``debug`` a pass that writes a
+resource it did not declare fails at once, as does a GL error.
 """
 from __future__ import annotations
 
@@ -13,26 +18,51 @@ import moderngl
 import numpy as np
 
 from app import math3d
+from app.errors import PsmlabError
 from app.gpu.context import check_capabilities
 from app.gpu.programs import ShaderLibrary
+from app.gpu.state import NEUTRAL
 from app.gpu.timers import GpuTimers
 from app.meshes import receiver_vertices
-from app.passes.base import CameraState, Frame
+from app.frame import CameraState, Frame
 from app.passes.composite import CompositePass
 from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
-from app.passes.particle_shadow import NoParticleShadow
+from app.shadows.binding import NoParticleShadow
 from app.passes.particles import ParticlesPass
-from app.passes.psm import ParticleShadowPass
+from app.shadows.psm.technique import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
-from app.passes.ssao import SsaoPass
+from app.ssao.passes import SsaoPass
 from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
+
+
+# What the renderer itself puts in every frame before the passes run (neutral defaults of the
+# resources that optional passes overwrite: particle_shadow, ao).
+RENDERER_WRITES = ("scene.mesh", "particles.buffer", "particles.count", "particle_shadow", "ao")
 
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order."""
     return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
+
+
+class PipelineError(PsmlabError):
+    """A pipeline whose passes' declared reads and writes do not connect."""
+
+
+def check_resource_flow(passes) -> None:
+    """Every read is written earlier (by the renderer or a pass before the reader)."""
+    written = {name: "the renderer" for name in RENDERER_WRITES}
+    for i, p in enumerate(passes):
+        for name in p.reads:
+            if name not in written:
+                later = [q.name for q in passes[i + 1:] if name in q.writes]
+                where = f"only the later pass '{later[0]}' writes it" if later else "no pass writes it"
+                raise PipelineError(f"pass '{p.name}' reads '{name}', but {where} (pipeline: "
+                                    f"{', '.join(q.name for q in passes)})")
+        for name in p.writes:
+            written.setdefault(name, f"pass '{p.name}'")
 
 
 @dataclass
@@ -93,7 +123,9 @@ class Renderer:
         self._particle_buffer = None
         self.passes = []
         try:
-            self.passes = [cls(ctx, self.shaders) for cls in (pipeline or default_pipeline())]
+            classes = pipeline or default_pipeline()
+            check_resource_flow(classes)
+            self.passes = [cls(ctx, self.shaders) for cls in classes]
         except BaseException:
             self.release()
             raise
@@ -165,6 +197,8 @@ class Renderer:
         for p in self.passes:
             if not p.needed(frame):
                 continue
+            before = set(frame.resources) if self.debug else None
+            p.state.apply(self.ctx)
             if p.times_own_steps:
                 p.execute(frame)
             else:
@@ -173,7 +207,12 @@ class Renderer:
             ran.append(p.name)
             if self.debug:
                 self._check_gl(f"pass '{p.name}'")
+                undeclared = set(frame.resources) - before - set(p.writes)
+                if undeclared:
+                    raise PipelineError(f"pass '{p.name}' wrote {', '.join(sorted(undeclared))}, "
+                                        f"which it does not declare in its writes")
         frame.stats["passes_run"] = ran
+        NEUTRAL.apply(self.ctx)
         self._park_framebuffer()
         self.timers.end_frame()
         self.frame_index += 1

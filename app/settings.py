@@ -4,7 +4,8 @@ Scene files (their ``[settings]`` table), presets, ``--set KEY=VALUE`` and the U
 through this module, so a value is checked the same way wherever it comes from. A refused
 value raises SettingsError naming the key, the value and what is allowed.
 
-Layers, lowest first: schema defaults < scene file < preset < ``--set`` < UI edits.
+Layers, lowest first: schema defaults < scene file < preset < ``--set`` < UI edits, built by
+``layered_settings`` (the only place that orders them).
 A key whose default is ``None`` means "as the scene file says" (the scene's emitters
 and light); setting it overrides the scene.
 """
@@ -279,6 +280,27 @@ def parse_assignment(text: str) -> tuple[str, Any]:
     if s.nullable and value.strip().lower() in ("", "scene", "none"):
         return key, None
     return key, s.parse(value, "--set")
+
+
+def layered_settings(scene_values: dict, *, sweep: dict | None = None, sweep_where: str = "",
+                     preset=None, assignments: Iterable[str] = (), time: float | None = None,
+                     size: str | None = None) -> Settings:
+    """The one layering of settings, lowest first: schema defaults < the scene file's
+    [settings] (``scene_values``, already checked) < a bench sweep's configuration < the
+    preset file < ``--set`` assignments < ``--time`` / ``--size``. The CLI, the bench and the
+    window all build their settings here; the window's UI edits go on top of the result."""
+    out = Settings()
+    out.update(scene_values)
+    if sweep:
+        out.update(sweep, where=sweep_where)
+    if preset:
+        out = load_preset(preset, out)
+    out = apply_assignments(out, assignments or ())
+    if time is not None:
+        out.set("render.time", time, "--time")
+    if size:
+        out.set("render.size", size, "--size")
+    return out
 
 
 def apply_assignments(settings: Settings, assignments: Iterable[str]) -> Settings:

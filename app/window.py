@@ -22,7 +22,8 @@ import numpy as np
 from app import SCREENSHOT_DIR
 from app.errors import PsmlabError
 from app.fileio import atomic_write_bytes
-from app.passes.base import fullscreen_triangle, write_uniform
+from app.gpu.state import fullscreen_triangle
+from app.gpu.uniforms import write_uniform
 from app.scene import load_scene
 from app.settings import Settings
 

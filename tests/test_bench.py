@@ -87,7 +87,7 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
     proc, _ = quick_run
     doc = json.loads(proc.stdout)
     have = {"psm": importlib.util.find_spec("app.reference.transmittance") is not None,
-            "ssao": importlib.util.find_spec("app.reference.ao") is not None}
+            "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
     for c in doc["configs"]:
         acc = c["accuracy"]
         if have[c["suite"]]:
@@ -221,7 +221,7 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
 
 
 def test_sparse_scene_leaves_most_light_rays_empty():
-    from app.psm_volume import fit_particles
+    from app.shadows.psm.volume import fit_particles
     from app.scene import light_direction, load_scene, particles_at, scene_settings
 
     scene = load_scene(bench.SPARSE_SCENE)

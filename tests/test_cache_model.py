@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app.errors import PsmlabError
-from app.reference.cache_model import (CacheConfig, Schedule, modeled_hit_rates, modeled_stats, simulate_lru,
+from app.ssao.cache_model import (CacheConfig, Schedule, modeled_hit_rates, modeled_stats, simulate_lru,
                                        stats_of_trace)
 
 TEX = (256, 256)
@@ -142,21 +142,21 @@ def test_a_warp_with_a_fixed_pattern_hits_within_each_lock_step_when_not_coalesc
     assert stats.hit_rate >= 28 / 32
 
 
-HAS_SSAO_KERNEL = importlib.util.find_spec("app.ssao_kernel") is not None
+HAS_SSAO_KERNEL = importlib.util.find_spec("app.ssao.kernel") is not None
 
 
-@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao_kernel.py (SSAO engineer) is not in this checkout")
+@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao/kernel.py (SSAO engineer) is not in this checkout")
 def test_interleaved_4x4_beats_full_res_jittered_at_a_large_radius():
     rates = modeled_hit_rates(size=(1920, 1200), radius_px=128, samples=16, region=(896, 536, 128, 128))
     assert rates[4] > rates[1] + 0.15, rates
     assert rates[1] <= rates[2] <= rates[4], rates
 
 
-@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao_kernel.py (SSAO engineer) is not in this checkout")
+@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao/kernel.py (SSAO engineer) is not in this checkout")
 @pytest.mark.parametrize("interleave", [1, 2, 4])
 def test_model_streams_are_the_ssao_kernels_addresses(interleave):
-    from app import ssao_kernel
-    from app.reference.cache_model import ssao_texels
+    from app.ssao import kernel as ssao_kernel
+    from app.ssao.cache_model import ssao_texels
 
     size, radius, samples = (250, 130), 40.0, 12
     px, py = np.array([0, 1, 2, 3, 77, 130, 249]), np.array([0, 5, 2, 129, 64, 3, 100])
@@ -173,9 +173,9 @@ def test_model_streams_are_the_ssao_kernels_addresses(interleave):
         assert (gx[i][~inside] == -1).all()
 
 
-@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao_kernel.py (SSAO engineer) is not in this checkout")
+@pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao/kernel.py (SSAO engineer) is not in this checkout")
 def test_command_prints_modeled_rates(capsys):
-    from app.reference.cache_model import main
+    from app.ssao.cache_model import main
 
     assert main(["--size", "320x192", "--radius-px", "64", "--samples", "8"]) == 0
     out = capsys.readouterr().out

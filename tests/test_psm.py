@@ -8,9 +8,9 @@ import pytest
 from app import DEFAULT_SCENE
 from app.errors import GpuError, PsmlabError
 from app.gpu.timers import GpuTimers
-from app.passes.base import CameraState, Frame
-from app.passes.psm import ParticleShadowPass
-from app.psm_volume import fit_particles
+from app.frame import CameraState, Frame
+from app.shadows.psm.technique import ParticleShadowPass
+from app.shadows.psm.volume import fit_particles
 from app.reference.transmittance import (error_table, psm_sample_points, reference_points,
                                          reference_transmittance)
 from app.scene import Particles, light_direction, particles_at, scene_from_dict
@@ -280,7 +280,7 @@ def test_compute_occupancy_follows_particles_that_move_between_frames(psm):
 
 
 def test_saturation_check_is_conservative():
-    from app.passes.psm import ACCUM_SAT, may_saturate
+    from app.shadows.psm.technique import ACCUM_SAT, may_saturate
 
     few = make_particles(np.zeros((100, 3)), 0.5, 0.5)
     assert not may_saturate(few)

@@ -1,8 +1,8 @@
-"""The PSM's light-space volume (app/psm_volume.py): fit, orientation, degenerate cases."""
+"""The PSM's light-space volume (app/shadows/psm/volume.py): fit, orientation, degenerate cases."""
 import numpy as np
 import pytest
 
-from app.psm_volume import fit_particles, fit_volume
+from app.shadows.psm.volume import fit_particles, fit_volume
 
 
 def _homogeneous(points, m):
@@ -30,7 +30,7 @@ def test_fit_contains_every_disc_and_w_grows_along_the_light(light):
     # Tight: some disc touches each face.
     uvw = vol.to_volume(pos)
     r_uvw = rad[:, None] / vol.extent
-    # Tight up to the float32 rounding margin the fit adds to stay conservative (app/psm_volume.py).
+    # Tight up to the float32 rounding margin the fit adds to stay conservative (app/shadows/psm/volume.py).
     assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-5)
     assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=2e-6)
     # w = 0 nearest the light: moving along the light increases w, not u or v.
@@ -87,7 +87,7 @@ def test_fit_by_radius_runs_equals_the_per_particle_fit(n, light):
 
 def test_light_basis_is_remembered_but_handed_out_as_a_copy():
     from app import math3d
-    from app.psm_volume import light_basis
+    from app.shadows.psm.volume import light_basis
 
     a = light_basis((0.3, -1.0, 0.2))
     assert a.tobytes() == math3d.light_basis((0.3, -1.0, 0.2)).tobytes()

@@ -8,15 +8,19 @@ from moderngl import Uniform
 
 from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
-from app.passes.base import write_uniform
+from app.gpu.uniforms import write_uniform
 from app.passes.particles import back_to_front
+from app.shadows.binding import ParticleShadowBinding
 from conftest import small_settings
+
+
+COMPOSITE_INCLUDES = ParticleShadowBinding.includes.fget(ParticleShadowBinding)
 
 
 @pytest.fixture
 def composite_program(ctx):
     lib = ShaderLibrary(ctx)
-    yield lib, lib.program("common/fullscreen.vert", "scene/composite.frag").program
+    yield lib, lib.program("common/fullscreen.vert", "scene/composite.frag", includes=COMPOSITE_INCLUDES).program
     lib.release()
 
 
@@ -60,7 +64,7 @@ def test_write_uniform_sends_only_changed_bytes(ctx, composite_program, sent):
 def test_a_rebuilt_program_gets_every_uniform_again(ctx, composite_program, sent):
     lib, p = composite_program
     write_uniform(p, "u_ambient", 0.25)
-    handle = lib.program("common/fullscreen.vert", "scene/composite.frag")
+    handle = lib.program("common/fullscreen.vert", "scene/composite.frag", includes=COMPOSITE_INCLUDES)
     assert handle.try_rebuild() and handle.program is not p  # what hot reload does
     write_uniform(handle.program, "u_ambient", 0.25)
     assert sent == ["u_ambient", "u_ambient"] and handle.program["u_ambient"].value == 0.25

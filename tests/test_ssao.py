@@ -14,11 +14,11 @@ import pytest
 
 from app.errors import PsmlabError
 from app.passes.geometry import GeometryPass
-from app.passes.ssao import (BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass,
+from app.ssao.passes import (BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass,
                              check_size, kernel_entries, layer_buffer_layout)
-from app.reference.ao import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
+from app.ssao.reference import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
                               texture_to_array)
-from app.ssao_kernel import Kernel, inside_image, kernel_texels, layer_size
+from app.ssao.kernel import Kernel, inside_image, kernel_texels, layer_size
 from tests.conftest import small_settings
 
 SIZE = (160, 96)

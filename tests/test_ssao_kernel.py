@@ -1,4 +1,4 @@
-"""app/ssao_kernel.py: the jitter table, the offsets and the snapped addresses (numpy only)."""
+"""app/ssao/kernel.py: the jitter table, the offsets and the snapped addresses (numpy only)."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app.errors import PsmlabError
-from app.ssao_kernel import (Kernel, effective_tile, inside_image, jitter_cell, jitter_table, layer_of, layer_size,
+from app.ssao.kernel import (Kernel, effective_tile, inside_image, jitter_cell, jitter_table, layer_of, layer_size,
                              sample_texels, sample_texels_in_layer)
 
 

@@ -198,7 +198,7 @@ def test_absent_resources_are_named_not_drawn(ctx, make_renderer, default_scene)
 def test_ssao_diff_is_the_difference_to_a_full_res_run(ctx, rendered_frame):
     from dataclasses import replace
 
-    from app.passes.ssao import SsaoParams, SsaoPass
+    from app.ssao.passes import SsaoParams, SsaoPass
     from app.ui.debug_views import DebugView, view_spec
 
     renderer, frame = rendered_frame
@@ -240,7 +240,7 @@ def test_receiver_transmittance_follows_the_particle_shadow(ctx, make_renderer, 
 
 
 def test_sampling_grid_marks_sit_on_the_kernel_texels(ctx, ui, rendered_frame):
-    from app.ssao_kernel import inside_image, sample_texels
+    from app.ssao.kernel import inside_image, sample_texels
     from app.ui.debug_views import DebugView, view_spec
     from app.ui.sampling_grid import (MODE_COLORS, model_region, screen_to_texel, texel_to_screen, warp_pixels,
                                       warp_region)

@@ -1,7 +1,7 @@
 """Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius (Markdown)."""
 from __future__ import annotations
 
-from app.cli import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings
 
 PSM_SIZES = (64, 128, 256)
 PSM_FORMATS = ("rgba8", "optical_depth")
@@ -71,7 +71,7 @@ def psm_table(scene, settings, faint: bool) -> str:
 
 def ssao_table(scene, settings) -> str:
     from app.gpu.context import create_headless_context
-    from app.reference.ao import REFERENCE_SAMPLES, ao_error_table, error_table_markdown
+    from app.ssao.reference import REFERENCE_SAMPLES, ao_error_table, error_table_markdown
     from app.renderer import Renderer
 
     ctx = create_headless_context()

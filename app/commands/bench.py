@@ -5,7 +5,7 @@ import json
 import signal
 import sys
 
-from app.cli import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings
 from app.errors import PsmlabError
 
 

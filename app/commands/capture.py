@@ -1,7 +1,7 @@
 """Render headless (EGL, no display) and write a PNG, or a buffer (--view) as 16-bit PNG / .npy."""
 from __future__ import annotations
 
-from app.cli import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings
 
 
 def add_arguments(p):

@@ -5,7 +5,7 @@ import io
 
 import numpy as np
 
-from app.cli import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings
 
 
 def add_arguments(p):

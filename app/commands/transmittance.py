@@ -1,11 +1,11 @@
-"""Sample the PSM (psm.mode as set) at world points through shaders/psm/sample.glsl (.npy in, .npy out)."""
+"""Sample the PSM (psm.mode as set) at world points through shaders/shadows/psm/sample.glsl (.npy in, .npy out)."""
 from __future__ import annotations
 
 import io
 
 import numpy as np
 
-from app.cli import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings
 from app.errors import PsmlabError
 
 
@@ -31,7 +31,7 @@ def load_points(path) -> np.ndarray:
 
 def sample_transmittance(ctx, scene, settings, points) -> np.ndarray:
     """One frame of the PSM pass alone, then particle_transmittance() at ``points``."""
-    from app.passes.psm import ParticleShadowPass
+    from app.shadows.psm.technique import ParticleShadowPass
     from app.reference.transmittance import psm_sample_points
     from app.renderer import Renderer
 

@@ -1,8 +1,11 @@
 """GLSL programs loaded from ``shaders/``: includes, defines, file:line errors, hot reload.
 
-Each stage lives in its own file (``shaders/psm/voxelize.geom`` ...). A line
+Each stage lives in its own file (``shaders/shadows/psm/voxelize.geom`` ...). A line
 ``#include "common/particle.glsl"`` is replaced by that file (paths relative to
-``shaders/``; each file is included once per program). ``#version 450 core`` and the
+``shaders/``; each file is included once per program). ``gen/...`` paths are the includes
+that app/gpu/interface.py generates from Python declarations (constants, uniform blocks).
+A program's ``includes`` map renames an include for that program only: the particle-shadow
+technique of a frame plugs its GLSL entry point in as ``shadows/technique.glsl`` that way. ``#version 450 core`` and the
 program's defines are put first. Driver messages quote lines of the expanded text; they are
 mapped back to file:line before they reach the user.
 
@@ -20,6 +23,7 @@ import moderngl
 
 from app import SHADER_DIR
 from app.errors import ShaderError
+from app.gpu.interface import generated_source
 
 GLSL_VERSION = "#version 450 core"
 _INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"\s*$')
@@ -48,17 +52,31 @@ class ShaderLibrary:
         self._mtimes: dict[Path, float] = {}
 
     # -- source assembly ------------------------------------------------------------------
-    def expand(self, rel: str, defines: dict | None = None) -> Source:
+    def expand(self, rel: str, defines: dict | None = None, includes: dict | None = None) -> Source:
         lines: list[str] = [GLSL_VERSION]
         origin: list = [("<generated>", 1)]
         for k, v in sorted((defines or {}).items()):
             lines.append(f"#define {k} {_define_value(v)}")
             origin.append(("<defines>", len(origin)))
         files: set = set()
+        self._aliases = dict(includes or {})
         self._append(rel, lines, origin, files, stack=())
         return Source("\n".join(lines) + "\n", origin, files)
 
     def _append(self, rel, lines, origin, files, stack):
+        rel = self._aliases.get(rel, rel)
+        generated = generated_source(rel)
+        if generated is not None:
+            path = Path(f"<{rel}>")
+            if path in files:
+                return
+            files.add(path)
+            for n, line in enumerate(generated.splitlines(), start=1):
+                lines.append(line)
+                origin.append((f"<{rel}>", n))
+            return
+        if rel.startswith("gen/"):
+            raise ShaderError(f"shaders: {rel} is not declared by any Python module (app/gpu/interface.py)")
         path = (self.root / rel).resolve()
         if path in stack:
             chain = " -> ".join(str(p.relative_to(self.root.resolve())) for p in (*stack, path))
@@ -85,14 +103,14 @@ class ShaderLibrary:
 
     # -- building ---------------------------------------------------------------------------
     def program(self, vertex: str, fragment: str | None = None, geometry: str | None = None,
-                defines: dict | None = None, varyings: tuple = ()) -> "ProgramHandle":
-        key = ("raster", vertex, fragment, geometry, _freeze(defines), tuple(varyings))
+                defines: dict | None = None, varyings: tuple = (), includes: dict | None = None) -> "ProgramHandle":
+        key = ("raster", vertex, fragment, geometry, _freeze(defines), tuple(varyings), _freeze(includes))
         return self._handle(key, dict(vertex=vertex, fragment=fragment, geometry=geometry,
-                                      defines=defines, varyings=tuple(varyings)))
+                                      defines=defines, varyings=tuple(varyings), includes=includes))
 
-    def compute(self, path: str, defines: dict | None = None) -> "ProgramHandle":
-        key = ("compute", path, _freeze(defines))
-        return self._handle(key, dict(compute=path, defines=defines))
+    def compute(self, path: str, defines: dict | None = None, includes: dict | None = None) -> "ProgramHandle":
+        key = ("compute", path, _freeze(defines), _freeze(includes))
+        return self._handle(key, dict(compute=path, defines=defines, includes=includes))
 
     def _handle(self, key, spec) -> "ProgramHandle":
         h = self.handles.get(key)
@@ -135,9 +153,9 @@ class ProgramHandle:
 
     def build(self):
         lib, spec = self.library, self.spec
-        defines = spec.get("defines")
+        defines, includes = spec.get("defines"), spec.get("includes")
         if "compute" in spec:
-            src = lib.expand(spec["compute"], defines)
+            src = lib.expand(spec["compute"], defines, includes)
             self.files = set(src.files)
             try:
                 return lib.ctx.compute_shader(src.text)
@@ -146,7 +164,7 @@ class ProgramHandle:
         stages = {}
         for stage in ("vertex", "geometry", "fragment"):
             if spec.get(stage):
-                stages[stage] = lib.expand(spec[stage], defines)
+                stages[stage] = lib.expand(spec[stage], defines, includes)
         self.files = set().union(*(s.files for s in stages.values()))
         kw = {f"{k}_shader": s.text for k, s in stages.items()}
         if spec.get("varyings"):

@@ -2,17 +2,20 @@
 plus sky ambient x SSAO."""
 from __future__ import annotations
 
-from app.passes.base import Frame, FullscreenDraw, Pass, Resources, write_uniform
+from app.frame import Frame, Pass, Resources
+from app.gpu.state import NEUTRAL, Drawables
+from app.gpu.uniforms import write_uniform
 
 
 class CompositePass(Pass):
     name = "composite"
     reads = ("gbuffer.normal", "gbuffer.albedo", "gbuffer.position", "shadow.depth", "shadow.matrix", "particle_shadow", "ao")
-    writes = ("hdr",)
+    writes = ("hdr", "hdr.fbo")
+    state = NEUTRAL
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
-        self.draw = FullscreenDraw(ctx, shaders, "scene/composite.frag")
+        self.drawables = Drawables(ctx)
         self.res = Resources()
         self.fbo = None
         self._fbo_targets = None  # (hdr, depth) the framebuffer was made of
@@ -30,9 +33,10 @@ class CompositePass(Pass):
                 self.fbo.release()
             self.fbo = ctx.framebuffer([self.hdr], depth_attachment=depth)
             self._fbo_targets = (self.hdr, depth)
-        p = self.draw.program
+        shadow = frame["particle_shadow"]
+        handle = self.shaders.program("common/fullscreen.vert", "scene/composite.frag", includes=shadow.includes)
+        p = handle.program
         self.fbo.use()
-        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         frame["gbuffer.normal"].use(0)
         frame["gbuffer.albedo"].use(1)
         frame["gbuffer.position"].use(2)
@@ -40,15 +44,15 @@ class CompositePass(Pass):
         frame["shadow.depth"].use(4)
         for name, unit in (("u_normal", 0), ("u_albedo", 1), ("u_position", 2), ("u_ao", 3), ("u_shadow_map", 4)):
             write_uniform(p, name, unit)
-        frame["particle_shadow"].bind(p, 5)
+        shadow.bind(p, 5)
         set_light_uniforms(p, frame)
         write_uniform(p, "u_eye", tuple(float(x) for x in frame.camera.eye))
-        self.draw.render()
+        self.drawables.render(handle, vertices=3)
         frame["hdr"] = self.hdr
         frame["hdr.fbo"] = self.fbo
 
     def release(self):
-        self.draw.release()
+        self.drawables.release()
         if self.fbo is not None:
             self.fbo.release()
             self.fbo = None

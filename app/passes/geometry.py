@@ -1,20 +1,22 @@
 """Opaque geometry: the G-buffer (linear depth, normals, albedo, world position) of the receivers."""
 from __future__ import annotations
 
-from app.passes.base import Frame, Pass, Resources, write_uniform
+from app.frame import Frame, Pass, Resources
+from app.gpu.state import OPAQUE_CULLED, Drawables
+from app.gpu.uniforms import write_uniform
 
 
 class GeometryPass(Pass):
     name = "geometry"
     reads = ("scene.mesh",)
     writes = ("gbuffer.depth", "gbuffer.linear_depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position")
+    state = OPAQUE_CULLED
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
         self.program = shaders.program("scene/mesh.vert", "scene/gbuffer.frag")
         self.res = Resources()
-        self.vao = None
-        self._vao_key = None
+        self.drawables = Drawables(ctx)
 
     def _allocate(self, size):
         ctx = self.ctx
@@ -33,20 +35,12 @@ class GeometryPass(Pass):
     def execute(self, frame: Frame):
         if self.res.stale(frame.size):
             self._allocate(frame.size)
-        mesh = frame["scene.mesh"]
-        if self._vao_key != (id(mesh), self.program.generation):
-            if self.vao is not None:
-                self.vao.release()
-            self.vao = self.ctx.vertex_array(self.program.program, [(mesh, "3f 3f 3f", "in_position", "in_normal", "in_albedo")])
-            self._vao_key = (id(mesh), self.program.generation)
         self.fbo.use()
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-        self.ctx.enable(self.ctx.DEPTH_TEST | self.ctx.CULL_FACE)
         p = self.program.program
         write_uniform(p, "u_view_proj", frame.camera.view_proj)
         write_uniform(p, "u_view", frame.camera.view)
-        self.vao.render()
-        self.ctx.disable(self.ctx.CULL_FACE)
+        self.drawables.render(self.program, content=[(frame["scene.mesh"], "3f 3f 3f", "in_position", "in_normal", "in_albedo")])
         frame["gbuffer.depth"] = self.depth
         frame["gbuffer.linear_depth"] = self.linear_depth
         frame["gbuffer.normal"] = self.normal
@@ -54,6 +48,5 @@ class GeometryPass(Pass):
         frame["gbuffer.position"] = self.position
 
     def release(self):
-        if self.vao is not None:
-            self.vao.release()
+        self.drawables.release()
         self.res.release()

@@ -1,13 +1,16 @@
 """Exposure, tone mapping and sRGB encoding: the HDR scene into the final RGBA8 image."""
 from __future__ import annotations
 
-from app.passes.base import Frame, FullscreenDraw, Pass, Resources, write_uniform
+from app.frame import Frame, Pass, Resources
+from app.gpu.state import NEUTRAL, FullscreenDraw
+from app.gpu.uniforms import write_uniform
 
 
 class OutputPass(Pass):
     name = "output"
     reads = ("hdr",)
-    writes = ("color",)
+    writes = ("color", "color.fbo")
+    state = NEUTRAL
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
@@ -21,7 +24,6 @@ class OutputPass(Pass):
             self.color = self.res.keep(ctx.texture(frame.size, 4))
             self.fbo = self.res.keep(ctx.framebuffer([self.color]))
         self.fbo.use()
-        ctx.disable(ctx.DEPTH_TEST | ctx.BLEND)
         frame["hdr"].use(0)
         write_uniform(self.draw.program, "u_hdr", 0)
         write_uniform(self.draw.program, "u_exposure", float(frame.settings["render.exposure"]))

@@ -8,60 +8,45 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.passes.base import Frame, Pass, write_uniform
+from app.frame import Frame, Pass
+from app.gpu.state import ALPHA_BLEND, Drawables, PipelineState
+from app.gpu.uniforms import write_uniform
 from app.passes.composite import set_light_uniforms
 
 
 class ParticlesPass(Pass):
     name = "particles"
-    reads = ("particles.buffer", "hdr", "gbuffer.depth", "shadow.depth", "particle_shadow")
+    reads = ("particles.buffer", "hdr.fbo", "shadow.depth", "shadow.matrix", "particle_shadow")
     writes = ("hdr",)
+    # Depth-tested against the opaque depth, not written: particles are blended back to front.
+    state = PipelineState(depth_test=True, depth_write=False, blend=ALPHA_BLEND)
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
-        self.handles = {}
-        self.vao = None
-        self._vao_key = None
+        self.drawables = Drawables(ctx)
         self.index_buffer = None
 
     def needed(self, frame: Frame) -> bool:
         return frame.particles.count > 0
 
-    def _program(self, per_particle: bool):
-        key = bool(per_particle)
-        if key not in self.handles:
-            self.handles[key] = self.shaders.program(
-                "scene/particle.vert", "scene/particle.frag", "scene/particle.geom",
-                defines={"PSM_FETCH_PER_PARTICLE": int(per_particle)})
-        return self.handles[key]
-
     def execute(self, frame: Frame):
         ctx = self.ctx
-        handle = self._program(frame.settings["psm.fetch"] == "particle")
+        shadow = frame["particle_shadow"]
+        handle = self.shaders.program("scene/particle.vert", "scene/particle.frag", "scene/particle.geom",
+                                      defines={"PSM_FETCH_PER_PARTICLE": int(frame.settings["psm.fetch"] == "particle")},
+                                      includes=shadow.includes)
         n = frame.particles.count
         data = back_to_front(frame.particles.position_axes(), frame.camera.view)
         if self.index_buffer is None or self.index_buffer.size < data.nbytes:
             if self.index_buffer is not None:
                 self.index_buffer.release()
             self.index_buffer = ctx.buffer(reserve=max(data.nbytes, 4096), dynamic=True)
-            self._vao_key = None
         self.index_buffer.write(data)
-        buf = frame["particles.buffer"]
-        key = (id(buf), id(self.index_buffer), id(handle), handle.generation)
-        if self._vao_key != key:
-            if self.vao is not None:
-                self.vao.release()
-            self.vao = ctx.vertex_array(handle.program, [(buf, "4f 4f", "in_position_radius", "in_color_alpha")],
-                                        index_buffer=self.index_buffer, index_element_size=4)
-            self._vao_key = key
         p = handle.program
         frame["hdr.fbo"].use()
-        ctx.enable(ctx.DEPTH_TEST | ctx.BLEND)
-        ctx.depth_mask = False
-        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
         frame["shadow.depth"].use(0)
         write_uniform(p, "u_shadow_map", 0)
-        frame["particle_shadow"].bind(p, 1)
+        shadow.bind(p, 1)
         write_uniform(p, "u_ps_is_particle", 1)  # the external map must not self-shadow (psm/sample.glsl)
         set_light_uniforms(p, frame)
         view = frame.camera.view
@@ -70,16 +55,15 @@ class ParticlesPass(Pass):
         write_uniform(p, "u_cam_up", tuple(float(x) for x in view[:3, 1]))
         write_uniform(p, "u_view_proj", frame.camera.view_proj)
         write_uniform(p, "u_lit", int(frame.settings["particles.lit"]))
-        self.vao.render(ctx.POINTS, vertices=n)
-        ctx.depth_mask = True
-        ctx.disable(ctx.BLEND)
+        self.drawables.render(handle, ctx.POINTS, vertices=n,
+                              content=[(frame["particles.buffer"], "4f 4f", "in_position_radius", "in_color_alpha")],
+                              index_buffer=self.index_buffer)
 
     def release(self):
-        if self.vao is not None:
-            self.vao.release()
+        self.drawables.release()
         if self.index_buffer is not None:
             self.index_buffer.release()
-        self.vao = self.index_buffer = None
+        self.index_buffer = None
 
 
 def back_to_front(axes: np.ndarray, view: np.ndarray) -> np.ndarray:

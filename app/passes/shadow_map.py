@@ -8,21 +8,23 @@ from __future__ import annotations
 import numpy as np
 
 from app import math3d
-from app.passes.base import Frame, Pass, Resources, write_uniform
-from app.psm_volume import light_basis
+from app.frame import Frame, Pass, Resources
+from app.gpu.state import OPAQUE, Drawables
+from app.gpu.uniforms import write_uniform
+from app.shadows.psm.volume import light_basis
 
 
 class ShadowMapPass(Pass):
     name = "shadow_map"
     reads = ("scene.mesh",)
     writes = ("shadow.depth", "shadow.matrix")
+    state = OPAQUE
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)
         self.program = shaders.program("scene/mesh.vert", "scene/depth_only.frag")
         self.res = Resources()
-        self._vao_key = None
-        self.vao = None
+        self.drawables = Drawables(ctx)
 
     def _allocate(self, size):
         self.res.reset(size)
@@ -35,25 +37,17 @@ class ShadowMapPass(Pass):
         size = frame.settings["render.shadow_map_size"]
         if self.res.stale(size):
             self._allocate(size)
-        mesh = frame["scene.mesh"]
-        if self._vao_key != (id(mesh), self.program.generation):
-            if self.vao is not None:
-                self.vao.release()
-            self.vao = self.ctx.vertex_array(self.program.program, [(mesh, "3f 3x4 3x4", "in_position")])
-            self._vao_key = (id(mesh), self.program.generation)
         matrix = light_matrix(frame)
         self.fbo.use()
         self.fbo.clear(depth=1.0)
-        self.ctx.enable(self.ctx.DEPTH_TEST)
         write_uniform(self.program.program, "u_view_proj", matrix)
         write_uniform(self.program.program, "u_view", np.eye(4, dtype=np.float32))
-        self.vao.render()
+        self.drawables.render(self.program, content=[(frame["scene.mesh"], "3f 3x4 3x4", "in_position")])
         frame["shadow.depth"] = self.depth
         frame["shadow.matrix"] = matrix
 
     def release(self):
-        if self.vao is not None:
-            self.vao.release()
+        self.drawables.release()
         self.res.release()
 
 

@@ -69,7 +69,7 @@ class PointSet:
 def reference_points(scene, particles, light_dir, n_cloud: int = 2048, grid: int = 40, grid_box: int = 8,
                      seed: int = POINT_SEED) -> PointSet:
     """The documented point set (see the module doc)."""
-    from app.psm_volume import fit_particles
+    from app.shadows.psm.volume import fit_particles
 
     rng = np.random.default_rng(seed)
     pts, tags = [], []
@@ -119,13 +119,13 @@ def error_metrics(t_psm, t_ref) -> dict:
     return {"rmse": float(np.sqrt(np.mean(e * e))), "p99": float(np.percentile(e, 99)), "max": float(e.max()), "n": int(e.size)}
 
 
-# --- the PSM, sampled on the GPU through shaders/psm/sample.glsl ----------------------------
+# --- the PSM, sampled on the GPU through shaders/shadows/psm/sample.glsl ----------------------------
 
 def psm_sample_points(source, points) -> np.ndarray:
     """(M,) float64 particle_transmittance() at world ``points`` (M,3), from the last frame of a
     Renderer (or from a Frame), through the same GLSL function the receivers use."""
     from app.gpu.programs import ShaderLibrary
-    from app.passes.base import write_uniform
+    from app.gpu.uniforms import write_uniform
 
     frame = source.last_frame if hasattr(source, "last_frame") else source
     if frame is None:
@@ -146,8 +146,9 @@ def psm_sample_points(source, points) -> np.ndarray:
     point_buf = ctx.buffer(data.tobytes())
     out_buf = ctx.buffer(reserve=4 * m)
     try:
-        program = shaders.compute("psm/sample_points.comp").program
-        frame["particle_shadow"].bind(program, 0)
+        binding = frame["particle_shadow"]
+        program = shaders.compute("shadows/psm/sample_points.comp", includes=binding.includes).program
+        binding.bind(program, 0)
         write_uniform(program, "u_count", m)
         point_buf.bind_to_storage_buffer(0)
         out_buf.bind_to_storage_buffer(1)
@@ -171,7 +172,7 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
     The reference is computed once per distinct particle set and light.
     """
     from app.gpu.context import create_headless_context
-    from app.passes.psm import ParticleShadowPass
+    from app.shadows.psm.technique import ParticleShadowPass
     from app.renderer import Renderer
     from app.scene import light_direction, particles_at, scene_settings
     from app.settings import Settings

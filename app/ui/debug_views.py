@@ -17,7 +17,9 @@ from dataclasses import dataclass, replace
 import moderngl
 
 from app.errors import PsmlabError
-from app.passes.base import Resources, fullscreen_triangle, write_uniform
+from app.frame import Resources
+from app.gpu.state import Drawables
+from app.gpu.uniforms import write_uniform
 
 MAX_VIEW_SIDE = 2048
 
@@ -137,7 +139,7 @@ class DebugView:
         # (no compare mode) and every view reads texels unfiltered.
         self.sampler = ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func="",
                                    repeat_x=False, repeat_y=False)
-        self._vaos: dict = {}
+        self.drawables = Drawables(ctx)
         self._baseline_pass = None  # an SsaoPass of this view's own (BASELINE_SSAO_FULL_RES)
         self.overlay = None
         if spec.overlay == OVERLAY_SAMPLING_GRID:
@@ -145,16 +147,10 @@ class DebugView:
 
             self.overlay = SamplingGrid()
 
-    def _program(self, shader: str, array: bool):
+    def _program(self, shader: str, array: bool, includes: dict | None = None):
         defines = {"ARRAY": int(array)} if shader == DEFAULT_SHADER else {}
-        handle = self.shaders.program("common/fullscreen.vert", shader, defines=defines)
-        vao, gen = self._vaos.get((shader, array), (None, None))
-        if gen != handle.generation:
-            if vao is not None:
-                vao.release()
-            vao = fullscreen_triangle(self.ctx, handle.program)
-            self._vaos[(shader, array)] = (vao, handle.generation)
-        return handle.program, vao
+        handle = self.shaders.program("common/fullscreen.vert", shader, defines=defines, includes=includes)
+        return handle.program, lambda: self.drawables.render(handle, vertices=3)
 
     def absent_reason(self, frame) -> str | None:
         tex = frame.resources.get(self.spec.resource) if frame is not None else None
@@ -174,7 +170,7 @@ class DebugView:
         if _is_array(tex) and (self.spec.baseline or self.spec.shader != DEFAULT_SHADER):
             return f"'{self.spec.resource}' is a texture array; this view reads a 2D texture"
         if self.spec.particle_shadow:
-            from app.passes.particle_shadow import MODE_OFF
+            from app.shadows.binding import MODE_OFF
 
             binding = frame.resources.get("particle_shadow")
             if binding is None or binding.mode == MODE_OFF:
@@ -218,7 +214,8 @@ class DebugView:
         # rebind a dead name (GL_INVALID_OPERATION). EGL contexts start with none bound: use name 0.
         bound_before = self.ctx.fbo or self.ctx.detect_framebuffer(0)
         baseline = self._baseline(frame) if spec.baseline else None
-        program, vao = self._program(spec.shader, array)
+        binding = frame["particle_shadow"] if spec.particle_shadow else None
+        program, draw = self._program(spec.shader, array, binding.includes if binding is not None else None)
         self.fbo.use()
         self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
         self.sampler.texture = tex
@@ -226,11 +223,11 @@ class DebugView:
         if baseline is not None:
             baseline.use(U_BASELINE)
         write_uniform(program, "u_baseline", U_BASELINE)
-        if spec.particle_shadow:
-            frame["particle_shadow"].bind(program, U_PARTICLE_SHADOW)
+        if binding is not None:
+            binding.bind(program, U_PARTICLE_SHADOW)
         try:
             self._set_uniforms(program, value, grid_for(layers), legend=False)
-            vao.render(vertices=3)
+            draw()
         finally:
             self.sampler.clear(U_SOURCE)  # a bound sampler object would override the next pass's texture state
         self._render_legend()
@@ -245,7 +242,7 @@ class DebugView:
 
     def _baseline(self, frame) -> moderngl.Texture:
         """The full-res jittered AO with this frame's SSAO settings: the SSAO pass's own run()."""
-        from app.passes.ssao import SsaoParams, SsaoPass
+        from app.ssao.passes import SsaoParams, SsaoPass
 
         if self._baseline_pass is None:
             self._baseline_pass = SsaoPass(self.ctx, self.shaders)
@@ -268,15 +265,13 @@ class DebugView:
             self.legend_res.reset(self.colormap)
             self.legend = self.legend_res.keep(self.ctx.texture((256, 1), 4))
             fbo = self.legend_res.keep(self.ctx.framebuffer([self.legend]))
-            program, vao = self._program(DEFAULT_SHADER, False)
+            program, draw = self._program(DEFAULT_SHADER, False)
             fbo.use()
             self._set_uniforms(program, VALUE_SCALAR, (1, 1), legend=True)
-            vao.render(vertices=3)
+            draw()
 
     def release(self):
-        for vao, _ in self._vaos.values():
-            vao.release()
-        self._vaos.clear()
+        self.drawables.release()
         self.sampler.release()
         if self._baseline_pass is not None:
             self._baseline_pass.release()

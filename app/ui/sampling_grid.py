@@ -4,8 +4,8 @@ For one chosen pixel it draws, over the displayed linear depth, the texels the k
 mode fetches (full-res jittered, 2x2 and 4x4 interleaved, snapped to the layer grid), and for
 one warp starting at that pixel the texels every sample index fetches, coloured by sample
 index: the talk's picture of adjacent pixels fetching adjacent texels (interleaved) or
-far-apart texels (jittered). The addresses come from app/ssao_kernel.py, the table the GPU
-reads; beside them, the texture-cache hit rates of app/reference/cache_model.py (modeled,
+far-apart texels (jittered). The addresses come from app/ssao/kernel.py, the table the GPU
+reads; beside them, the texture-cache hit rates of app/ssao/cache_model.py (modeled,
 not measured), recomputed only when the pixel or the SSAO settings change.
 
 A warp is 8x4 pixels of the grid its draw runs over: adjacent full-res pixels for the
@@ -18,8 +18,8 @@ import colorsys
 import numpy as np
 from imgui_bundle import imgui
 
-from app.reference.cache_model import modeled_hit_rates, modeled_stats
-from app.ssao_kernel import INTERLEAVES, inside_image, sample_texels
+from app.ssao.cache_model import modeled_hit_rates, modeled_stats
+from app.ssao.kernel import INTERLEAVES, inside_image, sample_texels
 
 WARP = (8, 4)
 MODEL_REGION_PX = 128
@@ -187,7 +187,7 @@ class SamplingGrid:
             self.warp_mode = modes[current]
         imgui.text_disabled("colour = sample index (first red, last violet); yellow boxes = the warp's 8x4 pixels")
         imgui.separator()
-        imgui.text("texture-cache hit rate (modeled: app/reference/cache_model.py, not measured)")
+        imgui.text("texture-cache hit rate (modeled: app/ssao/cache_model.py, not measured)")
         if imgui.begin_table("modeled_hit_rates", 3, imgui.TableFlags_.borders_inner_h):
             for label in ("mode", "warp (modeled)", f"{MODEL_REGION_PX}x{MODEL_REGION_PX} (modeled)"):
                 imgui.table_setup_column(label)

@@ -1,7 +1,7 @@
 // Lighting of the opaque receivers: sun through the opaque shadow map and the particle
 // shadow (PSM, external map or none), sky ambient through SSAO.
 #include "scene/opaque_shadow.glsl"
-#include "psm/sample.glsl"
+#include "shadows/technique.glsl"
 
 in vec2 v_uv;
 uniform sampler2D u_normal;

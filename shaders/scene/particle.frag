@@ -1,6 +1,6 @@
 // Soft disc, alpha-blended back to front, lit by the sun through the particle shadow.
 #include "common/particle.glsl"
-#include "psm/sample.glsl"
+#include "shadows/technique.glsl"
 
 in vec2 f_offset;
 in vec3 f_world;

@@ -2,7 +2,7 @@
 // PSM_FETCH_PER_PARTICLE: the particle shadow is fetched once here, at the centre (the talk
 // fetches per vertex of tessellated particles to save work); otherwise per pixel.
 #include "scene/opaque_shadow.glsl"
-#include "psm/sample.glsl"
+#include "shadows/technique.glsl"
 
 layout(location = 0) in vec4 in_position_radius;
 layout(location = 1) in vec4 in_color_alpha;

@@ -30,7 +30,7 @@ vec4 fetch(vec2 uv) {
         float layer = float(row_from_top * u_grid.x + tile.x);
         return texture(u_source, vec3(fract(cell), layer));
     }
-    // PSM packing (shaders/psm/sample.glsl): slice s is layer s / 4, channel s % 4.
+    // PSM packing (shaders/shadows/psm/sample.glsl): slice s is layer s / 4, channel s % 4.
     float layer = u_layout == 1 ? float(u_slice >> 2) : float(u_slice);
     return texture(u_source, vec3(uv, layer));
 #else

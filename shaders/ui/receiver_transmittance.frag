@@ -1,8 +1,8 @@
 // Debug view: the particle shadow at each opaque receiver, particle_transmittance() of the
-// G-buffer's world position through the composite's own sampling code (psm/sample.glsl,
+// G-buffer's world position through the composite's own sampling code (shadows/psm/sample.glsl,
 // bound by frame["particle_shadow"]), on the views' colour scale.
 #include "ui/colormap.glsl"
-#include "psm/sample.glsl"
+#include "shadows/technique.glsl"
 in vec2 v_uv;
 uniform sampler2D u_source;  // gbuffer.position: world xyz, w = 1 on receivers, 0 on sky
 uniform vec2 u_range;

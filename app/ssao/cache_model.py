@@ -196,9 +196,9 @@ def ssao_texels(px, py, interleave: int, radius_px: float, samples: int, size):
     arrays in the grid the pass samples (full-res for interleave 1, the pixel's layer for 2 and
     4). Samples the shader skips (outside the image) are -1.
 
-    The same table lookup as app.ssao_kernel.sample_texels / sample_texels_in_layer, done
+    The same table lookup as app.ssao.kernel.sample_texels / sample_texels_in_layer, done
     for many pixels at once: the table is what the GPU reads."""
-    from app.ssao_kernel import Kernel, inside_image, jitter_cell, layer_of
+    from app.ssao.kernel import Kernel, inside_image, jitter_cell, layer_of
 
     px, py = np.asarray(px, np.int64), np.asarray(py, np.int64)
     n = interleave
@@ -307,11 +307,11 @@ def modeled_stats(size, interleave, radius_px, samples, region=None, cfg: CacheC
 
 
 def main(argv=None) -> int:
-    """``python -m app.reference.cache_model [--size WxH] [--radius-px R] [--samples S]``: the
+    """``python -m app.ssao.cache_model [--size WxH] [--radius-px R] [--samples S]``: the
     modeled hit rates (a table for the README); the talk measured 38% -> 67% at 1920x1200."""
     import argparse
 
-    p = argparse.ArgumentParser(prog="python -m app.reference.cache_model", description=main.__doc__)
+    p = argparse.ArgumentParser(prog="python -m app.ssao.cache_model", description=main.__doc__)
     p.add_argument("--size", default="1920x1200")
     p.add_argument("--radius-px", type=float, default=128.0)
     p.add_argument("--samples", type=int, default=16)

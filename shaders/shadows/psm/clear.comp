@@ -1,7 +1,7 @@
 // STEP 1 as a compute shader (psm.clear=compute): every slice layer, and only the mask's
 // corner (psm.coverage_tiles^2 texels) of the coverage layer. On the H100 a raster clear of the RGBA8 array took longer than the
 // whole voxelization (engineering notes), so the clear is a parameter to measure.
-#include "psm/encoding.glsl"
+#include "shadows/psm/encoding.glsl"
 
 layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
 layout(PSM_IMAGE_FORMAT, binding = 0) uniform writeonly image2DArray u_psm_image;

@@ -1,11 +1,11 @@
 // STEP 2 as a compute shader (psm.voxelize=compute): one workgroup per particle splats the
-// particle's disc into its slice of the accumulator (psm/splat.glsl), one thread per texel.
+// particle's disc into its slice of the accumulator (shadows/psm/splat.glsl), one thread per texel.
 // The texels and values are those the geometry-shader path rasterizes: texel centres inside
 // the disc of the light-facing quad, falloff at the centre's squared distance, slice
 // floor(z * D). With PSM_COVERAGE it also marks the coverage tiles of the texels it
 // touches (exact, hence conservative), psm.coverage_tiles per side.
 #include "common/particle.glsl"
-#include "psm/splat.glsl"
+#include "shadows/psm/splat.glsl"
 
 // A row of 32 threads walks one texel row: each warp touches one contiguous run of memory.
 layout(local_size_x = 32, local_size_y = 2, local_size_z = 1) in;
@@ -18,17 +18,17 @@ layout(std430, binding = 0) readonly buffer Particles { ParticleRecord particles
 layout(r32ui, binding = 0) uniform coherent uimage2DArray u_accum;
 #if PSM_COVERAGE
 layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 1 = tile has a particle
-layout(r32ui, binding = 2) uniform uimage2DArray u_occupancy;  // psm/splat.glsl
+layout(r32ui, binding = 2) uniform uimage2DArray u_occupancy;  // shadows/psm/splat.glsl
 #endif
 
-uniform mat4 u_world_to_volume;  // app/psm_volume.py: world -> uvw in [0, 1]^3
+uniform mat4 u_world_to_volume;  // app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
 uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right, up, forward
 uniform int u_count;             // particles
 uniform int u_resolution;        // n
 uniform int u_depth_slices;      // D
 uniform int u_tile_texels;       // n / psm.coverage_tiles
 // False when no voxel can reach PSM_ACCUM_SAT this frame: particles x the units of the most
-// opaque one stays below it (each particle adds to a voxel at most once). app/passes/psm.py.
+// opaque one stays below it (each particle adds to a voxel at most once). app/shadows/psm/technique.py.
 uniform bool u_may_saturate;
 
 void main() {

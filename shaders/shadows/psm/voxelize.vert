@@ -2,7 +2,7 @@
 layout(location = 0) in vec4 in_position_radius;
 layout(location = 1) in vec4 in_color_alpha;
 
-uniform mat4 u_world_to_volume;  // app/psm_volume.py: world -> uvw in [0, 1]^3
+uniform mat4 u_world_to_volume;  // app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
 uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right, up, forward
 
 out vec3 g_uvw;

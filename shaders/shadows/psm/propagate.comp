@@ -1,18 +1,18 @@
 // STEP 3: one thread per light ray. Afterwards slice s (layer s / 4, channel s % 4) holds the
 // product (or sum) of the local values over slices 0..s, i.e. the transmittance up to the FAR
-// side of slice s (the convention of psm/sample.glsl). The running value stays in float32;
+// side of slice s (the convention of shadows/psm/sample.glsl). The running value stays in float32;
 // only the stored voxels are 8-bit.
 //
 // PSM_FROM_ACCUM 0 (psm.voxelize=raster): in place; slice s holds its local value.
 // PSM_FROM_ACCUM 1 (psm.voxelize=compute): the local optical depths come from the r32ui
-//   accumulator (psm/splat.glsl); every PSM texel is written, and each non-zero accumulator
+//   accumulator (shadows/psm/splat.glsl); every PSM texel is written, and each non-zero accumulator
 //   voxel is reset to 0 for the next frame (the clear, folded into the one pass that reads it).
 //
 // A ray is a chain of dependent steps: the loads of GROUP texels are issued before any of them
 // is used, so their memory latencies overlap instead of adding up.
-#include "psm/encoding.glsl"
+#include "shadows/psm/encoding.glsl"
 #if PSM_FROM_ACCUM
-#include "psm/splat.glsl"
+#include "shadows/psm/splat.glsl"
 #endif
 
 #define GROUP 8
@@ -35,7 +35,7 @@ layout(r32ui, binding = 5) uniform writeonly uimage2D u_mask_next;
 layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
 #endif
 #if PSM_COVERAGE
-// Occupancy (psm/splat.glsl): bit s % 32 of word (tile, s / 32) says some particle touched
+// Occupancy (shadows/psm/splat.glsl): bit s % 32 of word (tile, s / 32) says some particle touched
 // slice s in this 8x8-ray tile, this workgroup's. Untouched slices hold 0 in the accumulator:
 // they are neither read nor reset. The pair alternates by frame like the mask.
 layout(r32ui, binding = 6) uniform readonly uimage2DArray u_occupancy;

@@ -1,6 +1,6 @@
 // particle_transmittance() at arbitrary world points, through exactly the code the receivers
-// and particles use (psm/sample.glsl): app/reference/transmittance.py psm_sample_points.
-#include "psm/sample.glsl"
+// and particles use (shadows/psm/sample.glsl): app/reference/transmittance.py psm_sample_points.
+#include "shadows/technique.glsl"
 
 layout(local_size_x = 64) in;
 layout(std430, binding = 0) readonly buffer Points { vec4 points[]; };

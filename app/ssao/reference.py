@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from app.ssao_kernel import REFERENCE_SAMPLES
+from app.ssao.kernel import REFERENCE_SAMPLES
 
 DEFAULT_RADII_PX = (4, 8, 16, 32, 64, 128)
 OCCLUDED_BELOW = 0.98
@@ -45,7 +45,7 @@ def surface_mask(frame) -> np.ndarray:
 def reference_ao(ssao_pass, frame, radius_px: float, samples: int = REFERENCE_SAMPLES,
                  intensity: float = 1.0) -> np.ndarray:
     """Reference AO of the frame's G-buffer, float32 (H, W) top row first."""
-    from app.passes.ssao import SsaoParams
+    from app.ssao.passes import SsaoParams
 
     params = SsaoParams(interleave=1, radius_px=radius_px, samples=samples, intensity=intensity, reference=True)
     return texture_to_array(ssao_pass.run(frame, params, timed=False))
@@ -73,7 +73,7 @@ def ao_error_table(renderer, radii=DEFAULT_RADII_PX, interleaves=(1, 2, 4), path
                    samples: int = 16, ref_samples: int = REFERENCE_SAMPLES, jitter_tile: int = 4) -> list[AoError]:
     """Error of each mode against the reference, per radius, for the renderer's scene, camera
     and size. Renders one frame for the G-buffer, then runs SSAO (blur off) on it per mode."""
-    from app.passes.ssao import SsaoParams, SsaoPass
+    from app.ssao.passes import SsaoParams, SsaoPass
 
     frame = renderer.render()
     mask = surface_mask(frame)

@@ -15,7 +15,7 @@ Interleaved steps, each GPU-timed:
   ssao.blur          two separable depth-aware passes (ssao.blur)
 The baseline is the single step ssao.ao (plus the blur). All paths share shaders/ssao/ao.glsl;
 SSAO_COMPUTE and SSAO_INTERLEAVED select entry points of the same files. The sample offsets
-come from app/ssao_kernel.py as a small storage buffer, so every path (and the Python
+come from app/ssao/kernel.py as a small storage buffer, so every path (and the Python
 mirror) uses the same addresses.
 
 Writes frame["ao"] (R16F, render.size, 1 = unoccluded) and, when interleaved, the debug arrays
@@ -35,8 +35,10 @@ import numpy as np
 
 from app.errors import GpuError
 from app.gpu.glext import attach_layers
-from app.passes.base import Frame, Pass, Resources, fullscreen_triangle, write_uniform
-from app.ssao_kernel import Kernel, layer_size
+from app.frame import Frame, Pass, Resources
+from app.gpu.state import NEUTRAL, fullscreen_triangle
+from app.gpu.uniforms import write_uniform
+from app.ssao.kernel import Kernel, layer_size
 
 MAX_SIZE = (7680, 4320)
 MAX_MRT = 8
@@ -178,7 +180,7 @@ class SsaoPass(Pass):
         self._ensure_full(frame.size)
         self._ensure_table(kernel)
         compute = params.path == "compute"
-        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+        NEUTRAL.apply(self.ctx)  # also run outside the renderer (references, debug views)
         n = kernel.interleave
         if n == 1:
             with step("ssao.ao"):

@@ -1,7 +1,7 @@
 // Writes a particle's local transmittance (or optical depth) to its slice's channel and the
 // neutral value to the other three; the blend unit multiplies (or adds) it into the PSM.
 #include "common/particle.glsl"
-#include "psm/encoding.glsl"
+#include "shadows/psm/encoding.glsl"
 
 flat in int f_channel;
 flat in float f_alpha;

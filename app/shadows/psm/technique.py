@@ -20,13 +20,13 @@ psm.voxelize=compute (the same texels and values, on every SM instead of the ras
                  in); empty coverage tiles write "no shadow" without reading anything
   With psm.coverage the voxelization also sets occupancy bits per (8x8-ray tile, slice), and
   propagation reads (and resets) only the accumulator slices a particle touched.
-STEP 4 (sampling) runs in the receivers' and particles' shaders through shaders/psm/sample.glsl,
+STEP 4 (sampling) runs in the receivers' and particles' shaders through shaders/shadows/psm/sample.glsl,
 bound by the ParticleShadowBinding this pass writes to frame['particle_shadow'].
 
 psm.mode=external: psm.external renders the Crytek-style 2D R8 translucency map (product of
 the particles' 1 - alpha * falloff, order-independent, no depth).
 
-Frame outputs: particle_shadow, psm.volume (app.psm_volume.PsmVolume), psm.texture (the
+Frame outputs: particle_shadow, psm.volume (app.shadows.psm.volume.PsmVolume), psm.texture (the
 propagated array; its last layer is the coverage mask when psm.coverage is on), psm.local
 (psm.keep_local only), psm.coverage_mask (psm.coverage_tiles^2 R8, 1 = tile has a particle; psm.coverage only),
 psm.translucency (external). frame.stats['psm.memory_bytes'] is the GPU memory of all of it.
@@ -40,9 +40,11 @@ import numpy as np
 
 from app.errors import GpuError
 from app.gpu.glext import set_viewports
-from app.passes.base import Frame, Pass, Resources, write_uniform
-from app.passes.particle_shadow import MODE_EXTERNAL, MODE_PSM, NoParticleShadow, ParticleShadowBinding
-from app.psm_volume import fit_particles
+from app.gpu.state import ADDITIVE_BLEND, MULTIPLY_BLEND, NEUTRAL, PipelineState
+from app.frame import Frame, Pass, Resources
+from app.gpu.uniforms import write_uniform
+from app.shadows.binding import MODE_EXTERNAL, MODE_PSM, NoParticleShadow, ParticleShadowBinding
+from app.shadows.psm.volume import fit_particles
 
 MIB = 1 << 20
 
@@ -235,7 +237,7 @@ class ParticleShadowPass(Pass):
                 "PSM_KEEP_LOCAL": int(layout.keep_local)}
 
     def _voxelize_program(self, layout: PsmLayout):
-        handle = self.shaders.program("psm/voxelize.vert", "psm/voxelize.frag", "psm/voxelize.geom",
+        handle = self.shaders.program("shadows/psm/voxelize.vert", "shadows/psm/voxelize.frag", "shadows/psm/voxelize.geom",
                                       defines=self._defines(layout))
         buf = self._buffer
         key = (id(buf), id(handle), handle.generation)
@@ -271,19 +273,16 @@ class ParticleShadowPass(Pass):
         write_uniform(program, "u_depth_slices", int(layout.depth_slices))
         write_uniform(program, "u_mask_layer", int(layout.slice_layers))
         write_uniform(program, "u_mask_texel_uv", 1.0 / layout.coverage_tiles)
-        ctx.disable(ctx.DEPTH_TEST | ctx.CULL_FACE)
-        ctx.enable(ctx.BLEND)
-        # rgba8: dst * src (DST_COLOR, ZERO), the talk's multiplicative blending;
-        # optical depth: dst + src. Both are order-independent.
-        ctx.blend_func = (ctx.ONE, ctx.ONE) if layout.optical_depth else (ctx.DST_COLOR, ctx.ZERO)
+        # rgba8: dst * src, the talk's multiplicative blending; optical depth: dst + src. Both
+        # are order-independent.
+        PipelineState(blend=ADDITIVE_BLEND if layout.optical_depth else MULTIPLY_BLEND).apply(ctx)
         if viewports is not None:
             set_viewports(ctx, viewports)  # after fbo.use(), which resets every viewport
         self.vao.render(ctx.POINTS, vertices=frame.particles.count)
         if viewports is not None:
             n = layout.resolution
             set_viewports(ctx, [(0, 0, n, n)] * len(viewports))  # what moderngl believes is set
-        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
-        ctx.disable(ctx.BLEND)
+        NEUTRAL.apply(ctx)
 
     def _psm(self, frame: Frame, layout: PsmLayout, volume):
         ctx = self.ctx
@@ -295,7 +294,7 @@ class ParticleShadowPass(Pass):
                 self.fbo.use()
                 self.fbo.clear(empty, empty, empty, empty)
             else:
-                clear = self.shaders.compute("psm/clear.comp", defines=defines).program
+                clear = self.shaders.compute("shadows/psm/clear.comp", defines=defines).program
                 self.psm.bind_to_image(0, read=False, write=True)
                 write_uniform(clear, "u_mask_layer", int(layout.slice_layers) if layout.coverage else -1)
                 write_uniform(clear, "u_mask_tiles", int(layout.coverage_tiles))
@@ -320,7 +319,7 @@ class ParticleShadowPass(Pass):
         """STEP 3 on either voxelization's data; the caller has bound what only its path reads
         (the accumulator, masks, occupancy, local copy)."""
         ctx = self.ctx
-        propagate = self.shaders.compute("psm/propagate.comp", defines=defines).program
+        propagate = self.shaders.compute("shadows/psm/propagate.comp", defines=defines).program
         ctx.memory_barrier(ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         self.psm.bind_to_image(0, read=True, write=True)
         if layout.coverage:
@@ -341,7 +340,7 @@ class ParticleShadowPass(Pass):
             self.masks.reverse()  # [this frame's, the next frame's]
             self.occupancy.reverse()
         with frame.step("psm.voxelize"):
-            voxelize = self.shaders.compute("psm/voxelize.comp", defines=defines).program
+            voxelize = self.shaders.compute("shadows/psm/voxelize.comp", defines=defines).program
             frame["particles.buffer"].bind_to_storage_buffer(0)
             self.accum.bind_to_image(0, read=True, write=True)
             if layout.coverage:

@@ -1,4 +1,4 @@
-"""The sampling side of particle shadows (shaders/psm/sample.glsl), as bound for each mode.
+"""The sampling side of particle shadows (shaders/shadows/psm/sample.glsl), as bound for each mode.
 
 A ParticleShadowBinding is what the PSM / external pass writes to frame['particle_shadow'];
 the composite and particle passes call ``bind`` on their programs. ``NoParticleShadow`` is
@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.passes.base import write_uniform
+from app.gpu.uniforms import write_uniform
 
 MODE_OFF, MODE_PSM, MODE_EXTERNAL = 0, 1, 2
+# Shaders that sample the particle shadow include this name; the frame's technique says which
+# file implements it (ShaderLibrary includes=...), so a consumer never names a technique.
+GLSL_ENTRY = "shadows/technique.glsl"
 
 
 class ParticleShadowBinding:
@@ -26,6 +29,17 @@ class ParticleShadowBinding:
         self.bias_slices = bias_slices
 
     UNITS = 2
+    # The GLSL file that implements float particle_transmittance(vec3 world) for this binding.
+    glsl = "shadows/psm/sample.glsl"
+
+    @property
+    def technique(self) -> str:
+        """The particle-shadow technique that made this binding (a psm.mode value)."""
+        return {MODE_OFF: "off", MODE_PSM: "psm", MODE_EXTERNAL: "external"}[self.mode]
+
+    @property
+    def includes(self) -> dict:
+        return {GLSL_ENTRY: self.glsl}
 
     def bind(self, program, first_unit: int) -> int:
         self.psm_texture.use(first_unit)

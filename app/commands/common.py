@@ -1,0 +1,30 @@
+"""What every command shares: the scene/preset/--set/--time/--size arguments and the settings
+they make (through app.settings.layered_settings, the one layering)."""
+from __future__ import annotations
+
+import argparse
+
+from app import DEFAULT_SCENE
+from app.scene import load_scene
+from app.settings import layered_settings
+
+
+def add_common_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene TOML file (default: assets/scenes/default.toml)")
+    p.add_argument("--preset", help="preset TOML file of settings, applied over the scene's")
+    p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one setting (repeatable); `psmlab settings` lists every key")
+    p.add_argument("--time", type=float, default=None, help="scene time in seconds (sets render.time)")
+    p.add_argument("--size", default=None, metavar="WxH", help="render size (sets render.size)")
+
+
+def user_layer(args) -> dict:
+    """The keyword arguments of layered_settings that the command line gives."""
+    return dict(preset=getattr(args, "preset", None), assignments=getattr(args, "assignments", None) or (),
+                time=getattr(args, "time", None), size=getattr(args, "size", None))
+
+
+def common_settings(args):
+    """(scene, settings) from --scene, then --preset, --set, --time, --size, in that order."""
+    scene = load_scene(args.scene)
+    return scene, layered_settings(scene.settings, **user_layer(args))

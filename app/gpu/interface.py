@@ -1,0 +1,150 @@
+"""The GPU interface from one source: numbers and parameter blocks that Python and GLSL share.
+
+Each is declared once in Python and reaches GLSL as a generated include:
+
+    CONSTANTS = GlslConstants("ssao/constants.glsl", {"SSAO_GROUP": 8, ...})
+    PARAMS = UniformBlock("ssao/params.glsl", "SsaoParams", binding=0, fields=(("u_size", "ivec2"), ...))
+
+and a shader says ``#include "gen/ssao/constants.glsl"`` (app/gpu/programs.py resolves ``gen/``
+paths from here, so a driver message points at ``<gen/ssao/constants.glsl>:line``). A
+``UniformBlock`` also packs its values in std140 layout; ``BlockBuffer`` owns the GL buffer
+of one block and writes it only when the packed bytes change.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from app.errors import ShaderError
+
+GENERATED_PREFIX = "gen/"
+# gen/<path> -> GLSL text
+_GENERATED: dict[str, str] = {}
+
+
+def generated_source(rel: str) -> str | None:
+    """The text of a generated include (``gen/...``), or None if nothing declared it."""
+    return _GENERATED.get(rel.removeprefix(GENERATED_PREFIX)) if rel.startswith(GENERATED_PREFIX) else None
+
+
+def _register(path: str, text: str) -> None:
+    old = _GENERATED.get(path)
+    if old is not None and old != text:
+        raise ShaderError(f"gen/{path} is declared twice with different contents")
+    _GENERATED[path] = text
+
+
+class GlslConstants:
+    """Named numbers (int, float, bool) used by Python code and, as #defines, by GLSL."""
+
+    def __init__(self, path: str, values: dict, doc: str = ""):
+        self.path = path
+        self.values = dict(values)
+        for k in self.values:
+            if not re.fullmatch(r"[A-Z][A-Z0-9_]*", k):
+                raise ValueError(f"GLSL constant name {k!r}: expected UPPER_CASE")
+        lines = [f"// generated from Python ({doc or path}); do not edit"]
+        lines += [f"#define {k} {_glsl_literal(v)}" for k, v in self.values.items()]
+        _register(path, "\n".join(lines))
+
+    @property
+    def include(self) -> str:
+        return GENERATED_PREFIX + self.path
+
+    def __getitem__(self, name: str):
+        return self.values[name]
+
+
+def _glsl_literal(v) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, int):
+        return str(v) if v >= 0 else f"({v})"
+    if isinstance(v, float):
+        text = repr(float(v))
+        return text if ("." in text or "e" in text) else text + ".0"
+    raise TypeError(f"GLSL constant {v!r}: expected int, float or bool")
+
+
+# type -> (components, base alignment in bytes, numpy dtype); std140 rules (GL 4.5 spec 7.6.2.2)
+_TYPES = {
+    "float": (1, 4, np.float32), "int": (1, 4, np.int32), "uint": (1, 4, np.uint32), "bool": (1, 4, np.int32),
+    "vec2": (2, 8, np.float32), "ivec2": (2, 8, np.int32), "uvec2": (2, 8, np.uint32),
+    "vec3": (3, 16, np.float32), "ivec3": (3, 16, np.int32), "uvec3": (3, 16, np.uint32),
+    "vec4": (4, 16, np.float32), "ivec4": (4, 16, np.int32), "uvec4": (4, 16, np.uint32),
+    "mat4": (16, 16, np.float32),
+}
+_ARRAY = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
+class UniformBlock:
+    """A std140 uniform block: its GLSL declaration (generated) and its packing (here).
+
+    ``fields`` are (name, glsl type) with types of _TYPES or arrays of them (``ivec4[4]``);
+    a mat4 takes the 16 floats of a row-vector-layout numpy matrix as they lie in memory
+    (that is GLSL's column-major order, see app/math3d.py).
+    """
+
+    def __init__(self, path: str, name: str, binding: int, fields: tuple):
+        self.path, self.name, self.binding = path, name, int(binding)
+        self.fields = tuple(fields)
+        self.layout: dict[str, tuple] = {}  # name -> (offset, type, count, stride)
+        offset = 0
+        for fname, ftype in self.fields:
+            m = _ARRAY.match(ftype)
+            base, count = (m.group(1), int(m.group(2))) if m else (ftype, 1)
+            if base not in _TYPES:
+                raise ValueError(f"uniform block {name}: field {fname} has unsupported type {ftype!r}")
+            comps, align, _ = _TYPES[base]
+            size = 4 * comps
+            if m:
+                align = stride = -(-size // 16) * 16
+            else:
+                stride = size
+            offset = -(-offset // align) * align
+            self.layout[fname] = (offset, base, count, stride)
+            offset += stride * count
+        self.size = -(-offset // 16) * 16
+        decl = "\n".join(f"    {t.split('[')[0]} {n}{'[' + t.split('[')[1] if '[' in t else ''};" for n, t in self.fields)
+        _register(path, f"// generated from Python (app/gpu/interface.py UniformBlock {name}); do not edit\n"
+                        f"layout(std140, binding = {self.binding}) uniform {name} {{\n{decl}\n}};")
+
+    @property
+    def include(self) -> str:
+        return GENERATED_PREFIX + self.path
+
+    def pack(self, values: dict) -> bytes:
+        """std140 bytes of ``values`` (every field, no other key)."""
+        missing = [n for n, _ in self.fields if n not in values]
+        extra = [k for k in values if k not in self.layout]
+        if missing or extra:
+            raise KeyError(f"uniform block {self.name}: missing {missing}, unknown {extra}")
+        out = bytearray(self.size)
+        for fname, (offset, base, count, stride) in self.layout.items():
+            comps, _, dtype = _TYPES[base]
+            data = np.asarray(values[fname], dtype=dtype).reshape(count, comps)
+            for i in range(count):
+                out[offset + i * stride: offset + i * stride + 4 * comps] = data[i].tobytes()
+        return bytes(out)
+
+
+class BlockBuffer:
+    """The GL uniform buffer of one block; written only when its packed bytes change."""
+
+    def __init__(self, ctx, block: UniformBlock):
+        self.block = block
+        self.buffer = ctx.buffer(reserve=block.size, dynamic=True)
+        self._bytes = None
+
+    def write(self, values: dict) -> None:
+        data = self.block.pack(values)
+        if data != self._bytes:
+            self.buffer.write(data)
+            self._bytes = data
+
+    def bind(self) -> None:
+        self.buffer.bind_to_uniform_block(self.block.binding)
+
+    def release(self) -> None:
+        self.buffer.release()

@@ -1,0 +1,61 @@
+"""Loose uniforms written only when their bytes change (program state persists in GL).
+
+Per-pass parameter sets live in std140 blocks (app/gpu/blocks.py); what is left loose is a
+handful per program: sampler units and values that differ per draw of one program.
+"""
+from __future__ import annotations
+
+import struct
+import weakref
+
+import numpy as np
+from moderngl import Uniform
+
+# id(program) -> {name: [uniform or None, bytes last written, packer]}, dropped with the program.
+# Uniforms are program state, so a value whose bytes equal the last ones written is not sent
+# again; every pass sets its uniforms through write_uniform, which keeps this true (a rebuilt
+# program is a new key).
+_UNIFORMS: dict = {}
+
+
+def write_uniform(program, name: str, value) -> None:
+    """Set a uniform if the program uses it (drivers strip unused ones), unless it already holds
+    exactly these bytes."""
+    names = _UNIFORMS.get(id(program))
+    if names is None:
+        names = _UNIFORMS[id(program)] = {}
+        weakref.finalize(program, _UNIFORMS.pop, id(program), None)
+    slot = names.get(name)
+    if slot is None:
+        u = program.get(name, None)
+        slot = names[name] = [u, None, _packer(u) if isinstance(u, Uniform) else None]
+    u = slot[0]
+    if u is None:
+        return
+    if slot[2] is None:  # a block's binding (a storage or uniform block): always set
+        u.value = value
+        return
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value, dtype=np.float32 if value.dtype.kind == "f" else value.dtype).tobytes()
+    else:
+        data = slot[2](value)
+    if data != slot[1]:
+        u.write(data)
+        slot[1] = data
+
+
+def write_uniforms(program, values: dict) -> None:
+    for name, value in values.items():
+        write_uniform(program, name, value)
+
+
+def _packer(u):
+    """value -> the bytes moderngl's ``Uniform.value = value`` writes (its packing, made once)."""
+    pack = struct.Struct(u.fmt).pack
+    if u.array_length > 1:
+        if u.dimension > 1:
+            return lambda value: b"".join(pack(*row) for row in value)
+        return lambda value: b"".join(pack(item) for item in value)
+    if u.dimension > 1:
+        return lambda value: pack(*value)
+    return pack
