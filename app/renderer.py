@@ -47,6 +47,20 @@ def default_pipeline() -> list[type]:
     return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
+def describe_pipeline(passes) -> str:
+    """The frame as plain text: each pass in order with what it reads (and from whom) and
+    writes; docs/architecture.md shows this text (a test keeps it current)."""
+    writer = {name: "renderer" for name in RENDERER_WRITES}
+    lines = [f"renderer   writes {', '.join(RENDERER_WRITES)}"]
+    for p in passes:
+        reads = ", ".join(f"{r} <- {writer.get(r, '?')}" for r in p.reads) or "-"
+        lines.append(f"{p.name:<10} reads  {reads}")
+        lines.append(f"{'':<10} writes {', '.join(p.writes) or '-'}")
+        for name in p.writes:
+            writer[name] = p.name
+    return "\n".join(lines)
+
+
 class PipelineError(PsmlabError):
     """A pipeline whose passes' declared reads and writes do not connect."""
 

@@ -47,11 +47,19 @@ class PipelineState:
         return flags
 
     def apply(self, ctx: moderngl.Context) -> None:
+        """Enable exactly this state's capabilities and set its blend function. The depth
+        write mask is framebuffer state in moderngl (``Framebuffer.use`` sets glDepthMask from
+        it; ``Context`` has no depth mask), so it is set by ``target``."""
         ctx.enable_only(self.flags)
-        ctx.depth_mask = self.depth_write
         if self.blend is not None:
             ctx.blend_equation = moderngl.FUNC_ADD
             ctx.blend_func = self.blend
+
+    def target(self, fbo: moderngl.Framebuffer) -> None:
+        """Bind ``fbo`` as this state's render target (with this state's depth write mask)."""
+        if fbo.depth_mask != self.depth_write:
+            fbo.depth_mask = self.depth_write
+        fbo.use()
 
 
 NEUTRAL = PipelineState()

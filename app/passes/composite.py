@@ -9,7 +9,8 @@ from app.gpu.uniforms import write_uniform
 
 class CompositePass(Pass):
     name = "composite"
-    reads = ("gbuffer.normal", "gbuffer.albedo", "gbuffer.position", "shadow.depth", "shadow.matrix", "particle_shadow", "ao")
+    reads = ("gbuffer.depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position", "shadow.depth", "shadow.matrix",
+             "particle_shadow", "ao")
     writes = ("hdr", "hdr.fbo")
     state = NEUTRAL
 
@@ -36,7 +37,7 @@ class CompositePass(Pass):
         shadow = frame["particle_shadow"]
         handle = self.shaders.program("common/fullscreen.vert", "scene/composite.frag", includes=shadow.includes)
         p = handle.program
-        self.fbo.use()
+        self.state.target(self.fbo)
         frame["gbuffer.normal"].use(0)
         frame["gbuffer.albedo"].use(1)
         frame["gbuffer.position"].use(2)

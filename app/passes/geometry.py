@@ -35,7 +35,7 @@ class GeometryPass(Pass):
     def execute(self, frame: Frame):
         if self.res.stale(frame.size):
             self._allocate(frame.size)
-        self.fbo.use()
+        self.state.target(self.fbo)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         p = self.program.program
         write_uniform(p, "u_view_proj", frame.camera.view_proj)

@@ -23,7 +23,7 @@ class OutputPass(Pass):
             self.res.reset(frame.size)
             self.color = self.res.keep(ctx.texture(frame.size, 4))
             self.fbo = self.res.keep(ctx.framebuffer([self.color]))
-        self.fbo.use()
+        self.state.target(self.fbo)
         frame["hdr"].use(0)
         write_uniform(self.draw.program, "u_hdr", 0)
         write_uniform(self.draw.program, "u_exposure", float(frame.settings["render.exposure"]))

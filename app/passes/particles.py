@@ -43,7 +43,7 @@ class ParticlesPass(Pass):
             self.index_buffer = ctx.buffer(reserve=max(data.nbytes, 4096), dynamic=True)
         self.index_buffer.write(data)
         p = handle.program
-        frame["hdr.fbo"].use()
+        self.state.target(frame["hdr.fbo"])
         frame["shadow.depth"].use(0)
         write_uniform(p, "u_shadow_map", 0)
         shadow.bind(p, 1)

@@ -38,7 +38,7 @@ class ShadowMapPass(Pass):
         if self.res.stale(size):
             self._allocate(size)
         matrix = light_matrix(frame)
-        self.fbo.use()
+        self.state.target(self.fbo)
         self.fbo.clear(depth=1.0)
         write_uniform(self.program.program, "u_view_proj", matrix)
         write_uniform(self.program.program, "u_view", np.eye(4, dtype=np.float32))

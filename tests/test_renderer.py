@@ -1,0 +1,92 @@
+"""The pipeline (app/renderer.py): declared reads and writes are checked, declared state is
+applied, and the text the architecture page shows is the pipeline's own."""
+import ctypes
+from pathlib import Path
+
+import pytest
+
+from app.frame import Pass
+from app.gpu.state import ADDITIVE_BLEND, PipelineState
+from app.passes.composite import CompositePass
+from app.passes.geometry import GeometryPass
+from app.passes.output import OutputPass
+from app.renderer import PipelineError, Renderer, check_resource_flow, default_pipeline, describe_pipeline
+from conftest import small_settings
+
+ARCHITECTURE = Path(__file__).resolve().parent.parent / "docs" / "architecture.md"
+
+
+def test_the_default_pipeline_connects():
+    check_resource_flow(default_pipeline())
+    for cls in default_pipeline():
+        assert isinstance(cls.state, PipelineState), cls.name
+
+
+def test_a_read_before_its_writer_names_both():
+    with pytest.raises(PipelineError, match="pass 'composite' reads 'gbuffer.depth', but only the later pass "
+                                            "'geometry' writes it"):
+        check_resource_flow([CompositePass, GeometryPass])
+
+
+def test_a_read_nothing_writes_is_refused_when_the_renderer_is_built(ctx, default_scene):
+    with pytest.raises(PipelineError, match="pass 'output' reads 'hdr', but no pass writes it"):
+        Renderer(ctx, default_scene, small_settings(default_scene), pipeline=[GeometryPass, OutputPass])
+
+
+class _Sneaky(Pass):
+    name = "sneaky"
+    writes = ("declared",)
+
+    def execute(self, frame):
+        frame["declared"] = 1
+        frame["undeclared"] = 2
+
+
+def test_an_undeclared_write_fails_in_debug_mode(ctx, default_scene):
+    r = Renderer(ctx, default_scene, small_settings(default_scene), pipeline=[_Sneaky], debug=True)
+    try:
+        with pytest.raises(PipelineError, match="pass 'sneaky' wrote undeclared"):
+            r.render()
+    finally:
+        r.release()
+
+
+class _Probe(Pass):
+    """Records the GL state it runs under."""
+
+    name = "probe"
+    state = PipelineState(depth_test=True, cull=True, blend=ADDITIVE_BLEND)
+    seen = None
+
+    def execute(self, frame):
+        _Probe.seen = gl_enabled(frame.ctx)
+
+
+GL_CAPS = {"DEPTH_TEST": 0x0B71, "CULL_FACE": 0x0B44, "BLEND": 0x0BE2}
+
+
+def gl_enabled(ctx) -> dict:
+    """glIsEnabled of each capability, asked of the driver (not of moderngl's bookkeeping)."""
+    fn = ctypes.CFUNCTYPE(ctypes.c_ubyte, ctypes.c_uint)(ctx.mglo._context.load_opengl_function("glIsEnabled"))
+    return {name: bool(fn(cap)) for name, cap in GL_CAPS.items()}
+
+
+class _After(Pass):
+    name = "after"  # declares nothing: runs under the neutral state
+
+    def execute(self, frame):
+        _After.seen = gl_enabled(frame.ctx)
+
+
+def test_each_pass_runs_under_its_declared_state(ctx, default_scene):
+    r = Renderer(ctx, default_scene, small_settings(default_scene), pipeline=[_Probe, _After])
+    try:
+        r.render()
+    finally:
+        r.release()
+    assert _Probe.seen == {"DEPTH_TEST": True, "CULL_FACE": True, "BLEND": True}
+    assert _After.seen == {"DEPTH_TEST": False, "CULL_FACE": False, "BLEND": False}
+
+
+def test_the_architecture_page_shows_the_pipeline_as_it_is():
+    assert describe_pipeline(default_pipeline()) in ARCHITECTURE.read_text(encoding="utf-8")
