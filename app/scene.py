@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from app.errors import SceneError, SettingsError
-from app.settings import MAX_PARTICLES, Settings, read_toml, settings_from_table
+from app.settings import MAX_PARTICLES, Settings, layered_settings, read_toml, settings_from_table
 
 
 @dataclass(frozen=True)
@@ -419,8 +419,7 @@ def light_direction(scene: Scene, settings: Settings) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
-def scene_settings(scene: Scene, base: Settings | None = None) -> Settings:
-    """Settings with the scene file's [settings] table applied over ``base``."""
-    out = (base or Settings()).copy()
-    out.update(scene.settings)
-    return out
+def scene_settings(scene: Scene) -> Settings:
+    """Settings of the scene alone: the schema's defaults under the scene file's [settings]
+    (the lowest layers of app.settings.layered_settings)."""
+    return layered_settings(scene.settings)

@@ -73,3 +73,21 @@ def test_preset_errors_name_the_file_and_line(tmp_path):
         load_preset(tmp_path / "missing.toml")
     with pytest.raises(SettingsError, match="is a directory"):
         load_preset(tmp_path)
+
+
+def test_layered_settings_orders_the_layers(tmp_path):
+    from app.settings import layered_settings
+
+    preset = tmp_path / "p.toml"
+    preset.write_text("[psm]\nresolution = 64\ndepth = 32\n")
+    scene = {"psm.resolution": 256, "psm.depth": 256, "ssao.radius_px": 8.0, "render.time": 1.0}
+    sweep = {"psm.resolution": 128, "ssao.radius_px": 16.0}
+    s = layered_settings(scene, sweep=sweep, sweep_where="test", preset=preset,
+                         assignments=["psm.depth=128"], time=2.5, size="320x200")
+    assert s["psm.resolution"] == 64     # preset over sweep over scene
+    assert s["psm.depth"] == 128         # --set over preset
+    assert s["ssao.radius_px"] == 16.0   # sweep over scene
+    assert s["render.time"] == 2.5 and s["render.size"] == (320, 200)  # --time/--size last
+    assert s["ssao.samples"] == Settings()["ssao.samples"]  # untouched keys keep the schema's default
+    with pytest.raises(SettingsError, match="test"):
+        layered_settings({}, sweep={"psm.resolution": 3}, sweep_where="test")
