@@ -1,1 +1,3 @@
-"""The window's user interface: Dear ImGui renderer, panels, debug views (imported only by app/window.py)."""
+"""The window's user interface (imported only by app/window.py): the viewer that wires it
+(viewer.py), camera input, the settings store with rollback, the panel layout, the blit, the
+Dear ImGui renderer, the panels and widgets, and the debug views."""

@@ -18,8 +18,10 @@ import moderngl
 
 from app.errors import PsmlabError
 from app.frame import Resources
-from app.gpu.state import Drawables
+from app.gpu.state import NEUTRAL, Drawables
 from app.gpu.uniforms import write_uniform
+from app.ssao.passes import SsaoParams, SsaoPass
+from app.ui.sampling_grid import SamplingGrid
 
 MAX_VIEW_SIDE = 2048
 
@@ -122,6 +124,8 @@ def grid_for(layers: int) -> tuple[int, int]:
 class DebugView:
     """Renders one ViewSpec's resource into an RGBA8 image; owns its programs, sampler and image."""
 
+    state = NEUTRAL  # every texel of the image is written: no depth, no blend
+
     def __init__(self, ctx: moderngl.Context, shaders, spec: ViewSpec):
         self.ctx = ctx
         self.shaders = shaders
@@ -143,14 +147,16 @@ class DebugView:
         self._baseline_pass = None  # an SsaoPass of this view's own (BASELINE_SSAO_FULL_RES)
         self.overlay = None
         if spec.overlay == OVERLAY_SAMPLING_GRID:
-            from app.ui.sampling_grid import SamplingGrid
-
             self.overlay = SamplingGrid()
 
     def _program(self, shader: str, array: bool, includes: dict | None = None):
         defines = {"ARRAY": int(array)} if shader == DEFAULT_SHADER else {}
         handle = self.shaders.program("common/fullscreen.vert", shader, defines=defines, includes=includes)
-        return handle.program, lambda: self.drawables.render(handle, vertices=3)
+        return handle.program, lambda: self._draw(handle)
+
+    def _draw(self, handle) -> None:
+        self.state.apply(self.ctx)
+        self.drawables.render(handle, vertices=3)
 
     def absent_reason(self, frame) -> str | None:
         tex = frame.resources.get(self.spec.resource) if frame is not None else None
@@ -170,10 +176,8 @@ class DebugView:
         if _is_array(tex) and (self.spec.baseline or self.spec.shader != DEFAULT_SHADER):
             return f"'{self.spec.resource}' is a texture array; this view reads a 2D texture"
         if self.spec.particle_shadow:
-            from app.shadows.binding import MODE_OFF
-
             binding = frame.resources.get("particle_shadow")
-            if binding is None or binding.mode == MODE_OFF:
+            if binding is None or binding.technique == "off":
                 return "no particle shadow this frame: it needs psm.mode = psm or external"
         return None
 
@@ -217,7 +221,6 @@ class DebugView:
         binding = frame["particle_shadow"] if spec.particle_shadow else None
         program, draw = self._program(spec.shader, array, binding.includes if binding is not None else None)
         self.fbo.use()
-        self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
         self.sampler.texture = tex
         self.sampler.use(U_SOURCE)
         if baseline is not None:
@@ -242,8 +245,6 @@ class DebugView:
 
     def _baseline(self, frame) -> moderngl.Texture:
         """The full-res jittered AO with this frame's SSAO settings: the SSAO pass's own run()."""
-        from app.ssao.passes import SsaoParams, SsaoPass
-
         if self._baseline_pass is None:
             self._baseline_pass = SsaoPass(self.ctx, self.shaders)
         params = replace(SsaoParams.from_settings(frame.settings), interleave=1)

@@ -23,8 +23,13 @@ import numpy as np
 from imgui_bundle import imgui
 
 from app.gpu.programs import ShaderLibrary
+from app.gpu.state import NEUTRAL, PREMULTIPLIED_UI_BLEND, Drawables, PipelineState
 
 _INITIAL_VERTICES = 1 << 14
+_VERTEX_FORMAT = ("2f 2f 4f1", "in_position", "in_uv", "in_color")
+# ImGui's colours are straight alpha; the window's alpha ends up as coverage (premultiplied).
+# The scissor rectangle is per draw command, so it is set per command, not here.
+UI_STATE = PipelineState(blend=PREMULTIPLIED_UI_BLEND)
 _GL45_MIN_MAX_TEXTURE_SIZE = 16384
 
 
@@ -52,8 +57,7 @@ class ImguiRenderer:
         self._frame_images: dict[int, moderngl.Texture] = {}  # user images drawn this frame
         self._vbo = ctx.buffer(reserve=_INITIAL_VERTICES * imgui.VERTEX_SIZE, dynamic=True)
         self._ibo = ctx.buffer(reserve=_INITIAL_VERTICES * 3 * imgui.INDEX_SIZE, dynamic=True)
-        self._vao = None
-        self._vao_key = None
+        self.drawables = Drawables(ctx)
         io = imgui.get_io()
         io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
         # OpenGL 4.5 guarantees 16384 texels a side. (Not ctx.info: it also queries framebuffer
@@ -116,16 +120,11 @@ class ImguiRenderer:
         return texture
 
     # -- drawing --------------------------------------------------------------------------------
-    def _vertex_array(self):
-        key = self.program.generation
-        if self._vao_key != key:
-            if self._vao is not None:
-                self._vao.release()
-            self._vao = self.ctx.vertex_array(
-                self.program.program, [(self._vbo, "2f 2f 4f1", "in_position", "in_uv", "in_color")],
-                index_buffer=self._ibo, index_element_size=imgui.INDEX_SIZE)
-            self._vao_key = key
-        return self._vao
+    def _vertex_array(self) -> moderngl.VertexArray:
+        # Growing a buffer orphans it (new storage, same GL name), so the VAO stays valid;
+        # Drawables rebuilds it on a program reload or if a buffer were ever another object.
+        return self.drawables.vao(self.program, [(self._vbo, *_VERTEX_FORMAT)], index_buffer=self._ibo,
+                                  index_element_size=imgui.INDEX_SIZE)
 
     def _fit(self, buffer: moderngl.Buffer, nbytes: int) -> None:
         if buffer.size < nbytes:
@@ -143,15 +142,12 @@ class ImguiRenderer:
         ctx = self.ctx
         framebuffer.use()
         ctx.viewport = (0, 0, fb_w, fb_h)
-        ctx.enable_only(moderngl.BLEND)
-        ctx.blend_equation = moderngl.FUNC_ADD
-        ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE, moderngl.ONE_MINUS_SRC_ALPHA)
+        UI_STATE.apply(ctx)
         prog = self.program.program
         pos = (draw_data.display_pos.x, draw_data.display_pos.y)
         prog["u_projection"].write(orthographic_projection(pos, (draw_data.display_size.x, draw_data.display_size.y)).tobytes())
         if "u_texture" in prog:
             prog["u_texture"].value = 0
-        vao = self._vertex_array()
         try:
             for cl in draw_data.cmd_lists:
                 vtx_bytes = cl.vtx_buffer.size() * imgui.VERTEX_SIZE
@@ -162,6 +158,7 @@ class ImguiRenderer:
                 self._fit(self._ibo, idx_bytes)
                 self._vbo.write(ctypes.string_at(cl.vtx_buffer.data_address(), vtx_bytes))
                 self._ibo.write(ctypes.string_at(cl.idx_buffer.data_address(), idx_bytes))
+                vao = self._vertex_array()
                 for cmd in cl.cmd_buffer:
                     if cmd.elem_count == 0:
                         continue
@@ -178,7 +175,7 @@ class ImguiRenderer:
                     vao.render(moderngl.TRIANGLES, vertices=cmd.elem_count, first=cmd.idx_offset)
         finally:
             ctx.scissor = None
-            ctx.disable(moderngl.BLEND)
+            NEUTRAL.apply(ctx)
             self._frame_images.clear()
 
     def release(self) -> None:
@@ -189,10 +186,9 @@ class ImguiRenderer:
         for texture in self._textures.values():
             texture.release()
         self._textures.clear()
-        for obj in (self._vao, self._vbo, self._ibo):
-            if obj is not None:
-                obj.release()
-        self._vao = None
+        self.drawables.release()
+        self._vbo.release()
+        self._ibo.release()
         imgui.get_io().backend_flags &= ~imgui.BackendFlags_.renderer_has_textures
 
 

@@ -100,6 +100,34 @@ def test_new_glyphs_arrive_as_texture_updates(ctx, ui):
     assert (after[40:120, 20:120] > 200).sum() > 200  # large white glyphs
 
 
+def test_buffers_grow_past_their_first_size_and_keep_drawing(ctx, ui):
+    """9000 one-pixel rects: 36000 vertices and 54000 indices, over the first reserve of both
+    buffers. Growing orphans each buffer (same GL object), so the one VAO keeps drawing them."""
+    from app.ui.imgui_renderer import _INITIAL_VERTICES
+
+    renderer, fbo = ui
+    cols, rows, x0, y0 = 90, 100, 100, 50
+    vbo_before, ibo_before = renderer._vbo.size, renderer._ibo.size
+    vao_before = renderer._vertex_array()
+
+    def many_rects():
+        green = imgui.get_color_u32(imgui.ImVec4(0.0, 1.0, 0.0, 1.0))
+        fg = imgui.get_foreground_draw_list()
+        for j in range(rows):
+            for i in range(cols):
+                fg.add_rect_filled(imgui.ImVec2(x0 + i, y0 + j), imgui.ImVec2(x0 + i + 1, y0 + j + 1), green)
+
+    for _ in range(2):
+        _frame(renderer, fbo, many_rects)
+    img = _read(fbo).astype(int)
+    assert cols * rows * 4 > _INITIAL_VERTICES and cols * rows * 6 > _INITIAL_VERTICES * 3
+    assert renderer._vbo.size > vbo_before and renderer._ibo.size > ibo_before
+    assert renderer._vertex_array() is vao_before  # same buffers: no rebuild was needed
+    block = img[y0:y0 + rows, x0:x0 + cols]
+    assert (block[..., 1] > 250).all() and (block[..., 0] < 5).all() and (block[..., 2] < 5).all()
+    assert (img[y0 + rows:, :, 1] > 250).sum() == 0  # nothing green below the block
+
+
 def test_unknown_texture_is_refused(ctx, ui):
     renderer, fbo = ui
 

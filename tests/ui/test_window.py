@@ -74,7 +74,7 @@ def load(path: Path) -> np.ndarray:
 
 def panel_columns() -> int:
     """Right edge of the panel, as the window lays it out (it sits at the left)."""
-    from app.window import PANEL_MARGIN_PX, panel_width_px
+    from app.ui.layout import PANEL_MARGIN_PX, panel_width_px
 
     return PANEL_MARGIN_PX + panel_width_px(W)
 
