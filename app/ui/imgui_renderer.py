@@ -24,11 +24,13 @@ from imgui_bundle import imgui
 
 from app.gpu.programs import ShaderLibrary
 from app.gpu.state import NEUTRAL, PREMULTIPLIED_UI_BLEND, Drawables, PipelineState
+from app.gpu.uniforms import write_uniform
 
 _INITIAL_VERTICES = 1 << 14
 _VERTEX_FORMAT = ("2f 2f 4f1", "in_position", "in_uv", "in_color")
-# ImGui's colours are straight alpha; the window's alpha ends up as coverage (premultiplied).
-# The scissor rectangle is per draw command, so it is set per command, not here.
+# Dear ImGui's own GL backend blend: colours are straight-alpha "over", and the target's alpha
+# accumulates coverage (ONE, ONE_MINUS_SRC_ALPHA). The scissor rectangle changes per draw
+# command, so it is set per command and cleared after, not declared.
 UI_STATE = PipelineState(blend=PREMULTIPLIED_UI_BLEND)
 _GL45_MIN_MAX_TEXTURE_SIZE = 16384
 
@@ -145,9 +147,8 @@ class ImguiRenderer:
         UI_STATE.apply(ctx)
         prog = self.program.program
         pos = (draw_data.display_pos.x, draw_data.display_pos.y)
-        prog["u_projection"].write(orthographic_projection(pos, (draw_data.display_size.x, draw_data.display_size.y)).tobytes())
-        if "u_texture" in prog:
-            prog["u_texture"].value = 0
+        write_uniform(prog, "u_projection", orthographic_projection(pos, (draw_data.display_size.x, draw_data.display_size.y)))
+        write_uniform(prog, "u_texture", 0)
         try:
             for cl in draw_data.cmd_lists:
                 vtx_bytes = cl.vtx_buffer.size() * imgui.VERTEX_SIZE
