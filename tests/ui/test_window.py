@@ -164,3 +164,75 @@ def test_headless_path_imports_no_ui_toolkit(tmp_path):
     env.pop("DISPLAY", None)
     proc = subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+# Drives a real Viewer through moderngl-window's own event handlers (the ones pyglet calls; y up),
+# then asks for settings the GPU refuses. Prints what the test checks, as JSON.
+_DRIVE = """
+import json, sys
+import pyglet
+from app import DEFAULT_SCENE
+from app.scene import load_scene, scene_settings
+from app.ui.viewer import Viewer
+from app.window import _open_window
+
+W, H = {w}, {h}
+sc = load_scene(DEFAULT_SCENE)
+s = scene_settings(sc)
+s.update({{'render.size': (W, H), 'render.animate': False, 'psm.resolution': 64, 'psm.depth': 64,
+          'particles.count': 2048, 'render.shadow_map_size': 512}})
+wnd = _open_window((W, H), vsync=False)
+v = Viewer(wnd, sc, s, scripted=True)
+out = {{}}
+try:
+    x, y = W - 40, H // 2  # right of the panel, pyglet coordinates (origin bottom-left)
+    wnd.on_mouse_motion(x, y, 0, 0)
+    v.frame(1 / 60)
+    v.frame(1 / 60)
+    cam = v.renderer.camera
+    out['yaw0'], out['pitch0'] = cam.yaw_deg, cam.pitch_deg
+    left = pyglet.window.mouse.LEFT
+    wnd.on_mouse_press(x, y, left, 0)
+    wnd.on_mouse_drag(x + 20, y - 10, 20, -10, left, 0)  # 20 px right, 10 px down the screen
+    wnd.on_mouse_release(x + 20, y - 10, left, 0)
+    out['yaw1'], out['pitch1'] = cam.yaw_deg, cam.pitch_deg
+    wnd.on_key_press(pyglet.window.key.F1, 0)
+    out['panel_after_f1'] = v.layout.show_panel
+    wnd.on_key_press(pyglet.window.key.F1, 0)
+    good = v.store.live
+    refused = good.copy()
+    refused.update({{'psm.resolution': 1024, 'psm.depth': 512, 'psm.memory_budget_mb': 1}})
+    v.store.change(refused)
+    out['drew'] = v.frame(1 / 60)
+    out['error'] = v.store.error
+    out['resolution_after'] = v.store.live['psm.resolution']
+    out['budget_after'] = v.store.live['psm.memory_budget_mb']
+    v.frame(1 / 60)
+    out['error_next_frame'] = v.store.error
+finally:
+    v.release()
+    wnd.destroy()
+print('RESULT ' + json.dumps(out))
+"""
+
+
+def test_viewer_wires_mouse_keys_and_the_settings_rollback(display):
+    import json
+
+    from app.ui.camera_input import ORBIT_DEG_PER_PX
+
+    env = {**os.environ, "DISPLAY": display, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", _DRIVE.format(w=W, h=H)], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")][-1]
+    out = json.loads(line[len("RESULT "):])
+    assert out["yaw1"] == pytest.approx(out["yaw0"] - 20 * 0.3) and ORBIT_DEG_PER_PX == 0.3
+    assert out["pitch1"] == pytest.approx(out["pitch0"] + 10 * 0.3)
+    assert out["panel_after_f1"] is False
+    # The refused PSM size rolled back to the one that rendered; the frame was still drawn and
+    # the message stays for the panel on the next frame.
+    assert out["drew"] is True
+    assert out["resolution_after"] == 64 and out["budget_after"] != 1
+    assert "psm.memory_budget_mb" in out["error"] and "kept the last settings" in out["error"]
+    assert out["error_next_frame"] == out["error"]
