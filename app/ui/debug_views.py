@@ -18,6 +18,7 @@ import moderngl
 
 from app.errors import PsmlabError
 from app.frame import Resources
+from app.gpu.interface import GlslConstants
 from app.gpu.state import NEUTRAL, Drawables
 from app.gpu.uniforms import write_uniform
 from app.ssao.passes import SsaoParams, SsaoPass
@@ -27,7 +28,13 @@ MAX_VIEW_SIDE = 2048
 
 LAYOUT_WHOLE, LAYOUT_PSM_SLICE, LAYOUT_TILED = 0, 1, 2
 VALUE_SCALAR, VALUE_OPTICAL_DEPTH, VALUE_VECTOR, VALUE_DIFF = 0, 1, 2, 3
-COLORMAPS = ("grey", "heat", "diverging")  # as COLORMAP_* in shaders/ui/colormap.glsl
+COLORMAPS = ("grey", "heat", "diverging")  # u_colormap is the index; GLSL names them COLORMAP_*
+# The shaders' names for the numbers above (shaders/ui/debug_view.frag, colormap.glsl).
+GLSL_CONSTANTS = GlslConstants("ui/debug_views.glsl", {
+    "LAYOUT_WHOLE": LAYOUT_WHOLE, "LAYOUT_PSM_SLICE": LAYOUT_PSM_SLICE, "LAYOUT_TILED": LAYOUT_TILED,
+    "VALUE_SCALAR": VALUE_SCALAR, "VALUE_OPTICAL_DEPTH": VALUE_OPTICAL_DEPTH, "VALUE_VECTOR": VALUE_VECTOR,
+    "VALUE_DIFF": VALUE_DIFF, **{f"COLORMAP_{name.upper()}": i for i, name in enumerate(COLORMAPS)},
+}, doc="app/ui/debug_views.py")
 DEFAULT_SHADER = "ui/debug_view.frag"
 BASELINE_SSAO_FULL_RES = "ssao_full_res"
 OVERLAY_SAMPLING_GRID = "sampling_grid"

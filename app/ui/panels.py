@@ -18,7 +18,7 @@ from app import PRESET_DIR, SCENE_DIR
 from app.errors import PsmlabError
 from app.scene import Scene, load_scene, scene_settings
 from app.settings import GROUPS, SCHEMA, Settings, load_preset, save_preset
-from app.ui.debug_views import COLORMAPS
+from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
@@ -298,10 +298,10 @@ class DebugViewPanel:
                 out.update(missing, "debug view")
                 return out
         if view.slice_count > 1:
-            what = "PSM slice" if view.spec.layout == 1 else "layer"
-            _, view.slice = imgui.slider_int(f"{what} (0 = nearest the light)" if view.spec.layout == 1 else what,
+            psm = view.spec.layout == LAYOUT_PSM_SLICE
+            _, view.slice = imgui.slider_int("PSM slice (0 = nearest the light)" if psm else "layer",
                                              view.slice, 0, view.slice_count - 1)
-        if view.spec.value != 2:
+        if view.spec.value != VALUE_VECTOR:
             spec = view.spec
             _, (view.lo, view.hi) = imgui.drag_float2("range", [view.lo, view.hi], (spec.range_max - spec.range_min) / 500,
                                                      spec.range_min, spec.range_max, "%.3g")

@@ -1,8 +1,9 @@
 // Colour scales of the debug views. The legend of each view is drawn by the same function
 // (debug_view.frag with u_legend = 1), so the legend can never disagree with the image.
-const int COLORMAP_GREY = 0;
-const int COLORMAP_HEAT = 1;       // black -> red -> yellow -> white: small differences in dark values stay visible
-const int COLORMAP_DIVERGING = 2;  // blue (low) -> white (mid-scale) -> red (high): signed differences around 0
+// COLORMAP_GREY; COLORMAP_HEAT: black -> red -> yellow -> white, small differences in dark values
+// stay visible; COLORMAP_DIVERGING: blue (low) -> white (mid-scale) -> red (high), signed
+// differences around 0. The numbers come from app/ui/debug_views.py.
+#include "gen/ui/debug_views.glsl"
 
 vec3 colormap(float t, int map) {
     t = clamp(t, 0.0, 1.0);
