@@ -14,8 +14,9 @@ import pytest
 
 from app.errors import PsmlabError
 from app.passes.geometry import GeometryPass
-from app.ssao.passes import (BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoParams, SsaoPass,
-                             check_size, kernel_entries, layer_buffer_layout)
+from app.ssao.interface import kernel_entries, layer_buffer_layout
+from app.ssao.params import SsaoParams, check_size
+from app.ssao.passes import BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoPass
 from app.ssao.reference import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
                               texture_to_array)
 from app.ssao.kernel import Kernel, inside_image, kernel_texels, layer_size

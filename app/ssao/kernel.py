@@ -2,7 +2,7 @@
 
 This module is the one source of the kernel. The GPU does not recompute it: ``offset_table``
 is uploaded as a small storage buffer (sample-major, see ``kernel_entries`` in
-app/ssao/passes.py) and the shaders add its integer offsets to the pixel (shaders/ssao/ao.glsl). So the addresses here *are* the GPU's addresses,
+app/ssao/interface.py) and the shaders add its integer offsets to the pixel (shaders/ssao/ao.glsl). So the addresses here *are* the GPU's addresses,
 bit for bit, for the texture-cache model and the UI's sampling-grid view.
 
 Kernel. Sample i of S (Vogel spiral on the unit disk, rotated and shifted per jitter cell):

@@ -16,7 +16,9 @@ Interleaved steps, each GPU-timed:
 The baseline is the single step ssao.ao (plus the blur). All paths share shaders/ssao/ao.glsl;
 SSAO_COMPUTE and SSAO_INTERLEAVED select entry points of the same files. The sample offsets
 come from app/ssao/kernel.py as a small storage buffer, so every path (and the Python
-mirror) uses the same addresses.
+mirror) uses the same addresses. What is fixed for a run (size, camera, kernel, layer cells)
+is the std140 block SsaoRun of app/ssao/interface.py, written when it changes and bound once
+per run with the storage buffers; units and bindings are that module's CONSTANTS.
 
 Writes frame["ao"] (R16F, render.size, 1 = unoccluded) and, when interleaved, the debug arrays
 frame["ssao.depth_layers"] (not with compute + ssao.layer_fetch=buffer: the layers are then in
@@ -25,76 +27,21 @@ and frame["ssao.ao_layers"].
 """
 from __future__ import annotations
 
-import functools
-
 from contextlib import nullcontext
-from dataclasses import dataclass
 
 import moderngl
-import numpy as np
 
-from app.errors import GpuError
-from app.gpu.glext import attach_layers
 from app.frame import Frame, Pass, Resources
-from app.gpu.state import NEUTRAL, fullscreen_triangle
+from app.gpu.glext import attach_layers
+from app.gpu.interface import BlockBuffer
+from app.gpu.state import NEUTRAL, Drawables
 from app.gpu.uniforms import write_uniform
+from app.ssao.interface import (B_DEPTH_LAYERS, B_KERNEL, GROUP, I_OUT, RUN_BLOCK, U_AO_IN, U_AO_LAYERS, U_DEPTH,
+                                U_DEPTH_LAYERS, U_NORMAL, kernel_entries, layer_buffer_layout, run_values)
 from app.ssao.kernel import Kernel, layer_size
+from app.ssao.params import SsaoParams, check_size
 
-MAX_SIZE = (7680, 4320)
 MAX_MRT = 8
-# Compute work-group edge in grid texels: local_size of shaders/ssao/ao_main.glsl and
-# image_entry.glsl, and the layer texels per tile edge of shaders/ssao/layer_tile.glsl.
-GROUP = 8
-
-# Texture units
-U_DEPTH, U_NORMAL, U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = range(5)
-# Storage-buffer bindings: the offset table (SsaoKernel in shaders/ssao/ao.glsl) and the
-# deinterleaved depth of ssao.layer_fetch=buffer (SsaoDepthLayers in shaders/ssao/layer_buffer.glsl)
-B_KERNEL, B_DEPTH_LAYERS = 0, 1
-# Floats per row of a layer in that buffer are a multiple of this (rows on 128-byte lines)
-LAYER_PITCH_ALIGN = 32
-# Uniform array u_layer_cell of shaders/ssao/ao_main.glsl
-MAX_LAYERS = 16
-
-
-@dataclass(frozen=True)
-class SsaoParams:
-    """What one SSAO run computes; the pass builds it from the settings, the reference by hand."""
-
-    interleave: int = 4
-    path: str = "raster"
-    radius_px: float = 128.0
-    samples: int = 16
-    intensity: float = 1.0
-    blur: bool = False
-    jitter_tile: int = 4
-    reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
-    layer_fetch: str = "texture"  # interleaved compute: how the AO step reads the depth layers
-    fused_interleave: bool = False  # interleaved compute: the AO step writes full-res AO (no STEP 3)
-
-    @classmethod
-    def from_settings(cls, s) -> "SsaoParams":
-        return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
-                   float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]),
-                   layer_fetch=s["ssao.layer_fetch"], fused_interleave=bool(s["ssao.fused_interleave"]))
-
-    @property
-    def fused(self) -> bool:
-        """Interleaved compute with the interleave folded into the AO step's stores."""
-        return self.path == "compute" and self.interleave > 1 and self.fused_interleave
-
-    @property
-    def layer_buffer(self) -> bool:
-        """The depth layers go through the storage buffer: interleaved compute with
-        layer_fetch = buffer (the raster path and the full-res baseline read textures; the
-        baseline's per-pixel jitter scatters a warp's loads, so it has nothing to coalesce)."""
-        return self.path == "compute" and self.interleave > 1 and self.layer_fetch == "buffer"
-
-    def kernel(self) -> Kernel:
-        if self.reference:
-            return Kernel.reference_kernel(self.radius_px, self.samples)
-        return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile)
-
 
 # glMemoryBarrier bits after a compute step's imageStores. The next SSAO step reads them by
 # texelFetch only; the pass's outputs (ao and the debug layer arrays) go on to texture fetches
@@ -106,46 +53,11 @@ BARRIER_OUTPUT = (moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.TEXTURE_UPDATE_B
                   | moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
 
 
-@functools.lru_cache(maxsize=16)
-def layer_cells(kernel: Kernel) -> np.ndarray:
-    """u_layer_cell: each interleaved layer's offset-table row (fixed per kernel; built once,
-    not every frame)."""
-    n = kernel.interleave
-    cells = np.zeros(MAX_LAYERS, np.int32)
-    cells[:n * n] = [kernel.cell_of_layer(k) for k in range(n * n)]
-    cells.setflags(write=False)
-    return cells
-
-
-def kernel_entries(kernel: Kernel) -> np.ndarray:
-    """The offset table as the shaders read it (SsaoSample in shaders/ssao/ao.glsl):
-    (samples, cells, 4) int32, sample-major; per entry the offset (x, y) as int32, then as
-    float32 bits (exact: offsets are small integers)."""
-    offsets = np.asarray(kernel.offset_table(), np.int32).transpose(1, 0, 2)  # (samples, cells, 2)
-    entries = np.empty((*offsets.shape[:2], 4), np.int32)
-    entries[..., :2] = offsets
-    entries[..., 2:] = offsets.astype(np.float32).view(np.int32)
-    return entries
-
-
-def layer_buffer_layout(size, n: int) -> tuple[int, int]:
-    """(pitch, rows) of one layer in the depth-layer buffer, in floats: layer k's texel (x, y)
-    is float (k * rows + y) * pitch + x (ssao_layer_index in shaders/ssao/layer_buffer.glsl)."""
-    lw, lh = layer_size(size, n)
-    return -(-lw // LAYER_PITCH_ALIGN) * LAYER_PITCH_ALIGN, lh
-
-
-def check_size(size) -> None:
-    w, h = size
-    if w > MAX_SIZE[0] or h > MAX_SIZE[1]:
-        raise GpuError(f"setting 'render.size' = {w}x{h} is too large for SSAO: expected at most "
-                       f"{MAX_SIZE[0]}x{MAX_SIZE[1]}")
-
-
 class SsaoPass(Pass):
     name = "ssao"
     reads = ("gbuffer.linear_depth", "gbuffer.normal")
     writes = ("ao", "ssao.depth_layers", "ssao.ao_layers")
+    state = NEUTRAL  # every step: no depth, no blending (compute steps ignore it)
     times_own_steps = True
 
     def __init__(self, ctx, shaders):
@@ -155,7 +67,8 @@ class SsaoPass(Pass):
         self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
         self.layer_buffers = Resources()  # key: (size, N) -> depth-layer storage buffer (layer_fetch=buffer)
         self.table = Resources()    # key: Kernel -> offset-table storage buffer
-        self._vaos: dict = {}
+        self.run_block = BlockBuffer(ctx, RUN_BLOCK)
+        self.drawables = Drawables(ctx)
 
     def needed(self, frame: Frame) -> bool:
         return bool(frame.settings["ssao.enabled"])
@@ -177,31 +90,40 @@ class SsaoPass(Pass):
         check_size(frame.size)
         step = frame.step if timed else (lambda name: nullcontext())
         kernel = params.kernel()
-        self._ensure_full(frame.size)
-        self._ensure_table(kernel)
-        compute = params.path == "compute"
-        NEUTRAL.apply(self.ctx)  # also run outside the renderer (references, debug views)
         n = kernel.interleave
+        self._prepare(frame, params, kernel)
+        self.state.apply(self.ctx)  # also run outside the renderer (references, debug views)
         if n == 1:
             with step("ssao.ao"):
-                self._baseline(frame, params, kernel, compute)
+                self._baseline(frame, params)
         else:
-            self._ensure_layers(frame.size, n)
-            if params.layer_buffer:
-                self._ensure_layer_buffer(frame.size, n)
             with step("ssao.deinterleave"):
-                self._deinterleave(frame, n, compute, params.layer_buffer)
+                self._deinterleave(frame, params)
             with step("ssao.ao"):
-                self._layer_ao(frame, params, kernel, compute)
+                self._layer_ao(frame, params, n)
             if not params.fused:
                 with step("ssao.interleave"):
-                    self._interleave(frame, n, compute)
+                    self._interleave(frame, params, n)
         if not params.blur:
             return self.ao
         self._ensure_blur(frame.size)
         with step("ssao.blur"):
-            self._blur(frame, compute)
+            self._blur(frame, params)
         return self.ao_blurred
+
+    def _prepare(self, frame: Frame, params: SsaoParams, kernel: Kernel):
+        """The run's targets and tables, its SsaoRun block and its storage buffers, bound once."""
+        n = kernel.interleave
+        self._ensure_full(frame.size)
+        self._ensure_table(kernel)
+        if n > 1:
+            self._ensure_layers(frame.size, n)
+        if params.layer_buffer:
+            self._ensure_layer_buffer(frame.size, n)
+            self.depth_layer_buffer.bind_to_storage_buffer(B_DEPTH_LAYERS)
+        self.kernel_buffer.bind_to_storage_buffer(B_KERNEL)
+        self.run_block.write(run_values(frame.camera, frame.size, kernel, params.intensity, params.layer_buffer))
+        self.run_block.bind()
 
     # -- resources --------------------------------------------------------------------------
     def _ensure_full(self, size):
@@ -247,21 +169,14 @@ class SsaoPass(Pass):
         if not self.layer_buffers.stale(key):
             return
         self.layer_buffers.reset(key)
-        self.layer_pitch, self.layer_rows = layer_buffer_layout(size, n)
-        floats = n * n * self.layer_rows * self.layer_pitch
-        self.depth_layer_buffer = self.layer_buffers.keep(self.ctx.buffer(reserve=4 * floats))
-
-    def _layer_buffer_uniforms(self, p):
-        self.depth_layer_buffer.bind_to_storage_buffer(B_DEPTH_LAYERS)
-        write_uniform(p, "u_layer_pitch", self.layer_pitch)
-        write_uniform(p, "u_layer_rows", self.layer_rows)
+        pitch, rows = layer_buffer_layout(size, n)
+        self.depth_layer_buffer = self.layer_buffers.keep(self.ctx.buffer(reserve=4 * n * n * rows * pitch))
 
     def _ensure_table(self, kernel: Kernel):
         if not self.table.stale(kernel):
             return
         self.table.reset(kernel)
         self.kernel_buffer = self.table.keep(self.ctx.buffer(kernel_entries(kernel).tobytes()))
-        self.kernel_cells = len(kernel.cells)
 
     def _texture(self, size):
         t = self.ctx.texture(size, 1, dtype="f2")
@@ -277,138 +192,73 @@ class SsaoPass(Pass):
             return self.shaders.compute(path, defines)
         return self.shaders.program("common/fullscreen.vert", path, defines=defines)
 
-    def _draw(self, handle):
-        vao_gen = self._vaos.get(id(handle))
-        if vao_gen is None or vao_gen[1] != handle.generation:
-            if vao_gen is not None:
-                vao_gen[0].release()
-            vao_gen = self._vaos[id(handle)] = (fullscreen_triangle(self.ctx, handle.program), handle.generation)
-        vao_gen[0].render(vertices=3)
-
-    def _kernel_uniforms(self, p, frame: Frame, params: SsaoParams, kernel: Kernel):
-        proj = frame.camera.proj
-        frame["gbuffer.normal"].use(U_NORMAL)
-        self.kernel_buffer.bind_to_storage_buffer(B_KERNEL)
-        for name, value in (("u_normal", U_NORMAL), ("u_depth", U_DEPTH), ("u_kernel_cells", self.kernel_cells),
-                            ("u_depth_layers", U_DEPTH_LAYERS), ("u_size", tuple(frame.size)),
-                            ("u_grid", kernel.interleave), ("u_samples", kernel.samples),
-                            ("u_radius_px", kernel.radius_px), ("u_far", float(frame.camera.far)),
-                            ("u_inv_proj", (1.0 / float(proj[0, 0]), 1.0 / float(proj[1, 1]))),
-                            ("u_intensity", params.intensity), ("u_tile", kernel.tile)):
-            write_uniform(p, name, value)
-        write_uniform(p, "u_view", frame.camera.view)
+    def _fill(self, handle, compute: bool, target, fbo, grid, barrier, layers: int = 1):
+        """Run ``handle`` over ``grid``: a dispatch storing to image ``target`` then ``barrier``
+        (compute), or a fullscreen draw into ``fbo`` (fragment)."""
+        if not compute:
+            fbo.use()
+            self.drawables.render(handle, vertices=3)
+            return
+        if target is not None:
+            target.bind_to_image(I_OUT, read=False, write=True)
+        w, h = grid
+        handle.program.run(-(-w // GROUP), -(-h // GROUP), layers)
+        self.ctx.memory_barrier(barrier)
 
     # -- steps ------------------------------------------------------------------------------
-    def _baseline(self, frame, params, kernel, compute):
-        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
-        p = handle.program
+    def _baseline(self, frame, params):
+        handle = self._program("ssao/ao_main.glsl", params.compute, SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        self._kernel_uniforms(p, frame, params, kernel)
-        if compute:
-            write_uniform(p, "u_grid_size", tuple(frame.size))
-            self.ao.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, frame.size)
-            self._barrier(BARRIER_OUTPUT)
-        else:
-            self.ao_fbo.use()
-            self._draw(handle)
+        frame["gbuffer.normal"].use(U_NORMAL)
+        self._fill(handle, params.compute, self.ao, self.ao_fbo, frame.size, BARRIER_OUTPUT)
 
-    def _deinterleave(self, frame, n, compute, layer_buffer):
-        count = n * n
-        mrt = min(count, MAX_MRT)
-        defines = dict(SSAO_GRID=n, SSAO_LAYER_BUFFER=int(layer_buffer))
+    def _deinterleave(self, frame, params):
+        n, compute = params.interleave, params.compute
+        defines = dict(SSAO_GRID=n, SSAO_LAYER_BUFFER=int(params.layer_buffer))
         if not compute:
-            defines["SSAO_MRT"] = mrt
+            defines["SSAO_MRT"] = min(n * n, MAX_MRT)
         handle = self._program("ssao/deinterleave.glsl", compute, **defines)
-        p = handle.program
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        for name, value in (("u_depth", U_DEPTH), ("u_size", tuple(frame.size))):
-            write_uniform(p, name, value)
-        if compute:
-            if layer_buffer:
-                self._layer_buffer_uniforms(p)
-            else:
-                self.depth_layers.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, layer_size(frame.size, n))  # one work group per GROUP x GROUP layer texels
-            self._barrier(BARRIER_LAYER_BUFFER if layer_buffer else BARRIER_NEXT_STEP)
+        if compute:  # one work group per GROUP x GROUP layer texels
+            target, barrier = (None, BARRIER_LAYER_BUFFER) if params.layer_buffer else (self.depth_layers, BARRIER_NEXT_STEP)
+            self._fill(handle, compute, target, None, layer_size(frame.size, n), barrier)
             return
         for first, fbo in self.deinterleave_fbos:
-            fbo.use()
-            write_uniform(p, "u_first_layer", first)
-            self._draw(handle)
+            write_uniform(handle.program, "u_first_layer", first)
+            self._fill(handle, compute, None, fbo, frame.size, None)
 
-    def _layer_ao(self, frame, params, kernel, compute):
-        n = kernel.interleave
-        handle = self._program("ssao/ao_main.glsl", compute, SSAO_INTERLEAVED=1,
+    def _layer_ao(self, frame, params, n):
+        handle = self._program("ssao/ao_main.glsl", params.compute, SSAO_INTERLEAVED=1,
                                SSAO_LAYER_BUFFER=int(params.layer_buffer), SSAO_FUSED_INTERLEAVE=int(params.fused))
-        p = handle.program
-        self._kernel_uniforms(p, frame, params, kernel)
-        if params.layer_buffer:
-            self._layer_buffer_uniforms(p)
-        else:
+        frame["gbuffer.normal"].use(U_NORMAL)
+        if not params.layer_buffer:
             self.depth_layers.use(U_DEPTH_LAYERS)
-        write_uniform(p, "u_layer_cell", layer_cells(kernel))
-        if compute:
-            ls = layer_size(frame.size, n)
-            write_uniform(p, "u_grid_size", ls)
-            if params.fused:
-                self.ao.bind_to_image(0, read=False, write=True)
-                self._dispatch(p, ls, layers=n * n)
-                self._barrier(BARRIER_OUTPUT)
-                return
-            self.ao_layers.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, ls, layers=n * n)
-            self._barrier(BARRIER_NEXT_STEP)
+        if params.compute:  # all layers in one dispatch, layer = work group z
+            target, barrier = (self.ao, BARRIER_OUTPUT) if params.fused else (self.ao_layers, BARRIER_NEXT_STEP)
+            self._fill(handle, True, target, None, layer_size(frame.size, n), barrier, layers=n * n)
             return
         for k in range(n * n):
-            write_uniform(p, "u_layer", k)
-            self.ao_layer_fbos[k].use()
-            self._draw(handle)
+            write_uniform(handle.program, "u_layer", k)
+            self._fill(handle, False, None, self.ao_layer_fbos[k], frame.size, None)
 
-    def _interleave(self, frame, n, compute):
-        handle = self._program("ssao/interleave.glsl", compute, SSAO_GRID=n)
-        p = handle.program
+    def _interleave(self, frame, params, n):
+        handle = self._program("ssao/interleave.glsl", params.compute, SSAO_GRID=n)
         self.ao_layers.use(U_AO_LAYERS)
-        for name, value in (("u_ao_layers", U_AO_LAYERS), ("u_size", tuple(frame.size))):
-            write_uniform(p, name, value)
-        if compute:
-            self.ao.bind_to_image(0, read=False, write=True)
-            self._dispatch(p, layer_size(frame.size, n))  # one work group per GROUP x GROUP layer texels
-            self._barrier(BARRIER_OUTPUT)
-        else:
-            self.ao_fbo.use()
-            self._draw(handle)
+        # compute: one work group per GROUP x GROUP layer texels
+        self._fill(handle, params.compute, self.ao, self.ao_fbo, layer_size(frame.size, n), BARRIER_OUTPUT)
 
-    def _blur(self, frame, compute):
-        handle = self._program("ssao/blur.glsl", compute)
-        p = handle.program
+    def _blur(self, frame, params):
+        handle = self._program("ssao/blur.glsl", params.compute)
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        for name, value in (("u_ao_in", U_AO_IN), ("u_depth", U_DEPTH), ("u_size", tuple(frame.size)),
-                            ("u_far", float(frame.camera.far))):
-            write_uniform(p, name, value)
         for src, dst, fbo, direction, barrier in (
                 (self.ao, self.ao_half_blurred, self.half_fbo, (1, 0), BARRIER_NEXT_STEP),
                 (self.ao_half_blurred, self.ao_blurred, self.blurred_fbo, (0, 1), BARRIER_OUTPUT)):
             src.use(U_AO_IN)
-            write_uniform(p, "u_dir", direction)
-            if compute:
-                dst.bind_to_image(0, read=False, write=True)
-                self._dispatch(p, frame.size)
-                self._barrier(barrier)
-            else:
-                fbo.use()
-                self._draw(handle)
-
-    def _dispatch(self, program, grid, layers: int = 1):
-        w, h = grid
-        program.run(-(-w // GROUP), -(-h // GROUP), layers)
-
-    def _barrier(self, bits):
-        self.ctx.memory_barrier(bits)
+            write_uniform(handle.program, "u_dir", direction)
+            self._fill(handle, params.compute, dst, fbo, frame.size, barrier)
 
     def release(self):
-        for vao, _ in self._vaos.values():
-            vao.release()
-        self._vaos.clear()
+        self.drawables.release()
+        self.run_block.release()
         for r in (self.full, self.blur_res, self.layers, self.layer_buffers, self.table):
             r.release()

@@ -1,5 +1,5 @@
 // The AO estimator shared by every SSAO path: full-res baseline, interleaved layers, raster
-// and compute, and the reference (app/reference/ao.py). Defines: SSAO_INTERLEAVED (0: depth
+// and compute, and the reference (app/ssao/reference.py). Defines: SSAO_INTERLEAVED (0: depth
 // from the full-res texture; 1: from one layer of the deinterleaved depth), SSAO_LAYER_BUFFER
 // (interleaved compute only; 0: the layers by texelFetch of the R32F array, 1: by loads from
 // the storage buffer of ssao/layer_buffer.glsl, the same values).
@@ -19,34 +19,27 @@
 
 const float SSAO_NDOTV_BIAS = 0.1;
 
-uniform ivec2 u_size;          // full-res W, H
-uniform int u_grid;            // N: 1 full-res, 2 or 4 interleaved
-uniform int u_kernel_cells;    // rows of the offset table: jitter cells (T*T, 1 for the reference)
-uniform int u_samples;
-uniform float u_radius_px;
-uniform vec2 u_inv_proj;       // (1 / P[0][0], 1 / P[1][1])
-uniform mat4 u_view;
-uniform float u_far;
-uniform float u_intensity;
-uniform sampler2D u_normal;    // world-space normal, full res
+#include "gen/ssao/constants.glsl"
+#include "gen/ssao/run_block.glsl"
+layout(binding = SSAO_U_NORMAL) uniform sampler2D u_normal;  // world-space normal, full res
 
-// The offset table of app/ssao_kernel.py (offsets in grid texels), sample-major: sample i of
-// cell c is entry i * u_kernel_cells + c; each offset also as float (exact), which saves two
-// conversions per sample. A storage buffer rather than a texture: where a warp shares one cell
+// The offset table of app/ssao/kernel.py (offsets in grid texels; kernel_entries in
+// app/ssao/interface.py), sample-major: sample i of cell c is entry i * u_kernel_cells + c;
+// each offset also as float (exact), which saves two conversions per sample. A storage buffer rather than a texture: where a warp shares one cell
 // (an interleaved layer) a sample's offset is one broadcast load, not a texture fetch ahead of
 // the depth fetch; where cells vary per pixel (the baseline) a sample's cells are adjacent.
 struct SsaoSample { ivec2 offset; vec2 offset_f; };
-layout(std430, binding = 0) readonly buffer SsaoKernel { SsaoSample ssao_kernel[]; };
+layout(std430, binding = SSAO_B_KERNEL) readonly buffer SsaoKernel { SsaoSample ssao_kernel[]; };
 
 #if SSAO_INTERLEAVED && SSAO_LAYER_BUFFER
 #define SSAO_LAYER_ACCESS readonly
 #include "ssao/layer_buffer.glsl"
 float ssao_grid_depth(ivec3 g) { return ssao_depth_layers[ssao_layer_index(g)]; }
 #elif SSAO_INTERLEAVED
-uniform sampler2DArray u_depth_layers;
+layout(binding = SSAO_U_DEPTH_LAYERS) uniform sampler2DArray u_depth_layers;
 float ssao_grid_depth(ivec3 g) { return texelFetch(u_depth_layers, g, 0).r; }
 #else
-uniform sampler2D u_depth;
+layout(binding = SSAO_U_DEPTH) uniform sampler2D u_depth;
 float ssao_grid_depth(ivec3 g) { return texelFetch(u_depth, g.xy, 0).r; }
 #endif
 

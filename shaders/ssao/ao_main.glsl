@@ -7,30 +7,27 @@
 #endif
 #include "ssao/ao.glsl"
 
-const int SSAO_MAX_LAYERS = 16;
-uniform int u_tile;                          // baseline: the jitter tile T; a pixel's cell is (x % T) + T * (y % T)
-uniform int u_layer_cell[SSAO_MAX_LAYERS];   // interleaved: layer k's cell (Kernel.cell_of_layer)
+// u_tile, u_layer_cell (an ivec4 per 4 layers, std140) and u_grid_size: the SsaoRun block
 
 float ao_at(ivec2 p, int layer) {
 #if SSAO_INTERLEAVED
-    return ssao_ambient(ivec3(p, layer), ivec2(layer % u_grid, layer / u_grid), u_layer_cell[layer]);
+    return ssao_ambient(ivec3(p, layer), ivec2(layer % u_grid, layer / u_grid), u_layer_cell[layer / 4][layer % 4]);
 #else
     return ssao_ambient(ivec3(p, 0), ivec2(0), (p.x % u_tile) + u_tile * (p.y % u_tile));
 #endif
 }
 
 #if SSAO_COMPUTE
-layout(local_size_x = 8, local_size_y = 8) in;
-uniform ivec2 u_grid_size;  // the layer size, or the full size
+layout(local_size_x = SSAO_GROUP, local_size_y = SSAO_GROUP) in;
 #if SSAO_INTERLEAVED && SSAO_FUSED_INTERLEAVE
 // ssao.fused_interleave: STEP 3 folded into the stores, each layer texel straight to its
 // full-res pixel. A warp's stores then scatter N pixels apart, but the whole image is written
 // within one dispatch and merges in L2; one dispatch, one barrier and the layer round trip fewer.
-layout(r16f, binding = 0) writeonly uniform image2D u_out;
+layout(r16f, binding = SSAO_I_OUT) writeonly uniform image2D u_out;
 #elif SSAO_INTERLEAVED
-layout(r16f, binding = 0) writeonly uniform image2DArray u_out;
+layout(r16f, binding = SSAO_I_OUT) writeonly uniform image2DArray u_out;
 #else
-layout(r16f, binding = 0) writeonly uniform image2D u_out;
+layout(r16f, binding = SSAO_I_OUT) writeonly uniform image2D u_out;
 #endif
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);

@@ -6,11 +6,12 @@ const int BLUR_RADIUS_PX = 4;
 const float BLUR_SIGMA_PX = 2.0;
 const float BLUR_DEPTH_TOLERANCE = 0.04;  // relative depth difference that costs 1/e of weight
 
-uniform sampler2D u_ao_in;
-uniform sampler2D u_depth;
-uniform ivec2 u_size;
-uniform ivec2 u_dir;
-uniform float u_far;
+#include "gen/ssao/constants.glsl"
+// SsaoRun: u_size, u_far
+#include "gen/ssao/run_block.glsl"
+layout(binding = SSAO_U_AO_IN) uniform sampler2D u_ao_in;
+layout(binding = SSAO_U_DEPTH) uniform sampler2D u_depth;
+uniform ivec2 u_dir;  // per draw: (1, 0), then (0, 1)
 
 float blurred_ao(ivec2 p) {
     float a = texelFetch(u_ao_in, p, 0).r;

@@ -5,8 +5,10 @@
 // ssao/layer_buffer.glsl instead of the array). Fragment: SSAO_MRT layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 =
 // 1 draw of 4). Compute: one work group per tile of ssao/layer_tile.glsl, every full-res texel
 // read once.
-uniform sampler2D u_depth;
-uniform ivec2 u_size;
+#include "gen/ssao/constants.glsl"
+// SsaoRun: u_size
+#include "gen/ssao/run_block.glsl"
+layout(binding = SSAO_U_DEPTH) uniform sampler2D u_depth;
 
 float full_depth(ivec2 p) { return all(lessThan(p, u_size)) ? texelFetch(u_depth, p, 0).r : 0.0; }
 
@@ -17,7 +19,7 @@ float full_depth(ivec2 p) { return all(lessThan(p, u_size)) ? texelFetch(u_depth
 #include "ssao/layer_buffer.glsl"
 void store_layer_texel(ivec3 g, float z) { ssao_depth_layers[ssao_layer_index(g)] = z; }
 #else
-layout(r32f, binding = 0) writeonly uniform image2DArray u_layers;
+layout(r32f, binding = SSAO_I_OUT) writeonly uniform image2DArray u_layers;
 void store_layer_texel(ivec3 g, float z) { imageStore(u_layers, g, vec4(z)); }
 #endif
 void main() {

@@ -2,9 +2,11 @@
 // compute shader writing r16f image u_out, or a fragment shader writing out_ao, each
 // SSAO_PIXEL_VALUE(p) for every pixel p of u_size. The including file defines
 // SSAO_PIXEL_VALUE; SSAO_COMPUTE picks the entry point.
+#include "gen/ssao/constants.glsl"
+#include "gen/ssao/run_block.glsl"
 #if SSAO_COMPUTE
-layout(local_size_x = 8, local_size_y = 8) in;
-layout(r16f, binding = 0) writeonly uniform image2D u_out;
+layout(local_size_x = SSAO_GROUP, local_size_y = SSAO_GROUP) in;
+layout(r16f, binding = SSAO_I_OUT) writeonly uniform image2D u_out;
 void main() {
     ivec2 p = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(p, u_size))) return;

@@ -1,12 +1,14 @@
 // STEP 3 "ssao.interleave": the per-layer AO back to full resolution. Defines: SSAO_GRID (N),
 // SSAO_COMPUTE. Fragment: one texture-array fetch per pixel. Compute: one work group per tile
 // of ssao/layer_tile.glsl, every layer texel read once.
-uniform sampler2DArray u_ao_layers;
-uniform ivec2 u_size;
+#include "gen/ssao/constants.glsl"
+// SsaoRun: u_size
+#include "gen/ssao/run_block.glsl"
+layout(binding = SSAO_U_AO_LAYERS) uniform sampler2DArray u_ao_layers;
 
 #if SSAO_COMPUTE
 #include "ssao/layer_tile.glsl"
-layout(r16f, binding = 0) writeonly uniform image2D u_out;
+layout(r16f, binding = SSAO_I_OUT) writeonly uniform image2D u_out;
 void main() {
     ivec2 layer_size = textureSize(u_ao_layers, 0).xy;
     for (int s = 0; s < TILE_STEPS; ++s) {
