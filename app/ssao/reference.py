@@ -1,7 +1,7 @@
 """Reference AO and the error of each SSAO mode against it.
 
 The reference is the same estimator (shaders/ssao/ao.glsl) run full-res by the baseline entry
-point with a one-cell, unjittered kernel of many samples (app/ssao_kernel.Kernel.reference_kernel,
+point with a one-cell, unjittered kernel of many samples (app/ssao/kernel.py Kernel.reference_kernel,
 256 by default): no jitter, no snapping beyond the pixel grid. Errors are taken over the pixels
 that have a surface (sky is AO = 1 in every mode and would only dilute the numbers); a third
 figure keeps only the pixels the reference finds occluded (AO < OCCLUDED_BELOW), where the
@@ -14,6 +14,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.ssao.kernel import REFERENCE_SAMPLES
+from app.ssao.params import SsaoParams
+from app.ssao.passes import SsaoPass
 
 DEFAULT_RADII_PX = (4, 8, 16, 32, 64, 128)
 OCCLUDED_BELOW = 0.98
@@ -45,8 +47,6 @@ def surface_mask(frame) -> np.ndarray:
 def reference_ao(ssao_pass, frame, radius_px: float, samples: int = REFERENCE_SAMPLES,
                  intensity: float = 1.0) -> np.ndarray:
     """Reference AO of the frame's G-buffer, float32 (H, W) top row first."""
-    from app.ssao.passes import SsaoParams
-
     params = SsaoParams(interleave=1, radius_px=radius_px, samples=samples, intensity=intensity, reference=True)
     return texture_to_array(ssao_pass.run(frame, params, timed=False))
 
@@ -73,8 +73,6 @@ def ao_error_table(renderer, radii=DEFAULT_RADII_PX, interleaves=(1, 2, 4), path
                    samples: int = 16, ref_samples: int = REFERENCE_SAMPLES, jitter_tile: int = 4) -> list[AoError]:
     """Error of each mode against the reference, per radius, for the renderer's scene, camera
     and size. Renders one frame for the G-buffer, then runs SSAO (blur off) on it per mode."""
-    from app.ssao.passes import SsaoParams, SsaoPass
-
     frame = renderer.render()
     mask = surface_mask(frame)
     intensity = float(renderer.settings["ssao.intensity"])
