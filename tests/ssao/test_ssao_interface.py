@@ -16,7 +16,8 @@ import pytest
 from app.gpu.interface import BlockBuffer
 from app.gpu.programs import ShaderLibrary
 from app.ssao import interface
-from app.ssao.interface import CONSTANTS, RUN_BLOCK
+from app.ssao.interface import CONSTANTS, RUN_BLOCK, kernel_entries
+from app.ssao.kernel import Kernel
 
 SHADERS = Path(__file__).resolve().parents[2] / "shaders" / "ssao"
 
@@ -123,3 +124,15 @@ def test_real_programs_bind_what_python_binds(ctx):
         assert (blur["u_ao_in"].value, blur["u_depth"].value) == (interface.U_AO_IN, interface.U_DEPTH)
     finally:
         lib.release()
+
+
+@pytest.mark.parametrize("kernel", [Kernel.for_mode(12, 40.0, 4), Kernel.for_mode(32, 128.0, 1, 2),
+                                    Kernel.reference_kernel(32.0, 256)])
+def test_kernel_entries_are_the_offset_table_sample_major(kernel):
+    table = kernel.offset_table()  # (cells, samples, 2)
+    entries = kernel_entries(kernel)
+    assert entries.shape == (kernel.samples, len(kernel.cells), 4) and entries.dtype == np.int32
+    for cell in range(len(kernel.cells)):
+        for i in range(kernel.samples):
+            assert tuple(entries[i, cell, :2]) == tuple(table[cell, i])
+            assert tuple(entries[i, cell, 2:].view(np.float32)) == tuple(table[cell, i].astype(np.float32))

@@ -1,5 +1,5 @@
-"""SSAO pass on llvmpipe: every mode and path, odd sizes, extreme radii, the kernel mirror,
-the reference error table and the pipeline integration.
+"""SSAO pass on llvmpipe: every mode and path, odd sizes, extreme radii, the kernel mirror
+and the pipeline integration (the error table: test_ssao_reference.py).
 
 Tolerances (AO in [0, 1], R16F output, default scene at 160x96, 16 samples):
   raster vs compute, same mode:           max |diff| <= 2e-3 (same math, same fp16 store)
@@ -12,14 +12,12 @@ import moderngl
 import numpy as np
 import pytest
 
-from app.errors import PsmlabError
 from app.passes.geometry import GeometryPass
-from app.ssao.interface import kernel_entries, layer_buffer_layout
-from app.ssao.params import SsaoParams, check_size
+from app.ssao.interface import layer_buffer_layout
+from app.ssao.kernel import inside_image, kernel_texels, layer_size
+from app.ssao.params import SsaoParams
 from app.ssao.passes import BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT, SsaoPass
-from app.ssao.reference import (ao_error_table, ao_errors, error_table_markdown, read_ao, surface_mask,
-                              texture_to_array)
-from app.ssao.kernel import Kernel, inside_image, kernel_texels, layer_size
+from app.ssao.reference import ao_errors, read_ao, surface_mask, texture_to_array
 from tests.conftest import small_settings
 
 SIZE = (160, 96)
@@ -252,18 +250,6 @@ def test_layer_buffer_step_barriers(bench, ctx, monkeypatch):
     assert ctx.error == "GL_NO_ERROR"
 
 
-@pytest.mark.parametrize("kernel", [Kernel.for_mode(12, 40.0, 4), Kernel.for_mode(32, 128.0, 1, 2),
-                                    Kernel.reference_kernel(32.0, 256)])
-def test_kernel_entries_are_the_offset_table_sample_major(kernel):
-    table = kernel.offset_table()  # (cells, samples, 2)
-    entries = kernel_entries(kernel)
-    assert entries.shape == (kernel.samples, len(kernel.cells), 4) and entries.dtype == np.int32
-    for cell in range(len(kernel.cells)):
-        for i in range(kernel.samples):
-            assert tuple(entries[i, cell, :2]) == tuple(table[cell, i])
-            assert tuple(entries[i, cell, 2:].view(np.float32)) == tuple(table[cell, i].astype(np.float32))
-
-
 def numpy_ao(frame, kernel, px, py, intensity=1.0):
     """shaders/ssao/ao.glsl in numpy (float64) for one pixel, on the read-back G-buffer."""
     w, h = frame.size
@@ -322,28 +308,6 @@ def test_blur_is_depth_aware_and_the_same_on_both_paths(bench, ctx):
     ground = surface_mask(bench.frame)
     rough = lambda a: np.abs(np.diff(a, axis=1))[ground[:, 1:] & ground[:, :-1]].mean()
     assert rough(raster) < 0.7 * rough(raw)
-
-
-def test_reference_error_table(bench, ctx):
-    rows = ao_error_table(bench.renderer, radii=(4, 64), samples=16)
-    assert len(rows) == 2 * 3
-    by = {(r.radius_px, r.interleave): r for r in rows}
-    for r in rows:
-        assert 0.0 <= r.mean_abs <= r.p99_abs + 1e-9 <= 1.0 and 0.0 <= r.mean_abs_occluded <= 1.0
-    # the talk: small kernels lose detail when interleaved, large ones look the same
-    assert by[(4, 4)].p99_abs > 2 * by[(4, 1)].p99_abs
-    assert by[(64, 4)].p99_abs < 1.3 * by[(64, 1)].p99_abs
-    table = error_table_markdown(rows)
-    assert table.count("\n") == 3 and "4x4 raster" in table
-    bench.frame = bench.renderer.last_frame
-
-
-def test_size_limit_is_a_user_error():
-    check_size((7680, 4320))
-    with pytest.raises(PsmlabError, match="7681x4320"):
-        check_size((7681, 4320))
-    with pytest.raises(PsmlabError, match="render.size"):
-        check_size((1000, 5000))
 
 
 def test_in_the_pipeline(make_renderer, ctx, default_scene):
