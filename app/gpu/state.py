@@ -128,7 +128,3 @@ class FullscreenDraw:
     def release(self):
         self.drawables.release()
 
-
-def fullscreen_triangle(ctx: moderngl.Context, program) -> moderngl.VertexArray:
-    """A VAO with no buffers (shaders/common/fullscreen.vert). Being replaced by Drawables."""
-    return ctx.vertex_array(program, [])

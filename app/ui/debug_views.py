@@ -21,7 +21,8 @@ from app.frame import Resources
 from app.gpu.interface import GlslConstants
 from app.gpu.state import NEUTRAL, Drawables
 from app.gpu.uniforms import write_uniform
-from app.ssao.passes import SsaoParams, SsaoPass
+from app.ssao.params import SsaoParams
+from app.ssao.passes import SsaoPass
 from app.ui.sampling_grid import SamplingGrid
 
 MAX_VIEW_SIDE = 2048

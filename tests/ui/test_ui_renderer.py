@@ -226,7 +226,8 @@ def test_absent_resources_are_named_not_drawn(ctx, make_renderer, default_scene)
 def test_ssao_diff_is_the_difference_to_a_full_res_run(ctx, rendered_frame):
     from dataclasses import replace
 
-    from app.ssao.passes import SsaoParams, SsaoPass
+    from app.ssao.params import SsaoParams
+    from app.ssao.passes import SsaoPass
     from app.ui.debug_views import DebugView, view_spec
 
     renderer, frame = rendered_frame
