@@ -5,13 +5,12 @@ import json
 import signal
 import sys
 
+from app.bench.configs import DEFAULT_FRAMES, DEFAULT_WARMUP, QUICK_FRAMES, QUICK_WARMUP, SUITES
 from app.commands.common import add_common_arguments, common_settings
 from app.errors import PsmlabError
 
 
 def add_arguments(p):
-    from app.bench import DEFAULT_FRAMES, DEFAULT_WARMUP
-
     add_common_arguments(p)
     p.add_argument("--suite", default="all", choices=("psm", "ssao", "cpu", "all"),
                    help="psm: PSM sweep + bandwidth probe; ssao: SSAO sweep; cpu: CPU time per frame; all (default)")
@@ -29,27 +28,29 @@ def _raise_interrupt(signum, frame):
 
 
 def run(args) -> int:
-    from app import bench
+    # The GPU side (moderngl, the renderer) loads only when the command runs, not for --help.
+    from app.bench.report import write_results
+    from app.bench.run import run_bench
     from app.gpu.context import create_headless_context
     from app.gpu.timers import HISTORY
 
     common_settings(args)  # refuse a bad --scene / --preset / --set before the GPU starts
     quick = bool(args.quick)
-    frames = args.frames if args.frames is not None else (bench.QUICK_FRAMES if quick else bench.DEFAULT_FRAMES)
-    warmup = args.warmup if args.warmup is not None else (bench.QUICK_WARMUP if quick else bench.DEFAULT_WARMUP)
+    frames = args.frames if args.frames is not None else (QUICK_FRAMES if quick else DEFAULT_FRAMES)
+    warmup = args.warmup if args.warmup is not None else (QUICK_WARMUP if quick else DEFAULT_WARMUP)
     if not 1 <= frames <= HISTORY:
         raise PsmlabError(f"--frames {frames}: expected 1 to {HISTORY} (the GPU timers keep {HISTORY} frames)")
     if warmup < 0:
         raise PsmlabError(f"--warmup {warmup}: expected 0 or more frames")
-    suites = bench.SUITES if args.suite == "all" else (args.suite,)
+    suites = SUITES if args.suite == "all" else (args.suite,)
     # A time limit (timeout, a batch system) sends SIGTERM: stop like Ctrl-C and keep the results.
     signal.signal(signal.SIGTERM, _raise_interrupt)
     ctx = create_headless_context()
     try:
-        doc = bench.run_bench(ctx, args, suites, quick, frames, warmup)
+        doc = run_bench(ctx, args, suites, quick, frames, warmup)
     finally:
         ctx.release()
-    written = bench.write_results(doc, args.out, plots=not args.no_plots, plots_dir=args.plots_dir)
+    written = write_results(doc, args.out, plots=not args.no_plots, plots_dir=args.plots_dir)
     if args.json:
         print(json.dumps(doc, indent=1))
     else:

@@ -1,7 +1,7 @@
 // Bandwidth probe (psmlab bench): a plain copy of one storage buffer into another, 16 bytes
 // per load and store, the simplest access pattern the memory system has. PSM propagation's
 // achieved bandwidth is compared with this copy's, measured in the same run.
-layout(local_size_x = 256) in;
+layout(local_size_x = COPY_LOCAL_SIZE) in;  // defined by app/bench/probes.py
 
 layout(std430, binding = 0) readonly buffer Source { uvec4 src[]; };
 layout(std430, binding = 1) writeonly buffer Destination { uvec4 dst[]; };

@@ -1,4 +1,5 @@
-"""Plots of a bench run (matplotlib, an optional extra: ``pip install 'psmlab[plots]'``).
+"""Plots of a bench run's results document (matplotlib, an optional extra:
+``pip install 'psmlab[plots]'``); the talk's bars come from app/bench/talk_figures.toml.
 
   psm_pareto.png, ssao_pareto.png   error vs GPU ms of every configuration, Pareto front marked
   psm_talk_bars.png                 PSM 256³ 8K: clear / voxelize / propagate, talk vs here
@@ -9,12 +10,12 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
+from app.bench.configs import TALK, TALK_SIZES
+from app.bench.lookup import PSM_STEPS, SSAO_STEPS, psm_size_text, scope_ms, talk_psm, talk_ssao
+from app.bench.stats import pareto_front
 from app.fileio import atomic_write_bytes
 
-PSM_STEPS = (("psm.clear", "clear"), ("psm.voxelize", "render (voxelize)"), ("psm.propagate", "propagation"))
-SSAO_STEPS = (("ssao.deinterleave", "deinterleave"), ("ssao.ao", "SSAO"), ("ssao.interleave", "interleave"))
-TALK_PSM_MS = {False: (0.01, 0.23, 0.33), True: (0.01, 0.26, 0.23)}
-TALK_SSAO_MS = {(1920, 1200): ((0.12, 1.50, 0.12), 3.47), (2560, 1600): ((0.21, 2.69, 0.24), 9.25)}
+COLORS = ("#8da0cb", "#66c2a5", "#fc8d62")  # one per step
 
 
 def write_plots(doc: dict, folder) -> tuple[list, str]:
@@ -63,8 +64,6 @@ def _points(doc, suite):
 
 
 def _pareto_figure(plt, doc, suite, group):
-    from app.bench import pareto_front
-
     pts = _points(doc, suite)
     if not pts:
         return None
@@ -129,48 +128,48 @@ def _stack(ax, x, parts, labels, colors, show_labels):
     ax.annotate(f"{bottom:.3f}", (x, bottom), ha="center", va="bottom", fontsize=7)
 
 
-def _psm_bars(plt, doc):
-    from app.bench import _psm_talk, scope_ms
+def _parts(value, steps) -> list:
+    """A bar's step times: the talk's figures (a tuple) or a measured configuration's medians."""
+    return list(value) if isinstance(value, tuple) else [scope_ms(value, scope) for scope, _, _ in steps]
 
-    here = {cov: _psm_talk(doc, "dense", cov) for cov in (False, True)}
+
+def _psm_bars(plt, doc):
+    here = {cov: talk_psm(doc, "dense", cov) for cov in (False, True)}
     if not any(here.values()):
         return None
-    colors = ("#8da0cb", "#66c2a5", "#fc8d62")
-    labels = [lab for _, lab in PSM_STEPS]
+    labels = [label for _, label, _ in PSM_STEPS]
+    talk = {cov: tuple(getattr(TALK.psm[cov], figure) for _, _, figure in PSM_STEPS) for cov in (False, True)}
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    bars = [("talk GTX 680\nno opt", TALK_PSM_MS[False]), ("here\ncoverage off", here[False]),
-            ("talk GTX 680\ncoverage opt", TALK_PSM_MS[True]), ("here\ncoverage on", here[True])]
+    bars = [(f"talk {TALK.gpu}\nno opt", talk[False]), ("here\ncoverage off", here[False]),
+            (f"talk {TALK.gpu}\ncoverage opt", talk[True]), ("here\ncoverage on", here[True])]
     for x, (name, v) in enumerate(bars):
-        parts = v if isinstance(v, tuple) else [scope_ms(v, s) for s, _ in PSM_STEPS]
-        _stack(ax, x, parts, labels, colors, x == 0)
+        _stack(ax, x, _parts(v, PSM_STEPS), labels, COLORS, x == 0)
     ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=8)
     ax.set_ylabel("GPU ms (median)")
-    ax.set_title(f"PSM 256³, 8K large particles — {doc['device'].get('renderer')}", fontsize=9)
+    ax.set_title(f"PSM {psm_size_text(TALK.psm_resolution, TALK.psm_depth)}, {TALK.particles >> 10}K large particles "
+                 f"— {doc['device'].get('renderer')}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
 
 def _ssao_bars(plt, doc):
-    from app.bench import TALK_SIZES, _ssao, scope_ms
-
-    if not any(_ssao(doc, size, n, path) for size in TALK_SIZES for n in (1, 4) for path in ("raster", "compute")):
+    if not any(talk_ssao(doc, size, n, path) for size in TALK_SIZES for n in (1, 4) for path in ("raster", "compute")):
         return None
-    colors = ("#8da0cb", "#66c2a5", "#fc8d62")
-    labels = [lab for _, lab in SSAO_STEPS]
+    labels = [label for _, label, _ in SSAO_STEPS]
     fig, axes = plt.subplots(1, len(TALK_SIZES), figsize=(11, 4.4), squeeze=False)
     for ax, size in zip(axes[0], TALK_SIZES):
-        steps, full = TALK_SSAO_MS[size]
-        bars = [("talk\nfull-res", (0.0, full, 0.0)), ("talk\n4x4", steps)]
+        talk = TALK.ssao[size]
+        bars = [("talk\nfull-res", (0.0, talk.full_res_ms, 0.0)),
+                ("talk\n4x4", tuple(getattr(talk, figure) for _, _, figure in SSAO_STEPS))]
         for path in ("raster", "compute"):
-            bars += [(f"{path}\nfull-res", _ssao(doc, size, 1, path)), (f"{path}\n4x4", _ssao(doc, size, 4, path))]
+            bars += [(f"{path}\nfull-res", talk_ssao(doc, size, 1, path)), (f"{path}\n4x4", talk_ssao(doc, size, 4, path))]
         for x, (name, v) in enumerate(bars):
-            parts = v if isinstance(v, tuple) else [scope_ms(v, s) for s, _ in SSAO_STEPS]
-            _stack(ax, x, parts, labels, colors, x == 1)
+            _stack(ax, x, _parts(v, SSAO_STEPS), labels, COLORS, x == 1)
         ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=7)
         ax.set_ylabel("GPU ms (median)")
         ax.set_title(f"SSAO {size[0]}x{size[1]}", fontsize=9)
         ax.legend(fontsize=7)
-    fig.suptitle(f"talk: GTX 680; here: {doc['device'].get('renderer')}", fontsize=9)
+    fig.suptitle(f"talk: {TALK.gpu}; here: {doc['device'].get('renderer')}", fontsize=9)
     fig.tight_layout()
     return fig

@@ -20,6 +20,10 @@ from collections import defaultdict
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from app.bench.configs import Config, plain_settings, swept_values
+from app.bench.stats import percentiles
+from app.renderer import Renderer
+
 # (module, attribute, scope): module-level functions the passes call by name.
 MODULE_PARTS = (("app.passes.particles", "back_to_front", "cpu.sort"),
                 ("app.shadows.psm.technique", "fit_particles", "cpu.psm_fit"))
@@ -65,8 +69,6 @@ def patched(obj, attr, value):
 
 def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: int = 0) -> dict:
     """{'frame': [ms...], 'parts': {scope: [ms...]}, 'profile': [...]} for ``frames`` frames."""
-    from app.renderer import Renderer
-
     renderer = Renderer(ctx, scene, settings, timers=False)
     try:
         for _ in range(max(warmup, 1)):
@@ -124,8 +126,7 @@ def per_particle_calls(renderer_profile: list[dict], particles: int) -> list[str
 
 
 def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profile_frames: int = 3) -> list[dict]:
-    from app.bench import SWEPT_KEYS, Config, _json_value, _plain_settings, percentiles
-
+    """One row per particle count: the frame's CPU ms and its parts (percentiles), the profile."""
     fixed = CPU_FIXED_QUICK if scenes.args and getattr(scenes.args, "quick", False) else CPU_FIXED
     rows = []
     for i, count in enumerate(counts):
@@ -137,7 +138,7 @@ def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profi
         values = settings.as_dict()
         rows.append({
             "id": f"cpu-{i + 1:03d}", "scene": "default", "particles": int(values["particles.count"]),
-            "settings": _plain_settings(settings), "swept": {k: _json_value(values[k]) for k in SWEPT_KEYS},
+            "settings": plain_settings(settings), "swept": swept_values(values),
             "frame": percentiles(m["frame"]), "parts": {k: percentiles(v) for k, v in m["parts"].items()},
             "profile": m["profile"],
             "per_particle_python_calls": per_particle_calls(m["profile"], int(values["particles.count"])),

@@ -1,0 +1,17 @@
+"""psmlab bench: GPU time per pass and accuracy for sweeps of settings (issue 6).
+
+Data flows one way, each module importing only those above it:
+
+  talk.py (+ talk_figures.toml)  the talk's figures, each citing its slide
+  configs.py                     the sweeps, their labels, scenes and layered settings
+  stats.py, progress.py          percentiles and Pareto fronts; the progress bar
+  accuracy.py                    errors against the exact PSM and SSAO references
+  measure.py                     timed frames of each configuration on the GPU
+  probes.py                      the copy bandwidth probe (shaders/bench/copy.comp)
+  cpu_profile.py                 the CPU side of a frame
+  run.py                         run_bench: the suites, into the results document
+  lookup.py, targets.py          reading a results document; the issue's targets
+  plots.py, report.py            results.json, results.csv, tables.md and the plots
+
+``psmlab bench`` (app/commands/bench.py) calls ``run.run_bench`` and ``report.write_results``.
+"""

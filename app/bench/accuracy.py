@@ -1,0 +1,82 @@
+"""Accuracy of a timed frame against the exact references of the PSM and SSAO issues:
+|T_psm - T_exact| at the documented point set (app/reference/transmittance.py) and
+|AO - AO_ref| over the surface pixels (app/ssao/reference.py). Where a reference module is
+missing the result says so; no number is ever made up."""
+from __future__ import annotations
+
+try:
+    from app.reference import transmittance
+except ImportError as exc:
+    transmittance, _NO_TRANSMITTANCE = None, f"no PSM error: app/reference/transmittance.py is missing ({exc})"
+else:
+    _NO_TRANSMITTANCE = None
+try:
+    from app.ssao import reference as ao_reference
+except ImportError as exc:
+    ao_reference, _NO_AO_REFERENCE = None, f"no SSAO error: app/ssao/reference.py is missing ({exc})"
+else:
+    _NO_AO_REFERENCE = None
+
+
+class PsmAccuracy:
+    """|T_psm - T_exact| (RMSE over the reference point set) of a frame; the reference is
+    computed once per particle set and light."""
+
+    metric = "transmittance_rmse"
+
+    def __init__(self, quick: bool):
+        self.quick = quick
+        self._cache = {}
+        self.module, self.missing = transmittance, _NO_TRANSMITTANCE
+
+    def __call__(self, renderer, frame) -> dict:
+        if self.module is None:
+            return {"metric": self.metric, "value": None, "note": self.missing}
+        if frame.settings["psm.mode"] == "off":
+            return {"metric": self.metric, "value": None, "note": "psm.mode=off: nothing to compare"}
+        ref = self.module
+        particles = frame.particles
+        key = (id(renderer.scene), particles.position.tobytes(), particles.radius.tobytes(),
+               particles.alpha.tobytes(), frame.light_dir.tobytes())
+        if key not in self._cache:
+            sizes = {"n_cloud": 256, "grid": 12} if self.quick else {"n_cloud": 2048, "grid": 40}
+            ps = ref.reference_points(renderer.scene, particles, frame.light_dir, **sizes)
+            exact = ref.reference_transmittance(particles.position, particles.radius, particles.alpha,
+                                                frame.light_dir, ps.points)
+            self._cache = {key: (ps, exact)}  # one scene at a time: keep memory flat
+        ps, exact = self._cache[key]
+        approx = ref.psm_sample_points(renderer, ps.points)
+        detail = {name: ref.error_metrics(approx[sel], exact[sel])
+                  for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"))}
+        total = ref.error_metrics(approx, exact)
+        return {"metric": self.metric, "value": total["rmse"], "p99": total["p99"], "max": total["max"],
+                "points": total["n"], "subsets": detail, "note": ""}
+
+
+class SsaoAccuracy:
+    """Mean |AO - AO_ref| over the surface pixels of a frame; the reference (full-res,
+    unjittered, many samples) is computed once per size, radius and intensity."""
+
+    metric = "ao_mean_abs"
+
+    def __init__(self):
+        self._cache = {}
+        self.module, self.missing = ao_reference, _NO_AO_REFERENCE
+
+    def __call__(self, renderer, frame) -> dict:
+        if self.module is None:
+            return {"metric": self.metric, "value": None, "note": self.missing}
+        ref = self.module
+        s = frame.settings
+        if not s["ssao.enabled"]:
+            return {"metric": self.metric, "value": None, "note": "ssao.enabled=false: nothing to compare"}
+        ao = ref.read_ao(frame)  # before the reference overwrites the pass's output
+        mask = ref.surface_mask(frame)
+        key = (id(renderer.scene), tuple(frame.size), float(s["ssao.radius_px"]), float(s["ssao.intensity"]))
+        if key not in self._cache:
+            exact = ref.reference_ao(renderer.pass_named("ssao"), frame, float(s["ssao.radius_px"]),
+                                     intensity=float(s["ssao.intensity"]))
+            self._cache = {k: v for k, v in self._cache.items() if k[1] == key[1]}  # one size at a time
+            self._cache[key] = exact
+        mean_abs, p99 = ref.ao_errors(ao, self._cache[key], mask)
+        return {"metric": self.metric, "value": mean_abs, "p99": p99, "pixels": int(mask.sum()), "note": ""}

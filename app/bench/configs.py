@@ -1,0 +1,186 @@
+"""The bench's sweeps: which configurations each suite measures, their labels, the scenes they
+run on, and the settings each gets (through ``app.settings.layered_settings``, the one layering:
+the scene's, then the sweep's, then the user's --preset / --set / --time / --size).
+
+A ``--set KEY=VALUE`` is applied last, over the sweep (sweeping over that key then collapses;
+identical configurations are measured once).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from app import DEFAULT_SCENE, SCENE_DIR
+from app.bench.talk import talk_figures
+from app.commands.common import user_layer
+from app.scene import load_scene
+from app.settings import layered_settings
+
+TALK = talk_figures()
+
+SUITES = ("psm", "ssao", "cpu")
+SPARSE_SCENE = SCENE_DIR / "sparse.toml"
+
+DEFAULT_FRAMES = 100
+DEFAULT_WARMUP = 20
+QUICK_FRAMES = 3
+QUICK_WARMUP = 1
+
+# The talk's "8K large particles" on the default scene ("large": the bench's radius).
+DENSE_PARTICLES = {"particles.count": TALK.particles, "particles.radius": 0.6}
+# PSM suite: no SSAO, a small image and shadow map, so the PSM's own passes dominate.
+PSM_FIXED = {"ssao.enabled": False, "render.size": (320, 200), "render.shadow_map_size": 512, "psm.keep_local": False,
+             "psm.coverage_tiles": TALK.coverage_tiles}  # the talk's mask; FINER_TILES are swept beside it
+# SSAO suite: no particles, no particle shadows, no blur (the talk's numbers have none).
+SSAO_FIXED = {"psm.mode": "off", "particles.count": 0, "ssao.enabled": True, "ssao.blur": False}
+# The talk's PSM configuration (its tables).
+TALK_PSM = {"psm.mode": "psm", "psm.resolution": TALK.psm_resolution, "psm.depth": TALK.psm_depth, "psm.format": "rgba8"}
+# The SSAO kernel at which this run is compared with the talk's tables: the talk states neither
+# radius nor sample count, so these are the bench's choice.
+SSAO_COMPARED = {"ssao.radius_px": 128.0, "ssao.samples": 16}
+TALK_SIZES = tuple(TALK.ssao)  # the talk's screen sizes
+FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's
+
+# The settings a result row reports as swept (results.csv has a column for each), in order.
+SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
+              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
+              "ssao.fused_interleave", "ssao.radius_px", "ssao.samples")
+
+
+@dataclass(frozen=True)
+class Config:
+    suite: str
+    scene: str  # "dense" | "sparse" | "default": see BenchScenes
+    overrides: tuple  # ((key, value), ...) over the scene's settings
+
+    @property
+    def values(self) -> dict:
+        return dict(self.overrides)
+
+
+def _grid(suite, scene, fixed, axes: dict) -> list[Config]:
+    keys = list(axes)
+    out = []
+    for combo in np.ndindex(*(len(axes[k]) for k in keys)):
+        vals = {k: axes[k][i] for k, i in zip(keys, combo)}
+        out.append(Config(suite, scene, tuple({**fixed, **vals}.items())))
+    return out
+
+
+def _quick_psm_configs() -> list[Config]:
+    dense = {**PSM_FIXED, **DENSE_PARTICLES, "particles.count": 1024, "render.size": (96, 60)}
+    sparse = {**PSM_FIXED, "render.size": (96, 60)}
+    base = {"psm.mode": "psm", "psm.resolution": 64, "psm.depth": 32, "psm.format": "rgba8"}
+    return (_grid("psm", "dense", {**dense, **base}, {"psm.voxelize": ("raster", "compute"),
+                                                       "psm.coverage": (False, True)})
+            + [Config("psm", "sparse", tuple({**sparse, **base, "psm.coverage": True}.items())),
+               Config("psm", "dense", tuple({**dense, "psm.mode": "external", "psm.resolution": 64}.items()))])
+
+
+def psm_configs(quick: bool) -> list[Config]:
+    if quick:
+        return _quick_psm_configs()
+    out = []
+    for scene, fixed in (("dense", {**PSM_FIXED, **DENSE_PARTICLES}), ("sparse", dict(PSM_FIXED))):
+        out += _grid("psm", scene, {**fixed, "psm.mode": "psm"},
+                     {"psm.voxelize": ("raster", "compute"), "psm.resolution": (128, 256, 512),
+                      "psm.depth": (64, 128, 256), "psm.format": ("rgba8", "optical_depth"),
+                      "psm.coverage": (False, True)})
+        # Finer coverage masks than the talk's (psm.coverage_tiles).
+        out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.coverage": True},
+                     {"psm.voxelize": ("raster", "compute"), "psm.coverage_tiles": FINER_TILES})
+        out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
+        # A raster clear (a naive implementation's) beside the compute one.
+        out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
+                     {"psm.coverage": (False, True)})
+    # Where particles fetch their self-shadow (the talk fetches per vertex to save work): the
+    # cost shows in the particles pass, at a screen size where particle fill matters.
+    out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",
+                                  "render.size": (1920, 1200)},
+                 {"psm.fetch": ("pixel", "particle")})
+    return out
+
+
+def ssao_configs(quick: bool) -> list[Config]:
+    if quick:
+        return _grid("ssao", "default", {**SSAO_FIXED, "render.size": (128, 80), "ssao.radius_px": 16.0,
+                                         "ssao.samples": 8},
+                     {"ssao.interleave": (1, 4), "ssao.path": ("raster", "compute")})
+    kernels = {"ssao.radius_px": (32.0, 128.0), "ssao.samples": (8, 16, 32)}
+    return (_grid("ssao", "default", {**SSAO_FIXED, "ssao.layer_fetch": "texture", "ssao.fused_interleave": False},
+                  {"render.size": TALK_SIZES, "ssao.interleave": (1, 2, 4), "ssao.path": ("raster", "compute"),
+                   **kernels})
+            # The compute AO step reading the layers through storage-buffer loads instead of textures.
+            + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "buffer",
+                                        "ssao.fused_interleave": False},
+                    {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), **kernels})
+            # ... and with STEP 3 folded into the AO step's stores.
+            + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "texture",
+                                        "ssao.fused_interleave": True},
+                    {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), **kernels}))
+
+
+def cpu_counts(quick: bool) -> tuple:
+    return (2048,) if quick else (8192, 100_000, 1_000_000)
+
+
+def expected_work(suites, quick: bool) -> dict:
+    """{suite: how many configurations it measures}."""
+    sweeps = {"psm": psm_configs, "ssao": ssao_configs, "cpu": cpu_counts}
+    return {suite: len(sweeps[suite](quick)) for suite in sweeps if suite in suites}
+
+
+def label_of(values: dict, suite: str, scene: str) -> str:
+    v = values.get
+    if suite == "psm":
+        if v("psm.mode") == "external":
+            return f"{scene} external {v('psm.resolution')}²"
+        extra = " coverage" if v("psm.coverage") else ""
+        extra += f"{v('psm.coverage_tiles')}²" if v("psm.coverage") and v("psm.coverage_tiles") != TALK.coverage_tiles else ""
+        extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
+        extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
+        return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')} {v('psm.voxelize')}-voxelize{extra}"
+    if suite == "ssao":
+        w, h = v("render.size")
+        n = v("ssao.interleave")
+        mode = "full-res" if n == 1 else f"{n}x{n}"
+        variant = v("ssao.path") == "compute" and n > 1
+        fetch = " buffer-loads" if variant and v("ssao.layer_fetch") == "buffer" else ""
+        fetch += " fused" if variant and v("ssao.fused_interleave") else ""
+        return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"
+    return f"{v('particles.count')} particles"
+
+
+class BenchScenes:
+    """The scenes of the sweeps and the user's layer (--preset, --set, --time, --size), which
+    is applied over every configuration."""
+
+    def __init__(self, args):
+        self.args = args
+        main = Path(getattr(args, "scene", None) or DEFAULT_SCENE)
+        self.scenes = {"default": load_scene(main), "dense": load_scene(main), "sparse": load_scene(SPARSE_SCENE)}
+
+    def settings(self, cfg: Config):
+        return layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,
+                                sweep_where=f"bench {cfg.suite} sweep", **user_layer(self.args))
+
+
+def json_value(v):
+    """A setting's value as results.json holds it (tuples as lists, no NaN or infinity)."""
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def plain_settings(s) -> dict:
+    return {k: json_value(v) for k, v in s.as_dict().items()}
+
+
+def swept_values(values: dict) -> dict:
+    """The SWEPT_KEYS of a configuration's settings, as results.json holds them."""
+    return {k: json_value(values[k]) for k in SWEPT_KEYS}

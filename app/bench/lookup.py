@@ -1,0 +1,75 @@
+"""Reading a results document: a measured configuration by its settings (the talk's PSM and
+SSAO configurations among them), a scope's median, and the number formats that the targets and
+the tables share."""
+from __future__ import annotations
+
+from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, json_value
+
+
+def find_config(doc: dict, suite: str, scene: str | None = None, **swept) -> dict | None:
+    """The first measured configuration of ``suite`` (and ``scene``) whose settings match;
+    a setting ``a.b`` is spelled ``a__b``."""
+    want = {k.replace("__", "."): json_value(v) for k, v in swept.items()}
+    for c in doc["configs"]:
+        if c["suite"] != suite or (scene is not None and c["scene"] != scene) or not c.get("scopes"):
+            continue
+        if all(c["settings"].get(k) == v for k, v in want.items()):
+            return c
+    return None
+
+
+def scope_ms(cfg: dict | None, scope: str) -> float | None:
+    """The median ms of a scope (or a suite total) of a configuration; None if not measured."""
+    if cfg is None:
+        return None
+    stats = cfg["scopes"].get(scope) or cfg["totals"].get(scope) or {}
+    return stats.get("median_ms")
+
+
+def talk_psm(doc, scene, coverage, voxelize="compute", **extra) -> dict | None:
+    """The talk's PSM configuration (256³ rgba8, its coverage mask) as measured on ``scene``;
+    ``extra`` overrides settings (``psm__resolution=512``). Raster voxelization with the
+    compute clear unless ``psm__clear`` says otherwise."""
+    want = {**{k.replace(".", "__"): v for k, v in TALK_PSM.items()}, "psm__coverage": coverage,
+            "psm__voxelize": voxelize, "psm__coverage_tiles": TALK.coverage_tiles, **extra}
+    if voxelize == "raster" and "psm__clear" not in extra:
+        want["psm__clear"] = "compute"
+    return find_config(doc, "psm", scene, **want)
+
+
+def talk_ssao(doc, size, interleave, path, layer_fetch="texture", fused=False) -> dict | None:
+    """An SSAO configuration at the compared kernel (SSAO_COMPARED); ``layer_fetch`` and
+    ``fused`` apply to the compute path's interleaved variants only."""
+    variant = path == "compute" and interleave > 1
+    return find_config(doc, "ssao", "default", render__size=size, ssao__interleave=interleave, ssao__path=path,
+                       ssao__layer_fetch=layer_fetch if variant else "texture",
+                       ssao__fused_interleave=fused if variant else False,
+                       ssao__radius_px=SSAO_COMPARED["ssao.radius_px"], ssao__samples=SSAO_COMPARED["ssao.samples"])
+
+
+def ratio(a, b):
+    return a / b if a is not None and b else None
+
+
+def fmt(x, spec=".3f") -> str:
+    return "—" if x is None else format(x, spec)
+
+
+def fmt_ms(x) -> str:
+    return fmt(x, ".3f")
+
+
+def pct(x) -> str:
+    return "—" if x is None else f"{x:.1%}"
+
+
+def psm_size_text(resolution: int, depth: int) -> str:
+    """``256³``, or ``512²x256`` where depth and resolution differ."""
+    return f"{resolution}³" if resolution == depth else f"{resolution}²x{depth}"
+
+
+# (scope, label, the talk's figure for it) of the steps the tables and plots show.
+PSM_STEPS = (("psm.clear", "clear", "clear_ms"), ("psm.voxelize", "render (voxelize)", "voxelize_ms"),
+             ("psm.propagate", "propagation", "propagate_ms"))
+SSAO_STEPS = (("ssao.deinterleave", "deinterleave", "deinterleave_ms"), ("ssao.ao", "SSAO", "ao_ms"),
+              ("ssao.interleave", "interleave", "interleave_ms"))

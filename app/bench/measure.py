@@ -1,0 +1,136 @@
+"""Measuring configurations on the GPU.
+
+One Renderer per suite; each configuration's settings replace the renderer's (passes rebuild
+only what their resource key says). ``warmup`` frames run (shader builds, allocations,
+clocks), the timers forget them, then ``frames`` frames run back to back with the non-blocking
+timer-query ring (the talk's "non-blocking timestamp queries"); ``ctx.finish()`` and
+``timers.drain()`` then read every result. Each scope gives median, p10 and p90 over the
+frames; so does the suite total (``psm.total``: per frame, the sum of that frame's ``psm.*``
+scopes; ``ssao.total`` likewise; ``gpu.total``: every scope). Accuracy (app/bench/accuracy.py)
+is measured on the last timed frame.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import moderngl
+
+from app.bench.configs import Config, BenchScenes, label_of, plain_settings, swept_values
+from app.bench.stats import frame_sums, percentiles
+from app.errors import PsmlabError
+from app.renderer import Renderer
+
+
+@dataclass
+class BenchRun:
+    frames: int
+    warmup: int
+    quick: bool
+    configs: list = field(default_factory=list)  # result dicts
+    bandwidth: list = field(default_factory=list)
+    cpu: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+
+def timed_frames(renderer, frames: int, warmup: int):
+    """Run warm-up frames, then ``frames`` timed frames; returns ({scope: [ms...]}, last frame)."""
+    ctx, timers = renderer.ctx, renderer.timers
+    for _ in range(warmup):
+        renderer.render()
+    ctx.finish()
+    timers.drain()
+    timers.forget()
+    frame = None
+    for _ in range(frames):
+        frame = renderer.render()
+    ctx.finish()
+    timers.drain()
+    return {name: list(timers.stats[name].samples) for name in timers.order}, frame
+
+
+def scope_rows(samples: dict, suite: str) -> tuple[dict, dict]:
+    scopes = {name: percentiles(xs) for name, xs in samples.items()}
+    own = [n for n in samples if n.startswith(suite + ".")]
+    totals = {f"{suite}.total": percentiles(frame_sums(samples, own)),
+              "gpu.total": percentiles(frame_sums(samples, list(samples)))}
+    return scopes, totals
+
+
+def propagate_bytes(values: dict) -> int:
+    """Bytes PSM propagation must move when every ray runs (RGBA8: 1 byte per voxel; optical
+    depth: RGBA16F, 2 bytes). psm.voxelize=raster: the array in place, read once and written
+    once. compute: the r32ui accumulator read once and the array written once; the zeros
+    written back to non-empty voxels are not counted (a lower bound, so the GB/s is too)."""
+    n, d = values["psm.resolution"], values["psm.depth"]
+    array = n * n * max(d // 4, 1) * (8 if values["psm.format"] == "optical_depth" else 4)
+    if values.get("psm.voxelize") == "compute":
+        return n * n * d * 4 + array
+    return 2 * array
+
+
+def new_row(cfg: Config, settings, scene, index: int) -> dict:
+    """The result of one configuration, before it is measured."""
+    values = settings.as_dict()
+    return {"id": f"{cfg.suite}-{index:03d}", "suite": cfg.suite, "scene": cfg.scene, "scene_file": scene.path,
+            "label": label_of(values, cfg.suite, cfg.scene), "settings": plain_settings(settings),
+            "swept": swept_values(values), "scopes": {}, "totals": {}, "note": ""}
+
+
+def add_timings(row: dict, samples: dict) -> None:
+    """Per-scope and suite-total statistics of ``samples`` ({scope: [ms...]}) into ``row``; for
+    PSM runs where every ray propagates, propagation's achieved bandwidth."""
+    suite, values = row["suite"], row["settings"]
+    row["scopes"], row["totals"] = scope_rows(samples, suite)
+    if suite == "psm" and values["psm.mode"] == "psm" and not values["psm.coverage"]:
+        med = row["scopes"].get("psm.propagate", {}).get("median_ms")
+        nbytes = propagate_bytes(values)
+        row["propagate_bytes"] = nbytes
+        row["propagate_gb_per_s"] = nbytes / (med * 1e-3) / 1e9 if med else None
+
+
+def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: BenchRun, progress,
+                  accuracy) -> None:
+    """Measure ``configs`` in order into ``run.configs``; ``progress`` is told of each."""
+    renderer = None
+    seen = set()
+    try:
+        for cfg in configs:
+            settings = scenes.settings(cfg)
+            scene = scenes.scenes[cfg.scene]
+            fingerprint = (cfg.scene, tuple(sorted((k, str(v)) for k, v in settings.as_dict().items())))
+            if fingerprint in seen:  # a --set collapsed this configuration onto an earlier one
+                progress.advance(label_of(settings.as_dict(), suite, cfg.scene) + " (same as an earlier one)")
+                continue
+            seen.add(fingerprint)
+            row = new_row(cfg, settings, scene, len(seen))
+            progress.show(row["label"])
+            try:
+                if renderer is None:
+                    renderer = Renderer(ctx, scene, settings)
+                else:
+                    if renderer.scene is not scene:
+                        renderer.set_scene(scene)
+                    renderer.settings = settings
+                samples, frame = timed_frames(renderer, run.frames, run.warmup)
+                add_timings(row, samples)
+                row["passes_run"] = list(frame.stats.get("passes_run", []))
+                row["memory_bytes"] = frame.stats.get("psm.memory_bytes")
+                row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
+            except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on
+                row.update(scopes={}, totals={}, note=f"not measured: {exc}",
+                           accuracy={"metric": accuracy.metric, "value": None, "note": ""})
+                if renderer is not None:
+                    renderer.release()
+                    renderer = None
+            run.configs.append(row)
+            progress.advance(row["label"])
+    finally:
+        if renderer is not None:
+            renderer.release()
+
+
+def _measure_accuracy(accuracy, renderer, frame) -> dict:
+    try:
+        return accuracy(renderer, frame)
+    except PsmlabError as exc:
+        return {"metric": accuracy.metric, "value": None, "note": f"error not measured: {exc}"}

@@ -1,0 +1,281 @@
+"""The files of a bench run, written from its results document: results.json, results.csv (one
+row per configuration and scope), tables.md (the talk's tables side by side with this run's
+medians, the targets, bandwidth and CPU) and, with matplotlib, the plots (app/bench/plots.py)."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sys
+from pathlib import Path
+
+from app import DEFAULT_SCENE
+from app.bench.configs import DENSE_PARTICLES, FINER_TILES, PSM_FIXED, SSAO_COMPARED, SWEPT_KEYS, TALK, TALK_SIZES
+from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, fmt, fmt_ms, pct, psm_size_text, ratio, scope_ms, talk_psm,
+                              talk_ssao)
+from app.bench.plots import write_plots
+from app.fileio import atomic_write_text
+
+# Columns of results.csv (one row per configuration and scope), in order.
+CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
+               "gb_per_s", "error_metric", "error", "note")
+TALK_GPU = f"talk {TALK.gpu}"
+
+
+def _status(met) -> str:
+    return "not measured" if met is None else ("met" if met else "**missed**")
+
+
+def _spread(stats: dict) -> str:
+    """``median [p10–p90]`` in ms."""
+    return f"{fmt_ms(stats['median_ms'])} [{fmt_ms(stats['p10_ms'])}–{fmt_ms(stats['p90_ms'])}]"
+
+
+def _cell(cfg, scope) -> str:
+    if cfg is None:
+        return "—"
+    stats = cfg["scopes"].get(scope) or cfg["totals"].get(scope)
+    if not stats or stats.get("median_ms") is None:
+        return "—"
+    return _spread(stats)
+
+
+def _row(*cells) -> str:
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def _section(title: str, *columns: str) -> list[str]:
+    """A second-level heading and the head of its table."""
+    return ["", f"## {title}", "", *_table_head(*columns)]
+
+
+def _table_head(*columns: str) -> list[str]:
+    """A Markdown table's header and rule; a column named with a trailing ``>`` is right-aligned."""
+    names = [c.removesuffix(">") for c in columns]
+    rule = ["---:" if c.endswith(">") else "---" for c in columns]
+    return ["| " + " | ".join(names) + " |", "| " + " | ".join(rule) + " |"]
+
+
+def _scene_file(doc, scene) -> str:
+    for c in doc["configs"]:
+        if c["scene"] == scene:
+            try:
+                return str(Path(c["scene_file"]).resolve().relative_to(Path(DEFAULT_SCENE).resolve().parents[2]))
+            except ValueError:
+                return c["scene_file"]
+    return "?"
+
+
+def _header(doc: dict) -> list[str]:
+    dev = doc["device"]
+    return ["# psmlab bench: the talk's tables, measured", "",
+            f"- device: {dev.get('renderer')} ({dev.get('vendor')}, {dev.get('version')})",
+            f"- date: {doc['date']}", f"- command: `{doc['command']}`",
+            f"- GPU times: median of {doc['frames']} frames after {doc['warmup']} warm-up frames, GL timer queries "
+            f"(non-blocking ring), [p10–p90] in brackets" + (" — **quick sweep: not representative**" if doc["quick"] else ""),
+            ""]
+
+
+def _psm_table(doc: dict) -> list[str]:
+    """The talk's PSM generation table (no opt / coverage opt) beside both voxelizations."""
+    tiles = f"{TALK.coverage_tiles}x{TALK.coverage_tiles}"
+    out = [f"## PSM {psm_size_text(TALK.psm_resolution, TALK.psm_depth)}, {TALK.particles >> 10}K large particles", "",
+           f"Dense scene: `{_scene_file(doc, 'dense')}` with " + ", ".join(f"{k}={v}" for k, v in DENSE_PARTICLES.items())
+           + ", psm.format=rgba8, " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PSM_FIXED.items()) + ".", ""]
+    out += [f"Columns: the talk's {TALK.gpu} figures; here with the talk's voxelization (geometry shader + "
+            "multiplicative blending, psm.voxelize=raster, compute clear) and with psm.voxelize=compute (integer "
+            f"atomics into an accumulator; its clear is folded into propagation, psm.clear times only the {tiles} mask).", "",
+            *_table_head("step", f"{TALK_GPU}, no opt>", "raster, coverage off>", "compute, coverage off>",
+                         f"{TALK_GPU}, coverage opt>", "raster, coverage on>", "compute, coverage on>")]
+    cols = {(cov, vox): talk_psm(doc, "dense", cov, vox) for cov in (False, True) for vox in ("raster", "compute")}
+    for scope, step, figure in PSM_STEPS + (("psm.total", "total", "total_ms"),):
+        t_off, t_on = getattr(TALK.psm[False], figure), getattr(TALK.psm[True], figure)
+        out.append(f"| {step} | {t_off:.2f} | {_cell(cols[False, 'raster'], scope)} | {_cell(cols[False, 'compute'], scope)} "
+                   f"| {t_on:.2f} | {_cell(cols[True, 'raster'], scope)} | {_cell(cols[True, 'compute'], scope)} |")
+    return out
+
+
+def _psm_variants(doc: dict) -> list[str]:
+    """The sparse scene's coverage speed-up, finer coverage masks, and the raster clear."""
+    out = []
+    talk_speedup = TALK.psm[False].propagate_ms / TALK.psm[True].propagate_ms
+    for vox in ("raster", "compute"):
+        s_off, s_on = talk_psm(doc, "sparse", False, vox), talk_psm(doc, "sparse", True, vox)
+        if s_off or s_on:
+            out += ["", f"Sparse scene (`{_scene_file(doc, 'sparse')}`), same settings, psm.voxelize={vox}: propagation "
+                        f"{_cell(s_off, 'psm.propagate')} ms without coverage, {_cell(s_on, 'psm.propagate')} ms with "
+                        f"({fmt(ratio(scope_ms(s_off, 'psm.propagate'), scope_ms(s_on, 'psm.propagate')), '.2f')}x; "
+                        f"talk: {talk_speedup:.2f}x)."]
+    finer = [talk_psm(doc, scene, True, vox, psm__coverage_tiles=tiles)
+             for tiles in FINER_TILES for vox in ("raster", "compute") for scene in ("dense", "sparse")]
+    if any(finer):
+        t = TALK.coverage_tiles
+        out += ["", f"Coverage mask size (psm.coverage_tiles; the talk's is {t}), same settings, coverage on: "
+                    "propagation / total ms, against coverage off.", "",
+                *_table_head("voxelize", "scene", "coverage off>", f"{t}x{t} (talk)>", *(f"{n}x{n}>" for n in FINER_TILES))]
+        for vox in ("raster", "compute"):
+            for scene in ("dense", "sparse"):
+                cells = [talk_psm(doc, scene, False, vox), talk_psm(doc, scene, True, vox)]
+                cells += [talk_psm(doc, scene, True, vox, psm__coverage_tiles=n) for n in FINER_TILES]
+                out.append(f"| {vox} | {scene} | " + " | ".join(
+                    f"{fmt_ms(scope_ms(c, 'psm.propagate'))} / {fmt_ms(scope_ms(c, 'psm.total'))}" for c in cells) + " |")
+    r_off = talk_psm(doc, "dense", False, "raster", psm__clear="raster")
+    r_on = talk_psm(doc, "dense", True, "raster", psm__clear="raster")
+    if r_off or r_on:
+        out += ["", f"Raster voxelization with psm.clear=raster (the naive prototype's): clear {_cell(r_off, 'psm.clear')} / "
+                    f"{_cell(r_on, 'psm.clear')} ms, total {_cell(r_off, 'psm.total')} / {_cell(r_on, 'psm.total')} ms "
+                    f"(coverage off / on)."]
+    return out
+
+
+def _ssao_tables(doc: dict) -> list[str]:
+    """Per talk size: the talk's 4x4 steps and full-res time beside the raster and compute paths."""
+    out = ["", "## SSAO: 4x4 interleaved vs full-res jittered", "",
+           f"Default scene, {SSAO_COMPARED['ssao.radius_px']:g} px radius, {SSAO_COMPARED['ssao.samples']} samples, blur off, "
+           "psm.mode=off, no particles. Full-res has a single AO step.", ""]
+    for size in TALK_SIZES:
+        w, h = size
+        talk = TALK.ssao[size]
+        fours = (talk_ssao(doc, size, 4, "raster"), talk_ssao(doc, size, 4, "compute"),
+                 talk_ssao(doc, size, 4, "compute", "buffer"), talk_ssao(doc, size, 4, "compute", fused=True))
+        r1, c1 = talk_ssao(doc, size, 1, "raster"), talk_ssao(doc, size, 1, "compute")
+        out += [f"### {w}x{h}", "", *_table_head("step", f"{TALK_GPU}>", "here, raster>", "here, compute>",
+                                                 "here, compute, buffer loads>", "here, compute, fused interleave>")]
+        steps = [(f"STEP {i}: {label}", scope, getattr(talk, figure))
+                 for i, (scope, label, figure) in enumerate(SSAO_STEPS, 1)]
+        for step, scope, tv in steps + [("4x4 total", "ssao.total", talk.interleaved_ms)]:
+            out.append(f"| {step} | {tv:.2f} | " + " | ".join(_cell(c, scope) for c in fours) + " |")
+        out.append(f"| full-res jittered | {talk.full_res_ms:.2f} | {_cell(r1, 'ssao.total')} | {_cell(c1, 'ssao.total')} "
+                   f"| {_cell(c1, 'ssao.total')} | {_cell(c1, 'ssao.total')} |")
+        sp = [ratio(scope_ms(full, "ssao.total"), scope_ms(four, "ssao.total")) for full, four in zip((r1, c1, c1, c1), fours)]
+        out += [f"| speed-up | {talk.full_res_ms / talk.interleaved_ms:.1f}x | "
+                + " | ".join(f"{fmt(x, '.2f')}x" for x in sp) + " |", ""]
+    return out
+
+
+def _cache_table(doc: dict) -> list[str]:
+    out = []
+    cache_rows = [c for c in doc.get("cache_model", []) if "hit_rates" in c]
+    if cache_rows:
+        out += ["### Texture-cache hit rates: modeled (app/ssao/cache_model.py), beside the talk's measured ones", "",
+                *_table_head("size", "talk non-interleaved>", "model full-res>", "model 2x2>", "talk 4x4>", "model 4x4>")]
+        for c in cache_rows:
+            hits = {h["interleave"]: h["hit_rate"] for h in c["hit_rates"]}
+            talk = TALK.ssao.get(tuple(c["size"]))
+            t1, t4 = (f"{talk.hit_rate_full_res:.0%}", f"{talk.hit_rate_4x4:.0%}") if talk else ("—", "—")
+            out.append(f"| {c['size'][0]}x{c['size'][1]} | {t1} | {pct(hits.get(1))} | {pct(hits.get(2))} | {t4} | "
+                       f"{pct(hits.get(4))} |")
+        out.append("")
+    return out + [c["note"] for c in doc.get("cache_model", []) if "note" in c]
+
+
+def _targets_table(doc: dict) -> list[str]:
+    out = ["## Performance targets (issue 6), from this run", "",
+           *_table_head("target", "goal", "measured>", "status", "baseline, for comparison", "configuration")]
+    for t in doc["targets"]:
+        unit = {"ms": " ms", "x": "x", "fraction": ""}[t["unit"]]
+        out.append(f"| {t['target']} | {t['goal']} | {fmt(t['measured'], '.3f')}{unit if t['measured'] is not None else ''} | "
+                   f"{_status(t['met'])} | {t['baseline']} | {t['config'] or '—'} |")
+    return out
+
+
+def _bandwidth_tables(doc: dict) -> list[str]:
+    if not doc["bandwidth"]:
+        return []
+    out = _section("Memory bandwidth probe (shaders/bench/copy.comp)", "copy", "median ms [p10–p90]>",
+                   "GB/s (read + write)>")
+    out += [_row(f"{b['bytes_copied'] / (1 << 20):g} MiB", _spread(b), fmt(b["gb_per_s"], ".4g")) for b in doc["bandwidth"]]
+    props = [c for c in doc["configs"] if c.get("propagate_gb_per_s")]
+    if props:
+        out += ["", "PSM propagation, coverage off (every ray; bytes: raster voxelization = array read once + written once; compute = accumulator read once + array written once):", "",
+                *_table_head("configuration", "MiB moved>", "propagate ms>", "GB/s>")]
+        out += [_row(c["label"], f"{c['propagate_bytes'] / (1 << 20):g}", _cell(c, "psm.propagate"),
+                     f"{c['propagate_gb_per_s']:.4g}") for c in props]
+    return out
+
+
+def _cpu_tables(doc: dict) -> list[str]:
+    if not doc["cpu"]:
+        return []
+    out = _section("CPU time per frame (Python + driver, GPU waits excluded)", "particles>", "frame ms [p10–p90]>",
+                   "particle update>", "upload>", "sort>", "PSM volume fit>", "rest>")
+    parts = ("cpu.particles_at", "cpu.upload", "cpu.sort", "cpu.psm_fit", "cpu.rest")
+    out += [_row(c["particles"], _spread(c["frame"]), *(fmt_ms(c["parts"].get(k, {}).get("median_ms")) for k in parts))
+            for c in doc["cpu"]]
+    out += ["", "Target: at most 1 ms per frame at 8K particles. Costliest functions (cProfile, own time per frame):", ""]
+    for c in doc["cpu"]:
+        top = ", ".join(f"`{p['function']}` {p['own_ms_per_frame']:.2f} ms" for p in c["profile"][:4])
+        out.append(f"- {c['particles']} particles: {top or '—'}")
+        if c["per_particle_python_calls"]:
+            out.append(f"  - **per-particle Python calls**: {', '.join(c['per_particle_python_calls'])}")
+    return out
+
+
+def tables_markdown(doc: dict) -> str:
+    """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
+    out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _cache_table(doc)
+           + _targets_table(doc) + _bandwidth_tables(doc) + _cpu_tables(doc))
+    if doc["notes"]:
+        out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
+    return "\n".join(out) + "\n"
+
+
+def _csv_value(v):
+    if v is None:
+        return ""
+    if isinstance(v, (list, tuple)) and len(v) == 2:
+        return f"{v[0]}x{v[1]}"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return v
+
+
+def _stats_cells(stats: dict) -> dict:
+    return {k: _csv_value(v) for k, v in stats.items()}
+
+
+def csv_rows(doc: dict) -> list[dict]:
+    rows = []
+    for c in doc["configs"]:
+        acc = c["accuracy"]
+        base = {"config": c["id"], "suite": c["suite"], "scene": c["scene"], "label": c["label"],
+                **{k: _csv_value(c["swept"].get(k)) for k in SWEPT_KEYS},
+                "error_metric": acc["metric"], "error": _csv_value(acc["value"]), "note": c["note"] or acc["note"]}
+        if not c["scopes"]:
+            rows.append({**base, "scope": "", "median_ms": "", "p10_ms": "", "p90_ms": "", "n": 0, "gb_per_s": ""})
+        for scope, stats in {**c["scopes"], **c["totals"]}.items():
+            gbs = c.get("propagate_gb_per_s") if scope == "psm.propagate" else None
+            rows.append({**base, "scope": scope, **_stats_cells(stats), "gb_per_s": _csv_value(gbs)})
+    for b in doc["bandwidth"]:
+        rows.append({"config": b["id"], "suite": "bandwidth", "scene": "", "label": f"copy {b['bytes_copied']} bytes",
+                     **{k: "" for k in SWEPT_KEYS}, "scope": b["scope"],
+                     **_stats_cells({k: b[k] for k in ("median_ms", "p10_ms", "p90_ms", "n", "gb_per_s")}),
+                     "error_metric": "", "error": "", "note": ""})
+    for c in doc["cpu"]:
+        base = {"config": c["id"], "suite": "cpu", "scene": c["scene"], "label": f"{c['particles']} particles",
+                **{k: _csv_value(c["swept"].get(k)) for k in SWEPT_KEYS}, "gb_per_s": "", "error_metric": "",
+                "error": "", "note": "CPU wall time, GPU waits excluded"}
+        for scope, stats in {"cpu.frame": c["frame"], **c["parts"]}.items():
+            rows.append({**base, "scope": scope, **_stats_cells(stats)})
+    return rows
+
+
+def write_results(doc: dict, out_dir, plots: bool = True, stream=None, plots_dir=None) -> dict:
+    """results.json, results.csv, tables.md and (with matplotlib) PNGs in ``plots_dir``
+    (default ``out_dir``/plots)."""
+    stream = stream or sys.stderr
+    out_dir = Path(out_dir)
+    written = {"json": atomic_write_text(out_dir / "results.json", json.dumps(doc, indent=1) + "\n"),
+               "csv": None, "tables": None, "plots": []}
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
+    w.writeheader()
+    w.writerows(csv_rows(doc))
+    written["csv"] = atomic_write_text(out_dir / "results.csv", buf.getvalue())
+    written["tables"] = atomic_write_text(out_dir / "tables.md", tables_markdown(doc))
+    if plots:
+        paths, note = write_plots(doc, Path(plots_dir) if plots_dir else out_dir / "plots")
+        written["plots"] = paths
+        if note:
+            stream.write(f"psmlab bench: {note}\n")
+    return written

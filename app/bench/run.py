@@ -1,0 +1,103 @@
+"""One bench run: the suites in order (the bandwidth probe and the PSM sweep, the SSAO sweep, the
+CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
+SIGTERM keeps what was measured."""
+from __future__ import annotations
+
+import datetime as _dt
+import sys
+import time
+
+from app.bench.accuracy import PsmAccuracy, SsaoAccuracy
+from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
+                               psm_configs, ssao_configs)
+from app.bench.cpu_profile import run_cpu_suite
+from app.bench.measure import BenchRun, run_gpu_suite
+from app.bench.probes import bandwidth_probe
+from app.bench.progress import Progress
+from app.bench.targets import check_targets
+from app.gpu.context import describe
+
+try:
+    from app.ssao.cache_model import modeled_hit_rates
+except ImportError as exc:
+    modeled_hit_rates, _NO_CACHE_MODEL = None, f"no modeled hit rates: app/ssao/cache_model.py is missing ({exc})"
+else:
+    _NO_CACHE_MODEL = None
+
+
+def modeled_cache(sizes) -> list[dict]:
+    """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
+    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel."""
+    if modeled_hit_rates is None:
+        return [{"note": _NO_CACHE_MODEL}]
+    radius, samples = SSAO_COMPARED["ssao.radius_px"], SSAO_COMPARED["ssao.samples"]
+    return [{"size": list(size), "radius_px": radius, "samples": samples,
+             "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
+                           modeled_hit_rates(size, radius_px=radius, samples=samples).items()]}
+            for size in sizes]
+
+
+def _announce(stream, ctx, counts: dict, probe_sizes, suites, frames: int, warmup: int) -> None:
+    stream.write(f"psmlab bench: {sum(counts.values())} configurations ("
+                 + ", ".join(f"{k} {v}" for k, v in counts.items())
+                 + (f") + bandwidth probe ({len(probe_sizes)} sizes)" if "psm" in suites else ")")
+                 + f"; {warmup} warm-up + {frames} timed frames each on {describe(ctx)['renderer']}\n")
+    stream.flush()
+
+
+def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, progress: Progress) -> None:
+    quick, frames, warmup = run.quick, run.frames, run.warmup
+    if "psm" in suites:
+        progress.show("bandwidth probe")
+        run.bandwidth = bandwidth_probe(ctx, probe_sizes, reps=max(frames, 3), warmup=max(warmup, 1))
+        progress.advance("bandwidth probe")
+        run_gpu_suite(ctx, "psm", psm_configs(quick), scenes, run, progress, PsmAccuracy(quick))
+    if "ssao" in suites:
+        run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
+    if "cpu" in suites:
+        cpu_frames = QUICK_FRAMES if quick else 30
+        run.cpu = run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
+                                profile_frames=1 if quick else 3)
+
+
+def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=None) -> dict:
+    """Run the suites; returns the results document (what results.json holds)."""
+    stream = stream or sys.stderr
+    scenes = BenchScenes(args)
+    run = BenchRun(frames, warmup, quick)
+    counts = expected_work(suites, quick)
+    probe_sizes = (4 << 20,) if quick else (256 << 20, 16 << 20)
+    total = sum(counts.values()) + (1 if "psm" in suites else 0)
+    _announce(stream, ctx, counts, probe_sizes, suites, frames, warmup)
+    progress = Progress(total, stream)
+    t0 = time.perf_counter()
+    interrupted = None
+    try:
+        _run_suites(ctx, run, scenes, suites, probe_sizes, progress)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM (a time limit): keep what was measured
+        interrupted = f"interrupted after {progress.done} of {total} steps: the results hold only those"
+        run.notes.append(interrupted)
+    finally:
+        progress.close()
+    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
+    for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
+        run.notes.append(missing)
+    doc = {
+        "tool": "psmlab bench",
+        "date": _dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "command": " ".join(["psmlab", *sys.argv[1:]]) if sys.argv and sys.argv[0] else "psmlab bench",
+        "device": describe(ctx),
+        "suites": list(suites),
+        "quick": quick,
+        "interrupted": interrupted,
+        "frames": frames,
+        "warmup": warmup,
+        "wall_s": round(time.perf_counter() - t0, 2),
+        "configs": run.configs,
+        "bandwidth": run.bandwidth,
+        "cpu": run.cpu,
+        "cache_model": cache,
+        "notes": run.notes,
+    }
+    doc["targets"] = check_targets(doc)
+    return doc

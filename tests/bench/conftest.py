@@ -1,0 +1,61 @@
+"""A results document for every configuration of the full sweeps, with timings chosen by hand
+(the targets and tables are checked against them; no GPU runs)."""
+from __future__ import annotations
+
+from argparse import Namespace
+
+import numpy as np
+import pytest
+
+from app import DEFAULT_SCENE
+from app.bench.configs import BenchScenes, psm_configs, ssao_configs
+from app.bench.measure import add_timings, new_row
+from app.bench.stats import percentiles
+from app.bench.targets import check_targets
+
+
+def hand_made_run() -> dict:
+    """Rows for every configuration of the full sweeps, with timings chosen by hand."""
+    args = Namespace(scene=str(DEFAULT_SCENE), preset=None, assignments=[], time=None, size=None)
+    scenes = BenchScenes(args)
+    doc = {"configs": [], "date": "2013-03-25T00:00:00", "device": {"renderer": "hand-made", "vendor": "-", "version": "-"},
+           "command": "test", "frames": 5, "warmup": 0, "quick": False, "notes": [], "cpu": [],
+           "cache_model": [{"size": [1920, 1200], "radius_px": 128.0, "samples": 16,
+                            "hit_rates": [{"interleave": 1, "hit_rate": 0.1}, {"interleave": 4, "hit_rate": 0.7}]}],
+           "bandwidth": [{"id": "bench.copy_256MiB", "scope": "bench.copy_256MiB", "bytes_copied": 256 << 20,
+                          "bytes_moved": 512 << 20, "median_ms": 0.2, "p10_ms": 0.2, "p90_ms": 0.2, "n": 5,
+                          "gb_per_s": (512 << 20) / 0.2e-3 / 1e9}]}
+    for i, cfg in enumerate(psm_configs(False) + ssao_configs(False)):
+        s = scenes.settings(cfg)
+        row = new_row(cfg, s, scenes.scenes[cfg.scene], i)
+        v = s.as_dict()
+        if cfg.suite == "psm":
+            scale = (v["psm.resolution"] / 256) ** 2
+            prop = 0.04 * scale / (4.0 if v["psm.coverage"] and cfg.scene == "sparse" else 1.0)
+            voxelize = (0.05 if v["psm.voxelize"] == "raster" else 0.03) * scale
+            samples = {"psm.voxelize": [voxelize] * 5, "psm.propagate": [prop] * 5,
+                       "particles": [0.3] * 5}
+            if v["psm.voxelize"] == "raster":
+                samples["psm.clear"] = [0.01] * 5
+        else:
+            n = v["ssao.interleave"]
+            w, h = v["render.size"]
+            ao = (3.0 if n == 1 else 1.0) * w * h / (1920 * 1200) * (0.1 if v["ssao.path"] == "compute" else 1.0)
+            samples = {"ssao.ao": list(np.linspace(ao * 0.9, ao * 1.1, 5))}
+            if n > 1:
+                samples.update({"ssao.deinterleave": [0.01] * 5, "ssao.interleave": [0.01] * 5})
+        add_timings(row, samples)
+        row["accuracy"] = {"metric": "rmse", "value": 1.0 / v["psm.resolution"] if cfg.suite == "psm" else 0.01 * n,
+                           "note": ""}
+        doc["configs"].append(row)
+    doc["cpu"] = [{"id": "cpu-001", "scene": "default", "particles": 8192, "settings": {"render.size": [640, 360]},
+                   "swept": {"particles.count": 8192}, "frame": percentiles([1.2] * 3),
+                   "parts": {"cpu.sort": percentiles([0.3] * 3), "cpu.rest": percentiles([0.9] * 3)},
+                   "profile": [], "per_particle_python_calls": []}]
+    doc["targets"] = check_targets(doc)
+    return doc
+
+
+@pytest.fixture
+def hand_made():
+    return hand_made_run()

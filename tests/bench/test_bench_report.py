@@ -1,0 +1,36 @@
+"""app/bench/report.py: tables.md quotes the talk beside the run, and write_results writes what
+tables_markdown says (hand-made timings, tests/bench/conftest.py)."""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from app.bench.report import tables_markdown, write_results
+
+
+def test_tables_quote_the_talk_beside_this_run(tmp_path, hand_made):
+    doc = hand_made
+    md = tables_markdown(doc)
+    assert ("| total | 0.58 | 0.100 [0.100–0.100] | 0.070 [0.070–0.070] | 0.50 | 0.100 [0.100–0.100] "
+            "| 0.070 [0.070–0.070] |") in md
+    assert "| full-res jittered | 3.47 |" in md and "| full-res jittered | 9.25 |" in md
+    assert "| 1920x1200 | 38% | 10.0% | — | 67% | 70.0% |" in md
+    cpu = next(r for r in doc["targets"] if r["target"].startswith("CPU"))
+    assert cpu["measured"] == pytest.approx(1.2) and cpu["met"] is False
+    assert md.count("**missed**") == 5 and "hand-made" in md and "2013-03-25" in md
+    written = write_results(doc, tmp_path, plots=importlib.util.find_spec("matplotlib") is not None)
+    assert Path(written["tables"]).read_text() == md
+    if importlib.util.find_spec("matplotlib") is not None:
+        assert sorted(Path(p).name for p in written["plots"]) == [
+            "psm_pareto.png", "psm_talk_bars.png", "ssao_pareto.png", "ssao_talk_bars.png"]
+
+
+def test_tables_hold_every_figure_of_the_talks_tables(hand_made):
+    md = tables_markdown(hand_made)
+    for row in ("| clear | 0.01 |", "| render (voxelize) | 0.23 |", "| propagation | 0.33 |"):
+        assert row in md
+    assert "| STEP 1: deinterleave | 0.12 |" in md and "| STEP 2: SSAO | 2.69 |" in md
+    assert "| 4x4 total | 1.74 |" in md and "| 4x4 total | 3.14 |" in md
+    assert f"| speed-up | {3.47 / 1.74:.1f}x |" in md and f"| speed-up | {9.25 / 3.14:.1f}x |" in md

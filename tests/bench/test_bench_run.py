@@ -1,0 +1,115 @@
+"""psmlab bench end to end (app/bench/run.py through the CLI): the --quick smoke run on
+llvmpipe (files, columns, ordered percentiles, real accuracy numbers) and the CLI's refusals.
+No GPU time is ever asserted."""
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from app import ROOT
+from app.bench.report import CSV_COLUMNS
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-m", "app", "bench", "--quick", "--out", str(out), "--json"],
+                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
+    return proc, out
+
+
+def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
+    proc, out = quick_run
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc == json.loads((out / "results.json").read_text())
+    assert doc["quick"] and doc["device"]["renderer"] and doc["date"]
+    assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao"}
+    assert doc["cpu"] and doc["bandwidth"]
+    assert "configurations" in proc.stderr and "bench [" in proc.stderr  # the count and the progress bar
+    with open(out / "results.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        assert tuple(reader.fieldnames) == CSV_COLUMNS
+        rows = list(reader)
+    assert {r["suite"] for r in rows} == {"psm", "ssao", "cpu", "bandwidth"}
+    timed = [r for r in rows if r["median_ms"]]
+    assert timed
+    for r in timed:
+        assert float(r["p10_ms"]) <= float(r["median_ms"]) <= float(r["p90_ms"]), r
+    tables = (out / "tables.md").read_text()
+    assert "0.58" in tables and "3.47" in tables and doc["device"]["renderer"] in tables
+    assert "model 4x4" in tables and "cpu.frame" in {r["scope"] for r in rows}
+
+
+def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
+    proc, _ = quick_run
+    doc = json.loads(proc.stdout)
+    for c in doc["configs"]:
+        s = c["settings"]
+        assert c["scopes"], c["note"]
+        for stats in list(c["scopes"].values()) + list(c["totals"].values()):
+            if stats["n"]:
+                assert stats["p10_ms"] <= stats["median_ms"] <= stats["p90_ms"]
+        if c["suite"] == "psm":
+            assert s["ssao.enabled"] is False  # only what the configuration is about
+            assert not any(k.startswith("ssao.") for k in c["scopes"])
+            if s["psm.mode"] == "external":
+                want = {"psm.external"}
+            elif s["psm.voxelize"] == "raster":
+                want = {"psm.clear", "psm.voxelize", "psm.propagate"}
+            else:  # the compute voxelization's clear is folded into its propagation
+                want = {"psm.voxelize", "psm.propagate"}
+                assert "psm.clear" not in c["scopes"]
+            assert want <= set(c["scopes"])
+            assert "psm.total" in c["totals"]
+        else:
+            assert s["psm.mode"] == "off" and s["particles.count"] == 0
+            assert not any(k.startswith("psm.") for k in c["scopes"])
+            want = {"ssao.ao"} if s["ssao.interleave"] == 1 else {"ssao.deinterleave", "ssao.ao", "ssao.interleave"}
+            assert want <= set(c["scopes"])
+    cpu = doc["cpu"][0]
+    assert {"cpu.particles_at", "cpu.upload", "cpu.sort", "cpu.rest"} <= set(cpu["parts"])
+    assert cpu["parts"]["cpu.rest"]["median_ms"] >= 0  # the parts are inside the frame's measure
+    assert cpu["profile"] and cpu["per_particle_python_calls"] == []
+
+
+def test_quick_bench_accuracy_comes_from_the_references(quick_run):
+    proc, _ = quick_run
+    doc = json.loads(proc.stdout)
+    have = {"psm": importlib.util.find_spec("app.reference.transmittance") is not None,
+            "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
+    for c in doc["configs"]:
+        acc = c["accuracy"]
+        if have[c["suite"]]:
+            assert acc["value"] is not None and math.isfinite(acc["value"]) and acc["value"] >= 0, acc
+        else:
+            assert acc["value"] is None and "missing" in acc["note"]
+    if have["psm"]:
+        dense = [c for c in doc["configs"] if c["suite"] == "psm" and c["scene"] == "dense"]
+        psm = min(c["accuracy"]["value"] for c in dense if c["settings"]["psm.mode"] == "psm")
+        external = [c["accuracy"]["value"] for c in dense if c["settings"]["psm.mode"] == "external"][0]
+        assert psm < external / 3  # the external map has no self-shadowing inside the cloud
+
+
+def test_quick_bench_plots_or_says_why_not(quick_run):
+    proc, out = quick_run
+    if importlib.util.find_spec("matplotlib") is None:
+        assert "matplotlib is not installed" in proc.stderr
+    else:
+        for name in ("psm_pareto.png", "ssao_pareto.png"):
+            assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bad_frames_is_a_user_error():
+    from app.cli import main
+
+    assert main(["bench", "--frames", "0", "--quick"]) == 2
+    assert main(["bench", "--set", "psm.resolution=7", "--quick"]) == 2

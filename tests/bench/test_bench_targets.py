@@ -1,0 +1,46 @@
+"""app/bench/targets.py over the full sweep's own configurations with hand-made timings
+(tests/bench/conftest.py): each target finds its configurations and judges them."""
+from __future__ import annotations
+
+import pytest
+
+
+def test_targets_from_the_full_sweep_configurations(hand_made):
+    doc = hand_made
+    assert all(row["measured"] is not None for row in doc["targets"]), [r["target"] for r in doc["targets"] if r["measured"] is None]
+    psm_off = next(r for r in doc["targets"] if "coverage off: clear" in r["target"])
+    assert psm_off["measured"] == pytest.approx(0.07) and psm_off["met"]  # the compute voxelization's
+    assert "raster voxelization here: 0.100 ms" in psm_off["baseline"]
+    big = next(r for r in doc["targets"] if "512²x256" in r["target"])
+    assert big["measured"] == pytest.approx(4 * 0.07) and big["met"]
+    sparse = next(r for r in doc["targets"] if "sparse" in r["target"])
+    assert sparse["measured"] == pytest.approx(4.0) and sparse["met"]
+    dense = next(r for r in doc["targets"] if "dense" in r["target"])
+    assert dense["measured"] == pytest.approx(1.0) and dense["met"]
+    bw = next(r for r in doc["targets"] if "bandwidth" in r["target"] and "compute" in r["target"])
+    prop_gbs = (256 * 256 * 256 * 4 + 256 * 256 * 64 * 4) / 0.04e-3 / 1e9  # accumulator read + array written
+    assert bw["measured"] == pytest.approx(prop_gbs / ((512 << 20) / 0.2e-3 / 1e9)) and bw["met"]
+    bw = next(r for r in doc["targets"] if "bandwidth" in r["target"] and "raster" in r["target"])
+    prop_gbs = 2 * 256 * 256 * 64 * 4 / 0.04e-3 / 1e9  # in place: the array read + written
+    assert bw["measured"] == pytest.approx(prop_gbs / ((512 << 20) / 0.2e-3 / 1e9)) and bw["met"] is False
+    raster = [r for r in doc["targets"] if r["target"].startswith("SSAO raster")]
+    # full-res 3 units vs 4x4 1 unit + 0.02 ms of (de)interleaving
+    assert raster[0]["measured"] == pytest.approx(3.0 / 1.02) and raster[0]["met"]
+    assert raster[1]["measured"] < 3.0 and raster[1]["met"] is False
+    compute_limit = next(r for r in doc["targets"] if r["target"].startswith("SSAO compute 2560x1600 4x4"))
+    assert compute_limit["measured"] == pytest.approx(0.1 * 16 / 9 + 0.02) and compute_limit["met"] is False
+    compute_ratio = next(r for r in doc["targets"] if r["target"].startswith("SSAO compute 2560x1600:"))
+    assert compute_ratio["measured"] == pytest.approx((0.3 * 16 / 9) / (0.1 * 16 / 9 + 0.02))
+
+
+def test_target_baselines_quote_the_talk(hand_made):
+    """The baselines are the talk's figures (GTX 680; speed-ups as the talk rounds them)."""
+    by_name = {r["target"]: r["baseline"] for r in hand_made["targets"]}
+    off = by_name["PSM 256³ 8K large particles, coverage off: clear + voxelize + propagate"]
+    on = by_name["PSM 256³ 8K large particles, coverage on: clear + voxelize + propagate"]
+    assert off.startswith("talk GTX 680: 0.58 ms;") and on.startswith("talk GTX 680: 0.50 ms;")
+    sparse = next(b for t, b in by_name.items() if t.startswith("coverage: propagation speed-up"))
+    assert sparse.startswith(f"talk: {0.33 / 0.23:.2f}x;")  # the slide's 43%
+    raster = [b for t, b in by_name.items() if t.startswith("SSAO raster")]
+    assert raster[0].startswith("talk: 2.0x;") and raster[1].startswith("talk: 2.9x;")
+    assert "prototype" not in " ".join(by_name.values())  # no figure without a source in the repo
