@@ -9,8 +9,8 @@ Data flows one way, each module importing only those above it:
   measure.py                     timed frames of each configuration on the GPU
   probes.py                      the copy bandwidth probe (shaders/bench/copy.comp)
   cpu_profile.py                 the CPU side of a frame
-  run.py                         run_bench: the suites, into the results document
   lookup.py, targets.py          reading a results document; the issue's targets
+  run.py                         run_bench: the suites, into the results document
   plots.py, report.py            results.json, results.csv, tables.md and the plots
 
 ``psmlab bench`` (app/commands/bench.py) calls ``run.run_bench`` and ``report.write_results``.
