@@ -68,6 +68,9 @@ def psm_size_text(resolution: int, depth: int) -> str:
     return f"{resolution}³" if resolution == depth else f"{resolution}²x{depth}"
 
 
+TALK_PSM_SIZE = psm_size_text(TALK.psm_resolution, TALK.psm_depth)  # "256³"
+TALK_PARTICLES = f"{TALK.particles >> 10}K large particles"  # as the talk says it
+
 # (scope, label, the talk's figure for it) of the steps the tables and plots show.
 PSM_STEPS = (("psm.clear", "clear", "clear_ms"), ("psm.voxelize", "render (voxelize)", "voxelize_ms"),
              ("psm.propagate", "propagation", "propagate_ms"))

@@ -11,7 +11,7 @@ import io
 from pathlib import Path
 
 from app.bench.configs import TALK, TALK_SIZES
-from app.bench.lookup import PSM_STEPS, SSAO_STEPS, psm_size_text, scope_ms, talk_psm, talk_ssao
+from app.bench.lookup import PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, scope_ms, talk_psm, talk_ssao
 from app.bench.stats import pareto_front
 from app.fileio import atomic_write_bytes
 
@@ -146,8 +146,7 @@ def _psm_bars(plt, doc):
         _stack(ax, x, _parts(v, PSM_STEPS), labels, COLORS, x == 0)
     ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=8)
     ax.set_ylabel("GPU ms (median)")
-    ax.set_title(f"PSM {psm_size_text(TALK.psm_resolution, TALK.psm_depth)}, {TALK.particles >> 10}K large particles "
-                 f"— {doc['device'].get('renderer')}", fontsize=9)
+    ax.set_title(f"PSM {TALK_PSM_SIZE}, {TALK_PARTICLES} — {doc['device'].get('renderer')}", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig

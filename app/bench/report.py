@@ -11,8 +11,8 @@ from pathlib import Path
 
 from app import DEFAULT_SCENE
 from app.bench.configs import DENSE_PARTICLES, FINER_TILES, PSM_FIXED, SSAO_COMPARED, SWEPT_KEYS, TALK, TALK_SIZES
-from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, fmt, fmt_ms, pct, psm_size_text, ratio, scope_ms, talk_psm,
-                              talk_ssao)
+from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, pct, ratio, scope_ms,
+                              talk_psm, talk_ssao)
 from app.bench.plots import write_plots
 from app.fileio import atomic_write_text
 
@@ -79,7 +79,7 @@ def _header(doc: dict) -> list[str]:
 def _psm_table(doc: dict) -> list[str]:
     """The talk's PSM generation table (no opt / coverage opt) beside both voxelizations."""
     tiles = f"{TALK.coverage_tiles}x{TALK.coverage_tiles}"
-    out = [f"## PSM {psm_size_text(TALK.psm_resolution, TALK.psm_depth)}, {TALK.particles >> 10}K large particles", "",
+    out = [f"## PSM {TALK_PSM_SIZE}, {TALK_PARTICLES}", "",
            f"Dense scene: `{_scene_file(doc, 'dense')}` with " + ", ".join(f"{k}={v}" for k, v in DENSE_PARTICLES.items())
            + ", psm.format=rgba8, " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PSM_FIXED.items()) + ".", ""]
     out += [f"Columns: the talk's {TALK.gpu} figures; here with the talk's voxelization (geometry shader + "

@@ -3,7 +3,8 @@ the talk's figure beside it for comparison (app/bench/talk_figures.toml)."""
 from __future__ import annotations
 
 from app.bench.configs import TALK
-from app.bench.lookup import fmt, fmt_ms, psm_size_text, ratio, scope_ms, talk_psm, talk_ssao
+from app.bench.lookup import (TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, psm_size_text, ratio, scope_ms, talk_psm,
+                              talk_ssao)
 from app.settings import SCHEMA_BY_KEY
 
 PSM_LIMIT_MS = 0.15  # clear + voxelize + propagate at the talk's configuration
@@ -16,9 +17,6 @@ SSAO_COMPUTE_LIMIT_MS = 0.15
 SSAO_COMPUTE_SPEEDUP = 3.0
 CPU_PARTICLES = 8192
 CPU_LIMIT_MS = 1.0
-
-
-TALK_PSM_TEXT = f"{psm_size_text(TALK.psm_resolution, TALK.psm_depth)} {TALK.particles >> 10}K large particles"
 
 
 def schema_default(key: str):
@@ -49,7 +47,7 @@ def psm_targets(doc: dict) -> list[dict]:
     for coverage in (False, True):
         raster = talk_psm(doc, "dense", coverage, "raster")
         rows.append(limit_row(
-            f"PSM {TALK_PSM_TEXT}, coverage {'on' if coverage else 'off'}: clear + voxelize + propagate",
+            f"PSM {TALK_PSM_SIZE} {TALK_PARTICLES}, coverage {'on' if coverage else 'off'}: clear + voxelize + propagate",
             talk_psm(doc, "dense", coverage), "psm.total", PSM_LIMIT_MS,
             f"talk {TALK.gpu}: {TALK.psm[coverage].total_ms:.2f} ms; "
             f"the talk's raster voxelization here: {fmt_ms(scope_ms(raster, 'psm.total'))} ms"))
@@ -57,7 +55,7 @@ def psm_targets(doc: dict) -> list[dict]:
     extreme_text = psm_size_text(TALK.extreme_resolution, TALK.extreme_depth)
     raster = talk_psm(doc, "dense", True, "raster", **extreme)
     rows.append(limit_row(
-        f"PSM {extreme_text} {TALK.particles >> 10}K large particles (coverage on): total",
+        f"PSM {extreme_text} {TALK_PARTICLES} (coverage on): total",
         talk_psm(doc, "dense", True, **extreme), "psm.total", PSM_EXTREME_LIMIT_MS,
         f"talk: {extreme_text} as the 'extreme' setting; raster voxelization here: "
         f"{fmt_ms(scope_ms(raster, 'psm.total'))} ms"))
@@ -67,7 +65,7 @@ def psm_targets(doc: dict) -> list[dict]:
 def coverage_targets(doc: dict) -> list[dict]:
     tiles = schema_default("psm.coverage_tiles")
     off, on = TALK.psm[False], TALK.psm[True]
-    talk_size = f"{psm_size_text(TALK.psm_resolution, TALK.psm_depth)} rgba8"
+    talk_size = f"{TALK_PSM_SIZE} rgba8"
     rows = []
     for voxelize in ("compute", "raster"):
         rows.append(speedup_row(
@@ -87,7 +85,7 @@ def bandwidth_targets(doc: dict) -> list[dict]:
     """Propagation's achieved bandwidth against the DRAM-sized copy of the same run."""
     dram = max(doc["bandwidth"], key=lambda b: b["bytes_copied"]) if doc["bandwidth"] else None
     copy_gbs = dram["gb_per_s"] if dram else None
-    talk_size = f"{psm_size_text(TALK.psm_resolution, TALK.psm_depth)} rgba8"
+    talk_size = f"{TALK_PSM_SIZE} rgba8"
     rows = []
     for voxelize in ("compute", "raster"):
         prop = talk_psm(doc, "dense", False, voxelize)

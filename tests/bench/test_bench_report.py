@@ -1,17 +1,18 @@
 """app/bench/report.py: tables.md quotes the talk beside the run, and write_results writes what
-tables_markdown says (hand-made timings, tests/bench/conftest.py)."""
+tables_markdown says (hand-made timings, tests/bench/bench_hand_made.py)."""
 from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
 
 import pytest
+from bench_hand_made import hand_made_run
 
 from app.bench.report import tables_markdown, write_results
 
 
-def test_tables_quote_the_talk_beside_this_run(tmp_path, hand_made):
-    doc = hand_made
+def test_tables_quote_the_talk_beside_this_run(tmp_path):
+    doc = hand_made_run()
     md = tables_markdown(doc)
     assert ("| total | 0.58 | 0.100 [0.100–0.100] | 0.070 [0.070–0.070] | 0.50 | 0.100 [0.100–0.100] "
             "| 0.070 [0.070–0.070] |") in md
@@ -27,8 +28,8 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path, hand_made):
             "psm_pareto.png", "psm_talk_bars.png", "ssao_pareto.png", "ssao_talk_bars.png"]
 
 
-def test_tables_hold_every_figure_of_the_talks_tables(hand_made):
-    md = tables_markdown(hand_made)
+def test_tables_hold_every_figure_of_the_talks_tables():
+    md = tables_markdown(hand_made_run())
     for row in ("| clear | 0.01 |", "| render (voxelize) | 0.23 |", "| propagation | 0.33 |"):
         assert row in md
     assert "| STEP 1: deinterleave | 0.12 |" in md and "| STEP 2: SSAO | 2.69 |" in md

@@ -1,12 +1,13 @@
 """app/bench/targets.py over the full sweep's own configurations with hand-made timings
-(tests/bench/conftest.py): each target finds its configurations and judges them."""
+(tests/bench/bench_hand_made.py): each target finds its configurations and judges them."""
 from __future__ import annotations
 
 import pytest
+from bench_hand_made import hand_made_run
 
 
-def test_targets_from_the_full_sweep_configurations(hand_made):
-    doc = hand_made
+def test_targets_from_the_full_sweep_configurations():
+    doc = hand_made_run()
     assert all(row["measured"] is not None for row in doc["targets"]), [r["target"] for r in doc["targets"] if r["measured"] is None]
     psm_off = next(r for r in doc["targets"] if "coverage off: clear" in r["target"])
     assert psm_off["measured"] == pytest.approx(0.07) and psm_off["met"]  # the compute voxelization's
@@ -33,9 +34,9 @@ def test_targets_from_the_full_sweep_configurations(hand_made):
     assert compute_ratio["measured"] == pytest.approx((0.3 * 16 / 9) / (0.1 * 16 / 9 + 0.02))
 
 
-def test_target_baselines_quote_the_talk(hand_made):
+def test_target_baselines_quote_the_talk():
     """The baselines are the talk's figures (GTX 680; speed-ups as the talk rounds them)."""
-    by_name = {r["target"]: r["baseline"] for r in hand_made["targets"]}
+    by_name = {r["target"]: r["baseline"] for r in hand_made_run()["targets"]}
     off = by_name["PSM 256³ 8K large particles, coverage off: clear + voxelize + propagate"]
     on = by_name["PSM 256³ 8K large particles, coverage on: clear + voxelize + propagate"]
     assert off.startswith("talk GTX 680: 0.58 ms;") and on.startswith("talk GTX 680: 0.50 ms;")

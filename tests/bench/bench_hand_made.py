@@ -1,11 +1,11 @@
 """A results document for every configuration of the full sweeps, with timings chosen by hand
-(the targets and tables are checked against them; no GPU runs)."""
+(the targets and tables are checked against them; no GPU runs). A helper module, not a
+conftest.py: tests/conftest.py is imported by name elsewhere and must not be shadowed."""
 from __future__ import annotations
 
 from argparse import Namespace
 
 import numpy as np
-import pytest
 
 from app import DEFAULT_SCENE
 from app.bench.configs import BenchScenes, psm_configs, ssao_configs
@@ -54,8 +54,3 @@ def hand_made_run() -> dict:
                    "profile": [], "per_particle_python_calls": []}]
     doc["targets"] = check_targets(doc)
     return doc
-
-
-@pytest.fixture
-def hand_made():
-    return hand_made_run()
