@@ -133,21 +133,26 @@ def _parts(value, steps) -> list:
     return list(value) if isinstance(value, tuple) else [scope_ms(value, scope) for scope, _, _ in steps]
 
 
+def _draw_bars(ax, bars, steps, legend_bar: int, fontsize: int, title: str) -> None:
+    """Stacked bars of step times, one per (name, the talk's tuple or a configuration)."""
+    labels = [label for _, label, _ in steps]
+    for x, (_, value) in enumerate(bars):
+        _stack(ax, x, _parts(value, steps), labels, COLORS, x == legend_bar)
+    ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=fontsize)
+    ax.set_ylabel("GPU ms (median)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=fontsize)
+
+
 def _psm_bars(plt, doc):
     here = {cov: talk_psm(doc, "dense", cov) for cov in (False, True)}
     if not any(here.values()):
         return None
-    labels = [label for _, label, _ in PSM_STEPS]
     talk = {cov: tuple(getattr(TALK.psm[cov], figure) for _, _, figure in PSM_STEPS) for cov in (False, True)}
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     bars = [(f"talk {TALK.gpu}\nno opt", talk[False]), ("here\ncoverage off", here[False]),
             (f"talk {TALK.gpu}\ncoverage opt", talk[True]), ("here\ncoverage on", here[True])]
-    for x, (name, v) in enumerate(bars):
-        _stack(ax, x, _parts(v, PSM_STEPS), labels, COLORS, x == 0)
-    ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=8)
-    ax.set_ylabel("GPU ms (median)")
-    ax.set_title(f"PSM {TALK_PSM_SIZE}, {TALK_PARTICLES} — {doc['device'].get('renderer')}", fontsize=9)
-    ax.legend(fontsize=8)
+    _draw_bars(ax, bars, PSM_STEPS, 0, 8, f"PSM {TALK_PSM_SIZE}, {TALK_PARTICLES} — {doc['device'].get('renderer')}")
     fig.tight_layout()
     return fig
 
@@ -155,7 +160,6 @@ def _psm_bars(plt, doc):
 def _ssao_bars(plt, doc):
     if not any(talk_ssao(doc, size, n, path) for size in TALK_SIZES for n in (1, 4) for path in ("raster", "compute")):
         return None
-    labels = [label for _, label, _ in SSAO_STEPS]
     fig, axes = plt.subplots(1, len(TALK_SIZES), figsize=(11, 4.4), squeeze=False)
     for ax, size in zip(axes[0], TALK_SIZES):
         talk = TALK.ssao[size]
@@ -163,12 +167,7 @@ def _ssao_bars(plt, doc):
                 ("talk\n4x4", tuple(getattr(talk, figure) for _, _, figure in SSAO_STEPS))]
         for path in ("raster", "compute"):
             bars += [(f"{path}\nfull-res", talk_ssao(doc, size, 1, path)), (f"{path}\n4x4", talk_ssao(doc, size, 4, path))]
-        for x, (name, v) in enumerate(bars):
-            _stack(ax, x, _parts(v, SSAO_STEPS), labels, COLORS, x == 1)
-        ax.set_xticks(range(len(bars)), [b[0] for b in bars], fontsize=7)
-        ax.set_ylabel("GPU ms (median)")
-        ax.set_title(f"SSAO {size[0]}x{size[1]}", fontsize=9)
-        ax.legend(fontsize=7)
+        _draw_bars(ax, bars, SSAO_STEPS, 1, 7, f"SSAO {size[0]}x{size[1]}")
     fig.suptitle(f"talk: {TALK.gpu}; here: {doc['device'].get('renderer')}", fontsize=9)
     fig.tight_layout()
     return fig
