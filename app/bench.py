@@ -332,10 +332,12 @@ class PsmAccuracy:
         self._cache = {}
         try:
             from app.reference import transmittance
+            from app.shadows.sampling import sample_points
         except ImportError as exc:
             self.module, self.missing = None, f"no PSM error: app/reference/transmittance.py is missing ({exc})"
         else:
             self.module, self.missing = transmittance, None
+            self.sample_points = sample_points
 
     def __call__(self, renderer, frame) -> dict:
         if self.module is None:
@@ -353,7 +355,7 @@ class PsmAccuracy:
                                                 frame.light_dir, ps.points)
             self._cache = {key: (ps, exact)}  # one scene at a time: keep memory flat
         ps, exact = self._cache[key]
-        approx = ref.psm_sample_points(renderer, ps.points)
+        approx = self.sample_points(renderer, ps.points)
         detail = {name: ref.error_metrics(approx[sel], exact[sel])
                   for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"))}
         total = ref.error_metrics(approx, exact)

@@ -28,9 +28,9 @@ from app.frame import CameraState, Frame
 from app.passes.composite import CompositePass
 from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
-from app.shadows.binding import NoParticleShadow
+from app.shadows.off.technique import OFF_BINDING
 from app.passes.particles import ParticlesPass
-from app.shadows.psm.technique import ParticleShadowPass
+from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
 from app.ssao.passes import SsaoPass
 from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
@@ -112,7 +112,6 @@ class Renderer:
         self.frame_index = 0
         self.last_frame: Frame | None = None
         self.cpu_upload_ms = 0.0
-        self._no_shadow = NoParticleShadow(ctx)
         self._white = ctx.texture((1, 1), 1, data=b"\xff")
         self._fb0 = None
         self._mesh = None
@@ -188,7 +187,7 @@ class Renderer:
         frame["scene.mesh"] = self._scene_mesh()
         frame["particles.buffer"] = self._upload_particles(particles)
         frame["particles.count"] = particles.count
-        frame["particle_shadow"] = self._no_shadow.binding
+        frame["particle_shadow"] = OFF_BINDING
         frame["ao"] = self._white
         self.cpu_upload_ms = (_time.perf_counter() - t0) * 1e3
         if self.debug:
@@ -259,5 +258,4 @@ class Renderer:
         for obj in (self._mesh, self._particle_buffer, self._white):
             if obj is not None:
                 obj.release()
-        self._no_shadow.release()
         self._mesh = self._particle_buffer = None

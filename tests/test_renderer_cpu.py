@@ -10,7 +10,7 @@ from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
 from app.gpu.uniforms import write_uniform
 from app.passes.particles import back_to_front
-from app.shadows.binding import ParticleShadowBinding
+from app.shadows.psm.binding import PsmBinding as ParticleShadowBinding
 from conftest import small_settings
 
 

@@ -56,7 +56,8 @@ def fetch_table(scene, settings) -> str:
 
 
 def psm_table(scene, settings, faint: bool) -> str:
-    from app.reference.transmittance import error_table, format_error_table
+    from app.reference.transmittance import format_error_table
+    from app.shadows.accuracy import error_table
 
     alphas = [settings["particles.alpha"]] + ([0.002] if faint else [])
     runs = []

@@ -1,4 +1,5 @@
-"""Sample the PSM (psm.mode as set) at world points through shaders/shadows/psm/sample.glsl (.npy in, .npy out)."""
+"""Sample the particle shadow (the technique psm.mode names) at world points through its GLSL
+particle_transmittance() (app/shadows/sampling.py; .npy in, .npy out)."""
 from __future__ import annotations
 
 import io
@@ -29,23 +30,10 @@ def load_points(path) -> np.ndarray:
     return points.astype(np.float64)
 
 
-def sample_transmittance(ctx, scene, settings, points) -> np.ndarray:
-    """One frame of the PSM pass alone, then particle_transmittance() at ``points``."""
-    from app.shadows.psm.technique import ParticleShadowPass
-    from app.reference.transmittance import psm_sample_points
-    from app.renderer import Renderer
-
-    renderer = Renderer(ctx, scene, settings, pipeline=[ParticleShadowPass])
-    try:
-        renderer.render()
-        return psm_sample_points(renderer, points)
-    finally:
-        renderer.release()
-
-
 def run(args) -> int:
     from app.fileio import atomic_write_bytes
     from app.gpu.context import create_headless_context
+    from app.shadows.sampling import sample_transmittance
 
     scene, settings = common_settings(args)
     points = load_points(args.points)

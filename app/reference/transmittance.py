@@ -1,4 +1,7 @@
-"""Exact particle transmittance (float64 brute force) and the PSM sampled at the same points.
+"""Exact particle transmittance (float64 brute force), the documented point set, the error
+metrics and the error table's format: numpy only, shared by every particle-shadow technique
+(app/shadows/sampling.py samples a technique on the GPU at the same points; app/shadows/accuracy.py
+builds the error table).
 
 The model is the renderer's (app/scene.py): particle i is a disc of radius r_i centred at p_i
 facing the light, of opacity alpha_i * (1 - q)^2 at q = (d / r_i)^2, d the distance from the
@@ -21,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.errors import PsmlabError
 from app.math3d import light_basis
+from app.shadows.psm.volume import fit_particles
 
 CHUNK_PAIRS = 1 << 22  # point x particle pairs per numpy chunk (~32 MiB per float64 array)
 POINT_SEED = 20130325  # the talk's GDC date
@@ -69,8 +72,6 @@ class PointSet:
 def reference_points(scene, particles, light_dir, n_cloud: int = 2048, grid: int = 40, grid_box: int = 8,
                      seed: int = POINT_SEED) -> PointSet:
     """The documented point set (see the module doc)."""
-    from app.shadows.psm.volume import fit_particles
-
     rng = np.random.default_rng(seed)
     pts, tags = [], []
     if particles.count:
@@ -117,100 +118,6 @@ def error_metrics(t_psm, t_ref) -> dict:
     if e.size == 0:
         return {"rmse": 0.0, "p99": 0.0, "max": 0.0, "n": 0}
     return {"rmse": float(np.sqrt(np.mean(e * e))), "p99": float(np.percentile(e, 99)), "max": float(e.max()), "n": int(e.size)}
-
-
-# --- the PSM, sampled on the GPU through shaders/shadows/psm/sample.glsl ----------------------------
-
-def psm_sample_points(source, points) -> np.ndarray:
-    """(M,) float64 particle_transmittance() at world ``points`` (M,3), from the last frame of a
-    Renderer (or from a Frame), through the same GLSL function the receivers use."""
-    from app.gpu.programs import ShaderLibrary
-    from app.gpu.uniforms import write_uniform
-
-    frame = source.last_frame if hasattr(source, "last_frame") else source
-    if frame is None:
-        raise PsmlabError("psm_sample_points: render a frame first")
-    pts = np.asarray(points, np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3 or not np.isfinite(pts).all():
-        raise PsmlabError(f"points: expected an (M, 3) array of finite numbers, got shape {pts.shape}")
-    m = len(pts)
-    if m == 0:
-        return np.zeros(0)
-    ctx = frame.ctx
-    shaders = getattr(source, "shaders", None)
-    own = shaders is None
-    if own:
-        shaders = ShaderLibrary(ctx)
-    data = np.zeros((m, 4), np.float32)
-    data[:, :3] = pts
-    point_buf = ctx.buffer(data.tobytes())
-    out_buf = ctx.buffer(reserve=4 * m)
-    try:
-        binding = frame["particle_shadow"]
-        program = shaders.compute("shadows/psm/sample_points.comp", includes=binding.includes).program
-        binding.bind(program, 0)
-        write_uniform(program, "u_count", m)
-        point_buf.bind_to_storage_buffer(0)
-        out_buf.bind_to_storage_buffer(1)
-        program.run((m + 63) // 64)
-        ctx.memory_barrier(ctx.SHADER_STORAGE_BARRIER_BIT | ctx.BUFFER_UPDATE_BARRIER_BIT)
-        return np.frombuffer(out_buf.read(), np.float32).astype(np.float64)
-    finally:
-        point_buf.release()
-        out_buf.release()
-        if own:
-            shaders.release()
-
-
-# --- the error table ------------------------------------------------------------------------
-
-def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int = 40) -> list[dict]:
-    """One row per settings: the PSM's error against the exact reference on the point set.
-
-    ``settings_list`` holds Settings or dicts of overrides (applied over the scene's settings).
-    Rows: resolution, depth, format, coverage, and rmse/p99/max for cloud, receivers and all.
-    The reference is computed once per distinct particle set and light.
-    """
-    from app.gpu.context import create_headless_context
-    from app.shadows.psm.technique import ParticleShadowPass
-    from app.renderer import Renderer
-    from app.scene import light_direction, particles_at, scene_settings
-    from app.settings import Settings
-
-    own_ctx = ctx is None
-    if own_ctx:
-        ctx = create_headless_context()
-    rows, cache = [], {}
-    try:
-        for entry in settings_list:
-            s = entry.copy() if isinstance(entry, Settings) else scene_settings(scene)
-            if not isinstance(entry, Settings):
-                s.update(dict(entry))
-            particles = particles_at(scene, s)
-            light = light_direction(scene, s)
-            key = (particles.position.tobytes(), particles.radius.tobytes(), particles.alpha.tobytes(), light.tobytes())
-            if key not in cache:
-                ps = reference_points(scene, particles, light, n_cloud=n_cloud, grid=grid)
-                cache[key] = (ps, reference_transmittance(particles.position, particles.radius, particles.alpha, light, ps.points))
-            ps, t_ref = cache[key]
-            renderer = Renderer(ctx, scene, s, pipeline=[ParticleShadowPass])
-            try:
-                renderer.render()
-                t_psm = psm_sample_points(renderer, ps.points)
-            finally:
-                renderer.release()
-            row = {"mode": s["psm.mode"], "resolution": s["psm.resolution"], "depth": s["psm.depth"],
-                   "format": s["psm.format"], "coverage": s["psm.coverage"], "particles": particles.count,
-                   "particles_alpha": s["particles.alpha"]}  # None: as the scene's emitters say
-            for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"),
-                              ("all", np.ones(len(ps.subset), bool))):
-                for metric, value in error_metrics(t_psm[sel], t_ref[sel]).items():
-                    row[f"{name}_{metric}"] = value
-            rows.append(row)
-    finally:
-        if own_ctx:
-            ctx.release()
-    return rows
 
 
 def format_error_table(rows: list[dict]) -> str:

@@ -170,7 +170,7 @@ class DebugView:
         if _is_array(tex) and (self.spec.baseline or self.spec.shader != DEFAULT_SHADER):
             return f"'{self.spec.resource}' is a texture array; this view reads a 2D texture"
         if self.spec.particle_shadow:
-            from app.shadows.binding import MODE_OFF
+            from app.shadows.technique import MODE_OFF
 
             binding = frame.resources.get("particle_shadow")
             if binding is None or binding.mode == MODE_OFF:

@@ -5,6 +5,9 @@
 //                        propagation is a prefix sum; empty space is 0.
 // The coverage mask (reserved layer, see voxelize.geom) uses the same blending: a covered
 // tile moves away from PSM_EMPTY by a whole unit.
+// (included whatever the format: #include ignores #if, and a file is included once per program)
+#include "shadows/psm/optical_depth.glsl"
+
 #ifndef PSM_OPTICAL_DEPTH
 #define PSM_OPTICAL_DEPTH 0
 #endif
@@ -19,9 +22,7 @@ const float PSM_TAU_MAX_LOCAL = 16.0;
 const float PSM_TAU_MAX = 1.0e4;
 
 float psm_local_value(float opacity) {
-    // -ln(1 - a) loses digits for small a in float32: use its series there (error < a^4/4).
-    if (opacity < 1.0e-3) return opacity * (1.0 + opacity * (0.5 + opacity / 3.0));
-    return min(-log(max(1.0 - opacity, 1.0e-30)), PSM_TAU_MAX_LOCAL);
+    return min(psm_optical_depth(opacity), PSM_TAU_MAX_LOCAL);
 }
 
 float psm_accumulate(float along_ray, float local) {

@@ -10,6 +10,8 @@
 //
 // A ray is a chain of dependent steps: the loads of GROUP texels are issued before any of them
 // is used, so their memory latencies overlap instead of adding up.
+#include "gen/shadows/psm/constants.glsl"
+#include "gen/shadows/psm/params.glsl"
 #include "shadows/psm/encoding.glsl"
 #if PSM_FROM_ACCUM
 #include "shadows/psm/splat.glsl"
@@ -17,35 +19,31 @@
 
 #define GROUP 8
 
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
-layout(PSM_IMAGE_FORMAT, binding = 0) uniform restrict image2DArray u_psm_image;
+layout(local_size_x = PSM_RAY_GROUP, local_size_y = PSM_RAY_GROUP, local_size_z = 1) in;
+layout(PSM_IMAGE_FORMAT, binding = PSM_IMAGE_PSM) uniform restrict image2DArray u_psm_image;
 #if PSM_COVERAGE
 // Debug copy of the mask (1 = some particle in the tile), written by one thread per tile.
-layout(r8, binding = 1) uniform writeonly image2D u_coverage_out;
+layout(r8, binding = PSM_IMAGE_COVERAGE_OUT) uniform writeonly image2D u_coverage_out;
 #endif
 #if PSM_FROM_ACCUM
-layout(r32ui, binding = 2) uniform restrict uimage2DArray u_accum;
+layout(r32ui, binding = PSM_IMAGE_ACCUM) uniform restrict uimage2DArray u_accum;
 #if PSM_COVERAGE
 // The mask voxelization wrote this frame, and the other of the pair, which the next frame's
 // voxelization writes: zeroed here, so the mask needs no clear step of its own.
-layout(r32ui, binding = 3) uniform readonly uimage2D u_mask;
-layout(r32ui, binding = 5) uniform writeonly uimage2D u_mask_next;
+layout(r32ui, binding = PSM_IMAGE_MASK) uniform readonly uimage2D u_mask;
+layout(r32ui, binding = PSM_IMAGE_MASK_NEXT) uniform writeonly uimage2D u_mask_next;
 #endif
 #if PSM_KEEP_LOCAL
-layout(PSM_IMAGE_FORMAT, binding = 4) uniform writeonly image2DArray u_local;
+layout(PSM_IMAGE_FORMAT, binding = PSM_IMAGE_LOCAL) uniform writeonly image2DArray u_local;
 #endif
 #if PSM_COVERAGE
 // Occupancy (shadows/psm/splat.glsl): bit s % 32 of word (tile, s / 32) says some particle touched
-// slice s in this 8x8-ray tile, this workgroup's. Untouched slices hold 0 in the accumulator:
+// slice s in this PSM_RAY_GROUP^2-ray tile, this workgroup's. Untouched slices hold 0 in the accumulator:
 // they are neither read nor reset. The pair alternates by frame like the mask.
-layout(r32ui, binding = 6) uniform readonly uimage2DArray u_occupancy;
-layout(r32ui, binding = 7) uniform writeonly uimage2DArray u_occupancy_next;
+layout(r32ui, binding = PSM_IMAGE_OCCUPANCY) uniform readonly uimage2DArray u_occupancy;
+layout(r32ui, binding = PSM_IMAGE_OCCUPANCY_NEXT) uniform writeonly uimage2DArray u_occupancy_next;
 #endif
 #endif
-
-uniform int u_layers;      // D / 4
-uniform int u_mask_layer;  // reserved coverage layer (PSM_FROM_ACCUM 0)
-uniform int u_tile_texels; // PSM texels per coverage tile side (resolution / psm.coverage_tiles)
 
 #if PSM_COVERAGE
 bool tile_covered(ivec2 tile) {

@@ -5,30 +5,27 @@
 // floor(z * D). With PSM_COVERAGE it also marks the coverage tiles of the texels it
 // touches (exact, hence conservative), psm.coverage_tiles per side.
 #include "common/particle.glsl"
+#include "gen/shadows/psm/constants.glsl"
+#include "gen/shadows/psm/params.glsl"
 #include "shadows/psm/splat.glsl"
 
-// A row of 32 threads walks one texel row: each warp touches one contiguous run of memory.
-layout(local_size_x = 32, local_size_y = 2, local_size_z = 1) in;
+// A row of PSM_SPLAT_ROW (32) threads walks one texel row: each warp touches one contiguous run of memory.
+layout(local_size_x = PSM_SPLAT_ROW, local_size_y = PSM_SPLAT_ROWS, local_size_z = 1) in;
 
 struct ParticleRecord {
     vec4 position_radius;
     vec4 color_alpha;
 };
-layout(std430, binding = 0) readonly buffer Particles { ParticleRecord particles[]; };
-layout(r32ui, binding = 0) uniform coherent uimage2DArray u_accum;
+layout(std430, binding = PSM_PARTICLES_BUFFER) readonly buffer Particles { ParticleRecord particles[]; };
+layout(r32ui, binding = PSM_IMAGE_ACCUM) uniform coherent uimage2DArray u_accum;
 #if PSM_COVERAGE
-layout(r32ui, binding = 1) uniform writeonly uimage2D u_mask;  // 1 = tile has a particle
-layout(r32ui, binding = 2) uniform uimage2DArray u_occupancy;  // shadows/psm/splat.glsl
+layout(r32ui, binding = PSM_IMAGE_MASK) uniform writeonly uimage2D u_mask;  // 1 = tile has a particle
+layout(r32ui, binding = PSM_IMAGE_OCCUPANCY) uniform uimage2DArray u_occupancy;  // shadows/psm/splat.glsl
 #endif
 
-uniform mat4 u_world_to_volume;  // app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
-uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right, up, forward
 uniform int u_count;             // particles
-uniform int u_resolution;        // n
-uniform int u_depth_slices;      // D
-uniform int u_tile_texels;       // n / psm.coverage_tiles
 // False when no voxel can reach PSM_ACCUM_SAT this frame: particles x the units of the most
-// opaque one stays below it (each particle adds to a voxel at most once). app/shadows/psm/technique.py.
+// opaque one stays below it (each particle adds to a voxel at most once). app/shadows/psm/compute.py.
 uniform bool u_may_saturate;
 
 void main() {
@@ -50,15 +47,15 @@ void main() {
 #if PSM_COVERAGE
     ivec2 tile_lo = lo / u_tile_texels, tile_hi = hi / u_tile_texels;
     ivec2 tiles = tile_hi - tile_lo + 1;
-    for (int t = int(gl_LocalInvocationIndex); t < tiles.x * tiles.y; t += 64)
+    for (int t = int(gl_LocalInvocationIndex); t < tiles.x * tiles.y; t += PSM_SPLAT_ROW * PSM_SPLAT_ROWS)
         imageStore(u_mask, tile_lo + ivec2(t % tiles.x, t / tiles.x), uvec4(1u));
     ivec2 occ_lo = lo / PSM_OCCUPANCY_TILE, occ = hi / PSM_OCCUPANCY_TILE - occ_lo + 1;
-    for (int t = int(gl_LocalInvocationIndex); t < occ.x * occ.y; t += 64)
+    for (int t = int(gl_LocalInvocationIndex); t < occ.x * occ.y; t += PSM_SPLAT_ROW * PSM_SPLAT_ROWS)
         imageAtomicOr(u_occupancy, ivec3(occ_lo + ivec2(t % occ.x, t / occ.x), slice >> 5), 1u << uint(slice & 31));
 #endif
     vec2 inv_radius_texels = 1.0 / (radius_uv * n);
-    for (int y = lo.y + int(gl_LocalInvocationID.y); y <= hi.y; y += 2) {
-        for (int x = lo.x + int(gl_LocalInvocationID.x); x <= hi.x; x += 32) {
+    for (int y = lo.y + int(gl_LocalInvocationID.y); y <= hi.y; y += PSM_SPLAT_ROWS) {
+        for (int x = lo.x + int(gl_LocalInvocationID.x); x <= hi.x; x += PSM_SPLAT_ROW) {
             vec2 offset = (vec2(x, y) + 0.5 - uvw.xy * n) * inv_radius_texels;
             float q = dot(offset, offset);
             if (q >= 1.0) continue;

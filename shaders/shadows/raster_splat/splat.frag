@@ -1,5 +1,6 @@
 // Writes a particle's local transmittance (or optical depth) to its slice's channel and the
-// neutral value to the other three; the blend unit multiplies (or adds) it into the PSM.
+// neutral value to the other three; the blend unit multiplies (or adds) it into the PSM. The
+// external map (SPLAT_FLAT) is the one-channel rgba8 case: 1 - opacity, multiplied.
 #include "common/particle.glsl"
 #include "shadows/psm/encoding.glsl"
 

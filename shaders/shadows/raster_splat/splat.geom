@@ -10,9 +10,12 @@
 // every PSM fragment too (MRT writes every draw buffer), while the talk's "slice 0 reserved"
 // idea without a second viewport rasterizes every particle at full size a second time.
 //
-// PSM_EXTERNAL: the Crytek-style translucency map, one quad per particle into a 2D target.
+// SPLAT_FLAT (psm.mode=external): the Crytek-style translucency map, one quad per particle into
+// a 2D target. The parameters (SplatParams) are app/shadows/raster_splat.py's.
+#include "gen/shadows/raster_splat/params.glsl"
+
 layout(points) in;
-#if PSM_COVERAGE && !PSM_EXTERNAL
+#if PSM_COVERAGE && !SPLAT_FLAT
 layout(triangle_strip, max_vertices = 8) out;
 #else
 layout(triangle_strip, max_vertices = 4) out;
@@ -21,10 +24,6 @@ layout(triangle_strip, max_vertices = 4) out;
 in vec3 g_uvw[];
 in vec2 g_radius_uv[];
 in float g_alpha[];
-
-uniform int u_depth_slices;     // D
-uniform int u_mask_layer;       // the reserved coverage layer (= D / 4)
-uniform float u_mask_texel_uv;  // one coverage-mask texel in uv (1 / psm.coverage_tiles)
 
 flat out int f_channel;  // 0..3; -1 marks the coverage-mask primitive
 flat out float f_alpha;
@@ -46,7 +45,7 @@ void main() {
     if (!(alpha > 0.0)) return;
     vec2 centre = g_uvw[0].xy;
     vec2 half_size = g_radius_uv[0];
-#if PSM_EXTERNAL
+#if SPLAT_FLAT
     f_channel = 0;
     f_alpha = alpha;
     emit_quad(centre, half_size, vec2(1.0));

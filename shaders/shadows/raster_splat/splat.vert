@@ -1,9 +1,9 @@
 // STEP 2 of the talk (and the external translucency map): one point per particle.
+// app/shadows/raster_splat.py draws it.
+#include "gen/shadows/raster_splat/params.glsl"
+
 layout(location = 0) in vec4 in_position_radius;
 layout(location = 1) in vec4 in_color_alpha;
-
-uniform mat4 u_world_to_volume;  // app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
-uniform vec3 u_inv_extent;       // 1 / volume extent (world units) along right, up, forward
 
 out vec3 g_uvw;
 out vec2 g_radius_uv;

@@ -9,9 +9,11 @@ from app import DEFAULT_SCENE
 from app.errors import GpuError, PsmlabError
 from app.gpu.timers import GpuTimers
 from app.frame import CameraState, Frame
-from app.shadows.psm.technique import ParticleShadowPass
+from app.shadows.passes import ParticleShadowPass
 from app.shadows.psm.volume import fit_particles
-from app.reference.transmittance import (error_table, psm_sample_points, reference_points,
+from app.shadows.accuracy import error_table
+from app.shadows.sampling import sample_points as psm_sample_points
+from app.reference.transmittance import (reference_points,
                                          reference_transmittance)
 from app.scene import Particles, light_direction, particles_at, scene_from_dict
 from app.settings import Settings
@@ -263,7 +265,7 @@ def test_compute_voxelization_is_deterministic_and_leaves_the_accumulator_zero(p
         for particles in (p, shuffled, p):
             frame = psm.run(particles, psm__voxelize="compute", psm__coverage=coverage)
             assert np.array_equal(read_transmittance(frame), first)
-    accum = np.frombuffer(psm.pass_.accum.read(), np.uint32)
+    accum = np.frombuffer(psm.pass_.technique.accum.read(), np.uint32)
     assert accum.size == 64 * 64 * 64 and not accum.any()
 
 
@@ -276,11 +278,12 @@ def test_compute_occupancy_follows_particles_that_move_between_frames(psm):
         for p, ref in zip(sets, want):
             frame = psm.run(p, psm__voxelize="compute", psm__coverage=True)
             assert np.array_equal(read_transmittance(frame), ref)
-            assert not np.frombuffer(psm.pass_.accum.read(), np.uint32).any()
+            assert not np.frombuffer(psm.pass_.technique.accum.read(), np.uint32).any()
 
 
 def test_saturation_check_is_conservative():
-    from app.shadows.psm.technique import ACCUM_SAT, may_saturate
+    from app.shadows.psm.compute import may_saturate
+    from app.shadows.psm.constants import ACCUM_SAT
 
     few = make_particles(np.zeros((100, 3)), 0.5, 0.5)
     assert not may_saturate(few)
@@ -301,7 +304,7 @@ def test_compute_voxelization_saturates_instead_of_wrapping(psm):
     assert np.isfinite(t).all() and t.min() >= 0.0 and t.max() <= 1.0
     assert (np.diff(t, axis=0) <= 0).all()
     assert t[-1, 32, 32] == 0.0 and t[0, 32, 32] == 1.0
-    saturated = np.frombuffer(psm.pass_.accum.read(), np.uint32)
+    saturated = np.frombuffer(psm.pass_.technique.accum.read(), np.uint32)
     assert not saturated.any()  # reset by propagation, like every frame
 
 
@@ -354,7 +357,7 @@ def test_live_switching_and_memory_budget(psm):
     # ... and with the compute voxelization's 512 MiB accumulator, against 600 MiB
     with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 641.5 MiB.*psm.memory_budget_mb=600"):
         psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600)
-    assert psm.pass_.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
+    assert psm.pass_.technique.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
     frame = psm.run(p)
     assert_sound(frame, p)
 

@@ -1,0 +1,1 @@
+"""psm.mode=external: the Crytek-style 2D translucency map the talk compares PSM with (technique.py)."""

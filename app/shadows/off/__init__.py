@@ -1,0 +1,1 @@
+"""psm.mode=off: no particle shadow (technique.py)."""

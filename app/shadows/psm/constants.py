@@ -1,0 +1,59 @@
+"""Numbers and parameter blocks the PSM's Python and GLSL share, written once here and reaching
+the shaders as generated includes (app/gpu/interface.py):
+
+  gen/shadows/psm/constants.glsl  fixed point of the accumulator, work-group sizes, image and
+                                  storage binding points (shaders/shadows/psm/*.comp)
+  gen/shadows/psm/params.glsl     PsmParams, the per-frame grid parameters of clear, voxelize
+                                  (compute) and propagate (uniform-block binding 5)
+  gen/shadows/psm/sample_params.glsl  PsmSample, what consumers sample with (binding 6)
+"""
+from __future__ import annotations
+
+from app.gpu.interface import GlslConstants, UniformBlock
+
+ACCUM_SCALE = 65536.0      # shadows/psm/splat.glsl: fixed-point units per unit of optical depth
+ACCUM_TAU_MAX_LOCAL = 8.0  # one particle's largest tau
+ACCUM_SAT_BITS = 31
+ACCUM_SAT = 1 << ACCUM_SAT_BITS  # where a voxel is clamped
+RAY_GROUP = 8      # propagate.comp's (and clear.comp's) work group: RAY_GROUP^2 light rays
+OCCUPANCY_TILE = RAY_GROUP  # rays per occupancy tile side: one tile per propagation work group
+SPLAT_ROW = 32     # voxelize.comp: threads along a texel row (one warp, contiguous memory)
+SPLAT_ROWS = 2     # rows a voxelize.comp work group walks at once
+
+CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
+    "PSM_ACCUM_SCALE": ACCUM_SCALE,
+    "PSM_ACCUM_TAU_MAX_LOCAL": ACCUM_TAU_MAX_LOCAL,
+    "PSM_ACCUM_SAT_BITS": ACCUM_SAT_BITS,
+    "PSM_RAY_GROUP": RAY_GROUP,
+    "PSM_OCCUPANCY_TILE": OCCUPANCY_TILE,
+    "PSM_SPLAT_ROW": SPLAT_ROW,
+    "PSM_SPLAT_ROWS": SPLAT_ROWS,
+    # image units; one table for every PSM compute shader, so a texture stays bound at its unit
+    # from the voxelization to the propagation
+    "PSM_IMAGE_PSM": 0,             # the PSM array (clear, propagate)
+    "PSM_IMAGE_COVERAGE_OUT": 1,    # the R8 coverage mask debug copy (propagate)
+    "PSM_IMAGE_ACCUM": 2,           # the r32ui accumulator (voxelize, propagate)
+    "PSM_IMAGE_MASK": 3,            # this frame's r32ui coverage mask (voxelize, propagate)
+    "PSM_IMAGE_LOCAL": 4,           # the local-values copy, psm.keep_local (propagate)
+    "PSM_IMAGE_MASK_NEXT": 5,       # the next frame's mask, zeroed (propagate)
+    "PSM_IMAGE_OCCUPANCY": 6,       # this frame's occupancy bits (voxelize, propagate)
+    "PSM_IMAGE_OCCUPANCY_NEXT": 7,  # the next frame's, zeroed (propagate)
+    "PSM_PARTICLES_BUFFER": 0,      # storage buffer: the particle records (voxelize)
+}, doc="app/shadows/psm/constants.py")
+
+PARAMS = UniformBlock("shadows/psm/params.glsl", "PsmParams", binding=5, fields=(
+    ("u_world_to_volume", "mat4"),  # app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
+    ("u_inv_extent", "vec3"),       # 1 / volume extent (world units) along right, up, forward
+    ("u_resolution", "int"),        # n
+    ("u_depth_slices", "int"),      # D
+    ("u_layers", "int"),            # D / 4 slice layers
+    ("u_mask_layer", "int"),        # the reserved coverage layer of the raster voxelization (= D / 4)
+    ("u_mask_tiles", "int"),        # coverage-mask texels per side (psm.coverage_tiles)
+    ("u_tile_texels", "int"),       # PSM texels per coverage tile side (n / psm.coverage_tiles)
+))
+
+SAMPLE = UniformBlock("shadows/psm/sample_params.glsl", "PsmSample", binding=6, fields=(
+    ("u_ps_matrix", "mat4"),          # world -> volume coordinates, [0, 1]^3 inside
+    ("u_psm_depth", "int"),           # slices D
+    ("u_psm_optical_depth", "int"),   # 1: values are tau = -ln T (psm.format=optical_depth)
+))

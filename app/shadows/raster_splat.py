@@ -1,0 +1,58 @@
+"""STEP 2 on the raster units, shared by two techniques: one point per particle -> a light-facing
+quad (shaders/shadows/raster_splat/), blended into the target bound by the caller.
+
+The PSM's raster voxelization routes each quad to its slice (layer slice / 4, channel slice % 4,
+and with coverage a second quad into the mask's viewport); the external translucency map is
+the flat variant (``flat=True``, define SPLAT_FLAT): one quad per particle into a 2D target.
+Parameters reach the shaders in the SplatParams block (uniform-block binding 4).
+"""
+from __future__ import annotations
+
+from app.gpu.glext import set_viewports
+from app.gpu.interface import BlockBuffer, UniformBlock
+from app.gpu.state import ADDITIVE_BLEND, MULTIPLY_BLEND, NEUTRAL, Drawables, PipelineState
+
+PARAMS = UniformBlock("shadows/raster_splat/params.glsl", "SplatParams", binding=4, fields=(
+    ("u_world_to_volume", "mat4"),  # app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
+    ("u_inv_extent", "vec3"),       # 1 / volume extent (world units) along right, up, forward
+    ("u_depth_slices", "int"),      # D (1 for the flat map)
+    ("u_mask_layer", "int"),        # the reserved coverage layer (= D / 4)
+    ("u_mask_texel_uv", "float"),   # one coverage-mask texel in uv (1 / psm.coverage_tiles)
+))
+
+
+class RasterSplat:
+    def __init__(self, ctx, shaders):
+        self.ctx = ctx
+        self.shaders = shaders
+        self.drawables = Drawables(ctx)
+        self.params = BlockBuffer(ctx, PARAMS)
+
+    def draw(self, frame, volume, *, flat: bool = False, optical_depth: bool = False, coverage: bool = False,
+             depth_slices: int = 1, mask_layer: int = 0, coverage_tiles: int = 1, viewports=None, resolution: int = 0):
+        """Splat frame.particles into the bound framebuffer. ``viewports`` (with coverage): the
+        mask's and the whole target's, set after fbo.use(), which resets every viewport."""
+        ctx = self.ctx
+        handle = self.shaders.program("shadows/raster_splat/splat.vert", "shadows/raster_splat/splat.frag",
+                                      "shadows/raster_splat/splat.geom",
+                                      defines={"SPLAT_FLAT": int(flat), "PSM_OPTICAL_DEPTH": int(optical_depth),
+                                               "PSM_COVERAGE": int(coverage)})
+        self.params.write({"u_world_to_volume": volume.world_to_volume,
+                           "u_inv_extent": [float(1.0 / e) for e in volume.extent],
+                           "u_depth_slices": int(depth_slices), "u_mask_layer": int(mask_layer),
+                           "u_mask_texel_uv": 1.0 / coverage_tiles})
+        self.params.bind()
+        # rgba8: dst * src, the talk's multiplicative blending; optical depth: dst + src. Both
+        # are order-independent.
+        PipelineState(blend=ADDITIVE_BLEND if optical_depth else MULTIPLY_BLEND).apply(ctx)
+        if viewports is not None:
+            set_viewports(ctx, viewports)
+        self.drawables.render(handle, ctx.POINTS, vertices=frame.particles.count,
+                              content=[(frame["particles.buffer"], "4f 4f", "in_position_radius", "in_color_alpha")])
+        if viewports is not None:
+            set_viewports(ctx, [(0, 0, resolution, resolution)] * len(viewports))  # what moderngl believes is set
+        NEUTRAL.apply(ctx)
+
+    def release(self):
+        self.drawables.release()
+        self.params.release()

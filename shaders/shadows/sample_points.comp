@@ -1,0 +1,16 @@
+// particle_transmittance() at arbitrary world points, through exactly the code the receivers
+// and particles use (the frame's technique, as shadows/technique.glsl): app/shadows/sampling.py.
+#include "gen/shadows/sampling.glsl"
+#include "shadows/technique.glsl"
+
+layout(local_size_x = SAMPLE_POINTS_GROUP) in;
+layout(std430, binding = SAMPLE_POINTS_BUFFER) readonly buffer Points { vec4 points[]; };
+layout(std430, binding = SAMPLE_RESULT_BUFFER) writeonly buffer Transmittance { float transmittance[]; };
+
+uniform int u_count;
+
+void main() {
+    int i = int(gl_GlobalInvocationID.x);
+    if (i >= u_count) return;
+    transmittance[i] = particle_transmittance(points[i].xyz);
+}
