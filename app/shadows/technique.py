@@ -30,6 +30,7 @@ import importlib.util
 import pkgutil
 
 from app.errors import GpuError
+from app.gpu.uniforms import write_uniform
 
 # Shaders that sample the particle shadow include this name; the frame's technique says which
 # file implements it (ShaderLibrary includes=...), so a consumer never names a technique.
@@ -58,6 +59,23 @@ class ParticleShadowBinding:
 
     def bind(self, program, first_unit: int) -> int:
         raise NotImplementedError
+
+
+class TextureBinding(ParticleShadowBinding):
+    """A binding of one texture, sampled through the uniform ``sampler``, and one parameter
+    block (a BlockBuffer the technique wrote for this frame)."""
+
+    sampler: str = ""
+
+    def __init__(self, texture, params):
+        self.texture = texture
+        self.params = params
+
+    def bind(self, program, first_unit: int) -> int:
+        self.texture.use(first_unit)
+        write_uniform(program, self.sampler, first_unit)
+        self.params.bind()
+        return 1
 
 
 class ParticleShadowTechnique:

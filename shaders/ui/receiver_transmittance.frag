@@ -1,6 +1,7 @@
 // Debug view: the particle shadow at each opaque receiver, particle_transmittance() of the
-// G-buffer's world position through the composite's own sampling code (shadows/psm/sample.glsl,
-// bound by frame["particle_shadow"]), on the views' colour scale.
+// G-buffer's world position through the composite's own sampling code (the frame's technique's
+// GLSL, included as shadows/technique.glsl and bound by frame["particle_shadow"]), on the views'
+// colour scale.
 #include "ui/colormap.glsl"
 #include "shadows/technique.glsl"
 in vec2 v_uv;

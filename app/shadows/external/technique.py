@@ -8,29 +8,19 @@ import numpy as np
 
 from app.frame import Frame, Resources
 from app.gpu.interface import BlockBuffer, UniformBlock
-from app.gpu.uniforms import write_uniform
 from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
-from app.shadows.technique import ParticleShadowBinding, ParticleShadowTechnique, check_budget, register
+from app.shadows.technique import ParticleShadowTechnique, TextureBinding, check_budget, register
 
 SAMPLE = UniformBlock("shadows/external/sample_params.glsl", "ExternalSample", binding=7, fields=(
     ("u_ps_matrix", "mat4"),  # world -> volume coordinates, [0, 1]^3 inside
 ))
 
 
-class ExternalBinding(ParticleShadowBinding):
+class ExternalBinding(TextureBinding):
     technique = "external"
     glsl = "shadows/external/sample.glsl"
-
-    def __init__(self, texture, params):
-        self.texture = texture
-        self.params = params  # BlockBuffer of ExternalSample, written for this frame
-
-    def bind(self, program, first_unit: int) -> int:
-        self.texture.use(first_unit)
-        write_uniform(program, "u_translucency", first_unit)
-        self.params.bind()
-        return 1
+    sampler = "u_translucency"
 
 
 @register

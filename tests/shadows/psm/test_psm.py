@@ -1,101 +1,23 @@
-"""Particle Shadow Mapping on llvmpipe: the pass, its variants, its accuracy against the exact
-reference, the 8-bit failure modes, and soundness at the extremes."""
-import os
-
+"""Particle Shadow Mapping on llvmpipe (app/shadows/psm/): the technique through the pass, its
+variants, the sampling convention, the 8-bit failure modes, and soundness at the extremes."""
 import numpy as np
 import pytest
 
-from app import DEFAULT_SCENE
-from app.errors import GpuError, PsmlabError
-from app.gpu.timers import GpuTimers
-from app.frame import CameraState, Frame
-from app.shadows.passes import ParticleShadowPass
-from app.shadows.psm.volume import fit_particles
-from app.shadows.accuracy import error_table
-from app.shadows.sampling import sample_points as psm_sample_points
-from app.reference.transmittance import (reference_points,
-                                         reference_transmittance)
-from app.scene import Particles, light_direction, particles_at, scene_from_dict
-from app.settings import Settings
+from app.errors import GpuError
+from app.shadows.sampling import sample_points
+from app.reference.transmittance import reference_transmittance
+from app.scene import scene_from_dict
 
 from conftest import small_settings
-
-LIGHT = np.array([-0.55, -1.0, -0.35]) / np.linalg.norm([-0.55, -1.0, -0.35])
-
-
-@pytest.fixture(autouse=True)
-def _park(gl_session):
-    # moderngl 5.13 re-binds the last used framebuffer when it creates one; a renderer
-    # released by a test leaves a deleted one "bound", so bind framebuffer 0 after each test.
-    yield
-    gl_session.detect_framebuffer(0).use()
-
-
-class PsmRunner:
-    """The PSM pass alone on hand-made particles: a Frame with just what the pass reads."""
-
-    def __init__(self, ctx, shaders):
-        self.ctx = ctx
-        self.pass_ = ParticleShadowPass(ctx, shaders)
-        self.timers = GpuTimers(ctx, enabled=False)
-        self.buffer = None
-
-    def run(self, particles: Particles, light_dir=LIGHT, **overrides) -> Frame:
-        s = Settings({"psm.resolution": 64, "psm.depth": 64})
-        s.update({k.replace("__", "."): v for k, v in overrides.items()})
-        if self.buffer is not None:
-            self.buffer.release()
-        self.buffer = self.ctx.buffer(particles.gpu_records().tobytes() or b"\0" * 32)
-        eye = np.zeros(3)
-        cam = CameraState(np.eye(4, dtype=np.float32), np.eye(4, dtype=np.float32), eye, 0.1, 100.0, 50.0)
-        light = np.asarray(light_dir, np.float64) / np.linalg.norm(light_dir)
-        frame = Frame(self.ctx, s, None, 0.0, (64, 64), cam, light, particles, self.timers)
-        frame["particles.buffer"] = self.buffer
-        assert self.pass_.needed(frame) == (s["psm.mode"] != "off" and particles.count > 0)
-        self.pass_.execute(frame)
-        assert self.ctx.error == "GL_NO_ERROR"
-        return frame
-
-    def release(self):
-        self.pass_.release()
-        if self.buffer is not None:
-            self.buffer.release()
+from shadow_frames import (LIGHT, PsmRunner, cloud, make_particles, park_framebuffer,  # noqa: F401 (fixtures)
+                           read_transmittance, shaders)
 
 
 @pytest.fixture
-def psm(ctx):
-    from app.gpu.programs import ShaderLibrary
-
-    shaders = ShaderLibrary(ctx)
+def psm(ctx, shaders):
     runner = PsmRunner(ctx, shaders)
     yield runner
     runner.release()
-    shaders.release()
-
-
-def make_particles(position, radius=0.3, alpha=0.2) -> Particles:
-    position = np.asarray(position, np.float32).reshape(-1, 3)
-    n = len(position)
-    return Particles(position, np.broadcast_to(np.float32(radius), (n,)).astype(np.float32),
-                     np.broadcast_to(np.float32(alpha), (n,)).astype(np.float32), np.full((n, 3), 0.8, np.float32))
-
-
-def cloud(n, seed=1, alpha=0.2, radius=0.3, centre=(0, 3, 0), spread=(2, 1, 2)):
-    rng = np.random.default_rng(seed)
-    return make_particles(rng.normal(size=(n, 3)) * spread + centre, radius, alpha)
-
-
-def read_transmittance(frame, name="psm.texture") -> np.ndarray:
-    """(D, res, res) float64 transmittance per slice s (layer s // 4, channel s % 4)."""
-    tex = frame[name]
-    d = frame.settings["psm.depth"]
-    raw = tex.read()
-    if tex.dtype == "f2":
-        v = np.exp(-np.frombuffer(raw, np.float16).astype(np.float64))
-    else:
-        v = np.frombuffer(raw, np.uint8).astype(np.float64) / 255.0
-    v = v.reshape(tex.layers, tex.height, tex.width, 4)[: d // 4]
-    return v.transpose(0, 3, 1, 2).reshape(d, tex.height, tex.width)
 
 
 def assert_sound(frame, particles):
@@ -140,21 +62,6 @@ def assert_sound(frame, particles):
 
 # --- accuracy --------------------------------------------------------------------------------
 
-def test_psm_agrees_with_exact_reference_at_64_and_128(ctx, default_scene):
-    rows = error_table(default_scene, [
-        small_settings(default_scene, **{"psm.resolution": r, "psm.depth": r, "psm.format": f})
-        for r in (64, 128) for f in ("rgba8", "optical_depth")], ctx=ctx, n_cloud=1024, grid=24)
-    by = {(r["resolution"], r["format"]): r for r in rows}
-    for (res, fmt), r in by.items():
-        assert r["particles"] == 2048 and r["cloud_n"] == 1024 and r["receivers_n"] > 500
-        # Stated tolerances (the one-slice smear inside the cloud, texel size on receivers).
-        assert r["cloud_rmse"] < (0.03 if res == 64 else 0.02), r
-        assert r["receivers_rmse"] < (0.012 if res == 64 else 0.006), r
-        assert r["all_max"] < 0.25, r
-    for fmt in ("rgba8", "optical_depth"):
-        assert by[(128, fmt)]["all_rmse"] < by[(64, fmt)]["all_rmse"]
-
-
 def test_sampling_reads_the_documented_voxel_convention(psm):
     """One particle, centre in slice s: T = 1 up to the slice's near side, the particle's full
     factor from its far side on, a lerp inside it (psm/sample.glsl)."""
@@ -167,7 +74,7 @@ def test_sampling_reads_the_documented_voxel_convention(psm):
         s = int(np.floor(uvw0[2] * d))
         ws = np.array([s - 1, s, s + 0.5, s + 1, s + 2, d]) / d
         pts = vol.to_world(np.stack([np.full(len(ws), uvw0[0]), np.full(len(ws), uvw0[1]), ws], axis=1))
-        t = psm_sample_points(frame, pts)
+        t = sample_points(frame, pts)
         # The exact centre factor, as the PSM stores it.
         centre = 0.6 if fmt == "optical_depth" else round(0.6 * 255) / 255
         texel = read_transmittance(frame)[:, int(uvw0[1] * 64), int(uvw0[0] * 64)]
@@ -177,49 +84,6 @@ def test_sampling_reads_the_documented_voxel_convention(psm):
         mid = (1 + t[3]) / 2 if fmt == "rgba8" else np.sqrt(t[3])
         assert t[2] == pytest.approx(mid, abs=2e-3)
         assert t[3] == pytest.approx(centre, abs=0.02)  # bilinear, near the disc centre
-
-
-def test_ground_is_darker_under_the_cloud_with_psm_and_external(ctx, make_renderer, default_scene):
-    s = small_settings(default_scene, **{"ssao.enabled": False, "render.size": (256, 144)})
-    images = {}
-    for mode in ("off", "psm", "external"):
-        sm = s.copy()
-        sm["psm.mode"] = mode
-        r = make_renderer(default_scene, sm)
-        r.render()
-        images[mode] = r.read_color()[..., :3].astype(np.float64)
-        frame = r.last_frame
-    # A ground point whose light ray goes through the plume's centre; and one far from it.
-    centre = frame.particles.position.mean(axis=0).astype(np.float64)
-    shadowed = centre - frame.light_dir * (centre[1] / frame.light_dir[1])
-    lit = np.array([-8.0, 0.0, 8.0])
-
-    def pixel(img, p):
-        clip = np.append(p, 1.0) @ frame.camera.view_proj.astype(np.float64)
-        ndc = clip[:3] / clip[3]
-        w, h = frame.size
-        x, y = int((ndc[0] * 0.5 + 0.5) * w), int((0.5 - ndc[1] * 0.5) * h)
-        return img[y - 1:y + 2, x - 1:x + 2].mean()
-
-    for mode in ("psm", "external"):
-        assert pixel(images[mode], shadowed) < pixel(images["off"], shadowed) - 10, mode
-        assert abs(pixel(images[mode], lit) - pixel(images["off"], lit)) < 1.0, mode
-
-
-def test_external_does_not_self_shadow_particles(ctx, make_renderer):
-    # Nothing but sky behind the particles: their pixels show their own lighting only.
-    scene = scene_from_dict({"ground": {"size": 0.001}, "camera": {"target": [0, 3, 0], "distance": 9, "pitch": 0},
-                             "emitters": [{"count": 1500, "center": [0, 3, 0], "extent": [1.5, 1.0, 1.5],
-                                           "alpha": 0.4, "radius": 0.35, "motion": 0}]})
-    images = {}
-    for mode in ("off", "external", "psm"):
-        r = make_renderer(scene, small_settings(scene, **{"psm.mode": mode, "particles.count": 1500, "ssao.enabled": False}))
-        r.render()
-        images[mode] = r.read_color()[..., :3].astype(np.int32)
-    assert np.array_equal(images["external"], images["off"])
-    covered = np.abs(images["psm"] - images["off"]).max(axis=2) > 0
-    assert covered.mean() > 0.02  # the PSM does self-shadow them
-    assert (images["psm"] <= images["off"]).all()
 
 
 # --- variants that must not change the answer ------------------------------------------------
@@ -382,14 +246,14 @@ def test_rgba8_loses_faint_particles_optical_depth_keeps_them(psm):
     centre = np.array([[0.0, -0.6, 0.0]])  # below the column, on the ray through every centre
     exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), centre)[0]
     assert exact == pytest.approx((1 - float(np.float32(1e-3))) ** 200, rel=1e-9)
-    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), centre)[0]
-    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
+    t8 = sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), centre)[0]
+    tod = sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
                                     psm__voxelize="raster"), centre)[0]
     assert t8 == 1.0
     assert tod == pytest.approx(exact, abs=2e-3)
     # The compute voxelization sums the local values in fixed point and rounds to 8 bits once,
     # after propagation: rgba8 keeps the faint column too.
-    t8c = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="compute"), centre)[0]
+    t8c = sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="compute"), centre)[0]
     assert t8c == pytest.approx(exact, abs=3 / 255)
 
 
@@ -398,8 +262,8 @@ def test_rgba8_underflows_on_long_dense_rays_optical_depth_does_not(psm):
     points = np.array([[0.0, y, 0.0] for y in (3.0, 6.0, -0.6)])
     exact = reference_transmittance(column.position, column.radius, column.alpha, (0, -1, 0), points)
     assert (exact > 0).all() and exact[-1] < 1e-15
-    t8 = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), points)
-    tod = psm_sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
+    t8 = sample_points(psm.run(column, light_dir=(0, -1, 0), psm__voxelize="raster"), points)
+    tod = sample_points(psm.run(column, light_dir=(0, -1, 0), psm__format="optical_depth",
                                     psm__voxelize="raster"), points)
     assert (t8[1:] == 0.0).all()  # 8 bits hold nothing below 1/510
     assert (tod > 0).all()
@@ -464,7 +328,7 @@ def test_points_outside_the_volume(psm):
     uvw = np.array([[0.5, 0.5, -0.5], [-0.2, 0.5, 0.5], [0.5, 1.3, 0.5], [0.5, 0.5, 1.0], [0.5, 0.5, 7.0],
                     [0.5, 0.5, 40.0]])
     pts = np.concatenate([vol.to_world(uvw), [[1e7, -1e7, 3e6], [0, -1e6, 0]]])
-    t = psm_sample_points(frame, pts)
+    t = sample_points(frame, pts)
     assert np.isfinite(t).all() and (t >= 0).all() and (t <= 1).all()
     assert t[0] == 1.0 and t[1] == 1.0 and t[2] == 1.0  # before and beside the volume
     assert t[3] == t[4] == t[5] < 1.0  # beyond its far side: the far side's value
@@ -487,7 +351,7 @@ def test_extreme_512x512x256(psm):
     assert_sound(frame, p)
 
 
-# --- fetch variants and commands -------------------------------------------------------------
+# --- fetch variants -------------------------------------------------------------------------
 
 def test_fetch_per_particle_renders_close_to_per_pixel(make_renderer, default_scene):
     images = {}
@@ -499,56 +363,3 @@ def test_fetch_per_particle_renders_close_to_per_pixel(make_renderer, default_sc
     assert 0 < diff.mean() < 3.0
 
 
-def psmlab(*args) -> int:
-    """The CLI in its own process: it makes (and releases) its own EGL context, which must not
-    happen inside the test session's (the thread's current context would change)."""
-    import subprocess
-    import sys
-
-    from app import ROOT
-
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.run([sys.executable, "-m", "app", *args], cwd=ROOT, env=env, capture_output=True).returncode
-
-
-def test_commands_round_trip_against_the_reference(tmp_path):
-    common = ["--set", "particles.count=800", "--set", "psm.resolution=64", "--set", "psm.depth=64", "--time", "1.5"]
-    assert psmlab("export-particles", *common, "--out", str(tmp_path / "p.npz")) == 0
-    d = np.load(tmp_path / "p.npz")
-    assert d["position"].shape == (800, 3) and d["radius"].shape == (800,) and d["alpha"].shape == (800,)
-    from app.scene import load_scene, scene_settings
-
-    scene = load_scene(DEFAULT_SCENE)
-    s = scene_settings(scene)
-    s.update({"particles.count": 800, "render.time": 1.5})
-    assert np.array_equal(d["position"], particles_at(scene, s).position)
-    assert np.allclose(d["light_dir"], light_direction(scene, s)) and np.linalg.norm(d["light_dir"]) == pytest.approx(1)
-    class P:
-        count = 800
-        position, radius, alpha = d["position"], d["radius"], d["alpha"]
-    ps = reference_points(scene, P, d["light_dir"], n_cloud=400, grid=12)
-    np.save(tmp_path / "x.npy", ps.points)
-    assert psmlab("transmittance", *common, "--points", str(tmp_path / "x.npy"), "--out", str(tmp_path / "t.npy")) == 0
-    t = np.load(tmp_path / "t.npy")
-    exact = reference_transmittance(d["position"], d["radius"], d["alpha"], d["light_dir"], ps.points)
-    assert t.shape == (len(ps.points),) and np.isfinite(t).all()
-    assert np.sqrt(np.mean((t - exact) ** 2)) < 0.03
-    np.save(tmp_path / "bad.npy", np.zeros((4, 2)))
-    assert psmlab("transmittance", "--points", str(tmp_path / "bad.npy"), "--out", str(tmp_path / "t2.npy")) == 2
-    assert not (tmp_path / "t2.npy").exists()
-
-
-def test_reference_transmittance_by_hand(monkeypatch):
-    import app.reference.transmittance as ref
-
-    light = np.array([0.0, -1.0, 0.0])
-    pos, r, a = np.array([[0.0, 2.0, 0.0], [0.0, 1.0, 0.0]]), np.array([1.0, 0.5]), np.array([0.5, 1.0])
-    pts = np.array([[0, 3, 0], [0, 1.5, 0], [0.5, 1.5, 0], [1.2, 1.5, 0], [0, 0, 0], [0.25, 0, 0], [0, 1.0, 0]])
-    t = ref.reference_transmittance(pos, r, a, light, pts)
-    assert t[0] == 1.0  # before every disc
-    assert t[1] == pytest.approx(0.5) and t[2] == pytest.approx(1 - 0.5 * 0.75 ** 2) and t[3] == 1.0
-    assert t[4] == 0.0  # through the centre of an opaque disc
-    assert t[5] == pytest.approx((1 - 0.5 * (1 - 0.0625) ** 2) * (1 - (1 - 0.25) ** 2))
-    assert t[6] == pytest.approx(0.5)  # a disc through the point itself is not "before" it
-    monkeypatch.setattr(ref, "CHUNK_PAIRS", 3)  # chunked over points: the same answer
-    assert np.array_equal(ref.reference_transmittance(pos, r, a, light, pts), t)

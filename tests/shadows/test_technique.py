@@ -1,0 +1,133 @@
+"""The particle-shadow interface (app/shadows/technique.py): the registry, the memory each
+technique reports, the off technique, and a technique added by a test alone."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import moderngl
+import numpy as np
+import pytest
+
+from app.settings import lookup
+from app.shadows import technique as interface
+from app.shadows.passes import ParticleShadowPass
+from app.shadows.sampling import sample_points
+from app.shadows.technique import ParticleShadowBinding, ParticleShadowTechnique, technique_class, techniques
+from app.ui.debug_views import VIEW_NAMES
+from conftest import IMAGES, small_settings
+from shadow_frames import PsmRunner, cloud, park_framebuffer, shaders  # noqa: F401 (fixtures)
+
+FAKE_GLSL = Path(__file__).parent / "fake_technique.glsl"
+FAKE_T = 0.375  # what fake_technique.glsl returns everywhere
+
+
+def test_the_registry_serves_every_psm_mode_choice():
+    found = techniques()
+    assert set(found) == set(lookup("psm.mode").choices)
+    for mode, cls in found.items():
+        assert cls.mode == mode and issubclass(cls, ParticleShadowTechnique)
+        assert set(cls.debug_views) <= set(VIEW_NAMES), mode
+        assert all(k.split(".")[0] == cls.settings_group for k in cls.settings_keys), mode
+        assert set(cls.writes) <= set(ParticleShadowPass.writes), mode
+    with pytest.raises(KeyError, match="psm.mode='nope'"):
+        technique_class("nope")
+
+
+_BYTES = {"f1": 1, "f2": 2, "f4": 4, "u4": 4, "i4": 4}
+
+
+class _Allocations:
+    """Bytes of every texture and buffer made through a moderngl Context while it is on."""
+
+    def __init__(self, monkeypatch):
+        self.bytes = 0
+        for name in ("texture", "texture_array", "buffer"):
+            monkeypatch.setattr(moderngl.Context, name, self._recording(getattr(moderngl.Context, name)))
+
+    def _recording(self, make):
+        def wrapper(ctx, *args, **kwargs):
+            obj = make(ctx, *args, **kwargs)
+            if isinstance(obj, moderngl.Buffer):
+                self.bytes += obj.size
+            else:
+                layers = obj.layers if isinstance(obj, moderngl.TextureArray) else 1
+                self.bytes += obj.width * obj.height * layers * obj.components * _BYTES[obj.dtype]
+            return obj
+        return wrapper
+
+
+@pytest.mark.parametrize("mode, overrides", [
+    ("psm", {"psm__voxelize": "raster", "psm__coverage": True, "psm__keep_local": True}),
+    ("psm", {"psm__voxelize": "raster", "psm__coverage": False, "psm__format": "optical_depth"}),
+    ("psm", {"psm__voxelize": "compute", "psm__coverage": True, "psm__keep_local": True, "psm__depth": 128}),
+    ("psm", {"psm__voxelize": "compute", "psm__coverage": False, "psm__resolution": 128}),
+    ("external", {"psm__resolution": 128}),
+    ("off", {}),
+])
+def test_memory_report_counts_what_the_technique_allocated(ctx, shaders, monkeypatch, mode, overrides):
+    """Its parameter blocks (a few dozen bytes, made with the technique) are not part of the
+    report: the allocations are counted from its first build on."""
+    runner = PsmRunner(ctx, shaders)
+    frame = runner.frame(cloud(300), psm__mode=mode, **overrides)
+    tech = technique_class(mode)(ctx, shaders)
+    try:
+        allocations = _Allocations(monkeypatch)
+        if tech.needed(frame):
+            tech.build(frame)
+        monkeypatch.undo()
+        assert tech.memory_bytes() == allocations.bytes
+        assert (allocations.bytes > 0) == (mode != "off")
+    finally:
+        tech.release()
+        runner.release()
+
+
+def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_renderer, default_scene):
+    """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off,
+    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures)."""
+    from PIL import Image
+
+    r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))
+    frame = r.render()
+    want = np.asarray(Image.open(IMAGES / "psm_off_192x108.png").convert("RGB"))
+    assert np.array_equal(r.read_color()[..., :3], want)
+    assert frame["particle_shadow"].technique == "off" and frame["particle_shadow"].bind(None, 5) == 0
+    assert "psm" not in frame.stats["passes_run"]  # no GPU work
+
+
+class _FakeBinding(ParticleShadowBinding):
+    technique = "fake"
+    glsl = str(FAKE_GLSL)  # an absolute path: ShaderLibrary reads it as it is
+
+    def bind(self, program, first_unit: int) -> int:
+        return 0
+
+
+class _FakeTechnique(ParticleShadowTechnique):
+    mode = "fake"
+    writes = ("fake.built",)
+
+    def build(self, frame):
+        frame["fake.built"] = frame.index
+        return _FakeBinding()
+
+    def memory_bytes(self) -> int:
+        return 0
+
+
+def test_a_fourth_technique_plugs_in_from_a_test(make_renderer, default_scene, monkeypatch):
+    monkeypatch.setitem(interface._REGISTRY, "fake", _FakeTechnique)
+    assert "fake.built" in ParticleShadowPass.writes  # the pass declares it without an edit
+    s = small_settings(default_scene)
+    s._values["psm.mode"] = "fake"  # not among the psm.mode choices of app/settings.py: set past the check
+    r = make_renderer(default_scene, s)  # debug: an undeclared write would fail
+    frame = r.render()
+    assert frame["fake.built"] == 0 and frame["particle_shadow"].technique == "fake"
+    assert "psm" in frame.stats["passes_run"]
+    pts = np.array([[0.0, 0.0, 0.0], [1.0, 3.0, -2.0], [5.0, 50.0, 5.0]])
+    assert np.array_equal(sample_points(r, pts), np.full(3, FAKE_T))
+    # The receivers, at T = 0.375 everywhere, are darker than without particle shadows.
+    fake_image = r.read_color()[..., :3].astype(np.int32)
+    off = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))
+    off.render()
+    assert (fake_image <= off.read_color()[..., :3]).all() and (fake_image < off.read_color()[..., :3]).any()
