@@ -13,7 +13,7 @@ from app.shadows import technique as interface
 from app.shadows.passes import ParticleShadowPass
 from app.shadows.sampling import sample_points
 from app.shadows.technique import ParticleShadowBinding, ParticleShadowTechnique, technique_class, techniques
-from app.ui.debug_views import VIEW_NAMES
+from app.ui.debug_views import view_spec
 from conftest import IMAGES, small_settings
 from shadow_frames import PsmRunner, cloud, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
@@ -26,8 +26,11 @@ def test_the_registry_serves_every_psm_mode_choice():
     assert set(found) == set(lookup("psm.mode").choices)
     for mode, cls in found.items():
         assert cls.mode == mode and issubclass(cls, ParticleShadowTechnique)
-        assert set(cls.debug_views) <= set(VIEW_NAMES), mode
-        assert all(k.split(".")[0] == cls.settings_group for k in cls.settings_keys), mode
+        for name in cls.debug_views:  # each shows one of its resources, or its binding at the receivers
+            spec = view_spec(name)
+            assert spec.resource in cls.writes or spec.particle_shadow, (mode, name)
+        for key in cls.settings_keys:
+            assert lookup(key).key == key and key.split(".")[0] == cls.settings_group, (mode, key)
         assert set(cls.writes) <= set(ParticleShadowPass.writes), mode
     with pytest.raises(KeyError, match="psm.mode='nope'"):
         technique_class("nope")
