@@ -28,9 +28,11 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import pkgutil
+from pathlib import Path
 
 from app.errors import GpuError
 from app.gpu.uniforms import write_uniform
+from app.settings import lookup
 
 # Shaders that sample the particle shadow include this name; the frame's technique says which
 # file implements it (ShaderLibrary includes=...), so a consumer never names a technique.
@@ -38,7 +40,8 @@ GLSL_ENTRY = "shadows/technique.glsl"
 MODE_OFF = "off"  # the technique that casts no particle shadow
 MIB = 1 << 20
 
-_REGISTRY: dict[str, type] = {}
+_REGISTRY: dict[str, type] = {}  # psm.mode value -> technique class
+_discovered = False
 
 
 class ParticleShadowBinding:
@@ -79,6 +82,8 @@ class TextureBinding(ParticleShadowBinding):
 
 
 class ParticleShadowTechnique:
+    """One particle-shadow technique (see the module doc); subclasses register themselves."""
+
     mode: str = ""
     settings_group: str = "psm"
     settings_keys: tuple = ()
@@ -128,18 +133,19 @@ def register(cls: type) -> type:
     return cls
 
 
-def unregister(mode: str) -> None:
-    _REGISTRY.pop(mode, None)
-
-
 def techniques() -> dict[str, type]:
-    """psm.mode value -> technique class, for every package of app/shadows with a technique.py."""
-    package = importlib.import_module("app.shadows")
-    for info in pkgutil.iter_modules(package.__path__):
-        name = f"app.shadows.{info.name}.technique"
-        if info.ispkg and importlib.util.find_spec(name) is not None:
-            importlib.import_module(name)
-    return dict(_REGISTRY)
+    """psm.mode value -> technique class, for every package of app/shadows with a technique.py
+    (imported on the first call; the pass asks every frame), in the order of the psm.mode
+    choices of app/settings.py (the order the pass declares their writes in), others after."""
+    global _discovered
+    if not _discovered:
+        for info in pkgutil.iter_modules([str(Path(__file__).parent)]):
+            name = f"app.shadows.{info.name}.technique"
+            if info.ispkg and importlib.util.find_spec(name) is not None:
+                importlib.import_module(name)
+        _discovered = True
+    order = lookup("psm.mode").choices
+    return dict(sorted(_REGISTRY.items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order)))
 
 
 def technique_class(mode: str) -> type:

@@ -32,6 +32,9 @@ def test_the_registry_serves_every_psm_mode_choice():
         for key in cls.settings_keys:
             assert lookup(key).key == key and key.split(".")[0] == cls.settings_group, (mode, key)
         assert set(cls.writes) <= set(ParticleShadowPass.writes), mode
+    # What the pass declares it may write: the binding and every technique's resources.
+    assert ParticleShadowPass.writes == ("particle_shadow", "psm.volume", "psm.texture", "psm.local",
+                                         "psm.coverage_mask", "psm.translucency")
     with pytest.raises(KeyError, match="psm.mode='nope'"):
         technique_class("nope")
 

@@ -3,7 +3,7 @@
 //                        propagation is a running product; empty space is 1.
 //   PSM_OPTICAL_DEPTH 1 (optical_depth, RGBA16F): tau = -ln T, additive blending,
 //                        propagation is a prefix sum; empty space is 0.
-// The coverage mask (reserved layer, see voxelize.geom) uses the same blending: a covered
+// The coverage mask (reserved layer, see shadows/raster_splat/splat.geom) uses the same blending: a covered
 // tile moves away from PSM_EMPTY by a whole unit.
 // (included whatever the format: #include ignores #if, and a file is included once per program)
 #include "shadows/psm/optical_depth.glsl"
