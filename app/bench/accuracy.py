@@ -1,8 +1,11 @@
 """Accuracy of a timed frame against the exact references of the PSM and SSAO issues:
-|T_psm - T_exact| at the documented point set (app/reference/transmittance.py) and
+|T_psm - T_exact| at the documented point set (app/reference/transmittance.py; the technique
+sampled by app/shadows/sampling.py) and
 |AO - AO_ref| over the surface pixels (app/ssao/reference.py). Where a reference module is
 missing the result says so; no number is ever made up."""
 from __future__ import annotations
+
+from app.shadows.sampling import sample_points
 
 try:
     from app.reference import transmittance
@@ -45,7 +48,7 @@ class PsmAccuracy:
                                                 frame.light_dir, ps.points)
             self._cache = {key: (ps, exact)}  # one scene at a time: keep memory flat
         ps, exact = self._cache[key]
-        approx = ref.psm_sample_points(renderer, ps.points)
+        approx = sample_points(renderer, ps.points)
         detail = {name: ref.error_metrics(approx[sel], exact[sel])
                   for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"))}
         total = ref.error_metrics(approx, exact)
