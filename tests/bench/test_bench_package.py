@@ -1,5 +1,5 @@
-"""The shape of app/bench: no import circle among its modules (function-local imports
-included), no function-local import of a project module, and each module imports on its own."""
+"""The shape of app/bench: its modules import one way, no function-local import of a project
+module, and each module imports on its own."""
 from __future__ import annotations
 
 import ast
@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 from app import ROOT
+from import_graph import graph
 
 PACKAGE = ROOT / "app" / "bench"
 MODULES = sorted(p.stem for p in PACKAGE.glob("*.py") if p.stem != "__init__")
@@ -26,55 +27,13 @@ def _imported(tree: ast.AST) -> list[tuple[ast.AST, str]]:
     return out
 
 
-def _graph() -> dict[str, set[str]]:
-    """{module: the app.bench modules it imports}."""
-    graph = {}
-    for name in MODULES + ["__init__"]:
-        tree = ast.parse((PACKAGE / f"{name}.py").read_text(encoding="utf-8"))
-        deps = {m.removeprefix("app.bench.") for _, m in _imported(tree) if m.startswith("app.bench.")}
-        graph[name] = {d for d in deps if d in MODULES}
-        if any(m == "app.bench" for _, m in _imported(tree)):
-            graph[name].add("__init__")
-    return graph
-
-
-def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    """One import circle of ``graph`` as a path (first == last), or None."""
-    state, path = {}, []
-
-    def visit(node):
-        state[node] = "open"
-        path.append(node)
-        for dep in sorted(graph.get(node, ())):
-            if state.get(dep) == "open":
-                return path[path.index(dep):] + [dep]
-            if dep not in state:
-                found = visit(dep)
-                if found:
-                    return found
-        path.pop()
-        state[node] = "done"
-        return None
-
-    for node in sorted(graph):
-        if node not in state:
-            found = visit(node)
-            if found:
-                return found
-    return None
-
-
-def test_the_cycle_finder_finds_a_circle():
-    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
-    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
-
-
-def test_no_import_circle_in_app_bench():
-    graph = _graph()
-    assert set(graph) >= {"configs", "measure", "run", "report", "plots", "talk", "targets", "probes"}
-    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
-    assert graph["configs"] <= {"talk"}  # the sweeps read only the talk's figures
-    assert not graph["__init__"]
+def test_app_bench_imports_one_way():
+    """No circle anywhere in app/ is tests/test_architecture.py's; here, the bench's own shape."""
+    bench = {n.removeprefix("app.bench."): {d.removeprefix("app.bench.") for d in deps if d.startswith("app.bench.")}
+             for n, deps in graph().items() if n.startswith("app.bench.")}
+    assert set(bench) >= {"configs", "measure", "run", "report", "plots", "talk", "targets", "probes"}
+    assert bench["configs"] <= {"talk"}  # the sweeps read only the talk's figures
+    assert not graph()["app.bench"]  # the package's __init__ imports nothing
 
 
 def test_no_function_local_import_of_a_project_module():

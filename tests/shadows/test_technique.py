@@ -90,13 +90,19 @@ def test_memory_report_counts_what_the_technique_allocated(ctx, shaders, monkeyp
 
 def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_renderer, default_scene):
     """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off,
-    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures)."""
+    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures).
+
+    One change since is meant to show: bac0e88's particles wrote depth (its
+    ``ctx.depth_mask = False`` set nothing: moderngl keeps the mask on the framebuffer), so a
+    disc drawn later lost its pixels behind an intersecting one drawn before it. Now they do not
+    write depth. On this image that moves 8 pixels by one 8-bit step; every other pixel is equal."""
     from PIL import Image
 
     r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))
     frame = r.render()
     want = np.asarray(Image.open(IMAGES / "psm_off_192x108.png").convert("RGB"))
-    assert np.array_equal(r.read_color()[..., :3], want)
+    diff = np.abs(r.read_color()[..., :3].astype(int) - want.astype(int)).max(axis=2)
+    assert diff.max() <= 1 and np.count_nonzero(diff) <= 8
     assert frame["particle_shadow"].technique == "off" and frame["particle_shadow"].bind(None, 5) == 0
     assert "psm" not in frame.stats["passes_run"]  # no GPU work
 
