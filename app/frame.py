@@ -10,8 +10,9 @@ Frame resources (name -> object) the built-in passes agree on:
   gbuffer.normal       RGBA16F world-space normal (xyz)
   gbuffer.albedo       RGBA8 albedo
   gbuffer.position     RGBA32F world position, w = 1 on surfaces, 0 for sky
-  particle_shadow      an object with bind(program, first_unit) -> units used; the GLSL side is
-                       shaders/shadows/psm/sample.glsl: float particle_transmittance(vec3 world_pos)
+  particle_shadow      the technique's binding (app/shadows/technique.py): bind(program, first_unit)
+                       -> units used, includes (its GLSL file as shadows/technique.glsl, which
+                       implements float particle_transmittance(vec3 world_pos)), technique
   ao                   R-channel texture of render.size, 1 = unoccluded
   hdr                  RGBA16F lit scene (composite, then particles blended over it)
   color                RGBA8 final image (sRGB-encoded), what captures and the window show

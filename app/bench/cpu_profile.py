@@ -26,7 +26,8 @@ from app.renderer import Renderer
 
 # (module, attribute, scope): module-level functions the passes call by name.
 MODULE_PARTS = (("app.passes.particles", "back_to_front", "cpu.sort"),
-                ("app.shadows.psm.technique", "fit_particles", "cpu.psm_fit"))
+                ("app.shadows.psm.technique", "fit_particles", "cpu.psm_fit"),
+                ("app.shadows.external.technique", "fit_particles", "cpu.psm_fit"))
 # Fixed settings of the CPU suite: the default pipeline at a modest image size.
 CPU_FIXED = {"render.size": (640, 360)}
 CPU_FIXED_QUICK = {"render.size": (160, 90), "psm.resolution": 64, "psm.depth": 64}

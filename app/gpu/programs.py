@@ -1,6 +1,6 @@
 """GLSL programs loaded from ``shaders/``: includes, defines, file:line errors, hot reload.
 
-Each stage lives in its own file (``shaders/shadows/psm/voxelize.geom`` ...). A line
+Each stage lives in its own file (``shaders/shadows/raster_splat/splat.geom`` ...). A line
 ``#include "common/particle.glsl"`` is replaced by that file (paths relative to
 ``shaders/``; each file is included once per program). ``gen/...`` paths are the includes
 that app/gpu/interface.py generates from Python declarations (constants, uniform blocks).

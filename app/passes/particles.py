@@ -47,7 +47,7 @@ class ParticlesPass(Pass):
         frame["shadow.depth"].use(0)
         write_uniform(p, "u_shadow_map", 0)
         shadow.bind(p, 1)
-        write_uniform(p, "u_ps_is_particle", 1)  # the external map must not self-shadow (psm/sample.glsl)
+        write_uniform(p, "u_ps_is_particle", 1)  # the external map must not self-shadow (shadows/external/sample.glsl)
         set_light_uniforms(p, frame)
         view = frame.camera.view
         # Rows of the view's rotation part are the camera axes (row-vector layout: columns).

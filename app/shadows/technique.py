@@ -55,11 +55,6 @@ class ParticleShadowBinding:
     def includes(self) -> dict:
         return {GLSL_ENTRY: self.glsl}
 
-    @property
-    def mode(self) -> str:
-        """The technique's psm.mode value (app/ui/debug_views.py compares it with MODE_OFF)."""
-        return self.technique
-
     def bind(self, program, first_unit: int) -> int:
         raise NotImplementedError
 

@@ -59,7 +59,7 @@ class ViewSpec:
     requires: tuple = ()  # (key, value) settings under which a pass writes the resource
     first_slice: str = "last"  # slice shown first: "last" (after the whole volume) or "middle"
     shader: str = DEFAULT_SHADER  # fragment shader; others read u_source, u_range, u_colormap
-    particle_shadow: bool = False  # binds frame["particle_shadow"] for psm/sample.glsl
+    particle_shadow: bool = False  # binds frame["particle_shadow"] (its GLSL as shadows/technique.glsl)
     baseline: str = ""  # BASELINE_SSAO_FULL_RES: value = resource - the view's full-res AO
     overlay: str = ""  # OVERLAY_SAMPLING_GRID: marks drawn over the displayed image
 
