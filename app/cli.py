@@ -6,6 +6,7 @@
   psmlab transmittance [...] --points X.npy --out T.npy
   psmlab bench [--suite psm|ssao|all] [--quick] ...
   psmlab accuracy [--suite psm|ssao|all]  (error tables against the exact references)
+  psmlab compare [--a-preset P --a-set K=V ... --b-preset P --b-set K=V ...] --out F.png [--view split|diff] [--json]
   psmlab settings            (the schema as a Markdown table)
 
 Every subcommand lives in app/commands/<name>.py (add_arguments, run). A PsmlabError
@@ -29,6 +30,7 @@ COMMANDS = {
     "transmittance": "transmittance",
     "bench": "bench",
     "accuracy": "accuracy",
+    "compare": "compare",
     "settings": "settings_doc",
 }
 

@@ -1,0 +1,275 @@
+"""A/B compare: two settings sets rendered from one scene state, their images side by side or
+as a signed difference, both costs, and each side's error against the exact references.
+
+``Compare`` holds two Renderers on one GL context. They share the scene, the camera object and
+the frame's time (``render`` gives both the same ``t``), so the particles, the light and the
+view are the same on both sides; each keeps its own GPU resources, so editing or swapping a
+side rebuilds nothing of the other. Before B's settings are taken, the GPU memory of B's
+particle shadow beside A's is checked against A's ``psm.memory_budget_mb`` (``BudgetError``).
+
+The difference image is B minus A in 8-bit units of the mean of R, G and B (so two identical
+renders give exactly zero), shown through the debug views' diverging colour scale
+(shaders/ui/colormap.glsl): blue where B is darker, red where it is lighter, white for none.
+Errors (``errors``) are the accuracy commands' own numbers: the PSM's |T - T_ref| on the
+documented point set (app/shadows/accuracy.py, as ``psmlab accuracy --suite psm`` makes them)
+and the AO's mean |AO - AO_ref| over the pixels with a surface (app/ssao/reference.py). They are
+cached by the pair of settings and the camera, so asking again while nothing changed is free.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import GpuError
+from app.renderer import Renderer
+from app.settings import Settings
+from app.shadows.technique import MIB
+
+VIEWS = ("split", "diff", "a", "b")
+DEFAULT_DIFF_SCALE = 32.0  # 8-bit units at the ends of the colour scale
+ERROR_STEPS = ("a.psm", "a.ao", "b.psm", "b.ao")
+
+
+class BudgetError(GpuError):
+    """B's particle shadow does not fit the memory budget beside A's."""
+
+
+def planned_memory_bytes(settings: Settings) -> int | None:
+    """GPU memory the particle shadow of ``settings`` will hold, before anything is allocated;
+    None where the technique only knows it once built (then the rendered frame's stats tell)."""
+    if settings["psm.mode"] != "psm":
+        return None
+    from app.shadows.psm.layout import PsmLayout
+
+    return PsmLayout.from_settings(settings).memory_bytes()
+
+
+def check_fits_beside(a_bytes: int, b_settings: Settings, budget_mb: int) -> None:
+    """Refuse B when its planned particle-shadow memory and A's exceed ``budget_mb`` together."""
+    need = planned_memory_bytes(b_settings)
+    if need is not None and a_bytes + need > budget_mb * MIB:
+        raise BudgetError(f"compare: B does not fit the memory budget beside A: A's particle shadow holds "
+                          f"{a_bytes / MIB:.1f} MiB and B's needs {need / MIB:.1f} MiB, together over "
+                          f"A's psm.memory_budget_mb={budget_mb}; lower B's psm.resolution or psm.depth, "
+                          f"or raise A's psm.memory_budget_mb")
+
+
+def luminance_diff(a_rgba: np.ndarray, b_rgba: np.ndarray) -> np.ndarray:
+    """(H, W) float32 signed difference B - A of the mean of R, G, B, in 8-bit units."""
+    a = a_rgba[..., :3].astype(np.int32).sum(axis=-1)
+    b = b_rgba[..., :3].astype(np.int32).sum(axis=-1)
+    return ((b - a) / 3.0).astype(np.float32)
+
+
+def diverging(t: np.ndarray) -> np.ndarray:
+    """COLORMAP_DIVERGING of shaders/ui/colormap.glsl on the CPU: t in [0, 1] -> RGB in [0, 1]."""
+    s = 2.0 * np.clip(t, 0.0, 1.0)[..., None] - 1.0
+    white = np.ones(3)
+    blue, red = np.array([0.1, 0.3, 0.95]), np.array([0.9, 0.1, 0.05])
+    return np.where(s < 0, white + (blue - white) * -s, white + (red - white) * s)
+
+
+def diff_image(diff: np.ndarray, scale: float = DEFAULT_DIFF_SCALE) -> np.ndarray:
+    """(H, W, 3) uint8: the signed difference on the diverging scale [-scale, +scale]."""
+    t = 0.5 + 0.5 * diff / max(float(scale), 1e-6)
+    return np.round(diverging(t) * 255.0).astype(np.uint8)
+
+
+def split_image(a_rgba: np.ndarray, b_rgba: np.ndarray, divider: float = 0.5) -> np.ndarray:
+    """(H, W, 3) uint8: A left of the divider (a fraction of the width), B right of it, a one-pixel
+    line between them."""
+    out = a_rgba[..., :3].copy()
+    w = out.shape[1]
+    x = int(round(np.clip(divider, 0.0, 1.0) * w))
+    out[:, x:] = b_rgba[:, x:, :3]
+    if 0 < x < w:
+        out[:, x - 1] = 255
+    return out
+
+
+@dataclass
+class SideErrors:
+    psm: dict | None = None  # cloud_rmse, receivers_rmse, ... (a row of app.shadows.accuracy.error_table)
+    ao_mean_abs: float | None = None  # mean |AO - AO_ref| over the pixels with a surface
+    ao_p99_abs: float | None = None
+
+    def as_dict(self) -> dict:
+        psm = None if self.psm is None else {k: v for k, v in self.psm.items() if k.split("_")[0] in ("cloud", "receivers", "all")}
+        return {"psm": psm, "ao_mean_abs": self.ao_mean_abs, "ao_p99_abs": self.ao_p99_abs}
+
+
+def psm_error(ctx, scene, settings: Settings) -> dict:
+    """The PSM error row of ``settings`` (at its render.time), as ``psmlab accuracy`` makes it."""
+    from app.shadows.accuracy import error_table
+
+    return error_table(scene, [settings], ctx=ctx)[0]
+
+
+def ao_error(renderer: Renderer) -> tuple[float, float]:
+    """(mean, p99) of |AO - AO_ref| over the surface pixels of the renderer's last frame: its AO
+    as rendered against the 256-sample reference at its radius and intensity."""
+    from app.ssao.passes import SsaoPass
+    from app.ssao.reference import ao_errors, read_ao, reference_ao, surface_mask
+
+    frame, s = renderer.last_frame, renderer.settings
+    ssao = SsaoPass(renderer.ctx, renderer.shaders)
+    try:
+        ref = reference_ao(ssao, frame, float(s["ssao.radius_px"]), intensity=float(s["ssao.intensity"]))
+    finally:
+        ssao.release()
+    return ao_errors(read_ao(frame), ref, surface_mask(frame))
+
+
+class Compare:
+    """Two renderers, one scene state. ``a`` is the live side, ``b`` the one being tried."""
+
+    def __init__(self, ctx, scene, a: Settings, b: Settings, debug: bool = False):
+        self.ctx = ctx
+        self.scene = scene
+        self.a = Renderer(ctx, scene, a, debug=debug)
+        self.b = None
+        try:
+            self.b = Renderer(ctx, scene, a, debug=debug)
+            self.b.camera = self.a.camera
+            self.set_b(b)
+        except BaseException:
+            self.release()
+            raise
+        self._errors: dict = {}  # (side settings key, camera key) -> SideErrors
+
+    # -- inputs -----------------------------------------------------------------------------
+    @property
+    def camera(self):
+        return self.a.camera
+
+    @camera.setter
+    def camera(self, camera):
+        self.a.camera = self.b.camera = camera
+
+    def set_scene(self, scene, reset_camera: bool = True):
+        self.scene = scene
+        self.a.set_scene(scene, reset_camera)
+        self.b.set_scene(scene, reset_camera=False)
+        self.b.camera = self.a.camera
+
+    def a_memory_bytes(self) -> int:
+        frame = self.a.last_frame
+        if frame is not None and "psm.memory_bytes" in frame.stats:
+            return int(frame.stats["psm.memory_bytes"])
+        return planned_memory_bytes(self.a.settings) or 0
+
+    def set_a(self, settings: Settings):
+        self.a.settings = settings.copy()
+
+    def set_b(self, settings: Settings):
+        """Take B's settings (a copy), or raise BudgetError and keep the old ones."""
+        check_fits_beside(self.a_memory_bytes(), settings, self.a.settings["psm.memory_budget_mb"])
+        self.b.settings = settings.copy()
+
+    def swap(self):
+        """A becomes B and B becomes A: the renderers trade places, so nothing is rebuilt."""
+        self.a, self.b = self.b, self.a
+
+    def keep_b(self):
+        """Copy B's settings into A ("keep this")."""
+        self.a.settings = self.b.settings.copy()
+
+    # -- the frame --------------------------------------------------------------------------
+    def render(self, time: float | None = None):
+        """Both sides at one time (A's render.time unless given): (frame_a, frame_b)."""
+        t = float(self.a.settings["render.time"] if time is None else time)
+        b_settings = self.b.settings
+        if b_settings["render.time"] != t or b_settings["render.size"] != self.a.settings["render.size"]:
+            b_settings = b_settings.copy()
+            b_settings.update({"render.time": t, "render.size": self.a.settings["render.size"]})
+            self.b.settings = b_settings
+        return self.a.render(t), self.b.render(t)
+
+    def colors(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.a.read_color(), self.b.read_color()
+
+    def diff(self) -> np.ndarray:
+        return luminance_diff(*self.colors())
+
+    def image(self, view: str = "split", divider: float = 0.5, scale: float = DEFAULT_DIFF_SCALE) -> np.ndarray:
+        """(H, W, 3) uint8 of the last frames: split, diff, a or b."""
+        a, b = self.colors()
+        if view == "split":
+            return split_image(a, b, divider)
+        if view == "diff":
+            return diff_image(luminance_diff(a, b), scale)
+        if view in ("a", "b"):
+            return (a if view == "a" else b)[..., :3].copy()
+        raise GpuError(f"compare view {view!r} is not known: expected one of {', '.join(VIEWS)}")
+
+    # -- numbers ----------------------------------------------------------------------------
+    def _error_key(self, renderer) -> tuple:
+        s = renderer.settings.as_dict()
+        cam = renderer.camera.state(tuple(s["render.size"]))
+        return (tuple(sorted((k, repr(v)) for k, v in s.items())), id(self.scene),
+                cam.view.tobytes(), cam.proj.tobytes())
+
+    def errors_cached(self) -> bool:
+        return all(self._error_key(r) in self._errors for r in (self.a, self.b))
+
+    def error_steps(self):
+        """Compute both sides' errors one step at a time (the window draws a frame between
+        steps): yields (steps done, steps in all). Renders a frame first where the side has none
+        at its settings. Steps already in the cache cost nothing."""
+        for i, name in enumerate(ERROR_STEPS):
+            side, what = name.split(".")
+            r = self.a if side == "a" else self.b
+            errs = self._errors.setdefault(self._error_key(r), SideErrors())
+            if what == "psm" and errs.psm is None:
+                errs.psm = psm_error(self.ctx, self.scene, r.settings)
+            elif what == "ao" and errs.ao_mean_abs is None:
+                if r.last_frame is None or r.last_frame.settings is not r.settings:
+                    r.render()
+                errs.ao_mean_abs, errs.ao_p99_abs = ao_error(r)
+            yield i + 1, len(ERROR_STEPS)
+        if len(self._errors) > 64:  # an edited B leaves old keys behind: keep the two in use
+            keep = {self._error_key(r) for r in (self.a, self.b)}
+            self._errors = {k: v for k, v in self._errors.items() if k in keep}
+
+    def errors(self) -> dict:
+        """{'a': SideErrors, 'b': SideErrors}, computed where not cached."""
+        for _ in self.error_steps():
+            pass
+        return {"a": self._errors[self._error_key(self.a)], "b": self._errors[self._error_key(self.b)]}
+
+    def cached_errors(self) -> dict:
+        """What is in the cache for the current settings of each side (None where not)."""
+        return {"a": self._errors.get(self._error_key(self.a)), "b": self._errors.get(self._error_key(self.b))}
+
+    def memory(self) -> dict:
+        """Particle-shadow GPU memory of each side, bytes, from the last frames."""
+        out = {}
+        for name, r in (("a", self.a), ("b", self.b)):
+            frame = r.last_frame
+            out[name] = int(frame.stats.get("psm.memory_bytes", 0)) if frame is not None else None
+        return out
+
+    def timings(self) -> dict:
+        return {"a": self.a.timings(), "b": self.b.timings()}
+
+    def report(self, with_errors: bool = True) -> dict:
+        from app.capture import _jsonable
+
+        out = {"settings": {}, "changed": sorted(self.a.settings.diff(self.b.settings)),
+               "gpu_ms_mean": {}, "psm_memory_bytes": self.memory()}
+        for name, r in (("a", self.a), ("b", self.b)):
+            out["settings"][name] = {k: _jsonable(v) for k, v in r.settings.as_dict().items()}
+            out["gpu_ms_mean"][name] = {row["pass"]: row["mean"] for row in r.timings()}
+        d = self.diff()
+        out["difference"] = {"max_abs": float(np.abs(d).max()) if d.size else 0.0,
+                             "mean_abs": float(np.abs(d).mean()) if d.size else 0.0,
+                             "pixels_changed": int(np.count_nonzero(d))}
+        if with_errors:
+            out["errors"] = {k: v.as_dict() for k, v in self.errors().items()}
+        return out
+
+    def release(self):
+        for r in (self.a, self.b):
+            if r is not None:
+                r.release()

@@ -1,0 +1,211 @@
+"""Issue 17, headless: A/B compare (app/compare.py) and `psmlab compare`.
+
+Expected values come from elsewhere: separate plain renders (psm.mode=off for "no particle
+shadow"), the exact float64 transmittance at the G-buffer's world positions, and the tables
+`psmlab accuracy` prints."""
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pytest
+
+from app.cli import main
+from app.compare import BudgetError, Compare, diff_image, luminance_diff, split_image
+from app.reference.transmittance import reference_transmittance
+from app.renderer import Renderer
+from app.scene import light_direction, particles_at
+from app.ssao.reference import texture_to_array
+from tests.conftest import small_settings
+from tests.gl_objects import GlObjectCounter
+
+SMALL = ["--size", "192x108"]
+SMALL_A = ["--a-set", "particles.count=2048", "--a-set", "render.shadow_map_size=512", "--a-set", "ssao.blur=false"]
+
+
+@pytest.fixture
+def make_compare(ctx):
+    made = []
+
+    def make(scene, a, b):
+        c = Compare(ctx, scene, a, b, debug=True)
+        made.append(c)
+        return c
+
+    yield make
+    for c in made:
+        c.release()
+
+
+def plain_color(ctx, scene, settings) -> np.ndarray:
+    r = Renderer(ctx, scene, settings)
+    try:
+        r.render()
+        return r.read_color()
+    finally:
+        r.release()
+
+
+def test_identical_sides_differ_by_exactly_zero(default_scene, make_compare):
+    s = small_settings(default_scene, **{"render.time": 1.5})
+    c = make_compare(default_scene, s, s)
+    c.render()
+    a, b = c.colors()
+    assert np.array_equal(a, b)
+    d = c.diff()
+    assert d.shape == (108, 192) and np.count_nonzero(d) == 0
+    assert np.all(c.image("diff") == 255)  # zero is the white middle of the diverging scale
+    assert c.report(with_errors=False)["difference"] == {"max_abs": 0.0, "mean_abs": 0.0, "pixels_changed": 0}
+
+
+def test_both_sides_share_time_camera_and_particles(default_scene, make_compare):
+    a = small_settings(default_scene, **{"render.time": 2.0})
+    b = small_settings(default_scene, **{"render.time": 7.0, "ssao.interleave": 2})
+    c = make_compare(default_scene, a, b)
+    c.camera.yaw_deg += 25.0  # one camera object: B sees the orbit too
+    fa, fb = c.render()
+    assert fa.time == fb.time == 2.0
+    assert np.array_equal(fa.camera.view, fb.camera.view)
+    assert np.array_equal(fa.particles.position, fb.particles.position)
+    assert c.a.passes[0] is not c.b.passes[0]  # each side its own GPU resources
+
+
+def test_psm_256_to_64_differs_where_particles_shadow_and_not_on_open_ground(ctx, default_scene, make_compare):
+    a = small_settings(default_scene, **{"psm.resolution": 256, "psm.depth": 64, "ssao.enabled": False})
+    b = a.copy()
+    b.set("psm.resolution", 64)
+    c = make_compare(default_scene, a, b)
+    c.render()
+    d = c.diff()
+    # Where the particle shadow touches the image at all: A against the same frame without it.
+    off = a.copy()
+    off.set("psm.mode", "off")
+    img_a = c.a.read_color()[..., :3].astype(int)
+    shadowed = np.abs(img_a - plain_color(ctx, default_scene, off)[..., :3]).max(axis=2) > 0
+    # Open ground: a surface whose exact transmittance is 1 (no particle disc on its light ray),
+    # several pixels away from any pixel the shadow or a particle touches.
+    pos = texture_to_array(c.a.last_frame["gbuffer.position"])[..., :3].reshape(-1, 3)
+    depth = texture_to_array(c.a.last_frame["gbuffer.linear_depth"]).reshape(-1)
+    p = particles_at(default_scene, a)
+    t_ref = reference_transmittance(p.position, p.radius, p.alpha, light_direction(default_scene, a), pos).reshape(d.shape)
+    near = shadowed.copy()
+    for dy in range(-6, 7):
+        for dx in range(-6, 7):
+            near |= np.roll(np.roll(shadowed, dy, 0), dx, 1)
+    open_ground = (t_ref == 1.0) & (depth.reshape(d.shape) > 0) & ~near
+    assert open_ground.sum() > 0.2 * d.size
+    assert np.count_nonzero(d[open_ground]) == 0
+    assert np.count_nonzero(d[shadowed]) > 0.05 * shadowed.sum()
+
+
+def test_split_and_diff_images():
+    a = np.zeros((4, 10, 4), np.uint8)
+    b = np.full((4, 10, 4), 90, np.uint8)
+    s = split_image(a, b, 0.5)
+    assert (s[:, :4] == 0).all() and (s[:, 4] == 255).all() and (s[:, 5:] == 90).all()
+    d = luminance_diff(a, b)
+    assert (d == 90).all() and (luminance_diff(b, a) == -90).all()
+    red, blue = diff_image(d, 90.0)[0, 0], diff_image(-d, 90.0)[0, 0]
+    # colormap.glsl's ends: red (0.9, 0.1, 0.05), blue (0.1, 0.3, 0.95), in 8 bits
+    assert np.abs(red - np.array([0.9, 0.1, 0.05]) * 255).max() <= 0.5 + 1e-9
+    assert np.abs(blue - np.array([0.1, 0.3, 0.95]) * 255).max() <= 0.5 + 1e-9
+
+
+def test_swap_and_keep(default_scene, make_compare):
+    a = small_settings(default_scene)
+    b = small_settings(default_scene, **{"ssao.interleave": 2})
+    c = make_compare(default_scene, a, b)
+    ra, rb = c.a, c.b
+    c.swap()
+    assert c.a is rb and c.b is ra and c.a.settings["ssao.interleave"] == 2
+    c.keep_b()
+    assert c.a.settings == c.b.settings and c.a.settings["ssao.interleave"] == 4
+
+
+def test_b_over_the_budget_beside_a_is_refused_and_kept(default_scene, make_compare):
+    a = small_settings(default_scene, **{"psm.resolution": 128, "psm.depth": 128, "psm.memory_budget_mb": 24})
+    c = make_compare(default_scene, a, a)  # 2 x 10.3 MiB: fits
+    c.render()
+    big = a.copy()
+    big.update({"psm.resolution": 256, "psm.depth": 128})
+    with pytest.raises(BudgetError, match=r"B does not fit the memory budget beside A.*psm.memory_budget_mb=24"):
+        c.set_b(big)
+    assert c.b.settings["psm.resolution"] == 128
+
+
+def _accuracy_row(out: str, first_cells: str) -> list[float]:
+    line = next(l for l in out.splitlines() if l.startswith(first_cells))
+    return [float(x) for x in re.findall(r"\d+\.\d+", line[len(first_cells):])]
+
+
+def test_json_errors_agree_with_psmlab_accuracy(capsys):
+    common = ["--size", "192x108", "--set", "particles.count=2048", "--set", "ssao.blur=false",
+              "--set", "render.shadow_map_size=512"]
+    assert main(["compare", *SMALL, *SMALL_A, "--a-set", "psm.resolution=128", "--a-set", "psm.depth=128",
+                 "--b-set", "psm.resolution=64", "--b-set", "psm.depth=64", "--a-set", "ssao.radius_px=16",
+                 "--a-set", "ssao.interleave=1", "--b-set", "ssao.interleave=2", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert main(["accuracy", "--suite", "psm", *common]) == 0
+    psm = capsys.readouterr().out
+    assert main(["accuracy", "--suite", "ssao", *common]) == 0
+    ssao = capsys.readouterr().out
+    for side, n in (("a", 128), ("b", 64)):
+        e = report["errors"][side]["psm"]
+        cloud_rmse, _, _, recv_rmse, _, _ = _accuracy_row(psm, f"| {n}²x{n} | rgba8 |")
+        assert round(e["cloud_rmse"], 4) == pytest.approx(cloud_rmse, abs=1e-12)
+        assert round(e["receivers_rmse"], 4) == pytest.approx(recv_rmse, abs=1e-12)
+    cells = _accuracy_row(ssao, "| 16 |")  # full-res mean/p99/occluded, 2x2 ..., 4x4 ...
+    assert round(report["errors"]["a"]["ao_mean_abs"], 4) == pytest.approx(cells[0], abs=1e-12)
+    assert round(report["errors"]["b"]["ao_mean_abs"], 4) == pytest.approx(cells[3], abs=1e-12)
+
+
+def test_cli_writes_split_and_diff_pngs(tmp_path, capsys):
+    from PIL import Image
+
+    for view in ("split", "diff"):
+        out = tmp_path / f"{view}.png"
+        assert main(["compare", *SMALL, *SMALL_A, "--b-set", "psm.resolution=64", "--view", view,
+                     "--out", str(out)]) == 0
+        img = np.asarray(Image.open(out))
+        assert img.shape == (108, 192, 3)
+    assert capsys.readouterr().out == ""
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--b-set", "psm.bogus=1", "--json"], ["side B", "--b-set", "unknown setting 'psm.bogus'"]),
+    (["--a-set", "psm.resolution=100", "--json"], ["side A", "'psm.resolution'", "100"]),
+    (["--b-preset", "nope.toml", "--json"], ["side B", "nope.toml", "no such preset"]),
+    (["--view", "flicker", "--out", "x.png"], ["--view 'flicker'", "split, diff"]),
+    (["--out", "x.jpg"], ["--out x.jpg", ".png"]),
+    ([], ["nothing to write"]),
+    (["--a-set", "psm.memory_budget_mb=100", "--a-set", "psm.resolution=256", "--json"],
+     ["B does not fit the memory budget beside A", "psm.memory_budget_mb=100"]),
+])
+def test_bad_input_is_refused_with_exit_2(args, words, capsys):
+    assert main(["compare", *SMALL, *SMALL_A, *args]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, (w, err)
+
+
+def test_gl_objects_stay_flat_when_b_is_edited_1000_times(ctx, default_scene, make_compare):
+    a = small_settings(default_scene, **{"render.size": (48, 27), "psm.resolution": 32, "psm.depth": 32,
+                                         "particles.count": 256})
+    c = make_compare(default_scene, a, a)
+    counter = GlObjectCounter(ctx)
+    edits = [("psm.resolution", (32, 64)), ("ssao.interleave", (1, 2, 4)), ("psm.format", ("rgba8", "optical_depth")),
+             ("psm.mode", ("psm", "external", "off")), ("ssao.radius_px", (8.0, 16.0))]
+    b = a.copy()
+    for i in range(1000):
+        key, values = edits[i % len(edits)]
+        b = b.copy()
+        b.set(key, values[(i // len(edits)) % len(values)])
+        c.set_b(b)
+        c.render()
+        if i == 99:
+            ctx.finish()
+            before = counter.counts()
+    ctx.finish()
+    assert counter.counts() == before
