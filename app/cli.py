@@ -22,6 +22,7 @@ import sys
 from app import __version__
 from app.commands.common import add_common_arguments, common_settings
 from app.errors import PsmlabError
+from app.settings import layered_settings
 
 # subcommand -> module under app.commands
 COMMANDS = {
@@ -51,6 +52,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--frames", type=int, default=None, help="run N frames, then exit (with --screenshot: save the window)")
     p.add_argument("--screenshot", default=None, help="PNG path for the window image after --frames")
     p.add_argument("--debug-view", default=None, help="open with this debug view shown")
+    p.add_argument("--compare-set", dest="compare_assignments", action="append", default=None, metavar="KEY=VALUE",
+                   help="open in compare mode, B = the settings above with this override (repeatable; "
+                        "`--compare-set render.animate=false` for B = A)")
+    p.add_argument("--compare-view", default=None, choices=("split", "diff", "flicker"),
+                   help="compare mode's viewport (opens compare mode with B = A when no --compare-set)")
     sub = p.add_subparsers(dest="command", parser_class=_Parser)
     for name, module in COMMANDS.items():
         if importlib.util.find_spec(f"app.commands.{module}") is None:
@@ -81,7 +87,14 @@ def _window(args) -> int:
     if args.frames is not None and args.frames < 1:
         raise PsmlabError(f"--frames {args.frames}: expected a positive number of frames")
     scene, settings = common_settings(args)  # refuse bad input before a window opens
+    compare_b = None
+    if args.compare_assignments is not None or args.compare_view is not None:
+        try:
+            compare_b = layered_settings(settings.as_dict(), assignments=args.compare_assignments or ())
+        except PsmlabError as exc:
+            raise PsmlabError(f"--compare-set (side B): {exc}") from None
     from app.window import run_window
 
     return run_window(args.scene, settings, frames=args.frames, screenshot=args.screenshot,
-                      debug_view=args.debug_view, preset=args.preset)
+                      debug_view=args.debug_view, preset=args.preset, compare_b=compare_b,
+                      compare_view=args.compare_view)

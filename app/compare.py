@@ -124,19 +124,21 @@ def ao_error(renderer: Renderer) -> tuple[float, float]:
 class Compare:
     """Two renderers, one scene state. ``a`` is the live side, ``b`` the one being tried."""
 
-    def __init__(self, ctx, scene, a: Settings, b: Settings, debug: bool = False):
+    def __init__(self, ctx, scene, a: Settings, b: Settings, debug: bool = False, a_renderer: Renderer | None = None):
+        """``a_renderer``: an existing renderer to be side A (the window's); it stays its owner's."""
         self.ctx = ctx
         self.scene = scene
-        self.a = Renderer(ctx, scene, a, debug=debug)
+        self._owns_a = a_renderer is None
+        self.a = a_renderer if a_renderer is not None else Renderer(ctx, scene, a, debug=debug)
         self.b = None
+        self._errors: dict = {}  # (side settings key, camera key) -> SideErrors
         try:
-            self.b = Renderer(ctx, scene, a, debug=debug)
+            self.b = Renderer(ctx, scene, self.a.settings, debug=debug)
             self.b.camera = self.a.camera
             self.set_b(b)
         except BaseException:
             self.release()
             raise
-        self._errors: dict = {}  # (side settings key, camera key) -> SideErrors
 
     # -- inputs -----------------------------------------------------------------------------
     @property
@@ -149,7 +151,8 @@ class Compare:
 
     def set_scene(self, scene, reset_camera: bool = True):
         self.scene = scene
-        self.a.set_scene(scene, reset_camera)
+        if self._owns_a:  # a borrowed A is its owner's to switch
+            self.a.set_scene(scene, reset_camera)
         self.b.set_scene(scene, reset_camera=False)
         self.b.camera = self.a.camera
 
@@ -168,7 +171,13 @@ class Compare:
         self.b.settings = settings.copy()
 
     def swap(self):
-        """A becomes B and B becomes A: the renderers trade places, so nothing is rebuilt."""
+        """A becomes B and B becomes A: the renderers trade places, so nothing is rebuilt. (A
+        borrowed side A trades settings instead: its owner keeps its renderer.)"""
+        if not self._owns_a:
+            a_settings = self.a.settings
+            self.a.settings = self.b.settings.copy()
+            self.b.settings = a_settings.copy()
+            return
         self.a, self.b = self.b, self.a
 
     def keep_b(self):
@@ -179,12 +188,17 @@ class Compare:
     def render(self, time: float | None = None):
         """Both sides at one time (A's render.time unless given): (frame_a, frame_b)."""
         t = float(self.a.settings["render.time"] if time is None else time)
+        return self.a.render(t), self.render_b(t)
+
+    def render_b(self, t: float):
+        """B at time ``t`` through A's camera and at A's size (the window renders A itself)."""
+        self.b.camera = self.a.camera
         b_settings = self.b.settings
         if b_settings["render.time"] != t or b_settings["render.size"] != self.a.settings["render.size"]:
             b_settings = b_settings.copy()
             b_settings.update({"render.time": t, "render.size": self.a.settings["render.size"]})
             self.b.settings = b_settings
-        return self.a.render(t), self.b.render(t)
+        return self.b.render(t)
 
     def colors(self) -> tuple[np.ndarray, np.ndarray]:
         return self.a.read_color(), self.b.read_color()
@@ -270,6 +284,6 @@ class Compare:
         return out
 
     def release(self):
-        for r in (self.a, self.b):
-            if r is not None:
+        for r, owned in ((self.a, self._owns_a), (self.b, True)):
+            if r is not None and owned:
                 r.release()

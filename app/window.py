@@ -4,7 +4,8 @@
 app.ui.viewer.Viewer in it. Each frame: render the scene at render.size (the window's size
 unless a fixed resolution is picked, then scaled to fit), show it (or a full-window debug view),
 then draw the Dear ImGui panel on top. Scripted runs (``frames=N``) render N frames at a fixed
-1/60 s step, save the window's pixels (UI included) to ``screenshot`` and return 0.
+1/60 s step, save the window's pixels (UI included) to ``screenshot`` and return 0. With
+``compare_b`` it opens in compare mode (app/ui/compare_mode.py) with those settings as side B.
 
 User errors never end the session: a setting the GPU refuses, a bad preset or a shader that
 fails to hot-reload shows its message in the panel and the last good state keeps running.
@@ -21,7 +22,8 @@ from app.ui.viewer import Viewer
 
 
 def run_window(scene_path, settings: Settings, frames: int | None = None, screenshot=None,
-               debug_view: str | None = None, preset: str | None = None) -> int:
+               debug_view: str | None = None, preset: str | None = None, compare_b: Settings | None = None,
+               compare_view: str | None = None) -> int:
     """Open the window; returns the exit code (0). Bad input raises PsmlabError before it opens."""
     if debug_view is not None:
         view_spec(debug_view)
@@ -34,6 +36,8 @@ def run_window(scene_path, settings: Settings, frames: int | None = None, screen
     viewer = None
     try:
         viewer = Viewer(wnd, scene, settings, debug_view=debug_view, preset=preset, scripted=frames is not None)
+        if compare_b is not None:
+            viewer.start_compare(compare_b, compare_view)
         return viewer.run(frames, screenshot)
     finally:
         if viewer is not None:

@@ -28,6 +28,8 @@ KEY_BINDINGS = (
     ("R", "reset_camera", "reset the camera to the scene's"),
     ("P", "screenshot", "screenshot of the window to screenshots/"),
     ("SPACE", "toggle_animate", "pause / resume scene time (render.animate)"),
+    ("X", "compare_swap", "compare mode: swap A and B"),
+    ("K", "compare_keep", "compare mode: copy B into A (keep this)"),
     ("F11", None, "fullscreen"),
     ("ESCAPE", "quit", "quit"),
 )

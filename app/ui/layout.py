@@ -15,6 +15,7 @@ from pathlib import Path
 from imgui_bundle import imgui
 
 from app.ui.camera_input import KEYS
+from app.ui.compare_panel import ComparePanel
 from app.ui.panels import (DebugViewPanel, PresetsPanel, ScenePanel, SettingsPanel, TimingsPanel, draw_errors,
                            draw_help)
 
@@ -70,6 +71,7 @@ class PanelInputs:
     timings: list
     window_size: tuple
     buffer_size: tuple
+    compare: object = None  # the viewer's CompareMode (app/ui/compare_mode.py)
 
 
 @dataclass
@@ -81,6 +83,7 @@ class PanelEvents:
     screenshot: bool = False
     reset_camera: bool = False
     pick: tuple | None = None  # (position, image rect), UI coordinates, of a click on the PiP image
+    compare: object = None  # CompareEvents of the compare section, when drawn
 
 
 class PanelLayout:
@@ -90,6 +93,7 @@ class PanelLayout:
         self.presets_panel = PresetsPanel(current=preset)
         self.scene_panel = ScenePanel()
         self.views_panel = DebugViewPanel(views, debug_view)
+        self.compare_panel = ComparePanel(self.presets_panel)
         self.show_panel = True
         self.panel_right_px = 0.0  # right edge of the panel, last frame, framebuffer pixels
 
@@ -133,6 +137,11 @@ class PanelLayout:
         settings = inputs.settings
         if imgui.collapsing_header("Settings", imgui.TreeNodeFlags_.default_open):
             settings = _newer(settings, self.settings_panel.draw(settings, inputs.scene, inputs.buffer_size), events)
+        if inputs.compare is not None:
+            open_flags = imgui.TreeNodeFlags_.default_open if inputs.compare.on else 0
+            if imgui.collapsing_header("Compare (A/B)", open_flags):
+                events.compare = self.compare_panel.draw(inputs.compare, settings, inputs.scene, inputs.buffer_size,
+                                                         keep_size=self.settings_panel.size_picker.follow_window)
         if imgui.collapsing_header("GPU timings", imgui.TreeNodeFlags_.default_open):
             self.timings_panel.draw(inputs.timings)
         if imgui.collapsing_header("Scene"):

@@ -25,6 +25,7 @@ GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "
 
 ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 OK_COLOR = imgui.ImVec4(0.55, 0.9, 0.55, 1.0)
+HIGHLIGHT_COLOR = imgui.ImVec4(1.0, 0.8, 0.25, 1.0)  # compare mode: a key where B differs from A
 
 
 def scene_value(scene: Scene, key: str):
@@ -61,7 +62,9 @@ class SettingsPanel:
         out.set(key, value, "UI")
         return out
 
-    def draw(self, settings: Settings, scene: Scene, window_size=(1280, 720), open_all: bool = False) -> Settings | None:
+    def draw(self, settings: Settings, scene: Scene, window_size=(1280, 720), open_all: bool = False,
+             highlight: set | frozenset = frozenset()) -> Settings | None:
+        """``highlight``: keys drawn in the highlight colour (compare mode: where B differs from A)."""
         changed_to = None
         self.drawn_keys = set()
         for group in GROUPS:
@@ -75,12 +78,16 @@ class SettingsPanel:
                 widget = self.widgets[s.key]
                 label = s.key.split(".", 1)[1]
                 current = (changed_to or settings)[s.key]
+                if s.key in highlight:
+                    imgui.push_style_color(imgui.Col_.text, HIGHLIGHT_COLOR)
                 if isinstance(widget, SizePicker):
                     changed, raw = widget.draw(label, current, window_size)
                 elif isinstance(widget, Nullable):
                     changed, raw = widget.draw(label, current, scene_value(scene, s.key))
                 else:
                     changed, raw = widget.draw(label, current)
+                if s.key in highlight:
+                    imgui.pop_style_color()
                 if imgui.is_item_hovered():
                     imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
                 self.drawn_keys.add(s.key)

@@ -22,6 +22,7 @@ from app.gpu.context import check_capabilities
 from app.renderer import OrbitCamera, Renderer
 from app.ui.blit import Blit
 from app.ui.camera_input import CameraInput, key_actions
+from app.ui.compare_mode import CompareMode
 from app.ui.debug_views import VIEWS, DebugView, view_spec
 from app.ui.imgui_renderer import ImguiRenderer, WindowInput
 from app.ui.layout import PanelInputs, PanelLayout, ui_rect
@@ -65,6 +66,7 @@ class Viewer:
         self.views = {spec.name: DebugView(self.ctx, self.renderer.shaders, spec) for spec in VIEWS}
         self.layout = PanelLayout(self.views, debug_view, preset)
         self.blit = Blit(self.ctx, self.renderer.shaders)
+        self.compare = CompareMode(self.ctx)  # off until the panel starts it
         self._hook_events()
 
     # -- events -----------------------------------------------------------------------------------
@@ -81,7 +83,7 @@ class Viewer:
         w.mouse_scroll_event_func = self._on_scroll
         self._actions = {"toggle_panel": self.layout.toggle_panel, "reset_camera": self.reset_camera,
                          "screenshot": self.request_screenshot, "toggle_animate": self.toggle_animate,
-                         "quit": w.close}
+                         "compare_swap": self.compare_swap, "compare_keep": self.compare_keep, "quit": w.close}
         self._key_actions = key_actions(w.keys)
         self._button_names = {w.mouse.left: "left", w.mouse.right: "right", w.mouse.middle: "middle"}
 
@@ -94,10 +96,13 @@ class Viewer:
 
     def _on_press(self, x, y, button):
         captured = self.input.mouse_button(x, y, button, True)
+        if not captured and button == self.wnd.mouse.left and self.compare.press(x, y, self.shown_rect):
+            captured = True  # the split's divider, not the camera
         self.camera_input.press(x, y, self._button_names.get(button), captured)
 
     def _on_release(self, x, y, button):
         self.input.mouse_button(x, y, button, False)
+        self.compare.release()
         states = self.wnd.mouse_states
         click = self.camera_input.release(x, y, self._button_names.get(button),
                                           still_down=any((states.left, states.right, states.middle)))
@@ -106,6 +111,9 @@ class Viewer:
 
     def _on_drag(self, x, y, dx, dy):
         self.input.mouse_position(x, y)
+        if self.compare.dragging_divider:
+            self.compare.drag(x, self.shown_rect)
+            return
         states = self.wnd.mouse_states
         held = "left" if states.left else "right" if states.right else None
         self.camera_input.drag(self.renderer.camera, dx, dy, held, self.store.live["render.size"], self.wnd.height)
@@ -130,6 +138,22 @@ class Viewer:
     def toggle_animate(self):
         self.store.set("render.animate", not self.store.live["render.animate"])
 
+    def start_compare(self, b_settings, view: str | None = None):
+        """Compare mode on with ``b_settings`` as B (refusals show in the panel)."""
+        self.compare.start(self.renderer, self.scene, b_settings)
+        if view is not None:
+            self.compare.mode = view
+
+    def compare_swap(self):
+        """Compare mode: A takes B's settings and B A's."""
+        if self.compare.on:
+            self.store.change(self.compare.swap(self.store.live))
+
+    def compare_keep(self):
+        """Compare mode: copy B into A ("keep this")."""
+        if self.compare.on:
+            self.store.change(self.compare.keep())
+
     def switch_scene(self, scene):
         """A new scene, live: its [settings] table over the current settings, its camera."""
         settings = self.store.live.copy()
@@ -137,6 +161,8 @@ class Viewer:
         self.scene = scene
         self.renderer.set_scene(scene)
         self.store.change(settings)
+        if self.compare.on:
+            self.compare.switch_scene(scene)
         self._notice(f"opened {scene.path}")
 
     def _notice(self, text: str):
@@ -172,6 +198,9 @@ class Viewer:
         if self.layout.settings_panel.size_picker.follow_window and tuple(self.store.live["render.size"]) != (bw, bh):
             self.store.set("render.size", (bw, bh))
         frame = self._render_scene(dt)
+        if self.compare.on:
+            self.compare.render(frame.time, dt)
+            self.compare.step_errors()
         screen = self.wnd.fbo
         screen.use()
         self.ctx.viewport = (0, 0, bw, bh)
@@ -183,7 +212,8 @@ class Viewer:
             if view_image is not None and self.layout.views_panel.full_window:
                 shown = self.blit.fit(view_image, self.layout.free_area((bw, bh)), screen)
             else:
-                shown = self.blit.fit(frame["color"], (0, 0, bw, bh), screen)
+                image = self.compare.texture() if self.compare.on else frame["color"]
+                shown = self.blit.fit(image, (0, 0, bw, bh), screen)
         self.shown_rect = ui_rect(shown, self.wnd.size, (bw, bh))
         self.layout.timings_panel.record(self.renderer.timings(), timers.cpu_ms[-1] if timers.cpu_ms else None)
         with timers.scope("ui"):
@@ -215,16 +245,17 @@ class Viewer:
         if now - self._last_reload < HOT_RELOAD_PERIOD_S:
             return
         self._last_reload = now
-        ok = [h for h in self.renderer.shaders.reload_changed() if h.error is None]
+        ok = [h for h in (*self.renderer.shaders.reload_changed(), *self.compare.hot_reload()) if h.error is None]
         if ok:
             self._notice(f"reloaded {len(ok)} shader program(s)")
 
     def _draw_ui(self, dt, view, view_image):
         imgui.get_io().delta_time = max(dt, 1e-4)
         imgui.new_frame()
-        errors = [e for e in (self.store.error, *self.renderer.shaders.errors()) if e]
+        b_errors = self.compare.cmp.b.shaders.errors() if self.compare.on else ()
+        errors = [e for e in (self.store.error, *self.renderer.shaders.errors(), *b_errors) if e]
         inputs = PanelInputs(self.scene, self.scene_time_s, self.store.live, errors, self.messages,
-                             self.renderer.timings(), self.wnd.size, self.wnd.buffer_size)
+                             self.renderer.timings(), self.wnd.size, self.wnd.buffer_size, self.compare)
         events = self.layout.draw(self.ui, inputs, view, view_image, self.shown_rect)
         imgui.render()
         if events.settings is not None:
@@ -237,6 +268,20 @@ class Viewer:
             self.reset_camera()
         if events.pick is not None:
             self._pick(*events.pick)
+        if events.compare is not None:
+            self._compare_events(events.compare)
+
+    def _compare_events(self, ev):
+        if ev.start is not None:
+            self.compare.start(self.renderer, self.scene, ev.start)
+        if ev.stop:
+            self.compare.stop()
+        if ev.b_settings is not None:
+            self.compare.set_b(ev.b_settings)
+        if ev.swap:
+            self.compare_swap()
+        if ev.keep:
+            self.compare_keep()
 
     def save_window(self, path: Path) -> Path:
         """The window's pixels, UI included, as a PNG at ``path`` (written atomically)."""
@@ -252,6 +297,7 @@ class Viewer:
         for v in self.views.values():
             v.release()
         self.blit.release()
+        self.compare.stop()
         self.ui.release()
         self.renderer.release()
         implot.destroy_context()

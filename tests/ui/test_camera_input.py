@@ -93,8 +93,8 @@ def test_the_wheel_zooms_within_the_planes(camera):
 
 
 def test_key_bindings():
-    keys = SimpleNamespace(F1=290, R=82, P=80, SPACE=32, F11=300, ESCAPE=256)
+    keys = SimpleNamespace(F1=290, R=82, P=80, SPACE=32, X=88, K=75, F11=300, ESCAPE=256)
     assert key_actions(keys) == {290: "toggle_panel", 82: "reset_camera", 80: "screenshot", 32: "toggle_animate",
-                                 256: "quit"}
-    assert [k for k, _ in KEYS] == ["F1", "R", "P", "Space", "F11", "Esc"]
+                                 88: "compare_swap", 75: "compare_keep", 256: "quit"}
+    assert [k for k, _ in KEYS] == ["F1", "R", "P", "Space", "X", "K", "F11", "Esc"]
     assert len(KEYS) == len(KEY_BINDINGS)

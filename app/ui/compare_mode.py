@@ -1,0 +1,176 @@
+"""The window's compare mode: a second settings set B beside the live one A (app/compare.py).
+
+``CompareMode`` owns side B (its renderer, with its own GPU resources) and borrows the viewer's
+renderer as side A, so both render from the same scene, camera and time every frame. The
+viewport shows A | B split at a draggable divider, B - A on the diverging colour scale, or A
+and B in turn (flicker). The panel section edits B with the same controls as A's (keys where B
+differs are highlighted), shows both timing tables side by side, both particle-shadow memories
+(and why B was refused when it does not fit the budget beside A), and each side's error against
+the exact references, computed on demand one step a frame with a progress bar, then cached
+while neither side changes. Keys: X swaps A and B, K copies B into A.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.compare import DEFAULT_DIFF_SCALE, ERROR_STEPS, Compare
+from app.errors import PsmlabError
+from app.shadows.technique import MIB
+
+MODES = ("split", "diff", "flicker")
+FLICKER_PERIOD_S = 0.5
+DIVIDER_GRAB_PX = 8  # how near the divider a press grabs it (UI pixels)
+
+
+class CompareMode:
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self.cmp: Compare | None = None
+        self.mode = "split"
+        self.divider = 0.5
+        self.scale = DEFAULT_DIFF_SCALE
+        self.error: str | None = None  # why B's last change was refused
+        self.progress: tuple[int, int] | None = None  # (steps done, steps) of the errors in work
+        self._steps = None
+        self._clock_s = 0.0
+        self._texture = None
+        self.dragging_divider = False
+
+    @property
+    def on(self) -> bool:
+        return self.cmp is not None
+
+    # -- B's life -----------------------------------------------------------------------------
+    def start(self, renderer_a, scene, b_settings=None) -> None:
+        """Compare mode on, B from ``b_settings`` (A's settings when None)."""
+        self.stop()
+        b = (b_settings or renderer_a.settings).copy()
+        try:
+            self.cmp = Compare(self.ctx, scene, renderer_a.settings, b, a_renderer=renderer_a)
+            self.error = None
+        except PsmlabError as exc:
+            self.error = str(exc)
+
+    def stop(self) -> None:
+        if self.cmp is not None:
+            self.cmp.release()
+        self.cmp = None
+        self._steps = self.progress = None
+        self._release_texture()
+
+    def set_b(self, settings) -> bool:
+        """B's new settings; a refusal (the memory budget beside A) keeps the old ones."""
+        try:
+            self.cmp.set_b(settings)
+            self.error = None
+            return True
+        except PsmlabError as exc:
+            self.error = str(exc)
+            return False
+
+    def swap(self, a_live):
+        """Swap A and B: B takes A's live settings; returns A's new ones (B's) for the store."""
+        new_a = self.cmp.b.settings.copy()
+        self.cmp.b.settings = a_live.copy()  # the two fitted beside each other already
+        return new_a
+
+    def keep(self):
+        """A's new settings: a copy of B's ("keep this")."""
+        return self.cmp.b.settings.copy()
+
+    def switch_scene(self, scene) -> None:
+        """The viewer switched A's scene: B takes it too, its [settings] over B's."""
+        b = self.cmp.b.settings.copy()
+        b.update(scene.settings)
+        self.cmp.set_scene(scene, reset_camera=False)
+        self.set_b(b)
+
+    def hot_reload(self) -> list:
+        """Reload B's changed shaders (A's are the viewer's)."""
+        return self.cmp.b.shaders.reload_changed() if self.on else []
+
+    # -- the frame ---------------------------------------------------------------------------
+    def render(self, t: float, dt: float):
+        """B at A's time; a refusal from B's settings keeps the last good ones (like A's store)."""
+        self._clock_s += dt
+        good = self.cmp.b.settings
+        try:
+            return self.cmp.render_b(t)
+        except PsmlabError as exc:
+            self.error = f"B: {exc} (kept B's last settings that rendered)"
+            self.cmp.b.settings = good
+            return self.cmp.render_b(t)
+
+    def image_view(self) -> str:
+        if self.mode == "flicker":
+            return "b" if int(self._clock_s / FLICKER_PERIOD_S) % 2 else "a"
+        return self.mode
+
+    def texture(self):
+        """The viewport's image for this frame as a texture (bottom row first, as GL stores it)."""
+        rgb = self.cmp.image(self.image_view(), self.divider, self.scale)
+        h, w = rgb.shape[:2]
+        if self._texture is None or self._texture.size != (w, h):
+            self._release_texture()
+            self._texture = self.ctx.texture((w, h), 3)
+        self._texture.write(np.ascontiguousarray(rgb[::-1]).tobytes())
+        return self._texture
+
+    def _release_texture(self):
+        if self._texture is not None:
+            self._texture.release()
+        self._texture = None
+
+    # -- the divider -------------------------------------------------------------------------
+    def press(self, x: float, y: float, rect) -> bool:
+        """A press near the divider of the shown split image grabs it; True when it did."""
+        rx, ry, rw, rh = rect
+        line = rx + self.divider * rw
+        self.dragging_divider = (self.on and self.mode == "split" and abs(x - line) <= DIVIDER_GRAB_PX
+                                 and ry <= y <= ry + rh)
+        return self.dragging_divider
+
+    def drag(self, x: float, rect) -> None:
+        rx, _, rw, _ = rect
+        self.divider = float(np.clip((x - rx) / max(rw, 1.0), 0.0, 1.0))
+
+    def release(self) -> None:
+        self.dragging_divider = False
+
+    # -- numbers -----------------------------------------------------------------------------
+    def ask_errors(self) -> None:
+        """Start computing both sides' errors (nothing to do where they are cached)."""
+        self._steps = self.cmp.error_steps()
+        self.progress = (0, len(ERROR_STEPS))
+
+    def step_errors(self) -> None:
+        """One step of the errors in work (call once a frame)."""
+        if self._steps is None:
+            return
+        try:
+            self.progress = next(self._steps)
+        except StopIteration:
+            self._steps = self.progress = None
+        except PsmlabError as exc:
+            self.error = f"errors: {exc}"
+            self._steps = self.progress = None
+
+    def memory_lines(self) -> list[str]:
+        mem = self.cmp.memory()
+        budget = self.cmp.a.settings["psm.memory_budget_mb"]
+        return [f"particle-shadow memory: A {_mib(mem['a'])}, B {_mib(mem['b'])}, "
+                f"together {_mib((mem['a'] or 0) + (mem['b'] or 0))} of A's budget {budget} MiB"]
+
+    def timing_rows(self) -> list[tuple[str, float | None, float | None]]:
+        """(pass, A mean ms, B mean ms) in A's order, then B's passes A has not run; 'total' last."""
+        t = self.cmp.timings()
+        a = {r["pass"]: r["mean"] for r in t["a"]}
+        b = {r["pass"]: r["mean"] for r in t["b"]}
+        names = list(a) + [n for n in b if n not in a]
+        rows = [(n, a.get(n), b.get(n)) for n in names]
+        rows.append(("total", sum(v for v in a.values() if v is not None), sum(v for v in b.values() if v is not None)))
+        return rows
+
+
+def _mib(n) -> str:
+    return "-" if n is None else f"{n / MIB:.1f} MiB"

@@ -1,0 +1,130 @@
+"""The panel's "Compare (A/B)" section: start B from A or a preset, the viewport mode, B's
+settings (keys where B differs from A highlighted), both timing tables side by side, both
+memories, and each side's error against the exact references (app/ui/compare_mode.py holds
+the state; this module only draws it and answers with what the user asked for)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from imgui_bundle import imgui
+
+from app.errors import PsmlabError
+from app.ui.compare_mode import MODES, CompareMode
+from app.ui.panels import HIGHLIGHT_COLOR, SettingsPanel, error_text
+
+
+@dataclass
+class CompareEvents:
+    start: object = None  # Settings B starts from (A's or a preset's), or None
+    stop: bool = False
+    b_settings: object = None
+    swap: bool = False
+    keep: bool = False
+
+
+class ComparePanel:
+    def __init__(self, presets_panel):
+        self.settings_panel = SettingsPanel()
+        self.presets_panel = presets_panel  # B may start from one of its presets
+
+    def draw(self, mode: CompareMode, a_settings, scene, buffer_size, keep_size: bool) -> CompareEvents:
+        ev = CompareEvents()
+        imgui.push_id("compare")
+        if not mode.on:
+            self._draw_start(ev, mode, a_settings, scene, keep_size)
+            if mode.error:
+                error_text(mode.error)
+            imgui.pop_id()
+            return ev
+        ev.stop = imgui.button("stop compare")
+        imgui.same_line()
+        ev.swap = imgui.button("swap A/B (X)")
+        imgui.same_line()
+        ev.keep = imgui.button("keep B (K)")
+        self._draw_view(mode)
+        if mode.error:
+            error_text(mode.error)
+        for line in mode.memory_lines():
+            imgui.text(line)
+        self._draw_timings(mode)
+        self._draw_errors(mode)
+        changed = sorted(a_settings.diff(mode.cmp.b.settings) - {"render.time", "render.size"})
+        imgui.text(f"B differs from A in: {', '.join(changed) if changed else 'nothing'}")
+        if imgui.tree_node("B's settings"):
+            ev.b_settings = self.settings_panel.draw(mode.cmp.b.settings, scene, buffer_size, highlight=set(changed))
+            imgui.tree_pop()
+        imgui.pop_id()
+        return ev
+
+    def _draw_start(self, ev, mode, a_settings, scene, keep_size):
+        if imgui.button("compare: B from A"):
+            ev.start = a_settings.copy()
+        for path in self.presets_panel.presets():
+            imgui.same_line()
+            if imgui.button(f"B from {path.stem}"):
+                try:
+                    ev.start = self.presets_panel.load(path, a_settings, scene, keep_size)
+                except PsmlabError as exc:  # a bad preset file: say so, stay out of compare mode
+                    mode.error = str(exc)
+
+    @staticmethod
+    def _draw_view(mode: CompareMode):
+        for m in MODES:
+            if imgui.radio_button(m, mode.mode == m):
+                mode.mode = m
+            imgui.same_line()
+        imgui.new_line()
+        if mode.mode == "split":
+            _, mode.divider = imgui.slider_float("divider (or drag it)", mode.divider, 0.0, 1.0)
+        elif mode.mode == "diff":
+            _, mode.scale = imgui.slider_float("scale (8-bit)", mode.scale, 1.0, 128.0, "+-%.0f",
+                                               imgui.SliderFlags_.logarithmic)
+            imgui.text_disabled(f"B - A, mean of RGB: blue -{mode.scale:.0f} (B darker), white 0, red +{mode.scale:.0f}")
+        else:
+            imgui.text_disabled(f"showing {mode.image_view().upper()}")
+
+    @staticmethod
+    def _draw_timings(mode: CompareMode):
+        flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg
+        if imgui.begin_table("compare_timings", 3, flags):
+            for col in ("pass (mean GPU ms)", "A", "B"):
+                imgui.table_setup_column(col)
+            imgui.table_headers_row()
+            for name, a, b in mode.timing_rows():
+                imgui.table_next_row()
+                for cell in (name, _ms(a), _ms(b)):
+                    imgui.table_next_column()
+                    imgui.text(cell)
+            imgui.end_table()
+
+    @staticmethod
+    def _draw_errors(mode: CompareMode):
+        if mode.progress is not None:
+            done, total = mode.progress
+            imgui.progress_bar(done / total, imgui.ImVec2(-1, 0), f"errors: step {done} of {total}")
+        elif imgui.button("compute errors against the references"):
+            mode.ask_errors()
+        cached = mode.cmp.cached_errors()
+        if not any(cached.values()):
+            imgui.text_disabled("errors: not computed for these settings")
+            return
+        if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders):
+            for col in ("error", "A", "B"):
+                imgui.table_setup_column(col)
+            imgui.table_headers_row()
+            for label, get in (("PSM RMSE, receivers", lambda e: (e.psm or {}).get("receivers_rmse")),
+                               ("PSM RMSE, cloud", lambda e: (e.psm or {}).get("cloud_rmse")),
+                               ("AO mean |err|", lambda e: e.ao_mean_abs)):
+                imgui.table_next_row()
+                imgui.table_next_column()
+                imgui.text(label)
+                values = [None if cached[s] is None else get(cached[s]) for s in ("a", "b")]
+                for v, other in ((values[0], values[1]), (values[1], values[0])):
+                    imgui.table_next_column()
+                    better = v is not None and other is not None and v < other
+                    (imgui.text_colored(HIGHLIGHT_COLOR, f"{v:.4f}") if better else imgui.text("-" if v is None else f"{v:.4f}"))
+            imgui.end_table()
+
+
+def _ms(v) -> str:
+    return "-" if v is None else f"{v:.3f}"
