@@ -32,6 +32,7 @@ class CompareMode:
         self.error: str | None = None  # why B's last change was refused
         self.progress: tuple[int, int] | None = None  # (steps done, steps) of the errors in work
         self._steps = None
+        self.last_errors: dict | None = None  # {'a': SideErrors, 'b': SideErrors} of the last computation
         self._clock_s = 0.0
         self._texture = None
         self.dragging_divider = False
@@ -47,6 +48,7 @@ class CompareMode:
         b = (b_settings or renderer_a.settings).copy()
         try:
             self.cmp = Compare(self.ctx, scene, renderer_a.settings, b, a_renderer=renderer_a)
+            self._good_b = self.cmp.b.settings  # the last B that rendered (the first is assumed to)
             self.error = None
         except PsmlabError as exc:
             self.error = str(exc)
@@ -55,7 +57,7 @@ class CompareMode:
         if self.cmp is not None:
             self.cmp.release()
         self.cmp = None
-        self._steps = self.progress = None
+        self._steps = self.progress = self.last_errors = None
         self._release_texture()
 
     def set_b(self, settings) -> bool:
@@ -93,13 +95,14 @@ class CompareMode:
     def render(self, t: float, dt: float):
         """B at A's time; a refusal from B's settings keeps the last good ones (like A's store)."""
         self._clock_s += dt
-        good = self.cmp.b.settings
         try:
-            return self.cmp.render_b(t)
+            frame = self.cmp.render_b(t)
         except PsmlabError as exc:
             self.error = f"B: {exc} (kept B's last settings that rendered)"
-            self.cmp.b.settings = good
-            return self.cmp.render_b(t)
+            self.cmp.b.settings = self._good_b
+            frame = self.cmp.render_b(t)
+        self._good_b = self.cmp.b.settings
+        return frame
 
     def image_view(self) -> str:
         if self.mode == "flicker":
@@ -151,9 +154,14 @@ class CompareMode:
             self.progress = next(self._steps)
         except StopIteration:
             self._steps = self.progress = None
+            self.last_errors = self.cmp.cached_errors()
         except PsmlabError as exc:
             self.error = f"errors: {exc}"
             self._steps = self.progress = None
+
+    def errors_current(self) -> bool:
+        """The last errors are for the settings, time and camera of both sides now."""
+        return self.last_errors is not None and self.cmp.errors_cached()
 
     def memory_lines(self) -> list[str]:
         mem = self.cmp.memory()

@@ -104,10 +104,12 @@ class ComparePanel:
             imgui.progress_bar(done / total, imgui.ImVec2(-1, 0), f"errors: step {done} of {total}")
         elif imgui.button("compute errors against the references"):
             mode.ask_errors()
-        cached = mode.cmp.cached_errors()
-        if not any(cached.values()):
-            imgui.text_disabled("errors: not computed for these settings")
+        cached = mode.last_errors
+        if cached is None:
+            imgui.text_disabled("errors: not computed yet")
             return
+        if not mode.errors_current():
+            imgui.text_disabled("errors below are for an earlier state (settings, time or camera changed): compute again")
         if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders):
             for col in ("error", "A", "B"):
                 imgui.table_setup_column(col)
