@@ -11,7 +11,6 @@ import re
 import numpy as np
 import pytest
 
-from app.cli import main
 from app.compare import BudgetError, Compare, diff_image, luminance_diff, split_image
 from app.reference.transmittance import reference_transmittance
 from app.renderer import Renderer
@@ -19,6 +18,7 @@ from app.scene import light_direction, particles_at
 from app.ssao.reference import texture_to_array
 from tests.conftest import small_settings
 from tests.gl_objects import GlObjectCounter
+from tests.test_reliability import assert_refused, psmlab
 
 SMALL = ["--size", "192x108"]
 SMALL_A = ["--a-set", "particles.count=2048", "--a-set", "render.shadow_map_size=512", "--a-set", "ssao.blur=false"]
@@ -139,17 +139,22 @@ def _accuracy_row(out: str, first_cells: str) -> list[float]:
     return [float(x) for x in re.findall(r"\d+\.\d+", line[len(first_cells):])]
 
 
-def test_json_errors_agree_with_psmlab_accuracy(capsys):
+def _ok(result) -> str:
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    return result.stdout
+
+
+# The command-line runs are subprocesses (tests/test_reliability.py's psmlab): a command makes and
+# releases its own GL context, which would leave this session's context not current.
+def test_json_errors_agree_with_psmlab_accuracy():
     common = ["--size", "192x108", "--set", "particles.count=2048", "--set", "ssao.blur=false",
               "--set", "render.shadow_map_size=512"]
-    assert main(["compare", *SMALL, *SMALL_A, "--a-set", "psm.resolution=128", "--a-set", "psm.depth=128",
-                 "--b-set", "psm.resolution=64", "--b-set", "psm.depth=64", "--a-set", "ssao.radius_px=16",
-                 "--a-set", "ssao.interleave=1", "--b-set", "ssao.interleave=2", "--json"]) == 0
-    report = json.loads(capsys.readouterr().out)
-    assert main(["accuracy", "--suite", "psm", *common]) == 0
-    psm = capsys.readouterr().out
-    assert main(["accuracy", "--suite", "ssao", *common]) == 0
-    ssao = capsys.readouterr().out
+    report = json.loads(_ok(psmlab("compare", *SMALL, *SMALL_A, "--a-set", "psm.resolution=128", "--a-set",
+                                   "psm.depth=128", "--b-set", "psm.resolution=64", "--b-set", "psm.depth=64",
+                                   "--a-set", "ssao.radius_px=16", "--a-set", "ssao.interleave=1",
+                                   "--b-set", "ssao.interleave=2", "--json", timeout=300)))
+    psm = _ok(psmlab("accuracy", "--suite", "psm", *common, timeout=300))
+    ssao = _ok(psmlab("accuracy", "--suite", "ssao", *common, timeout=300))
     for side, n in (("a", 128), ("b", 64)):
         e = report["errors"][side]["psm"]
         cloud_rmse, _, _, recv_rmse, _, _ = _accuracy_row(psm, f"| {n}²x{n} | rgba8 |")
@@ -160,16 +165,15 @@ def test_json_errors_agree_with_psmlab_accuracy(capsys):
     assert round(report["errors"]["b"]["ao_mean_abs"], 4) == pytest.approx(cells[3], abs=1e-12)
 
 
-def test_cli_writes_split_and_diff_pngs(tmp_path, capsys):
+def test_cli_writes_split_and_diff_pngs(tmp_path):
     from PIL import Image
 
     for view in ("split", "diff"):
         out = tmp_path / f"{view}.png"
-        assert main(["compare", *SMALL, *SMALL_A, "--b-set", "psm.resolution=64", "--view", view,
-                     "--out", str(out)]) == 0
+        assert _ok(psmlab("compare", *SMALL, *SMALL_A, "--b-set", "psm.resolution=64", "--view", view,
+                          "--out", out)) == ""
         img = np.asarray(Image.open(out))
         assert img.shape == (108, 192, 3)
-    assert capsys.readouterr().out == ""
 
 
 @pytest.mark.parametrize("args, words", [
@@ -182,12 +186,8 @@ def test_cli_writes_split_and_diff_pngs(tmp_path, capsys):
     (["--a-set", "psm.memory_budget_mb=100", "--a-set", "psm.resolution=256", "--json"],
      ["B does not fit the memory budget beside A", "psm.memory_budget_mb=100"]),
 ])
-def test_bad_input_is_refused_with_exit_2(args, words, capsys):
-    assert main(["compare", *SMALL, *SMALL_A, *args]) == 2
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    for w in words:
-        assert w in err, (w, err)
+def test_bad_input_is_refused_with_exit_2(args, words):
+    assert_refused(psmlab("compare", *SMALL, *SMALL_A, *args), *words)
 
 
 def test_gl_objects_stay_flat_when_b_is_edited_1000_times(ctx, default_scene, make_compare):

@@ -48,6 +48,21 @@ def run(out_path: str, edits: int) -> None:
         for _ in range(3):
             viewer.frame(DT)
         seen["start"] = side_state(viewer)
+        # Errors on demand: one step a frame (the panel draws the progress bar), then the table;
+        # every viewport mode drawn meanwhile.
+        viewer.compare.ask_errors()
+        progress, n = [], 0
+        while viewer.compare.progress is not None and n < 20:
+            viewer.compare.mode = ("split", "diff", "flicker")[n % 3]
+            progress.append(list(viewer.compare.progress))
+            viewer.frame(DT)
+            n += 1
+        viewer.frame(DT)  # the errors table
+        seen["error_progress"] = progress
+        seen["errors_current"] = viewer.compare.errors_current()
+        last = viewer.compare.last_errors
+        seen["errors"] = {k: v.as_dict() for k, v in last.items()} if last else None
+        viewer.compare.mode = "diff"
         # Hot reload: every file of both libraries looks changed, so every program is rebuilt.
         libs = (viewer.renderer.shaders, viewer.compare.cmp.b.shaders)
         gens = [sum(h.generation for h in lib.handles.values()) for lib in libs]

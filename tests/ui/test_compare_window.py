@@ -61,6 +61,14 @@ def test_compare_mode_starts_with_both_sides_on_one_scene_state(session):
     assert session["start"]["diff_nonzero"] > 0  # B has psm.resolution=32
 
 
+def test_errors_are_computed_in_the_window_with_progress(session):
+    assert session["error_progress"] == [[0, 4], [1, 4], [2, 4], [3, 4], [4, 4]]
+    assert session["errors_current"]  # animation is off: nothing changed since
+    a, b = session["errors"]["a"], session["errors"]["b"]
+    assert 0 <= a["psm"]["receivers_rmse"] < b["psm"]["receivers_rmse"]  # B's PSM is 32 texels wide, A's 64
+    assert a["ao_mean_abs"] == pytest.approx(b["ao_mean_abs"])  # the same SSAO settings
+
+
 def test_compare_mode_survives_hot_reload(session):
     for before, after in session["reload_generations"]:  # A's and B's programs were all rebuilt
         assert after > before
