@@ -79,6 +79,7 @@ class ComparePanel:
         elif mode.mode == "diff":
             _, mode.scale = imgui.slider_float("scale (8-bit)", mode.scale, 1.0, 128.0, "+-%.0f",
                                                imgui.SliderFlags_.logarithmic)
+            _diverging_legend()
             imgui.text_disabled(f"B - A, mean of RGB: blue -{mode.scale:.0f} (B darker), white 0, red +{mode.scale:.0f}")
         else:
             imgui.text_disabled(f"showing {mode.image_view().upper()}")
@@ -126,6 +127,19 @@ class ComparePanel:
                     better = v is not None and other is not None and v < other
                     (imgui.text_colored(HIGHLIGHT_COLOR, f"{v:.4f}") if better else imgui.text("-" if v is None else f"{v:.4f}"))
             imgui.end_table()
+
+
+def _diverging_legend(height: float = 10.0):
+    """The difference's colour scale (colormap.glsl's COLORMAP_DIVERGING): blue, white, red."""
+    width = imgui.get_content_region_avail().x
+    lo = imgui.get_cursor_screen_pos()
+    u32 = imgui.color_convert_float4_to_u32
+    blue, white, red = (u32(imgui.ImVec4(*rgb, 1.0)) for rgb in ((0.1, 0.3, 0.95), (1.0, 1.0, 1.0), (0.9, 0.1, 0.05)))
+    draw = imgui.get_window_draw_list()
+    mid = lo.x + width / 2
+    draw.add_rect_filled_multi_color(lo, imgui.ImVec2(mid, lo.y + height), blue, white, white, blue)
+    draw.add_rect_filled_multi_color(imgui.ImVec2(mid, lo.y), imgui.ImVec2(lo.x + width, lo.y + height), white, red, red, white)
+    imgui.dummy(imgui.ImVec2(width, height))
 
 
 def _ms(v) -> str:
