@@ -268,12 +268,10 @@ class Compare:
         return {"a": self.a.timings(), "b": self.b.timings()}
 
     def report(self, with_errors: bool = True) -> dict:
-        from app.capture import _jsonable
-
         out = {"settings": {}, "changed": sorted(self.a.settings.diff(self.b.settings)),
                "gpu_ms_mean": {}, "psm_memory_bytes": self.memory()}
         for name, r in (("a", self.a), ("b", self.b)):
-            out["settings"][name] = {k: _jsonable(v) for k, v in r.settings.as_dict().items()}
+            out["settings"][name] = r.settings.as_dict()  # tuples (sizes, vectors) print as JSON lists
             out["gpu_ms_mean"][name] = {row["pass"]: row["mean"] for row in r.timings()}
         d = self.diff()
         out["difference"] = {"max_abs": float(np.abs(d).max()) if d.size else 0.0,

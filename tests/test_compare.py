@@ -209,3 +209,15 @@ def test_gl_objects_stay_flat_when_b_is_edited_1000_times(ctx, default_scene, ma
             before = counter.counts()
     ctx.finish()
     assert counter.counts() == before
+
+
+def test_b_starts_from_a_unless_from_defaults():
+    args = ("compare", *SMALL, *SMALL_A, "--a-set", "ssao.interleave=2", "--b-set", "psm.resolution=64",
+            "--json", "--no-errors")
+    over_a = json.loads(_ok(psmlab(*args)))
+    assert over_a["changed"] == ["psm.resolution"] and over_a["settings"]["b"]["ssao.interleave"] == 2
+    assert "errors" not in over_a
+    from_defaults = json.loads(_ok(psmlab(*args, "--b-from-defaults")))
+    assert from_defaults["settings"]["b"]["ssao.interleave"] == 4  # the schema's default
+    assert {"ssao.interleave", "psm.resolution", "particles.count"} <= set(from_defaults["changed"])
+    assert from_defaults["settings"]["a"]["render.size"] == from_defaults["settings"]["b"]["render.size"] == [192, 108]

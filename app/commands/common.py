@@ -10,10 +10,16 @@ from app.settings import layered_settings
 
 
 def add_common_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene TOML file (default: assets/scenes/default.toml)")
+    add_scene_arguments(p)
     p.add_argument("--preset", help="preset TOML file of settings, applied over the scene's")
     p.add_argument("--set", dest="assignments", action="append", default=[], metavar="KEY=VALUE",
                    help="override one setting (repeatable); `psmlab settings` lists every key")
+
+
+def add_scene_arguments(p: argparse.ArgumentParser) -> None:
+    """--scene, --time, --size: what every command shares, also one (compare) whose presets
+    and --set are per side."""
+    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene TOML file (default: assets/scenes/default.toml)")
     p.add_argument("--time", type=float, default=None, help="scene time in seconds (sets render.time)")
     p.add_argument("--size", default=None, metavar="WxH", help="render size (sets render.size)")
 

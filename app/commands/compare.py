@@ -7,6 +7,7 @@ what B changes.
 """
 from __future__ import annotations
 
+from app.commands.common import add_scene_arguments
 from app.compare import DEFAULT_DIFF_SCALE
 from app.errors import PsmlabError
 from app.settings import layered_settings
@@ -15,15 +16,13 @@ OUT_VIEWS = ("split", "diff", "a", "b")
 
 
 def add_arguments(p):
-    p.add_argument("--scene", default=None, help="scene TOML file (default: assets/scenes/default.toml)")
+    add_scene_arguments(p)  # --scene, --time, --size: for both sides
     for side in ("a", "b"):
         p.add_argument(f"--{side}-preset", default=None, help=f"preset TOML file of settings for side {side.upper()}")
         p.add_argument(f"--{side}-set", dest=f"{side}_assignments", action="append", default=[], metavar="KEY=VALUE",
                        help=f"override one setting of side {side.upper()} (repeatable)")
     p.add_argument("--b-from-defaults", action="store_true",
                    help="B starts from the scene's settings instead of A's preset and --a-set")
-    p.add_argument("--time", type=float, default=None, help="scene time in seconds for both sides")
-    p.add_argument("--size", default=None, metavar="WxH", help="render size for both sides")
     p.add_argument("--frames", type=int, default=None, help="frames each side renders before reading (sets render.frames)")
     p.add_argument("--out", default=None, help="PNG of the comparison (see --view)")
     p.add_argument("--view", default="split", help="split (A left, B right; default), diff (B - A, colour-mapped), a, b")
@@ -71,11 +70,10 @@ def check_args(args):
 
 
 def run(args) -> int:
-    from app import DEFAULT_SCENE
     from app.scene import load_scene
 
     check_args(args)
-    scene = load_scene(args.scene or DEFAULT_SCENE)
+    scene = load_scene(args.scene)
     a, b = side_settings(scene, args)
     from app.capture import to_json
     from app.gpu.context import create_headless_context
