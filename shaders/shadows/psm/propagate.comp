@@ -58,6 +58,15 @@ bool tile_covered(ivec2 tile) {
 void main() {
     ivec2 ray = ivec2(gl_GlobalInvocationID.xy);
     if (any(greaterThanEqual(ray, imageSize(u_psm_image).xy))) return;
+#if PSM_FROM_ACCUM && PSM_COVERAGE
+    // The next frame's occupancy bits of this workgroup's tile, zeroed before any ray of an
+    // uncovered tile returns below: every tile's are, so the next frame's bits are exactly the
+    // blocks its particles touch (stale bits would make propagation read untouched slices).
+    ivec2 occupancy_tile = ray / PSM_OCCUPANCY_TILE;
+    if (gl_LocalInvocationIndex == 0u)
+        for (int w = 0; w < imageSize(u_occupancy_next).z; ++w)
+            imageStore(u_occupancy_next, ivec3(occupancy_tile, w), uvec4(0u));
+#endif
 #if PSM_COVERAGE
     ivec2 tile = ray / u_tile_texels;
     bool covered = tile_covered(tile);
@@ -82,12 +91,6 @@ void main() {
     }
 #endif
 #if PSM_FROM_ACCUM
-#if PSM_COVERAGE
-    ivec2 occupancy_tile = ray / PSM_OCCUPANCY_TILE;
-    if (gl_LocalInvocationIndex == 0u)
-        for (int w = 0; w < imageSize(u_occupancy_next).z; ++w)
-            imageStore(u_occupancy_next, ivec3(occupancy_tile, w), uvec4(0u));
-#endif
     float tau = 0.0;
     // GROUP layers = 32 slices = one occupancy word (fewer when D < 32).
     for (int first = 0; first < u_layers; first += GROUP) {
