@@ -1,11 +1,13 @@
 """The PSM's light-space volume, fitted every frame to the particles.
 
 The volume is a box in the light's basis (app.math3d.light_basis: right, up, forward = the way
-light travels). Each particle is a sphere of its radius for fitting: its light-facing disc,
-projected on any axis, spans centre +- radius, so the fit along and across the light is
-``min/max(centre . axis -+ radius)`` over particles. Nothing else (receivers, camera) is in
-it: receivers beyond the far side read the far side's transmittance, which is exact there
-because no particle lies beyond it.
+light travels). Each particle is the light-facing disc of its radius at its centre: across the
+light it spans centre +- radius, so the fit there is ``min/max(centre . axis -+ radius)``; along
+the light it has no thickness (both voxelizations put a particle in the one slice of its
+centre's depth, shaders/shadows/raster_splat/splat.geom and shaders/shadows/psm/voxelize.comp),
+so the fit there is ``min/max(centre . forward)``, and the first and last slices both hold
+particles. Nothing else (receivers, camera) is in it: receivers beyond the far side read the
+far side's transmittance, which is exact there because no particle lies beyond it.
 
 Volume coordinates uvw are [0, 1]^3 inside; w = 0 is the side nearest the light, so a PSM slice
 s covers w in [s / D, (s + 1) / D). ``world_to_volume`` is float32 4x4 in the row-vector layout
@@ -28,6 +30,8 @@ RELATIVE_MIN_EXTENT = 1e-5
 EMPTY_HALF_EXTENT = 0.5
 # Particles per block of the fit: the block's (3, 3, block) float32 products stay in cache.
 FIT_BLOCK = 1 << 15
+# Which light axes (right, up, forward) a particle's radius widens the fit on.
+ACROSS_LIGHT = np.float32([1, 1, 0])
 
 
 @dataclass(frozen=True)
@@ -90,8 +94,9 @@ def fit_particles(particles, light_dir) -> PsmVolume:
 
 
 def _light_extremes(particles, basis) -> tuple[np.ndarray, np.ndarray]:
-    """min/max(centre . axis -+ radius) along each basis axis, float64, widened by the float32
-    rounding of the dot products so the fit stays conservative.
+    """min/max(centre . axis -+ radius) across the light (right, up) and min/max(centre .
+    forward) along it, float64, widened by the float32 rounding of the dot products so the
+    fit stays conservative.
 
     In float32, d = (x b0 + y b1) + z b2 for the three axes at once (8x faster than a float64
     matmul at 1M particles), by blocks that stay in cache. Over a run of one radius r,
@@ -120,13 +125,16 @@ def _light_extremes(particles, basis) -> tuple[np.ndarray, np.ndarray]:
         dd += p[:, 2]
         if runs is None:
             r = radius[start:stop]
-            lows.append(np.subtract(dd, r, out=p[:, 0]).min(axis=1))
-            highs.append(np.add(dd, r, out=p[:, 1]).max(axis=1))
+            low, high = np.subtract(dd, r, out=p[:, 0]).min(axis=1), np.add(dd, r, out=p[:, 1]).max(axis=1)
+            low[2], high[2] = dd[2].min(), dd[2].max()  # along the light: the centres
         else:
             inside = [(max(a, start) - start, r) for (a, b_, _), r in zip(runs, run_r) if a < stop and b_ > start]
-            cuts, r = [c for c, _ in inside], np.array([r for _, r in inside], np.float32)
-            lows.append((np.minimum.reduceat(dd, cuts, axis=1) - r).min(axis=1))
-            highs.append((np.maximum.reduceat(dd, cuts, axis=1) + r).max(axis=1))
+            cuts = [c for c, _ in inside]
+            r = np.array([r for _, r in inside], np.float32) * ACROSS_LIGHT[:, None]
+            low = (np.minimum.reduceat(dd, cuts, axis=1) - r).min(axis=1)
+            high = (np.maximum.reduceat(dd, cuts, axis=1) + r).max(axis=1)
+        lows.append(low)
+        highs.append(high)
     lo = np.min(lows, axis=0).astype(np.float64)
     hi = np.max(highs, axis=0).astype(np.float64)
     # As float(max |position|) + float(max radius), NaN included.

@@ -22,17 +22,20 @@ def test_fit_contains_every_disc_and_w_grows_along_the_light(light):
     assert vol.world_to_volume.dtype == np.float32 and vol.world_to_volume.shape == (4, 4)
     l = np.asarray(light, np.float64) / np.linalg.norm(light)
     assert np.allclose(vol.basis[2], l)
-    # Each sphere's extremes along the volume's axes (across and along the light) stay inside.
+    # Each light-facing disc stays inside: its rim across the light, its centre along it.
     for sign in (-1, 1):
-        for axis in vol.basis:
+        for axis in vol.basis[:2]:
             uvw = _homogeneous(pos + sign * rad[:, None] * axis, vol.world_to_volume)[:, :3]
             assert uvw.min() > -1e-5 and uvw.max() < 1 + 1e-5
-    # Tight: some disc touches each face.
+    # Tight: some disc's rim touches each face across the light, some centre each face along it.
     uvw = vol.to_volume(pos)
-    r_uvw = rad[:, None] / vol.extent
+    r_uvw = rad[:, None] / vol.extent * [1, 1, 0]
     # Tight up to the float32 rounding margin the fit adds to stay conservative (app/shadows/psm/volume.py).
     assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-5)
     assert np.allclose((uvw + r_uvw).max(axis=0), 1, atol=2e-6)
+    # Along the light the volume spans the centres' depths exactly (no radius on either side).
+    depth = pos @ l
+    assert np.isclose(vol.extent[2], depth.max() - depth.min(), rtol=1e-5)
     # w = 0 nearest the light: moving along the light increases w, not u or v.
     a = _homogeneous(pos[:1], vol.world_to_volume)[0]
     b = _homogeneous(pos[:1] + 0.1 * l, vol.world_to_volume)[0]
@@ -80,9 +83,10 @@ def test_fit_by_radius_runs_equals_the_per_particle_fit(n, light):
     assert _volume_bytes(fit_volume(pos, rad, light)) == _volume_bytes(fit_particles(per_particle, light))
     # Conservative and tight, as for any fit.
     vol = fit_particles(by_runs, light)
-    uvw, r_uvw = vol.to_volume(pos), rad[:, None] / vol.extent
+    uvw, r_uvw = vol.to_volume(pos), rad[:, None] / vol.extent * [1, 1, 0]
     assert (uvw - r_uvw).min() > -1e-5 and (uvw + r_uvw).max() < 1 + 1e-5
-    assert np.allclose((uvw - r_uvw).min(axis=0), 0, atol=1e-5)
+    axes = slice(3 if n > 1 else 2)  # one particle has no depth: the volume's thinnest box, centred on it
+    assert np.allclose((uvw - r_uvw).min(axis=0)[axes], 0, atol=1e-5)
 
 
 def test_light_basis_is_remembered_but_handed_out_as_a_copy():
@@ -94,3 +98,21 @@ def test_light_basis_is_remembered_but_handed_out_as_a_copy():
     a[:] = 0  # the caller's own array
     assert light_basis((0.3, -1.0, 0.2)).tobytes() == math3d.light_basis((0.3, -1.0, 0.2)).tobytes()
     assert light_basis((-0.0, -1.0, 0.0)).tobytes() == math3d.light_basis((-0.0, -1.0, 0.0)).tobytes()
+
+
+def test_first_and_last_slices_receive_particles_on_the_default_scene(default_scene):
+    """Fitted on the centres along the light, the volume wastes no slice: at D = 256 some
+    particle's centre lands in slice 0 and some in slice 255 (each voxelization puts a
+    particle in the slice floor(w * D) of its centre)."""
+    from app.scene import light_direction, particles_at, scene_settings
+
+    settings = scene_settings(default_scene)
+    particles = particles_at(default_scene, settings)
+    vol = fit_particles(particles, light_direction(default_scene, settings))
+    depth = 256
+    keep = particles.alpha > 0
+    w = _homogeneous(particles.position[keep], vol.world_to_volume)[:, 2]  # the float32 matrix, as the GPU
+    slices = np.clip(np.floor(w * depth), 0, depth - 1).astype(int)
+    counts = np.bincount(slices, minlength=depth)
+    assert counts[0] > 0 and counts[-1] > 0
+    assert (counts > 0).mean() > 0.95  # and (nearly) every slice between
