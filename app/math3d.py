@@ -56,11 +56,30 @@ def stable_up(forward, preferred=(0.0, 1.0, 0.0)) -> np.ndarray:
 def light_basis(direction) -> np.ndarray:
     """Orthonormal rows (right, up, forward) with forward = the direction light travels.
 
-    Valid for every non-zero direction, straight down and along any axis included.
+    The basis turns continuously with the light: it is the basis of straight down
+    (right = +X, up = +Z, forward = -Y) carried by the shortest rotation that takes -Y to
+    ``forward``. A basis of every direction cannot be continuous on the whole sphere (hairy
+    ball theorem); this one's only discontinuity is at straight UP (light travelling upward,
+    from a sun at elevation -90 degrees, below every scene's ground), the point farthest from
+    the lights scenes use, which all come from above. There the basis is defined as its limit
+    when the light comes up the +X side: right = -X, up = +Z. Near it the basis turns fast
+    about the light (by the azimuth, twice), nowhere else. It depends on the direction alone,
+    not on the previous frame's basis, so a frame renders the same whatever came before it
+    (captures and benches are reproducible).
+
+    Valid for every non-zero direction, straight down and up and along any axis included.
     """
     forward = normalize(direction)
-    up = stable_up(forward)
-    right = normalize(np.cross(up, forward))
+    x, y, z = (float(c) for c in forward)
+    across = x * x + z * z  # = (1 - y)(1 + y)
+    if across <= 1e-300:
+        right = np.array([1.0, 0.0, 0.0]) if y < 0 else np.array([-1.0, 0.0, 0.0])
+    else:
+        # Rodrigues' rotation of +X about (-Y) x forward = (-z, 0, x): 1 - cos = 1 - y; the
+        # second form keeps its digits near straight up, where 1 - y cancels.
+        h = 1.0 / (1.0 - y) if y < 0 else (1.0 + y) / across
+        right = np.array([1.0 - x * x * h, x, -x * z * h])
+    right = normalize(right - float(np.dot(right, forward)) * forward)  # orthogonal to the last bit
     up = np.cross(forward, right)
     return np.stack([right, up, forward])
 

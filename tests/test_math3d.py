@@ -1,4 +1,6 @@
 """Camera/light matrices: bytes exactly as GLSL's column-major mat4 expects, float32 always."""
+import math
+
 import numpy as np
 import pytest
 
@@ -54,6 +56,59 @@ def test_light_basis_is_orthonormal_for_every_direction(d):
     assert np.all(np.isfinite(b))
     assert np.allclose(b @ b.T, np.eye(3), atol=1e-9)
     assert np.allclose(b[2], np.asarray(d) / np.linalg.norm(d))
+
+
+STEP_DEG = 0.01
+SWITCH_DEG = math.degrees(math.acos(0.999))  # where the old basis swapped its up vector
+
+
+def _light(colatitude_deg, azimuth_deg):
+    """The way light travels, colatitude degrees from straight down."""
+    t, a = np.broadcast_arrays(np.radians(colatitude_deg), np.radians(azimuth_deg))
+    return np.stack([np.sin(t) * np.cos(a), -np.cos(t), np.sin(t) * np.sin(a)], axis=-1)
+
+
+def _grid_rotation_per_step(lights):
+    """(steps,) angle of the rotation that takes each light's basis to the next one's, and the
+    angle between consecutive lights (radians)."""
+    bases = np.array([math3d.light_basis(d) for d in lights])
+    # For orthonormal bases B0, B1 = R B0: |B1 - B0|_F = |R - I|_F = 2 sqrt(2) sin(angle / 2).
+    gap = np.linalg.norm(np.diff(bases, axis=0), axis=(1, 2))
+    rotation = 2 * np.arcsin(np.minimum(gap / (2 * math.sqrt(2)), 1.0))
+    light_step = 2 * np.arcsin(np.linalg.norm(np.diff(lights, axis=0), axis=1) / 2)
+    return rotation, light_step
+
+
+@pytest.mark.parametrize("azimuth", [0.0, 37.5, 90.0, 225.0])
+def test_light_basis_turns_continuously_through_the_pole(azimuth):
+    """Through straight down (and the old up-vector switch at 2.56 degrees on both sides) in
+    0.01 degree steps, the shadow grid turns with the light and no more: per step, by the
+    light's own step (the frame rotates about the one fixed axis of this great circle)."""
+    colatitude = np.arange(-10.0, 10.0 + STEP_DEG / 2, STEP_DEG)
+    rotation, light_step = _grid_rotation_per_step(_light(colatitude, azimuth))
+    assert np.allclose(light_step, math.radians(STEP_DEG), rtol=1e-6)
+    assert rotation.max() <= 1.01 * math.radians(STEP_DEG)
+
+
+@pytest.mark.parametrize("colatitude, turn", [(1.0, 30.0), (SWITCH_DEG, 360.0), (45.0, 30.0), (89.0, 30.0), (135.0, 30.0)])
+def test_light_basis_turns_continuously_around_the_pole(colatitude, turn):
+    """The azimuth turned in 0.01 degree steps at a fixed angle from straight down (a full turn
+    on the old switch circle; elsewhere an arc, the basis being the same up to a rotation about
+    the vertical at every azimuth): the grid turns by at most a small multiple of the light's
+    step (1 / cos(colatitude / 2) of it: 2.6 at 135 degrees; it grows without bound only near
+    straight up, the basis's one singular point)."""
+    azimuth = np.arange(0.0, turn + STEP_DEG / 2, STEP_DEG)
+    rotation, light_step = _grid_rotation_per_step(_light(colatitude, azimuth))
+    assert (light_step > 0).all()
+    assert (rotation <= 3.5 * light_step).all()
+    assert rotation.max() <= 3.5 * math.radians(STEP_DEG)
+
+
+def test_light_basis_at_straight_up_is_its_documented_limit():
+    """Straight up is the basis's one discontinuity: there it is the limit from the +X side."""
+    up = math3d.light_basis((0, 1, 0))
+    assert np.allclose(up, [[-1, 0, 0], [0, 0, 1], [0, 1, 0]])
+    assert np.allclose(math3d.light_basis(_light(180.0 - 1e-6, 0.0)), up, atol=1e-6)
 
 
 def test_direction_angles_round_trip():
