@@ -78,13 +78,13 @@ def _header(doc: dict) -> list[str]:
 
 def _psm_table(doc: dict) -> list[str]:
     """The talk's PSM generation table (no opt / coverage opt) beside both voxelizations."""
-    tiles = f"{TALK.coverage_tiles}x{TALK.coverage_tiles}"
     out = [f"## PSM {TALK_PSM_SIZE}, {TALK_PARTICLES}", "",
            f"Dense scene: `{_scene_file(doc, 'dense')}` with " + ", ".join(f"{k}={v}" for k, v in DENSE_PARTICLES.items())
            + ", psm.format=rgba8, " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PSM_FIXED.items()) + ".", ""]
     out += [f"Columns: the talk's {TALK.gpu} figures; here with the talk's voxelization (geometry shader + "
             "multiplicative blending, psm.voxelize=raster, compute clear) and with psm.voxelize=compute (integer "
-            f"atomics into an accumulator; its clear is folded into propagation, psm.clear times only the {tiles} mask).", "",
+            "atomics into an accumulator; no psm.clear step: propagation zeroes the accumulator it reads and the next "
+            "frame's coverage mask and occupancy bits).", "",
             *_table_head("step", f"{TALK_GPU}, no opt>", "raster, coverage off>", "compute, coverage off>",
                          f"{TALK_GPU}, coverage opt>", "raster, coverage on>", "compute, coverage on>")]
     cols = {(cov, vox): talk_psm(doc, "dense", cov, vox) for cov in (False, True) for vox in ("raster", "compute")}
