@@ -26,6 +26,7 @@ from typing import Any
 import moderngl
 import numpy as np
 
+from app import math3d
 from app.gpu.programs import ShaderLibrary
 from app.gpu.state import NEUTRAL, PipelineState
 from app.gpu.timers import GpuTimers
@@ -59,6 +60,14 @@ class Frame:
     index: int = 0
     resources: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)  # non-timing facts a pass reports (memory, counts)
+    # (3,3) rows right, up, forward = light_dir: the grid of every light-space map (the shadow
+    # map, the PSM volume). The renderer's math3d.LightBasis, which turns continuously as the
+    # light moves; left out, math3d.light_basis(light_dir).
+    light_basis: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.light_basis is None:
+            self.light_basis = math3d.light_basis(self.light_dir)
 
     def __getitem__(self, name):
         try:

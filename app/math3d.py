@@ -54,34 +54,75 @@ def stable_up(forward, preferred=(0.0, 1.0, 0.0)) -> np.ndarray:
 
 
 def light_basis(direction) -> np.ndarray:
-    """Orthonormal rows (right, up, forward) with forward = the direction light travels.
+    """Orthonormal rows (right, up, forward) with forward = the direction light travels: the
+    basis of one light on its own (right horizontal), what the first frame of a sequence uses.
 
-    The basis turns continuously with the light: it is the basis of straight down
-    (right = +X, up = +Z, forward = -Y) carried by the shortest rotation that takes -Y to
-    ``forward``. A basis of every direction cannot be continuous on the whole sphere (hairy
-    ball theorem); this one's only discontinuity is at straight UP (light travelling upward,
-    from a sun at elevation -90 degrees, below every scene's ground), the point farthest from
-    the lights scenes use, which all come from above. There the basis is defined as its limit
-    when the light comes up the +X side: right = -X, up = +Z. Near it the basis turns fast
-    about the light (by the azimuth, twice), nowhere else. It depends on the direction alone,
-    not on the previous frame's basis, so a frame renders the same whatever came before it
-    (captures and benches are reproducible).
-
-    Valid for every non-zero direction, straight down and up and along any axis included.
+    Valid for every non-zero direction, straight down and along any axis included. Not
+    continuous: near vertical it switches its up vector (at |cos| = 0.999), and no basis of
+    each direction alone can be continuous on the whole sphere (hairy ball theorem); frames
+    of a moving light take theirs from LightBasis, which turns with the light.
     """
     forward = normalize(direction)
-    x, y, z = (float(c) for c in forward)
-    across = x * x + z * z  # = (1 - y)(1 + y)
-    if across <= 1e-300:
-        right = np.array([1.0, 0.0, 0.0]) if y < 0 else np.array([-1.0, 0.0, 0.0])
-    else:
-        # Rodrigues' rotation of +X about (-Y) x forward = (-z, 0, x): 1 - cos = 1 - y; the
-        # second form keeps its digits near straight up, where 1 - y cancels.
-        h = 1.0 / (1.0 - y) if y < 0 else (1.0 + y) / across
-        right = np.array([1.0 - x * x * h, x, -x * z * h])
-    right = normalize(right - float(np.dot(right, forward)) * forward)  # orthogonal to the last bit
+    up = stable_up(forward)
+    right = normalize(np.cross(up, forward))
     up = np.cross(forward, right)
     return np.stack([right, up, forward])
+
+
+def transport_basis(basis, direction) -> np.ndarray:
+    """``basis`` (rows right, up, forward) turned by the shortest rotation that takes its
+    forward to ``direction``: the grid turns exactly as far as the light and never about it.
+    Light reversed in one step (no shortest rotation): light_basis(direction)."""
+    basis = np.asarray(basis, np.float64)
+    forward = normalize(direction)
+    if np.array_equal(forward, basis[2]):
+        return basis.copy()
+    (rx, ry, rz), (px, py, pz) = basis[0].tolist(), basis[2].tolist()
+    fx, fy, fz = forward.tolist()
+    c = px * fx + py * fy + pz * fz
+    if c <= -1.0 + 1e-12:
+        return light_basis(forward)
+    # Rodrigues: right + v x right + v x (v x right) / (1 + c), v = p x f (axis times sine).
+    vx, vy, vz = py * fz - pz * fy, pz * fx - px * fz, px * fy - py * fx
+    wx, wy, wz = vy * rz - vz * ry, vz * rx - vx * rz, vx * ry - vy * rx
+    k = 1.0 / (1.0 + c)
+    rx, ry, rz = (rx + wx + k * (vy * wz - vz * wy), ry + wy + k * (vz * wx - vx * wz),
+                  rz + wz + k * (vx * wy - vy * wx))
+    d = rx * fx + ry * fy + rz * fz  # orthonormal to the last bit
+    right = normalize((rx - d * fx, ry - d * fy, rz - d * fz))
+    rx, ry, rz = right.tolist()
+    up = (fy * rz - fz * ry, fz * rx - fx * rz, fx * ry - fy * rx)
+    return np.array([(rx, ry, rz), up, (fx, fy, fz)])
+
+
+class LightBasis:
+    """The light basis of a sequence of frames (one per renderer): the first frame's is
+    light_basis(direction); each later one is the previous one transported to the new
+    direction (transport_basis), so the shadow grid turns continuously with the light
+    everywhere on the sphere, through straight down and up alike, and a light that does not
+    move keeps its basis bit for bit.
+
+    Why from the previous frame and not a function of the direction alone: such a basis,
+    if continuous, has a singular point somewhere (hairy ball theorem) and turns about the
+    light by the azimuth around every circle of lights, so it cannot keep the grid square to
+    the horizontal the way light_basis does. Square is what suits clouds spread along the
+    ground: on the default scene the shortest rotation from straight down (continuous
+    everywhere but at straight up) fits a box of 7% more area across the light, and `psmlab accuracy
+    --suite psm` measured its receivers' RMSE at 0.0069 instead of 0.0040 (64^3 rgba8) and
+    0.0009 instead of 0.0008 (256^3). The price of the choice: the basis depends on the
+    path the light took; after a closed loop the grid is turned about the light by the solid
+    angle the loop encloses. A fresh renderer (capture, bench, accuracy) starts from
+    light_basis, so its frames depend on the settings alone.
+    """
+
+    def __init__(self):
+        self.basis: np.ndarray | None = None
+
+    def update(self, direction) -> np.ndarray:
+        """This frame's basis for light ``direction`` (a copy: the caller may keep or change it)."""
+        self.basis = light_basis(direction) if self.basis is None else transport_basis(self.basis, direction)
+        self.basis.flags.writeable = False
+        return self.basis.copy()
 
 
 def view_from_basis(basis: np.ndarray, origin) -> np.ndarray:
@@ -131,6 +172,6 @@ def direction_angles(direction) -> tuple[float, float]:
 
 
 __all__ = [
-    "f32", "normalize", "perspective", "orthographic", "look_at", "stable_up", "light_basis",
+    "f32", "normalize", "perspective", "orthographic", "look_at", "stable_up", "light_basis", "transport_basis", "LightBasis",
     "view_from_basis", "transform_points", "orbit_eye", "spherical_direction", "direction_angles",
 ]

@@ -124,6 +124,7 @@ class Renderer:
         self.scene = scene
         self.camera = OrbitCamera.from_scene(scene)
         self.frame_index = 0
+        self.light_basis = math3d.LightBasis()  # turns with the light from frame to frame
         self.last_frame: Frame | None = None
         self.cpu_upload_ms = 0.0
         self._white = ctx.texture((1, 1), 1, data=b"\xff")
@@ -146,6 +147,7 @@ class Renderer:
     # -- inputs -----------------------------------------------------------------------------
     def set_scene(self, scene: Scene, reset_camera: bool = True):
         self.scene = scene
+        self.light_basis = math3d.LightBasis()  # a new scene's first frame: as a fresh renderer's
         if reset_camera:
             self.camera = OrbitCamera.from_scene(scene)
 
@@ -196,8 +198,9 @@ class Renderer:
         self.timers.begin_frame()
         t0 = _time.perf_counter()
         particles = self.particle_system().at(t, reuse=True)
-        frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size),
-                      light_direction(self.scene, s), particles, self.timers, self.frame_index)
+        light = light_direction(self.scene, s)
+        frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size), light, particles, self.timers,
+                      self.frame_index, light_basis=self.light_basis.update(light))
         frame["scene.mesh"] = self._scene_mesh()
         frame["particles.buffer"] = self._upload_particles(particles)
         frame["particles.count"] = particles.count

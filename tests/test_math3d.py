@@ -59,7 +59,7 @@ def test_light_basis_is_orthonormal_for_every_direction(d):
 
 
 STEP_DEG = 0.01
-SWITCH_DEG = math.degrees(math.acos(0.999))  # where the old basis swapped its up vector
+SWITCH_DEG = math.degrees(math.acos(0.999))  # where light_basis swaps its up vector
 
 
 def _light(colatitude_deg, azimuth_deg):
@@ -68,47 +68,63 @@ def _light(colatitude_deg, azimuth_deg):
     return np.stack([np.sin(t) * np.cos(a), -np.cos(t), np.sin(t) * np.sin(a)], axis=-1)
 
 
-def _grid_rotation_per_step(lights):
-    """(steps,) angle of the rotation that takes each light's basis to the next one's, and the
-    angle between consecutive lights (radians)."""
-    bases = np.array([math3d.light_basis(d) for d in lights])
-    # For orthonormal bases B0, B1 = R B0: |B1 - B0|_F = |R - I|_F = 2 sqrt(2) sin(angle / 2).
-    gap = np.linalg.norm(np.diff(bases, axis=0), axis=(1, 2))
-    rotation = 2 * np.arcsin(np.minimum(gap / (2 * math.sqrt(2)), 1.0))
+def _rotation_per_step(bases):
+    """(steps,) angle (radians) of the rotation taking each basis to the next one."""
+    # For orthonormal bases B0 and B1 = R B0: |B1 - B0|_F = |R - I|_F = 2 sqrt(2) sin(angle / 2).
+    gap = np.linalg.norm(np.diff(np.asarray(bases), axis=0), axis=(1, 2))
+    return 2 * np.arcsin(np.minimum(gap / (2 * math.sqrt(2)), 1.0))
+
+
+def _sweep(lights):
+    """The frames' bases of a light moving through ``lights``, and the light's angle per step."""
+    tracker = math3d.LightBasis()
+    bases = [tracker.update(d) for d in lights]
     light_step = 2 * np.arcsin(np.linalg.norm(np.diff(lights, axis=0), axis=1) / 2)
-    return rotation, light_step
+    return bases, light_step
 
 
-@pytest.mark.parametrize("azimuth", [0.0, 37.5, 90.0, 225.0])
-def test_light_basis_turns_continuously_through_the_pole(azimuth):
-    """Through straight down (and the old up-vector switch at 2.56 degrees on both sides) in
-    0.01 degree steps, the shadow grid turns with the light and no more: per step, by the
-    light's own step (the frame rotates about the one fixed axis of this great circle)."""
-    colatitude = np.arange(-10.0, 10.0 + STEP_DEG / 2, STEP_DEG)
-    rotation, light_step = _grid_rotation_per_step(_light(colatitude, azimuth))
-    assert np.allclose(light_step, math.radians(STEP_DEG), rtol=1e-6)
-    assert rotation.max() <= 1.01 * math.radians(STEP_DEG)
+PATHS = {  # name -> lights in 0.01 degree steps
+    # through straight down, and light_basis's up-vector switch 2.56 degrees on either side
+    **{f"through down, azimuth {a}": _light(np.arange(-10.0, 10.0 + STEP_DEG / 2, STEP_DEG), a) for a in (0.0, 37.5, 90.0)},
+    "through straight up": _light(np.arange(170.0, 190.0 + STEP_DEG / 2, STEP_DEG), 20.0),
+    "around down on the switch circle": _light(SWITCH_DEG, np.arange(0.0, 90.0 + STEP_DEG / 2, STEP_DEG)),
+    "around down at 1 degree": _light(1.0, np.arange(0.0, 30.0 + STEP_DEG / 2, STEP_DEG)),
+    "around up at 1 degree": _light(179.0, np.arange(0.0, 30.0 + STEP_DEG / 2, STEP_DEG)),
+}
 
 
-@pytest.mark.parametrize("colatitude, turn", [(1.0, 30.0), (SWITCH_DEG, 360.0), (45.0, 30.0), (89.0, 30.0), (135.0, 30.0)])
-def test_light_basis_turns_continuously_around_the_pole(colatitude, turn):
-    """The azimuth turned in 0.01 degree steps at a fixed angle from straight down (a full turn
-    on the old switch circle; elsewhere an arc, the basis being the same up to a rotation about
-    the vertical at every azimuth): the grid turns by at most a small multiple of the light's
-    step (1 / cos(colatitude / 2) of it: 2.6 at 135 degrees; it grows without bound only near
-    straight up, the basis's one singular point)."""
-    azimuth = np.arange(0.0, turn + STEP_DEG / 2, STEP_DEG)
-    rotation, light_step = _grid_rotation_per_step(_light(colatitude, azimuth))
-    assert (light_step > 0).all()
-    assert (rotation <= 3.5 * light_step).all()
-    assert rotation.max() <= 3.5 * math.radians(STEP_DEG)
+@pytest.mark.parametrize("path", PATHS)
+def test_light_basis_turns_continuously_with_the_light(path):
+    """The light swept in 0.01 degree steps, through and around both poles (light_basis turns
+    its grid by 90 degrees at the switch): per step, the frames' grid turns by the light's own
+    step and no more (shortest rotations: never about the light)."""
+    lights = PATHS[path]
+    bases, light_step = _sweep(lights)
+    rotation = _rotation_per_step(bases)
+    assert light_step.min() > 0 and light_step.max() <= math.radians(STEP_DEG) * 1.0001
+    assert (rotation <= light_step * 1.001 + 1e-9).all()
+    for b, d in zip(bases[::500], lights[::500]):
+        assert np.allclose(b @ b.T, np.eye(3), atol=1e-9) and np.allclose(b[2], d)
+    # What the sweep guards against: each direction's own basis jumps on the paths near down.
+    if path.startswith("through down"):
+        assert _rotation_per_step([math3d.light_basis(d) for d in lights]).max() > math.radians(45)
 
 
-def test_light_basis_at_straight_up_is_its_documented_limit():
-    """Straight up is the basis's one discontinuity: there it is the limit from the +X side."""
-    up = math3d.light_basis((0, 1, 0))
-    assert np.allclose(up, [[-1, 0, 0], [0, 0, 1], [0, 1, 0]])
-    assert np.allclose(math3d.light_basis(_light(180.0 - 1e-6, 0.0)), up, atol=1e-6)
+def test_light_basis_of_a_still_light_is_its_own_and_stays_bit_for_bit():
+    tracker = math3d.LightBasis()
+    first = tracker.update((0.55, -0.9, 0.25))
+    assert first.tobytes() == math3d.light_basis((0.55, -0.9, 0.25)).tobytes()
+    for _ in range(3):
+        assert tracker.update((0.55, -0.9, 0.25)).tobytes() == first.tobytes()
+    first[:] = 0  # the caller's copy
+    assert tracker.update((0.55, -0.9, 0.25)).tobytes() == math3d.light_basis((0.55, -0.9, 0.25)).tobytes()
+
+
+def test_light_basis_of_a_light_reversed_in_one_step_is_valid():
+    tracker = math3d.LightBasis()
+    tracker.update((0.0, -1.0, 0.3))
+    b = tracker.update((0.0, 1.0, -0.3))  # no shortest rotation: the direction's own basis
+    assert np.allclose(b, math3d.light_basis((0.0, 1.0, -0.3)))
 
 
 def test_direction_angles_round_trip():

@@ -90,3 +90,27 @@ def test_each_pass_runs_under_its_declared_state(ctx, default_scene):
 
 def test_the_architecture_page_shows_the_pipeline_as_it_is():
     assert describe_pipeline(default_pipeline()) in ARCHITECTURE.read_text(encoding="utf-8")
+
+
+def test_the_light_basis_turns_with_the_light_from_frame_to_frame(make_renderer, default_scene):
+    """Frames of one renderer share math3d.LightBasis: a light moved by 0.006 degrees across
+    light_basis's up-vector switch turns the PSM volume and the shadow map by as little, where
+    each direction's own basis turns by 90 degrees. A new scene starts again from its own."""
+    import numpy as np
+
+    from app import math3d
+
+    before, after = np.array([0.0447, -0.999, 0.0]), np.array([0.0448, -0.999, 0.0])
+    r = make_renderer(default_scene, small_settings(default_scene, **{"light.direction": tuple(before)}))
+    first = r.render()
+    assert np.array_equal(first.light_basis, math3d.light_basis(first.light_dir))
+    volume, shadow = first["psm.volume"].basis.copy(), np.array(first["shadow.matrix"], np.float64)
+    r.settings["light.direction"] = tuple(after)
+    second = r.render()
+    own = math3d.light_basis(second.light_dir)
+    assert np.allclose(second["psm.volume"].basis, second.light_basis)
+    assert np.abs(second["psm.volume"].basis - volume).max() < 1e-3 < np.abs(own - volume).max()
+    # The shadow map's light view turns as little (its orthographic fit may move a little too).
+    assert np.abs(np.array(second["shadow.matrix"], np.float64) - shadow).max() < 1e-2 * np.abs(shadow).max()
+    r.set_scene(default_scene)
+    assert np.array_equal(r.render().light_basis, own)

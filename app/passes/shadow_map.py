@@ -11,7 +11,6 @@ from app import math3d
 from app.frame import Frame, Pass, Resources
 from app.gpu.state import OPAQUE, Drawables
 from app.gpu.uniforms import write_uniform
-from app.shadows.psm.volume import light_basis
 
 
 class ShadowMapPass(Pass):
@@ -58,7 +57,7 @@ def light_matrix(frame: Frame) -> np.ndarray:
     if b is not None:
         lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    basis = light_basis(frame.light_dir)
+    basis = frame.light_basis
     center = (lo + hi) / 2
     view = math3d.view_from_basis(basis, center)
     p = math3d.transform_points(corners, view)

@@ -89,19 +89,13 @@ def test_memory_report_counts_what_the_technique_allocated(ctx, shaders, monkeyp
 
 
 def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_renderer, default_scene):
-    """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off, as
-    commit bac0e88 rendered it (one sampling shader with a runtime mode and dummy textures) but
-    for two changes meant to show, after which the image was rendered again (branch psmfix):
+    """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off,
+    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures).
 
-    - bac0e88's particles wrote depth (its ``ctx.depth_mask = False`` set nothing: moderngl
-      keeps the mask on the framebuffer), so a disc drawn later lost its pixels behind an
-      intersecting one drawn before it. Now they do not write depth: 8 pixels moved by one
-      8-bit step.
-    - The light basis turns continuously with the light (app/math3d.py light_basis), which
-      turned the shadow map's texel grid about the light: 256 pixels of the boxes' shadow edges
-      moved (by up to 28 of 255); with the old basis the render is bac0e88's but for the 8
-      pixels above.
-    Every other pixel is bac0e88's."""
+    One change since is meant to show: bac0e88's particles wrote depth (its
+    ``ctx.depth_mask = False`` set nothing: moderngl keeps the mask on the framebuffer), so a
+    disc drawn later lost its pixels behind an intersecting one drawn before it. Now they do not
+    write depth. On this image that moves 8 pixels by one 8-bit step; every other pixel is equal."""
     from PIL import Image
 
     r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))

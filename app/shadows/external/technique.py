@@ -53,7 +53,7 @@ class ExternalTechnique(ParticleShadowTechnique):
         n = frame.settings["psm.resolution"]
         if self.res.stale(n):
             self._allocate(n, frame.settings["psm.memory_budget_mb"])
-        volume = fit_particles(frame.particles, frame.light_dir)
+        volume = fit_particles(frame.particles, frame.light_dir, frame.light_basis)
         frame["psm.volume"] = volume
         with frame.step("psm.external"):
             self.fbo.use()

@@ -112,7 +112,7 @@ class PsmTechnique(ParticleShadowTechnique):
         layout = PsmLayout.from_settings(frame.settings)
         if self.res.stale(layout):
             self._allocate(layout)
-        volume = fit_particles(frame.particles, frame.light_dir)
+        volume = fit_particles(frame.particles, frame.light_dir, frame.light_basis)
         frame["psm.volume"] = volume
         self._write_params(layout, volume)
         defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),

@@ -1,7 +1,7 @@
 """The PSM's light-space volume, fitted every frame to the particles.
 
-The volume is a box in the light's basis (app.math3d.light_basis: right, up, forward = the way
-light travels). Each particle is the light-facing disc of its radius at its centre: across the
+The volume is a box in the frame's light basis (rows right, up, forward = the way light
+travels; app.frame.Frame.light_basis, which turns continuously as the light moves). Each particle is the light-facing disc of its radius at its centre: across the
 light it spans centre +- radius, so the fit there is ``min/max(centre . axis -+ radius)``; along
 the light it has no thickness (both voxelizations put a particle in the one slice of its
 centre's depth, shaders/shadows/raster_splat/splat.geom and shaders/shadows/psm/voxelize.comp),
@@ -68,19 +68,21 @@ def light_basis(light_dir) -> np.ndarray:
     return basis.copy()
 
 
-def fit_volume(position, radius, light_dir) -> PsmVolume:
-    """Volume of particles at ``position`` (N,3) with ``radius`` (N,) for light ``light_dir``."""
+def fit_volume(position, radius, light_dir, basis=None) -> PsmVolume:
+    """Volume of particles at ``position`` (N,3) with ``radius`` (N,) for light ``light_dir``
+    (in ``basis``, as fit_particles)."""
     position = np.asarray(position, np.float32).reshape(-1, 3)
     radius = np.asarray(radius, np.float32).reshape(-1)
-    return fit_particles(Particles(position, radius, alpha=None, color=None), light_dir)
+    return fit_particles(Particles(position, radius, alpha=None, color=None), light_dir, basis)
 
 
-def fit_particles(particles, light_dir) -> PsmVolume:
+def fit_particles(particles, light_dir, basis=None) -> PsmVolume:
     """fit_volume for an app.scene.Particles (its per-axis positions and radius runs, reused)
-    or anything with ``position`` and ``radius``."""
+    or anything with ``position`` and ``radius``. ``basis``: the frame's light basis (rows right,
+    up, forward = light_dir; app.frame.Frame.light_basis); left out, light_basis(light_dir)."""
     if not isinstance(particles, Particles):
-        return fit_volume(particles.position, particles.radius, light_dir)
-    basis = light_basis(light_dir)
+        return fit_volume(particles.position, particles.radius, light_dir, basis)
+    basis = light_basis(light_dir) if basis is None else np.array(basis, np.float64)
     if particles.count == 0:
         lo = np.full(3, -EMPTY_HALF_EXTENT)
         hi = np.full(3, EMPTY_HALF_EXTENT)
