@@ -107,12 +107,13 @@ class LightBasis:
     light by the azimuth around every circle of lights, so it cannot keep the grid square to
     the horizontal the way light_basis does. Square is what suits clouds spread along the
     ground: on the default scene the shortest rotation from straight down (continuous
-    everywhere but at straight up) fits a box of 7% more area across the light, and `psmlab accuracy
-    --suite psm` measured its receivers' RMSE at 0.0069 instead of 0.0040 (64^3 rgba8) and
-    0.0009 instead of 0.0008 (256^3). The price of the choice: the basis depends on the
-    path the light took; after a closed loop the grid is turned about the light by the solid
-    angle the loop encloses. A fresh renderer (capture, bench, accuracy) starts from
-    light_basis, so its frames depend on the settings alone.
+    everywhere but at straight up) fits a box of 7% more area across the light, and
+    `psmlab accuracy --suite psm` measured its receivers' RMSE at 0.0069 instead of 0.0040
+    (64^3 rgba8) and 0.0009 instead of 0.0008 (256^3). The price of the choice: the basis
+    depends on the path the light took; after a closed loop the grid is turned about the
+    light by the solid angle the loop encloses. A fresh renderer (capture, bench, accuracy),
+    and a renderer given a new scene, start from light_basis, so their frames depend on the
+    settings alone.
     """
 
     def __init__(self):
