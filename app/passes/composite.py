@@ -1,5 +1,6 @@
 """Lighting of the opaque receivers into the HDR buffer: sun x opaque shadow x particle shadow,
-plus sky ambient x SSAO."""
+plus sky ambient x SSAO. The sun's parameters come in the frame's scene.light block
+(app/passes/lighting.py)."""
 from __future__ import annotations
 
 from app.frame import Frame, Pass, Resources
@@ -9,8 +10,8 @@ from app.gpu.uniforms import write_uniform
 
 class CompositePass(Pass):
     name = "composite"
-    reads = ("gbuffer.depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position", "shadow.depth", "shadow.matrix",
-             "particle_shadow", "ao")
+    reads = ("gbuffer.depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position", "shadow.depth",
+             "scene.light", "particle_shadow", "ao")
     writes = ("hdr", "hdr.fbo")
     state = NEUTRAL
 
@@ -46,7 +47,7 @@ class CompositePass(Pass):
         for name, unit in (("u_normal", 0), ("u_albedo", 1), ("u_position", 2), ("u_ao", 3), ("u_shadow_map", 4)):
             write_uniform(p, name, unit)
         shadow.bind(p, 5)
-        set_light_uniforms(p, frame)
+        frame["scene.light"].bind()
         write_uniform(p, "u_eye", tuple(float(x) for x in frame.camera.eye))
         self.drawables.render(handle, vertices=3)
         frame["hdr"] = self.hdr
@@ -60,19 +61,3 @@ class CompositePass(Pass):
         self._fbo_targets = None
         self.res.release()
 
-
-def set_light_uniforms(program, frame: Frame):
-    s = frame.settings
-    write_uniform(program, "u_light_dir", tuple(float(x) for x in frame.light_dir))
-    write_uniform(program, "u_light_color", tuple(float(x) for x in frame.scene.light.color))
-    write_uniform(program, "u_light_intensity", float(s["light.intensity"]))
-    write_uniform(program, "u_ambient", float(s["light.ambient"]))
-    write_uniform(program, "u_shadow_matrix", frame["shadow.matrix"])
-    write_uniform(program, "u_shadow_bias", shadow_bias(frame))
-
-
-def shadow_bias(frame: Frame) -> float:
-    """Normal-offset bias of about one shadow-map texel in world units."""
-    lo, hi = frame.scene.receiver_bounds()
-    extent = float(max(hi - lo)) or 1.0
-    return 1.5 * extent / frame.settings["render.shadow_map_size"]

@@ -11,12 +11,11 @@ import numpy as np
 from app.frame import Frame, Pass
 from app.gpu.state import ALPHA_BLEND, Drawables, PipelineState
 from app.gpu.uniforms import write_uniform
-from app.passes.composite import set_light_uniforms
 
 
 class ParticlesPass(Pass):
     name = "particles"
-    reads = ("particles.buffer", "hdr.fbo", "shadow.depth", "shadow.matrix", "particle_shadow")
+    reads = ("particles.buffer", "hdr.fbo", "shadow.depth", "scene.light", "particle_shadow")
     writes = ("hdr",)
     # Depth-tested against the opaque depth, not written: particles are blended back to front.
     state = PipelineState(depth_test=True, depth_write=False, blend=ALPHA_BLEND)
@@ -48,7 +47,7 @@ class ParticlesPass(Pass):
         write_uniform(p, "u_shadow_map", 0)
         shadow.bind(p, 1)
         write_uniform(p, "u_ps_is_particle", 1)  # the external map must not self-shadow (shadows/external/sample.glsl)
-        set_light_uniforms(p, frame)
+        frame["scene.light"].bind()
         view = frame.camera.view
         # Rows of the view's rotation part are the camera axes (row-vector layout: columns).
         write_uniform(p, "u_cam_right", tuple(float(x) for x in view[:3, 0]))

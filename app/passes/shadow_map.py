@@ -11,12 +11,13 @@ from app import math3d
 from app.frame import Frame, Pass, Resources
 from app.gpu.state import OPAQUE, Drawables
 from app.gpu.uniforms import write_uniform
+from app.passes.lighting import LightBlock
 
 
 class ShadowMapPass(Pass):
     name = "shadow_map"
     reads = ("scene.mesh",)
-    writes = ("shadow.depth", "shadow.matrix")
+    writes = ("shadow.depth", "shadow.matrix", "scene.light")
     state = OPAQUE
 
     def __init__(self, ctx, shaders):
@@ -24,6 +25,7 @@ class ShadowMapPass(Pass):
         self.program = shaders.program("scene/mesh.vert", "scene/depth_only.frag")
         self.res = Resources()
         self.drawables = Drawables(ctx)
+        self.light = LightBlock(ctx)
 
     def _allocate(self, size):
         self.res.reset(size)
@@ -44,9 +46,12 @@ class ShadowMapPass(Pass):
         self.drawables.render(self.program, content=[(frame["scene.mesh"], "3f 3x4 3x4", "in_position")])
         frame["shadow.depth"] = self.depth
         frame["shadow.matrix"] = matrix
+        self.light.update(frame, matrix)
+        frame["scene.light"] = self.light
 
     def release(self):
         self.drawables.release()
+        self.light.release()
         self.res.release()
 
 

@@ -8,10 +8,6 @@ uniform sampler2D u_normal;
 uniform sampler2D u_albedo;
 uniform sampler2D u_position;
 uniform sampler2D u_ao;
-uniform vec3 u_light_dir;     // the way light travels
-uniform vec3 u_light_color;
-uniform float u_light_intensity;
-uniform float u_ambient;
 uniform vec3 u_eye;
 
 layout(location = 0) out vec4 out_color;

@@ -1,7 +1,6 @@
 // Opaque shadow map lookup: 3x3 PCF with hardware depth comparison.
 uniform sampler2DShadow u_shadow_map;
-uniform mat4 u_shadow_matrix;  // world -> light clip
-uniform float u_shadow_bias;
+#include "gen/scene/light.glsl"
 
 float opaque_visibility(vec3 world, vec3 normal, vec3 light_dir) {
     // Normal offset: move the lookup off the surface along the normal, more at grazing light.

@@ -1,5 +1,6 @@
 // Soft disc, alpha-blended back to front, lit by the sun through the particle shadow.
 #include "common/particle.glsl"
+#include "gen/scene/light.glsl"
 #include "shadows/technique.glsl"
 
 in vec2 f_offset;
@@ -7,9 +8,6 @@ in vec3 f_world;
 in vec4 f_color_alpha;
 in float f_shadow;
 
-uniform vec3 u_light_color;
-uniform float u_light_intensity;
-uniform float u_ambient;
 uniform int u_lit;
 
 layout(location = 0) out vec4 out_color;

@@ -7,7 +7,6 @@
 layout(location = 0) in vec4 in_position_radius;
 layout(location = 1) in vec4 in_color_alpha;
 
-uniform vec3 u_light_dir;
 
 out vec4 g_position_radius;
 out vec4 g_color_alpha;
