@@ -126,10 +126,13 @@ def per_particle_calls(renderer_profile: list[dict], particles: int) -> list[str
     return [p["function"] for p in renderer_profile if p["calls_per_frame"] >= particles]
 
 
-def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profile_frames: int = 3) -> list[dict]:
-    """One row per particle count: the frame's CPU ms and its parts (percentiles), the profile."""
+def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profile_frames: int = 3,
+                  rows: list | None = None) -> list[dict]:
+    """One row per particle count: the frame's CPU ms and its parts (percentiles), the profile.
+    Each row is appended to ``rows`` as soon as it is measured, so an interrupted run (Ctrl-C,
+    SIGTERM at a time limit) keeps the counts it finished, as the GPU suites keep theirs."""
     fixed = CPU_FIXED_QUICK if scenes.args and getattr(scenes.args, "quick", False) else CPU_FIXED
-    rows = []
+    rows = [] if rows is None else rows
     for i, count in enumerate(counts):
         cfg = Config("cpu", "default", tuple({**fixed, "particles.count": int(count)}.items()))
         settings = scenes.settings(cfg)

@@ -56,8 +56,8 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
-        run.cpu = run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
-                                profile_frames=1 if quick else 3)
+        run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
+                      profile_frames=1 if quick else 3, rows=run.cpu)
 
 
 def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=None) -> dict:

@@ -113,3 +113,30 @@ def test_bad_frames_is_a_user_error():
 
     assert main(["bench", "--frames", "0", "--quick"]) == 2
     assert main(["bench", "--set", "psm.resolution=7", "--quick"]) == 2
+
+
+def test_an_interrupted_cpu_suite_keeps_the_counts_it_measured(ctx, monkeypatch):
+    """A SIGTERM (KeyboardInterrupt in the bench) during the second particle count keeps the
+    first count's row, as the GPU suites keep theirs (issue 12)."""
+    import argparse
+    import io
+
+    from app import DEFAULT_SCENE
+    from app.bench import configs, cpu_profile, run
+
+    real = cpu_profile.measure_cpu
+    calls = []
+
+    def measure_then_stop(*a, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **kw)
+
+    monkeypatch.setattr(cpu_profile, "measure_cpu", measure_then_stop)
+    for module in (run, configs):  # what runs and what the progress counts
+        monkeypatch.setattr(module, "cpu_counts", lambda quick: (512, 1024, 2048))
+    args = argparse.Namespace(scene=str(DEFAULT_SCENE), preset=None, assignments=[], time=None, size=None, quick=True)
+    doc = run.run_bench(ctx, args, ("cpu",), quick=True, frames=1, warmup=0, stream=io.StringIO())
+    assert [row["particles"] for row in doc["cpu"]] == [512]
+    assert doc["interrupted"].startswith("interrupted after 1 of 3 steps")
