@@ -28,6 +28,7 @@ class BenchRun:
     quick: bool
     configs: list = field(default_factory=list)  # result dicts
     bandwidth: list = field(default_factory=list)
+    texture_rate: list = field(default_factory=list)
     cpu: list = field(default_factory=list)
     notes: list = field(default_factory=list)
 

@@ -1,24 +1,31 @@
-"""The bandwidth probe (shaders/bench/copy.comp): a plain storage-buffer copy timed with the
-same GL timer queries as the passes, so PSM propagation's achieved bandwidth is compared with
-a figure of the same run."""
+"""The probes of the hardware's limits, timed with the same GL timer queries as the passes:
+the bandwidth probe (shaders/bench/copy.comp, a plain storage-buffer copy, beside PSM
+propagation) and the texture-rate probe (shaders/bench/fetch.comp, point fetches of an R32F
+texture, coherent and scattered, beside the SSAO AO step)."""
 from __future__ import annotations
 
+import numpy as np
+
 from app.bench.stats import percentiles
+from app.gpu.interface import GlslConstants
 from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
 
 LOCAL_SIZE = 256  # copy.comp's work-group size (its COPY_LOCAL_SIZE define)
+FETCH = GlslConstants("bench/fetch.glsl", {
+    "FETCH_GROUP": 16,         # fetch.comp's work group is FETCH_GROUP x FETCH_GROUP threads
+    "FETCH_COUNT": 16,         # fetches per thread (the AO step's default ssao.samples)
+    "FETCH_TEXTURE_UNIT": 0,
+    "FETCH_SUM_BUFFER": 0,
+}, doc="app/bench/probes.py")
 
 
 def _scope_name(nbytes: int) -> str:
     return f"bench.copy_{nbytes >> 20}MiB" if nbytes >= 1 << 20 else f"bench.copy_{nbytes}B"
 
 
-def _time_copy(ctx, timers, program, vec4s: int, reps: int, warmup: int) -> dict:
-    """One size: ``warmup`` dispatches forgotten, then ``reps`` timed; the statistics and GB/s."""
-    name = _scope_name(vec4s * 16)
-    groups = min(-(-vec4s // LOCAL_SIZE), 65535)
-    program["u_count"].value = vec4s
+def _time_dispatch(ctx, timers, name: str, dispatch, reps: int, warmup: int) -> dict:
+    """``warmup`` dispatches forgotten, then ``reps`` timed in scope ``name``; their statistics."""
     for i in range(warmup + reps):
         if i == warmup:
             ctx.finish()
@@ -26,12 +33,21 @@ def _time_copy(ctx, timers, program, vec4s: int, reps: int, warmup: int) -> dict
             timers.forget()
         timers.begin_frame()
         with timers.scope(name):
-            program.run(groups)
+            dispatch()
         timers.end_frame()
     ctx.finish()
     timers.drain()
     stats = percentiles(timers.stats[name].samples)
     timers.forget()
+    return stats
+
+
+def _time_copy(ctx, timers, program, vec4s: int, reps: int, warmup: int) -> dict:
+    """One size: the statistics and GB/s."""
+    name = _scope_name(vec4s * 16)
+    groups = min(-(-vec4s // LOCAL_SIZE), 65535)
+    program["u_count"].value = vec4s
+    stats = _time_dispatch(ctx, timers, name, lambda: program.run(groups), reps, warmup)
     moved = 2 * vec4s * 16
     med = stats["median_ms"]
     return {"id": name, "scope": name, "bytes_copied": vec4s * 16, "bytes_moved": moved, **stats,
@@ -56,6 +72,68 @@ def bandwidth_probe(ctx, sizes_bytes, reps: int, warmup: int) -> list[dict]:
             finally:
                 src.release()
                 dst.release()
+    finally:
+        timers.release()
+        shaders.release()
+    return out
+
+
+def fetch_hash(x: np.ndarray) -> np.ndarray:
+    """fetch.comp's fetch_hash on uint32 (wrapping) arithmetic."""
+    x = np.asarray(x, np.uint32).copy()
+    x ^= x >> np.uint32(16)
+    x *= np.uint32(0x7FEB352D)
+    x ^= x >> np.uint32(15)
+    x *= np.uint32(0x846CA68B)
+    x ^= x >> np.uint32(16)
+    return x
+
+
+def fetch_texels(size, scattered: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of every fetch of fetch.comp, shape (H, W, FETCH_COUNT): what a test checks the
+    probe's sums against."""
+    w, h = size
+    count = FETCH["FETCH_COUNT"]
+    y, x, k = np.meshgrid(np.arange(h), np.arange(w), np.arange(count), indexing="ij")
+    if scattered:
+        hashed = fetch_hash(((y * w + x) * count + k).astype(np.uint32))
+        return (hashed % np.uint32(w)).astype(np.int64), ((hashed // np.uint32(w)) % np.uint32(h)).astype(np.int64)
+    return (x + k) % w, y
+
+
+def texture_rate_probe(ctx, sizes, reps: int, warmup: int, texels=None) -> list[dict]:
+    """G point fetches per second of an R32F texture of each size, coherent and scattered.
+    ``texels`` (H, W) float32 fills the texture (default: zeros); each row also carries the
+    per-texel sums the probe wrote, as ``sums`` when ``texels`` is given (for tests)."""
+    shaders = ShaderLibrary(ctx)
+    timers = GpuTimers(ctx)
+    out = []
+    group, count = FETCH["FETCH_GROUP"], FETCH["FETCH_COUNT"]
+    try:
+        program = shaders.compute("bench/fetch.comp").program
+        for w, h in sizes:
+            data = np.zeros((h, w), np.float32) if texels is None else np.asarray(texels, np.float32)
+            tex = ctx.texture((w, h), 1, data.tobytes(), dtype="f4")
+            sums = ctx.buffer(reserve=4 * w * h)
+            try:
+                tex.use(FETCH["FETCH_TEXTURE_UNIT"])
+                sums.bind_to_storage_buffer(FETCH["FETCH_SUM_BUFFER"])
+                program["u_size"].value = (w, h)
+                for scattered in (False, True):
+                    program["u_scattered"].value = int(scattered)
+                    name = f"bench.fetch_{w}x{h}_{'scattered' if scattered else 'coherent'}"
+                    stats = _time_dispatch(ctx, timers, name, lambda: program.run(-(-w // group), -(-h // group)),
+                                           reps, warmup)
+                    fetches = w * h * count
+                    med = stats["median_ms"]
+                    row = {"id": name, "scope": name, "size": [w, h], "pattern": "scattered" if scattered else "coherent",
+                           "fetches": fetches, **stats, "g_fetches_per_s": fetches / (med * 1e-3) / 1e9 if med else None}
+                    if texels is not None:
+                        row["sums"] = np.frombuffer(sums.read(), np.float32).reshape(h, w).copy()
+                    out.append(row)
+            finally:
+                tex.release()
+                sums.release()
     finally:
         timers.release()
         shaders.release()

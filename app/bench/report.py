@@ -194,6 +194,28 @@ def _bandwidth_tables(doc: dict) -> list[str]:
     return out
 
 
+def _texture_rate_tables(doc: dict) -> list[str]:
+    """The texture-rate probe, and each compute AO step's fetch rate as a share of the
+    scattered probe of the same run (the AO step's depth fetches: pixels x samples)."""
+    probes = doc.get("texture_rate") or []
+    if not probes:
+        return []
+    out = _section("Texture-rate probe (shaders/bench/fetch.comp, R32F texelFetch)", "size", "pattern",
+                   "median ms [p10–p90]>", "G fetches/s>")
+    out += [_row(f"{r['size'][0]}x{r['size'][1]}", r["pattern"], _spread(r), fmt(r["g_fetches_per_s"], ".4g")) for r in probes]
+    scattered = max((r["g_fetches_per_s"] or 0.0 for r in probes if r["pattern"] == "scattered"), default=0.0)
+    rows = [c for c in doc["configs"] if c["suite"] == "ssao" and c["settings"].get("ssao.path") == "compute"
+            and scope_ms(c, "ssao.ao")]
+    if scattered and rows:
+        out += ["", "Compute AO step against the fastest scattered probe above (depth fetches = pixels x samples):", "",
+                *_table_head("configuration", "AO step ms>", "G fetches/s>", "% of probe>")]
+        for c in rows:
+            w, h = c["settings"]["render.size"]
+            rate = w * h * c["settings"]["ssao.samples"] / (scope_ms(c, "ssao.ao") * 1e-3) / 1e9
+            out.append(_row(c["label"], _cell(c, "ssao.ao"), f"{rate:.4g}", f"{100 * rate / scattered:.0f}%"))
+    return out
+
+
 def _cpu_tables(doc: dict) -> list[str]:
     if not doc["cpu"]:
         return []
@@ -214,7 +236,7 @@ def _cpu_tables(doc: dict) -> list[str]:
 def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
     out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _cache_table(doc)
-           + _targets_table(doc) + _bandwidth_tables(doc) + _cpu_tables(doc))
+           + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _cpu_tables(doc))
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
     return "\n".join(out) + "\n"
@@ -251,6 +273,12 @@ def csv_rows(doc: dict) -> list[dict]:
                      **{k: "" for k in SWEPT_KEYS}, "scope": b["scope"],
                      **_stats_cells({k: b[k] for k in ("median_ms", "p10_ms", "p90_ms", "n", "gb_per_s")}),
                      "error_metric": "", "error": "", "note": ""})
+    for r in doc.get("texture_rate") or []:
+        rows.append({"config": r["id"], "suite": "texture_rate", "scene": "",
+                     "label": f"fetch {r['size'][0]}x{r['size'][1]} {r['pattern']}",
+                     **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
+                     **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
+                     "gb_per_s": "", "error_metric": "", "error": "", "note": "G fetches/s: " + _csv_value(r["g_fetches_per_s"])})
     for c in doc["cpu"]:
         base = {"config": c["id"], "suite": "cpu", "scene": c["scene"], "label": f"{c['particles']} particles",
                 **{k: _csv_value(c["swept"].get(k)) for k in SWEPT_KEYS}, "gb_per_s": "", "error_metric": "",

@@ -12,7 +12,7 @@ from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchSce
                                psm_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
-from app.bench.probes import bandwidth_probe
+from app.bench.probes import bandwidth_probe, texture_rate_probe
 from app.bench.progress import Progress
 from app.bench.targets import check_targets
 from app.gpu.context import describe
@@ -37,10 +37,16 @@ def modeled_cache(sizes) -> list[dict]:
             for size in sizes]
 
 
+# The texture-rate probe's sizes: the talk's 2560x1600 full-res and one of its 4x4 layers.
+FETCH_SIZES = ((2560, 1600), (640, 400))
+FETCH_SIZES_QUICK = ((128, 80),)
+
+
 def _announce(stream, ctx, counts: dict, probe_sizes, suites, frames: int, warmup: int) -> None:
     stream.write(f"psmlab bench: {sum(counts.values())} configurations ("
                  + ", ".join(f"{k} {v}" for k, v in counts.items())
-                 + (f") + bandwidth probe ({len(probe_sizes)} sizes)" if "psm" in suites else ")")
+                 + (f") + bandwidth probe ({len(probe_sizes)} sizes" if "psm" in suites else "")
+                 + (" + texture-rate probe" if "ssao" in suites else "") + ")"
                  + f"; {warmup} warm-up + {frames} timed frames each on {describe(ctx)['renderer']}\n")
     stream.flush()
 
@@ -53,6 +59,10 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         progress.advance("bandwidth probe")
         run_gpu_suite(ctx, "psm", psm_configs(quick), scenes, run, progress, PsmAccuracy(quick))
     if "ssao" in suites:
+        progress.show("texture-rate probe")
+        run.texture_rate = texture_rate_probe(ctx, FETCH_SIZES_QUICK if quick else FETCH_SIZES,
+                                              reps=max(frames, 3), warmup=max(warmup, 1))
+        progress.advance("texture-rate probe")
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
@@ -67,7 +77,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
     run = BenchRun(frames, warmup, quick)
     counts = expected_work(suites, quick)
     probe_sizes = (4 << 20,) if quick else (256 << 20, 16 << 20)
-    total = sum(counts.values()) + (1 if "psm" in suites else 0)
+    total = sum(counts.values()) + (1 if "psm" in suites else 0) + (1 if "ssao" in suites else 0)
     _announce(stream, ctx, counts, probe_sizes, suites, frames, warmup)
     progress = Progress(total, stream)
     t0 = time.perf_counter()
@@ -95,6 +105,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "wall_s": round(time.perf_counter() - t0, 2),
         "configs": run.configs,
         "bandwidth": run.bandwidth,
+        "texture_rate": run.texture_rate,
         "cpu": run.cpu,
         "cache_model": cache,
         "notes": run.notes,

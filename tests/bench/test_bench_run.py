@@ -34,12 +34,13 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert doc["quick"] and doc["device"]["renderer"] and doc["date"]
     assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao"}
     assert doc["cpu"] and doc["bandwidth"]
+    assert {(tuple(r["size"]), r["pattern"]) for r in doc["texture_rate"]} == {((128, 80), "coherent"), ((128, 80), "scattered")}
     assert "configurations" in proc.stderr and "bench [" in proc.stderr  # the count and the progress bar
     with open(out / "results.csv", newline="") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
-    assert {r["suite"] for r in rows} == {"psm", "ssao", "cpu", "bandwidth"}
+    assert {r["suite"] for r in rows} == {"psm", "ssao", "cpu", "bandwidth", "texture_rate"}
     timed = [r for r in rows if r["median_ms"]]
     assert timed
     for r in timed:
@@ -47,6 +48,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     tables = (out / "tables.md").read_text()
     assert "0.58" in tables and "3.47" in tables and doc["device"]["renderer"] in tables
     assert "model 4x4" in tables and "cpu.frame" in {r["scope"] for r in rows}
+    assert "Texture-rate probe" in tables and "% of probe" in tables
 
 
 def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
