@@ -48,10 +48,6 @@ class GlslConstants:
         lines += [f"#define {k} {_glsl_literal(v)}" for k, v in self.values.items()]
         _register(path, "\n".join(lines))
 
-    @property
-    def include(self) -> str:
-        return GENERATED_PREFIX + self.path
-
     def __getitem__(self, name: str):
         return self.values[name]
 
@@ -109,10 +105,6 @@ class UniformBlock:
         decl = "\n".join(f"    {t.split('[')[0]} {n}{'[' + t.split('[')[1] if '[' in t else ''};" for n, t in self.fields)
         _register(path, f"// generated from Python (app/gpu/interface.py UniformBlock {name}); do not edit\n"
                         f"layout(std140, binding = {self.binding}) uniform {name} {{\n{decl}\n}};")
-
-    @property
-    def include(self) -> str:
-        return GENERATED_PREFIX + self.path
 
     def pack(self, values: dict) -> bytes:
         """std140 bytes of ``values`` (every field, no other key)."""

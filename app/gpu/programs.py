@@ -59,12 +59,11 @@ class ShaderLibrary:
             lines.append(f"#define {k} {_define_value(v)}")
             origin.append(("<defines>", len(origin)))
         files: set = set()
-        self._aliases = dict(includes or {})
-        self._append(rel, lines, origin, files, stack=())
+        self._append(rel, lines, origin, files, stack=(), includes=includes or {})
         return Source("\n".join(lines) + "\n", origin, files)
 
-    def _append(self, rel, lines, origin, files, stack):
-        rel = self._aliases.get(rel, rel)
+    def _append(self, rel, lines, origin, files, stack, includes):
+        rel = includes.get(rel, rel)
         generated = generated_source(rel)
         if generated is not None:
             path = Path(f"<{rel}>")
@@ -96,7 +95,7 @@ class ShaderLibrary:
                 continue
             m = _INCLUDE.match(line)
             if m:
-                self._append(m.group(1), lines, origin, files, (*stack, path))
+                self._append(m.group(1), lines, origin, files, (*stack, path), includes)
                 continue
             lines.append(line)
             origin.append((shown, n))

@@ -65,7 +65,6 @@ class PipelineState:
 NEUTRAL = PipelineState()
 OPAQUE = PipelineState(depth_test=True)
 OPAQUE_CULLED = PipelineState(depth_test=True, cull=True)
-COMPUTE = NEUTRAL  # compute steps: no raster state matters; the neutral one is applied
 
 
 class Drawables:
@@ -79,7 +78,7 @@ class Drawables:
 
     def vao(self, handle, content=(), index_buffer=None, index_element_size: int = 4) -> moderngl.VertexArray:
         key = (handle.generation, index_buffer, index_element_size,
-               tuple((c[0], *c[1:]) for c in content))
+               tuple(tuple(c) for c in content))
         entry = self._vaos.get(id(handle))
         if entry is not None and entry[0] is handle and _same(entry[1], key):
             return entry[2]

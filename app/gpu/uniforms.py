@@ -44,11 +44,6 @@ def write_uniform(program, name: str, value) -> None:
         slot[1] = data
 
 
-def write_uniforms(program, values: dict) -> None:
-    for name, value in values.items():
-        write_uniform(program, name, value)
-
-
 def _packer(u):
     """value -> the bytes moderngl's ``Uniform.value = value`` writes (its packing, made once)."""
     pack = struct.Struct(u.fmt).pack
