@@ -57,3 +57,20 @@ def attach_layers(ctx: moderngl.Context, fbo: moderngl.Framebuffer, array: moder
     fbo.use()
     for i in range(len(fbo.color_attachments)):
         fn(_GL_FRAMEBUFFER, _GL_COLOR_ATTACHMENT0 + i, array.glo, 0, first_layer + i)
+
+
+_GET_INTEGER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
+_integer_cache: dict[int, object] = {}
+
+
+def get_integer(ctx: moderngl.Context, pname: int) -> int:
+    """glGetIntegerv for a limit moderngl's ``ctx.info`` leaves out (e.g. GL_MAX_COMPUTE_SHARED_MEMORY_SIZE)."""
+    fn = _integer_cache.get(id(ctx))
+    if fn is None:
+        addr = ctx.mglo._context.load_opengl_function("glGetIntegerv")
+        if not addr:
+            raise GpuError("this driver has no glGetIntegerv")
+        fn = _integer_cache[id(ctx)] = _GET_INTEGER_PROTO(addr)
+    value = ctypes.c_int(0)
+    fn(pname, ctypes.byref(value))
+    return int(value.value)

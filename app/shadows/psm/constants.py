@@ -6,6 +6,7 @@ the shaders as generated includes (app/gpu/interface.py):
   gen/shadows/psm/params.glsl     PsmParams, the per-frame grid parameters of clear, voxelize
                                   (compute) and propagate (uniform-block binding 5)
   gen/shadows/psm/sample_params.glsl  PsmSample, what consumers sample with (binding 6)
+  gen/shadows/psm/bins.glsl       PsmBins, the bin grid of psm.voxelize=binned (binding 15)
 """
 from __future__ import annotations
 
@@ -19,6 +20,20 @@ RAY_GROUP = 8      # propagate.comp's (and clear.comp's) work group: RAY_GROUP^2
 OCCUPANCY_TILE = RAY_GROUP  # rays per occupancy tile side: one tile per propagation work group
 SPLAT_ROW = 32     # voxelize.comp: threads along a texel row (one warp, contiguous memory)
 SPLAT_ROWS = 2     # rows a voxelize.comp work group walks at once
+# psm.voxelize=binned (shaders/shadows/psm/binned.comp): one work group per BIN_TILE^2-ray tile,
+# one thread per ray, accumulating BIN_CHUNK slices at a time in shared memory.
+BIN_TILE = 8       # rays per tile side: 64 threads, one tile of the bin grid
+BIN_CHUNK = 64     # slices a tile accumulates before propagating them (the bins' slice range)
+BIN_STAGE = BIN_TILE * BIN_TILE  # particle footprints staged in shared memory at a time (one per thread)
+BIN_SCAN_GROUP = 256  # bin_scan.comp: one work group scans every bin
+BIN_SPLIT_MIN = 4  # a particle over more tiles than u_bin_split goes to its chunk's shared list;
+                   # the split never drops below this (small particles straddle up to 4 tiles)
+# Shared memory of binned.comp: the chunk's units (uint per slice and ray) and the staged
+# footprints (vec4 centre/inverse radius, float alpha, int slice).
+BIN_SHARED_BYTES = BIN_CHUNK * BIN_TILE * BIN_TILE * 4 + BIN_STAGE * (16 + 4 + 4)
+GL_GUARANTEED_SHARED_BYTES = 32768  # GL 4.3's minimum GL_MAX_COMPUTE_SHARED_MEMORY_SIZE
+assert BIN_SHARED_BYTES <= GL_GUARANTEED_SHARED_BYTES
+assert BIN_CHUNK % 4 == 0  # a chunk is whole slice layers
 
 CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_ACCUM_SCALE": ACCUM_SCALE,
@@ -38,7 +53,15 @@ CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_IMAGE_MASK_NEXT": 5,       # the next frame's mask, zeroed (propagate)
     "PSM_IMAGE_OCCUPANCY": 6,       # this frame's occupancy bits (voxelize, propagate)
     "PSM_IMAGE_OCCUPANCY_NEXT": 7,  # the next frame's, zeroed (propagate)
-    "PSM_PARTICLES_BUFFER": 0,      # storage buffer: the particle records (voxelize)
+    "PSM_BIN_TILE": BIN_TILE,
+    "PSM_BIN_CHUNK": BIN_CHUNK,
+    "PSM_BIN_STAGE": BIN_STAGE,
+    "PSM_BIN_SCAN_GROUP": BIN_SCAN_GROUP,
+    "PSM_PARTICLES_BUFFER": 0,      # storage buffer: the particle records (voxelize, bin)
+    "PSM_BIN_COUNTS_BUFFER": 1,     # particles per bin (bin: count; bin_scan zeroes it)
+    "PSM_BIN_OFFSETS_BUFFER": 2,    # exclusive prefix sum of the counts, bins + 1 (bin_scan -> binned)
+    "PSM_BIN_CURSOR_BUFFER": 3,     # each bin's next free entry (bin_scan -> bin: scatter)
+    "PSM_BIN_ENTRIES_BUFFER": 4,    # particle indices, bin after bin (bin: scatter -> binned)
 }, doc="app/shadows/psm/constants.py")
 
 PARAMS = UniformBlock("shadows/psm/params.glsl", "PsmParams", binding=5, fields=(
@@ -56,4 +79,12 @@ SAMPLE = UniformBlock("shadows/psm/sample_params.glsl", "PsmSample", binding=6, 
     ("u_ps_matrix", "mat4"),          # world -> volume coordinates, [0, 1]^3 inside
     ("u_psm_depth", "int"),           # slices D
     ("u_psm_optical_depth", "int"),   # 1: values are tau = -ln T (psm.format=optical_depth)
+))
+
+BINS = UniformBlock("shadows/psm/bins.glsl", "PsmBins", binding=15, fields=(
+    ("u_bin_tiles", "int"),     # bin tiles per side: ceil(n / PSM_BIN_TILE)
+    ("u_bin_chunks", "int"),    # slice chunks: ceil(D / PSM_BIN_CHUNK)
+    ("u_bin_split", "int"),     # most tiles a particle is binned into one by one (else: its chunk's shared list)
+    ("u_bin_capacity", "int"),  # entries the entries buffer holds
+    ("u_bin_count", "int"),     # particles this frame
 ))

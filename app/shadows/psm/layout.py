@@ -15,7 +15,7 @@ class PsmLayout:
     format: str  # rgba8 | optical_depth
     coverage: bool
     keep_local: bool
-    voxelize: str = "raster"  # raster | compute
+    voxelize: str = "raster"  # raster | compute | binned
     coverage_tiles: int = 8  # mask tiles per side (the talk's 8x8), at most the resolution
 
     @classmethod
@@ -39,12 +39,19 @@ class PsmLayout:
         return self.voxelize == "compute"
 
     @property
+    def binned(self) -> bool:
+        """Binned voxelization fused with propagation (app/shadows/psm/binned.py); its bins
+        depend on the particles and are counted by the technique, not here."""
+        return self.voxelize == "binned"
+
+    @property
     def slice_layers(self) -> int:
         return max(self.depth_slices // 4, 1)
 
     @property
     def layers(self) -> int:
-        return self.slice_layers + (1 if self.coverage else 0)
+        # the raster and compute paths reserve a coverage layer (the raster mask viewport draws there)
+        return self.slice_layers + (1 if self.coverage and not self.binned else 0)
 
     @property
     def optical_depth(self) -> bool:
@@ -59,9 +66,10 @@ class PsmLayout:
         array = self.resolution * self.resolution * self.layers * self.bytes_per_texel
         total = array
         if self.keep_local:
-            total += array if self.accumulate else 2 * array  # the copy (and its staging buffer)
+            total += 2 * array if self.voxelize == "raster" else array  # the copy (and its staging buffer)
         if self.coverage:
-            total += self.coverage_tiles ** 2 * (9 if self.accumulate else 1)  # + a pair of r32ui masks
+            # the R8 debug copy (+ a pair of r32ui masks for the compute paths)
+            total += self.coverage_tiles ** 2 * (1 if self.voxelize == "raster" else 9)
             if self.accumulate:
                 w, words = self.occupancy_size
                 total += 2 * w * w * words * 4  # the pair of occupancy arrays
@@ -74,6 +82,8 @@ class PsmLayout:
         extra += ", psm.keep_local" if self.keep_local else ""
         accum = (f" + {self.resolution}x{self.resolution}x{self.depth_slices} R32UI accumulator (psm.voxelize=compute)"
                  if self.accumulate else "")
+        if self.binned:
+            accum = " + bins (psm.voxelize=binned)"
         return (f"psm.resolution={self.resolution} x psm.depth={self.depth_slices} in psm.format={self.format}{extra} "
                 f"({self.resolution}x{self.resolution}x{self.layers} {'RGBA16F' if self.optical_depth else 'RGBA8'} array{accum})")
 

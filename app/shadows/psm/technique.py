@@ -34,13 +34,13 @@ import numpy as np
 
 from app.frame import Frame, Resources
 from app.gpu.interface import BlockBuffer
-from app.shadows.psm import compute, raster
+from app.shadows.psm import binned, compute, raster
 from app.shadows.psm.binding import PsmBinding
-from app.shadows.psm.constants import CONSTANTS, PARAMS, SAMPLE
+from app.shadows.psm.constants import BINS, CONSTANTS, PARAMS, SAMPLE
 from app.shadows.psm.layout import PsmLayout, check_layout
 from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
-from app.shadows.technique import ParticleShadowTechnique, register
+from app.shadows.technique import ParticleShadowTechnique, check_budget, register
 
 
 @register
@@ -58,11 +58,14 @@ class PsmTechnique(ParticleShadowTechnique):
         self.splat = RasterSplat(ctx, shaders)
         self.params = BlockBuffer(ctx, PARAMS)
         self.sample_params = BlockBuffer(ctx, SAMPLE)
+        self.bin_params = BlockBuffer(ctx, BINS)
+        self.bins: binned.Bins | None = None
 
     # -- resources ------------------------------------------------------------------------
     def _allocate(self, layout: PsmLayout):
         ctx = self.ctx
         check_layout(ctx, layout, self.budget_mb)
+        self._release_bins()
         self.res.reset(layout)
         self.layout = layout
         self.local = self.local_buffer = self.coverage_out = self.accum = None
@@ -77,10 +80,12 @@ class PsmTechnique(ParticleShadowTechnique):
             self.coverage_out.filter = (ctx.NEAREST, ctx.NEAREST)
         if layout.keep_local:
             self.local = self._linear_clamped(self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype)))
-            if not layout.accumulate:  # the compute path's propagation writes it directly
+            if layout.voxelize == "raster":  # the compute paths' propagation writes it directly
                 self.local_buffer = self.res.keep(ctx.buffer(reserve=n * n * layout.layers * layout.bytes_per_texel))
         if layout.accumulate:
             self._allocate_accumulator(layout)
+        elif layout.binned and layout.coverage:
+            self._allocate_masks(layout)
 
     def _allocate_accumulator(self, layout: PsmLayout):
         ctx, n = self.ctx, layout.resolution
@@ -90,13 +95,38 @@ class PsmTechnique(ParticleShadowTechnique):
         for layer in range(layout.depth_slices):
             self.accum.write(zeros, viewport=(0, 0, layer, n, n, 1))
         if layout.coverage:
-            t = layout.coverage_tiles
-            self.masks = [self.res.keep(ctx.texture((t, t), 1, bytes(4 * t * t), dtype="u4")) for _ in range(2)]
+            self._allocate_masks(layout)
             w, words = layout.occupancy_size
             self.occupancy = [self.res.keep(ctx.texture_array((w, w, words), 1, bytes(4 * w * w * words), dtype="u4"))
                               for _ in range(2)]
         for tex in (self.accum, *self.masks, *self.occupancy):
             tex.filter = (ctx.NEAREST, ctx.NEAREST)
+
+    def _allocate_masks(self, layout: PsmLayout):
+        """The compute paths' pair of r32ui coverage masks, alternating by frame (zeroed once)."""
+        t, ctx = layout.coverage_tiles, self.ctx
+        self.masks = [self.res.keep(ctx.texture((t, t), 1, bytes(4 * t * t), dtype="u4")) for _ in range(2)]
+        for tex in self.masks:
+            tex.filter = (ctx.NEAREST, ctx.NEAREST)
+
+    def _plan_bins(self, layout: PsmLayout, frame: Frame, volume) -> None:
+        """Bins for this frame's particles: kept while they fit, else refused over the budget
+        (before anything is allocated) or replaced."""
+        plan = binned.plan_bins(layout, frame.particles, volume)
+        if self.bins is not None and self.bins.fits(plan):
+            return
+        binned.check_shared_memory(self.ctx)
+        need = layout.memory_bytes() + plan.memory_bytes()
+        check_budget(self.ctx, need, f"{layout.describe()} with {plan.capacity} bin entries for "
+                     f"{frame.particles.count} particles", self.budget_mb, layout.resolution, layout.layers,
+                     layout.depth_slices)
+        self._release_bins()
+        self.bins = binned.Bins(self.ctx, plan)
+
+    def _release_bins(self):
+        if self.bins is not None:
+            self.bins.release()
+            self.bins = None
 
     def _linear_clamped(self, tex):
         tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
@@ -104,7 +134,11 @@ class PsmTechnique(ParticleShadowTechnique):
         return tex
 
     def memory_bytes(self) -> int:
-        return 0 if self.layout is None else self.layout.memory_bytes()
+        """Every texture and buffer this technique holds (the bins included)."""
+        if self.layout is None:
+            return 0
+        bins = self.bins.plan.memory_bytes() if self.bins is not None and self.layout.binned else 0
+        return self.layout.memory_bytes() + bins
 
     # -- the frame ------------------------------------------------------------------------
     def build(self, frame: Frame) -> PsmBinding:
@@ -117,7 +151,12 @@ class PsmTechnique(ParticleShadowTechnique):
         self._write_params(layout, volume)
         defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
                    "PSM_FROM_ACCUM": int(layout.accumulate), "PSM_KEEP_LOCAL": int(layout.keep_local)}
-        if layout.accumulate:
+        if layout.binned:
+            self._plan_bins(layout, frame, volume)
+            if layout.coverage:
+                self.masks.reverse()  # [this frame's, the next frame's]
+            binned.voxelize_propagate(self, frame, defines)
+        elif layout.accumulate:
             if layout.coverage:
                 self.masks.reverse()  # [this frame's, the next frame's]
                 self.occupancy.reverse()
@@ -131,8 +170,9 @@ class PsmTechnique(ParticleShadowTechnique):
             if layout.keep_local:
                 with frame.step("psm.copy_local"):
                     raster.copy_local(self)
-        with frame.step("psm.propagate"):
-            self._propagate(layout, defines)
+        if not layout.binned:
+            with frame.step("psm.propagate"):
+                self._propagate(layout, defines)
         frame["psm.texture"] = self.psm
         if layout.keep_local:
             frame["psm.local"] = self.local
@@ -175,3 +215,5 @@ class PsmTechnique(ParticleShadowTechnique):
         self.splat.release()
         self.params.release()
         self.sample_params.release()
+        self.bin_params.release()
+        self._release_bins()

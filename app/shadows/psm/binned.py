@@ -1,0 +1,152 @@
+"""psm.voxelize=binned: STEPS 2-3 fused, at the talk's memory footprint (issue 13).
+
+Per frame, four compute dispatches and no clear:
+  bin.comp (count)    one thread per particle: particles per (bin tile, slice chunk) bin;
+                      with psm.coverage it also marks the coverage mask
+  bin_scan.comp       one work group: the counts' exclusive prefix sum (each bin's first
+                      entry), the scatter's cursors, the counts back to 0
+  bin.comp (scatter)  each particle's index into its bins
+  binned.comp         one work group per tile: the chunk's optical depth in shared memory,
+                      then the propagated PSM texels, each written once
+
+A bin tile is BIN_TILE^2 rays, a chunk BIN_CHUNK slices (app/shadows/psm/constants.py; the
+chunk's units and the staged footprints take BIN_SHARED_BYTES of shared memory, checked
+against GL_MAX_COMPUTE_SHARED_MEMORY_SIZE). A particle whose texel box touches k tiles
+takes k entries while k <= split, else one entry in its chunk's shared list, which every
+tile reads. The entries are bounded before anything runs (``BinPlan``): count x min(k of
+the largest particle, split), split chosen so the bins stay within BIN_BUDGET_FRACTION of
+the PSM, but never under BIN_SPLIT_MIN (a million small particles straddle up to 4 tiles
+each: their bins take more, and memory_bytes() says so).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import GpuError
+from app.gpu.glext import get_integer
+from app.shadows.psm.constants import (BIN_CHUNK, BIN_SHARED_BYTES, BIN_SPLIT_MIN, BIN_STAGE, BIN_TILE, CONSTANTS)
+
+GL_MAX_COMPUTE_SHARED_MEMORY_SIZE = 0x8262
+BIN_BUDGET_FRACTION = 0.2  # bins (entries + counters) per byte of PSM, where the split allows
+ENTRY_GRANULE = 1 << 16     # entries are allocated in steps of 256 KiB, so a frame's few more particles reuse them
+MAX_GROUPS_X = 65535
+
+
+@dataclass(frozen=True)
+class BinPlan:
+    tiles: int      # bin tiles per side
+    chunks: int     # slice chunks
+    split: int      # most tiles a particle is binned into one by one
+    capacity: int   # entries
+
+    @property
+    def bins(self) -> int:
+        return self.tiles * self.tiles * self.chunks + self.chunks  # + one shared list per chunk
+
+    def counter_bytes(self) -> int:
+        """counts + cursors (bins each) + offsets (bins + 1), 4 bytes a number."""
+        return (3 * self.bins + 1) * 4
+
+    def memory_bytes(self) -> int:
+        return self.counter_bytes() + self.capacity * 4
+
+
+def tiles_touched_bound(radius_texels: float, tiles: int) -> int:
+    """Most bin tiles the texel box of a disc of this radius touches: its box spans at most
+    ceil(2r) + 1 texel centres per axis (one more for the GPU's float32 rounding), which lie
+    in at most ceil(span / BIN_TILE) + 1 tiles."""
+    span = math.ceil(2.0 * radius_texels) + 1
+    per_axis = min(-(-span // BIN_TILE) + 1, tiles)
+    return per_axis * per_axis
+
+
+def plan_bins(layout, particles, volume) -> BinPlan:
+    n, d = layout.resolution, layout.depth_slices
+    tiles, chunks = -(-n // BIN_TILE), -(-d // BIN_CHUNK)
+    count = int(particles.count)
+    psm_bytes = n * n * layout.slice_layers * layout.bytes_per_texel
+    counters = BinPlan(tiles, chunks, 1, 0).counter_bytes()
+    if count == 0:
+        return BinPlan(tiles, chunks, BIN_SPLIT_MIN, ENTRY_GRANULE)
+    budget_entries = max(int(BIN_BUDGET_FRACTION * psm_bytes - counters) // 4, 0)
+    split = min(max(budget_entries // count, BIN_SPLIT_MIN), tiles * tiles)
+    radius = float(np.max(particles.radius[:count]))
+    radius_texels = radius * n / float(min(volume.extent[0], volume.extent[1]))
+    need = count * min(tiles_touched_bound(radius_texels, tiles), split)
+    return BinPlan(tiles, chunks, split, -(-need // ENTRY_GRANULE) * ENTRY_GRANULE)
+
+
+def check_shared_memory(ctx) -> None:
+    limit = get_integer(ctx, GL_MAX_COMPUTE_SHARED_MEMORY_SIZE)
+    if BIN_SHARED_BYTES > limit:
+        raise GpuError(f"psm.voxelize=binned needs {BIN_SHARED_BYTES} bytes of compute shared memory "
+                       f"(BIN_CHUNK={BIN_CHUNK} slices x {BIN_TILE}x{BIN_TILE} rays, app/shadows/psm/constants.py); "
+                       f"this GPU allows {limit} (GL_MAX_COMPUTE_SHARED_MEMORY_SIZE): use psm.voxelize=compute")
+
+
+class Bins:
+    """The bin buffers of one BinPlan: counts (zeroed once; bin_scan leaves them 0), offsets,
+    cursors and entries."""
+
+    def __init__(self, ctx, plan: BinPlan):
+        self.plan = plan
+        self.counts = ctx.buffer(bytes(4 * plan.bins))
+        self.offsets = ctx.buffer(reserve=4 * (plan.bins + 1))
+        self.cursor = ctx.buffer(reserve=4 * plan.bins)
+        self.entries = ctx.buffer(reserve=4 * plan.capacity)
+
+    def fits(self, plan: BinPlan) -> bool:
+        """Reusable for ``plan``: same grid, room enough, and not over twice what it needs."""
+        p = self.plan
+        return ((p.tiles, p.chunks) == (plan.tiles, plan.chunks)
+                and plan.capacity <= p.capacity <= 2 * plan.capacity)
+
+    def bind(self):
+        c = CONSTANTS
+        self.counts.bind_to_storage_buffer(c["PSM_BIN_COUNTS_BUFFER"])
+        self.offsets.bind_to_storage_buffer(c["PSM_BIN_OFFSETS_BUFFER"])
+        self.cursor.bind_to_storage_buffer(c["PSM_BIN_CURSOR_BUFFER"])
+        self.entries.bind_to_storage_buffer(c["PSM_BIN_ENTRIES_BUFFER"])
+
+    def release(self):
+        for b in (self.counts, self.offsets, self.cursor, self.entries):
+            b.release()
+
+
+def voxelize_propagate(technique, frame, defines: dict) -> None:
+    """Bin the particles, then voxelize and propagate every tile (technique: PsmTechnique,
+    whose bins, PSM and masks are allocated for this frame's layout and plan)."""
+    t, ctx = technique, technique.ctx
+    plan, count = t.bins.plan, int(frame.particles.count)
+    t.bin_params.write({"u_bin_tiles": plan.tiles, "u_bin_chunks": plan.chunks, "u_bin_split": plan.split,
+                        "u_bin_capacity": plan.capacity, "u_bin_count": count})
+    t.bin_params.bind()
+    t.bins.bind()
+    frame["particles.buffer"].bind_to_storage_buffer(CONSTANTS["PSM_PARTICLES_BUFFER"])
+    if t.layout.coverage:
+        t.masks[0].bind_to_image(CONSTANTS["PSM_IMAGE_MASK"], read=True, write=True)
+    groups = -(-count // BIN_STAGE)
+    groups_x = max(min(groups, MAX_GROUPS_X), 1)
+    barrier = ctx.SHADER_STORAGE_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+    with frame.step("psm.bin"):
+        t.shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 0}).program.run(
+            groups_x, -(-groups // groups_x), 1)
+        ctx.memory_barrier(barrier)
+        t.shaders.compute("shadows/psm/bin_scan.comp", defines=defines).program.run(1, 1, 1)
+        ctx.memory_barrier(barrier)
+        t.shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 1}).program.run(
+            groups_x, -(-groups // groups_x), 1)
+        ctx.memory_barrier(barrier)
+    with frame.step("psm.voxelize_propagate"):
+        t.psm.bind_to_image(CONSTANTS["PSM_IMAGE_PSM"], read=False, write=True)
+        if t.layout.coverage:
+            t.coverage_out.bind_to_image(CONSTANTS["PSM_IMAGE_COVERAGE_OUT"], read=False, write=True)
+            t.masks[1].bind_to_image(CONSTANTS["PSM_IMAGE_MASK_NEXT"], read=False, write=True)
+        if t.layout.keep_local:
+            t.local.bind_to_image(CONSTANTS["PSM_IMAGE_LOCAL"], read=False, write=True)
+        t.shaders.compute("shadows/psm/binned.comp", defines=defines).program.run(plan.tiles, plan.tiles, 1)
+        ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+                           | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
