@@ -172,7 +172,7 @@ def test_compute_voxelization_saturates_instead_of_wrapping(psm):
     assert not saturated.any()  # reset by propagation, like every frame
 
 
-@pytest.mark.parametrize("voxelize", ["raster", "compute"])
+@pytest.mark.parametrize("voxelize", ["raster", "compute", "binned"])
 def test_finer_coverage_masks_give_the_same_psm_and_skip_more(psm, voxelize):
     p = make_particles(np.concatenate([cloud(300, 1, spread=(0.3, 0.3, 0.3), centre=(-3, 2, -3)).position,
                                        cloud(300, 2, spread=(0.3, 0.3, 0.3), centre=(3, 4, 3)).position]), 0.25, 0.3)
