@@ -43,6 +43,10 @@ TALK_PSM = {"psm.mode": "psm", "psm.resolution": TALK.psm_resolution, "psm.depth
 SSAO_COMPARED = {"ssao.radius_px": 128.0, "ssao.samples": 16}
 TALK_SIZES = tuple(TALK.ssao)  # the talk's screen sizes
 FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's
+VOXELIZE = ("raster", "compute", "binned")  # psm.voxelize: the talk's, global atomics, binned (issue 13)
+# Issue 13's extremes of particle size: many small ones, and few that each cover most of the grid.
+PARTICLE_EXTREMES = ({"particles.count": 1_000_000, "particles.radius": 0.05},
+                     {"particles.count": TALK.particles, "particles.radius": 5.0})
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
@@ -74,7 +78,7 @@ def _quick_psm_configs() -> list[Config]:
     dense = {**PSM_FIXED, **DENSE_PARTICLES, "particles.count": 1024, "render.size": (96, 60)}
     sparse = {**PSM_FIXED, "render.size": (96, 60)}
     base = {"psm.mode": "psm", "psm.resolution": 64, "psm.depth": 32, "psm.format": "rgba8"}
-    return (_grid("psm", "dense", {**dense, **base}, {"psm.voxelize": ("raster", "compute"),
+    return (_grid("psm", "dense", {**dense, **base}, {"psm.voxelize": VOXELIZE,
                                                        "psm.coverage": (False, True)})
             + [Config("psm", "sparse", tuple({**sparse, **base, "psm.coverage": True}.items())),
                Config("psm", "dense", tuple({**dense, "psm.mode": "external", "psm.resolution": 64}.items()))])
@@ -86,7 +90,7 @@ def psm_configs(quick: bool) -> list[Config]:
     out = []
     for scene, fixed in (("dense", {**PSM_FIXED, **DENSE_PARTICLES}), ("sparse", dict(PSM_FIXED))):
         out += _grid("psm", scene, {**fixed, "psm.mode": "psm"},
-                     {"psm.voxelize": ("raster", "compute"), "psm.resolution": (128, 256, 512),
+                     {"psm.voxelize": VOXELIZE, "psm.resolution": (128, 256, 512),
                       "psm.depth": (64, 128, 256), "psm.format": ("rgba8", "optical_depth"),
                       "psm.coverage": (False, True)})
         # Finer coverage masks than the talk's (psm.coverage_tiles).
@@ -96,6 +100,11 @@ def psm_configs(quick: bool) -> list[Config]:
         # A raster clear (a naive implementation's) beside the compute one.
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
                      {"psm.coverage": (False, True)})
+    # The compute paths at the extremes of particle size (the raster one's blended fill of 1M
+    # or screen-covering quads says nothing new), the talk's PSM, coverage on.
+    for extreme in PARTICLE_EXTREMES:
+        out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, **extreme, "psm.coverage": True},
+                     {"psm.voxelize": ("compute", "binned")})
     # Where particles fetch their self-shadow (the talk fetches per vertex to save work): the
     # cost shows in the particles pass, at a screen size where particle fill matters.
     out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",

@@ -63,10 +63,16 @@ def propagate_bytes(values: dict) -> int:
     once. compute: the r32ui accumulator read once and the array written once; the zeros
     written back to non-empty voxels are not counted (a lower bound, so the GB/s is too)."""
     n, d = values["psm.resolution"], values["psm.depth"]
-    array = n * n * max(d // 4, 1) * (8 if values["psm.format"] == "optical_depth" else 4)
+    array = psm_bytes(values)
     if values.get("psm.voxelize") == "compute":
         return n * n * d * 4 + array
     return 2 * array
+
+
+def psm_bytes(values: dict) -> int:
+    """The PSM array's bytes (its slice layers): what any voxelization must write at least once."""
+    n, d = values["psm.resolution"], values["psm.depth"]
+    return n * n * max(d // 4, 1) * (8 if values["psm.format"] == "optical_depth" else 4)
 
 
 def new_row(cfg: Config, settings, scene, index: int) -> dict:
@@ -82,7 +88,9 @@ def add_timings(row: dict, samples: dict) -> None:
     PSM runs where every ray propagates, propagation's achieved bandwidth."""
     suite, values = row["suite"], row["settings"]
     row["scopes"], row["totals"] = scope_rows(samples, suite)
-    if suite == "psm" and values["psm.mode"] == "psm" and not values["psm.coverage"]:
+    if suite == "psm" and values["psm.mode"] == "psm":
+        row["psm_bytes"] = psm_bytes(values)  # the write-once floor's bytes (app/bench/report.py)
+    if suite == "psm" and values["psm.mode"] == "psm" and not values["psm.coverage"] and values["psm.voxelize"] != "binned":
         med = row["scopes"].get("psm.propagate", {}).get("median_ms")
         nbytes = propagate_bytes(values)
         row["propagate_bytes"] = nbytes

@@ -92,6 +92,12 @@ def _psm_table(doc: dict) -> list[str]:
         t_off, t_on = getattr(TALK.psm[False], figure), getattr(TALK.psm[True], figure)
         out.append(f"| {step} | {t_off:.2f} | {_cell(cols[False, 'raster'], scope)} | {_cell(cols[False, 'compute'], scope)} "
                    f"| {t_on:.2f} | {_cell(cols[True, 'raster'], scope)} | {_cell(cols[True, 'compute'], scope)} |")
+    binned = {cov: talk_psm(doc, "dense", cov, "binned") for cov in (False, True)}
+    if any(binned.values()):
+        out += ["", "psm.voxelize=binned (no clear; psm.bin: count, prefix sum, scatter; psm.voxelize_propagate: one "
+                    "work group per tile, STEPS 2-3 fused), coverage off / on: "
+                + "; ".join(f"bin {_cell(c, 'psm.bin')} + voxelize/propagate {_cell(c, 'psm.voxelize_propagate')} = "
+                            f"{_cell(c, 'psm.total')} ms" for c in binned.values()) + "."]
     return out
 
 
@@ -99,12 +105,14 @@ def _psm_variants(doc: dict) -> list[str]:
     """The sparse scene's coverage speed-up, finer coverage masks, and the raster clear."""
     out = []
     talk_speedup = TALK.psm[False].propagate_ms / TALK.psm[True].propagate_ms
-    for vox in ("raster", "compute"):
+    for vox in ("raster", "compute", "binned"):
+        # binned skips empty tiles whatever psm.coverage says: its fused step is the propagation here
+        scope, step = ("psm.voxelize_propagate", "fused voxelize/propagate") if vox == "binned" else ("psm.propagate", "propagation")
         s_off, s_on = talk_psm(doc, "sparse", False, vox), talk_psm(doc, "sparse", True, vox)
         if s_off or s_on:
-            out += ["", f"Sparse scene (`{_scene_file(doc, 'sparse')}`), same settings, psm.voxelize={vox}: propagation "
-                        f"{_cell(s_off, 'psm.propagate')} ms without coverage, {_cell(s_on, 'psm.propagate')} ms with "
-                        f"({fmt(ratio(scope_ms(s_off, 'psm.propagate'), scope_ms(s_on, 'psm.propagate')), '.2f')}x; "
+            out += ["", f"Sparse scene (`{_scene_file(doc, 'sparse')}`), same settings, psm.voxelize={vox}: {step} "
+                        f"{_cell(s_off, scope)} ms without coverage, {_cell(s_on, scope)} ms with "
+                        f"({fmt(ratio(scope_ms(s_off, scope), scope_ms(s_on, scope)), '.2f')}x; "
                         f"talk: {talk_speedup:.2f}x)."]
     finer = [talk_psm(doc, scene, True, vox, psm__coverage_tiles=tiles)
              for tiles in FINER_TILES for vox in ("raster", "compute") for scene in ("dense", "sparse")]
@@ -191,6 +199,23 @@ def _bandwidth_tables(doc: dict) -> list[str]:
                 *_table_head("configuration", "MiB moved>", "propagate ms>", "GB/s>")]
         out += [_row(c["label"], f"{c['propagate_bytes'] / (1 << 20):g}", _cell(c, "psm.propagate"),
                      f"{c['propagate_gb_per_s']:.4g}") for c in props]
+    return out + _write_once_floor_table(doc)
+
+
+def _write_once_floor_table(doc: dict) -> list[str]:
+    """Each PSM configuration's total against the physical floor: its PSM array written once at
+    the fastest copy probe's rate (issue 13: 16 MiB at 256³ rgba8)."""
+    copy_gbs = max((b["gb_per_s"] or 0.0 for b in doc["bandwidth"]), default=0.0)
+    rows = [c for c in doc["configs"] if c.get("psm_bytes") and scope_ms(c, "psm.total")]
+    if not copy_gbs or not rows:
+        return []
+    out = ["", f"PSM total against the write-once floor (the PSM array written once at the copy probe's "
+               f"{copy_gbs:.4g} GB/s):", "",
+           *_table_head("configuration", "PSM MiB>", "floor ms>", "total ms>", "% of floor>")]
+    for c in rows:
+        floor_ms = c["psm_bytes"] / (copy_gbs * 1e9) * 1e3
+        out.append(_row(c["label"], f"{c['psm_bytes'] / (1 << 20):g}", f"{floor_ms:.4f}", _cell(c, "psm.total"),
+                        f"{100 * floor_ms / scope_ms(c, 'psm.total'):.1f}%"))
     return out
 
 

@@ -9,6 +9,8 @@ from app.settings import SCHEMA_BY_KEY
 
 PSM_LIMIT_MS = 0.15  # clear + voxelize + propagate at the talk's configuration
 PSM_EXTREME_LIMIT_MS = 0.5
+# issue 13: psm.voxelize=binned on the H100, 8K large particles, dense, totals
+BINNED_LIMIT_MS = {(256, 256): 0.06, (512, 256): 0.2}
 COVERAGE_SPEEDUP = 1.4  # propagation on the sparse scene
 BANDWIDTH_FRACTION = 0.5  # of a plain copy's
 SSAO_RASTER_SPEEDUP = {(1920, 1200): 2.0, (2560, 1600): 3.0}  # 4x4 vs full-res, per size
@@ -59,6 +61,13 @@ def psm_targets(doc: dict) -> list[dict]:
         talk_psm(doc, "dense", True, **extreme), "psm.total", PSM_EXTREME_LIMIT_MS,
         f"talk: {extreme_text} as the 'extreme' setting; raster voxelization here: "
         f"{fmt_ms(scope_ms(raster, 'psm.total'))} ms"))
+    for (res, depth), most_ms in BINNED_LIMIT_MS.items():
+        size = {"psm__resolution": res, "psm__depth": depth}
+        compute = talk_psm(doc, "dense", True, **size)
+        rows.append(limit_row(
+            f"PSM {psm_size_text(res, depth)} {TALK_PARTICLES}, binned voxelization (coverage on): total",
+            talk_psm(doc, "dense", True, "binned", **size), "psm.total", most_ms,
+            f"issue 13; compute voxelization here: {fmt_ms(scope_ms(compute, 'psm.total'))} ms"))
     return rows + coverage_targets(doc)
 
 

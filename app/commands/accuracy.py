@@ -5,6 +5,7 @@ from app.commands.common import add_common_arguments, common_settings
 
 PSM_SIZES = (64, 128, 256)
 PSM_FORMATS = ("rgba8", "optical_depth")
+PSM_VOXELIZE = ("compute", "binned")  # the raster path's errors differ by 8-bit blending (tests/shadows/psm)
 SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 
@@ -64,9 +65,11 @@ def psm_table(scene, settings, faint: bool) -> str:
     for alpha in alphas:
         for n in PSM_SIZES:
             for fmt in PSM_FORMATS:
-                s = settings.copy()
-                s.update({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": fmt, "particles.alpha": alpha})
-                runs.append(s)
+                for voxelize in PSM_VOXELIZE:
+                    s = settings.copy()
+                    s.update({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": fmt,
+                              "psm.voxelize": voxelize, "particles.alpha": alpha})
+                    runs.append(s)
     return "PSM: |T_psm - T_ref| (exact float64 reference)\n\n" + format_error_table(error_table(scene, runs)) + "\n"
 
 

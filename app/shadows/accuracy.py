@@ -37,7 +37,8 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
             ps, t_ref = cache[key]
             t = sample_transmittance(ctx, scene, s, ps.points)
             row = {"mode": s["psm.mode"], "resolution": s["psm.resolution"], "depth": s["psm.depth"],
-                   "format": s["psm.format"], "coverage": s["psm.coverage"], "particles": particles.count,
+                   "format": s["psm.format"], "voxelize": s["psm.voxelize"], "coverage": s["psm.coverage"],
+                   "particles": particles.count,
                    "particles_alpha": s["particles.alpha"]}  # None: as the scene's emitters say
             for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"),
                               ("all", np.ones(len(ps.subset), bool))):
