@@ -151,6 +151,8 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         extra += f"{v('psm.coverage_tiles')}²" if v("psm.coverage") and v("psm.coverage_tiles") != TALK.coverage_tiles else ""
         extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
         extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
+        if scene == "dense" and v("particles.radius") not in (None, DENSE_PARTICLES["particles.radius"]):
+            extra += f" {v('particles.count')} particles r={v('particles.radius'):g}"  # PARTICLE_EXTREMES
         return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')} {v('psm.voxelize')}-voxelize{extra}"
     if suite == "ssao":
         w, h = v("render.size")

@@ -37,6 +37,8 @@ def hand_made_run() -> dict:
                        "particles": [0.3] * 5}
             if v["psm.voxelize"] == "raster":
                 samples["psm.clear"] = [0.01] * 5
+            if v["psm.voxelize"] == "binned":  # binning, then the fused step (app/shadows/psm/binned.py)
+                samples = {"psm.bin": [0.01 * scale] * 5, "psm.voxelize_propagate": [prop] * 5, "particles": [0.3] * 5}
         else:
             n = v["ssao.interleave"]
             w, h = v["render.size"]

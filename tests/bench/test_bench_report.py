@@ -21,6 +21,10 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
     cpu = next(r for r in doc["targets"] if r["target"].startswith("CPU"))
     assert cpu["measured"] == pytest.approx(1.2) and cpu["met"] is False
     assert md.count("**missed**") == 5 and "hand-made" in md and "2013-03-25" in md
+    # binned: 0.01 + 0.04 ms at 256³ (its targets met), and the write-once floor: 16 MiB at the
+    # hand-made copy's 2684 GB/s is 0.00625 ms, 12.5% of 0.05 ms
+    assert "bin 0.010 [0.010–0.010] + voxelize/propagate 0.040 [0.040–0.040] = 0.050 [0.050–0.050] ms" in md
+    assert "| dense 256²x256 rgba8 binned-voxelize fetch-pixel | 16 | 0.0063 | 0.050 [0.050–0.050] | 12.5% |" in md
     written = write_results(doc, tmp_path, plots=importlib.util.find_spec("matplotlib") is not None)
     assert Path(written["tables"]).read_text() == md
     if importlib.util.find_spec("matplotlib") is not None:

@@ -67,6 +67,9 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
                 want = {"psm.external"}
             elif s["psm.voxelize"] == "raster":
                 want = {"psm.clear", "psm.voxelize", "psm.propagate"}
+            elif s["psm.voxelize"] == "binned":  # binning, then voxelize and propagate fused
+                want = {"psm.bin", "psm.voxelize_propagate"}
+                assert not {"psm.clear", "psm.voxelize", "psm.propagate"} & set(c["scopes"])
             else:  # the compute voxelization's clear is folded into its propagation
                 want = {"psm.voxelize", "psm.propagate"}
                 assert "psm.clear" not in c["scopes"]
