@@ -72,6 +72,7 @@ class PanelInputs:
     window_size: tuple
     buffer_size: tuple
     compare: object = None  # the viewer's CompareMode (app/ui/compare_mode.py)
+    stats: dict | None = None  # the last frame's Frame.stats (psm.memory_bytes, ...)
 
 
 @dataclass
@@ -136,6 +137,7 @@ class PanelLayout:
         """Each section edits the settings the one before it left (two edits in a frame both count)."""
         settings = inputs.settings
         if imgui.collapsing_header("Settings", imgui.TreeNodeFlags_.default_open):
+            self.settings_panel.stats = inputs.stats or {}
             settings = _newer(settings, self.settings_panel.draw(settings, inputs.scene, inputs.buffer_size), events)
         if inputs.compare is not None:
             open_flags = imgui.TreeNodeFlags_.default_open if inputs.compare.on else 0

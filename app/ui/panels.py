@@ -49,6 +49,7 @@ class SettingsPanel:
         self.widgets = {s.key: widget_for(s) for s in SCHEMA}
         self.drawn_keys: set[str] = set()  # keys drawn by the last draw() (the tests check all are)
         self.error: str | None = None
+        self.stats: dict = {}  # the last frame's Frame.stats, set by the layout
 
     @property
     def size_picker(self) -> SizePicker:
@@ -97,6 +98,8 @@ class SettingsPanel:
                         self.error = None
                     except PsmlabError as exc:
                         self.error = str(exc)
+            if group == "psm" and "psm.memory_bytes" in self.stats:  # every allocation of the technique, bins included
+                imgui.text_disabled(f"PSM GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
         if self.error:
             error_text(self.error)
         return changed_to

@@ -255,7 +255,8 @@ class Viewer:
         b_errors = self.compare.cmp.b.shaders.errors() if self.compare.on else ()
         errors = [e for e in (self.store.error, *self.renderer.shaders.errors(), *b_errors) if e]
         inputs = PanelInputs(self.scene, self.scene_time_s, self.store.live, errors, self.messages,
-                             self.renderer.timings(), self.wnd.size, self.wnd.buffer_size, self.compare)
+                             self.renderer.timings(), self.wnd.size, self.wnd.buffer_size, self.compare,
+                             self.renderer.last_frame.stats if self.renderer.last_frame else None)
         events = self.layout.draw(self.ui, inputs, view, view_image, self.shown_rect)
         imgui.render()
         if events.settings is not None:
