@@ -41,36 +41,36 @@ def set_viewports(ctx: moderngl.Context, viewports) -> None:
 
 
 _LAYER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uint, ctypes.c_int, ctypes.c_int)
-_layer_cache: dict[int, object] = {}
+_entries: dict[tuple[int, str], object] = {}
+
+
+def _entry(ctx: moderngl.Context, name: str, proto, needed_by: str):
+    """The GL function ``name`` of this context, loaded once."""
+    fn = _entries.get((id(ctx), name))
+    if fn is None:
+        addr = ctx.mglo._context.load_opengl_function(name)
+        if not addr:
+            raise GpuError(f"this driver has no {name} (needed by {needed_by})")
+        fn = _entries[id(ctx), name] = proto(addr)
+    return fn
 _GL_FRAMEBUFFER = 0x8D40
 _GL_COLOR_ATTACHMENT0 = 0x8CE0
 
 
 def attach_layers(ctx: moderngl.Context, fbo: moderngl.Framebuffer, array: moderngl.TextureArray, first_layer: int) -> None:
     """Colour attachment i of ``fbo`` (made as ctx.framebuffer([array] * n)) -> layer first_layer + i."""
-    fn = _layer_cache.get(id(ctx))
-    if fn is None:
-        addr = ctx.mglo._context.load_opengl_function("glFramebufferTextureLayer")
-        if not addr:
-            raise GpuError("this driver has no glFramebufferTextureLayer (needed by SSAO deinterleaving)")
-        fn = _layer_cache[id(ctx)] = _LAYER_PROTO(addr)
+    fn = _entry(ctx, "glFramebufferTextureLayer", _LAYER_PROTO, "SSAO deinterleaving")
     fbo.use()
     for i in range(len(fbo.color_attachments)):
         fn(_GL_FRAMEBUFFER, _GL_COLOR_ATTACHMENT0 + i, array.glo, 0, first_layer + i)
 
 
 _GET_INTEGER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
-_integer_cache: dict[int, object] = {}
 
 
 def get_integer(ctx: moderngl.Context, pname: int) -> int:
     """glGetIntegerv for a limit moderngl's ``ctx.info`` leaves out (e.g. GL_MAX_COMPUTE_SHARED_MEMORY_SIZE)."""
-    fn = _integer_cache.get(id(ctx))
-    if fn is None:
-        addr = ctx.mglo._context.load_opengl_function("glGetIntegerv")
-        if not addr:
-            raise GpuError("this driver has no glGetIntegerv")
-        fn = _integer_cache[id(ctx)] = _GET_INTEGER_PROTO(addr)
+    fn = _entry(ctx, "glGetIntegerv", _GET_INTEGER_PROTO, "GPU limits")
     value = ctypes.c_int(0)
     fn(pname, ctypes.byref(value))
     return int(value.value)

@@ -10,16 +10,9 @@ from app.scene import particles_at
 from app.shadows.sampling import sample_points
 
 from conftest import small_settings
-from shadow_frames import (LIGHT, PsmRunner, cloud, make_particles, park_framebuffer,  # noqa: F401 (fixtures)
+from shadow_frames import (LIGHT, cloud, make_particles, park_framebuffer,  # noqa: F401 (fixtures)
                            read_transmittance, shaders)
-from test_psm import assert_sound
-
-
-@pytest.fixture
-def psm(ctx, shaders):
-    runner = PsmRunner(ctx, shaders)
-    yield runner
-    runner.release()
+from test_psm import assert_sound, psm  # noqa: F401 (the fixture)
 
 
 def both_paths(psm, particles, light_dir=LIGHT, **settings):
