@@ -19,7 +19,9 @@ def add_arguments(p):
 def run(args) -> int:
     scene, settings = common_settings(args)
     if args.suite in ("psm", "all"):
-        print(psm_table(scene, settings, args.faint))
+        # a --set psm.voxelize=... names the one voxelization to tabulate
+        named = any(str(a).split("=", 1)[0].strip() == "psm.voxelize" for a in getattr(args, "assignments", None) or ())
+        print(psm_table(scene, settings, args.faint, (settings["psm.voxelize"],) if named else PSM_VOXELIZE))
     if args.suite in ("fetch", "all"):
         print(fetch_table(scene, settings))
     if args.suite in ("ssao", "all"):
@@ -56,7 +58,7 @@ def fetch_table(scene, settings) -> str:
             f"| {diff.mean():.2f} | {np.percentile(diff, 99):.1f} | {diff.max():.0f} | {(diff > 8).mean():.1%} |\n")
 
 
-def psm_table(scene, settings, faint: bool) -> str:
+def psm_table(scene, settings, faint: bool, voxelizations=PSM_VOXELIZE) -> str:
     from app.reference.transmittance import format_error_table
     from app.shadows.accuracy import error_table
 
@@ -65,7 +67,7 @@ def psm_table(scene, settings, faint: bool) -> str:
     for alpha in alphas:
         for n in PSM_SIZES:
             for fmt in PSM_FORMATS:
-                for voxelize in PSM_VOXELIZE:
+                for voxelize in voxelizations:
                     s = settings.copy()
                     s.update({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": fmt,
                               "psm.voxelize": voxelize, "particles.alpha": alpha})

@@ -19,11 +19,24 @@ app/shadows/psm/compute.py):
                  in); empty coverage tiles write "no shadow" without reading anything
   With psm.coverage the voxelization also sets occupancy bits per (8x8-ray tile, slice), and
   propagation reads (and resets) only the accumulator slices a particle touched.
+psm.voxelize=binned (STEPS 2-3 fused at the talk's memory footprint, app/shadows/psm/binned.py):
+  psm.bin        particles binned by 8x8-ray light-space tile and 64-slice chunk: count per
+                 bin (and, with psm.coverage, the mask), prefix sum, scatter of particle
+                 indices (integer atomics on the bin counters only); a particle over more
+                 tiles than the plan's split goes to its chunk's shared list instead
+  psm.voxelize_propagate  one workgroup per tile, one thread per ray: per chunk, front to
+                 back, its particles' fixed-point optical depth summed in shared memory (the
+                 compute path's units: the same PSM bit for bit, whatever the particle order),
+                 then the propagated texels written once; a chunk without particles writes the
+                 ray's value without reading, so an empty tile writes "no shadow". No
+                 accumulator, no clear; memory = the PSM + bins (at 256^3 rgba8, 8K particles,
+                 under 1.25x the PSM; memory_bytes() counts them).
 STEP 4 (sampling) runs in the receivers' and particles' shaders through
 shaders/shadows/psm/sample.glsl, bound by the PsmBinding that build() returns.
 
 Frame outputs: psm.volume (app.shadows.psm.volume.PsmVolume), psm.texture (the propagated
-array; its last layer is the coverage mask when psm.coverage is on), psm.local (psm.keep_local
+array; for raster and compute its last layer is reserved for the coverage mask when psm.coverage
+is on, binned has none), psm.local (psm.keep_local
 only), psm.coverage_mask (psm.coverage_tiles^2 R8, 1 = tile has a particle; psm.coverage only).
 """
 from __future__ import annotations
