@@ -191,7 +191,7 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("psm.mode", "choice", "psm", "Particle shadows: psm (the talk's 3D map), external (Crytek-style 2D translucency map), off.", choices=("psm", "external", "off")),
     Setting("psm.resolution", "choice", 256, "PSM width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
     Setting("psm.depth", "choice", 256, "PSM slices along the light.", choices=(4, 8, 16, 32, 64, 128, 256, 512)),
-    Setting("psm.coverage", "bool", True, "Coverage optimization: a mask of psm.coverage_tiles^2 tiles (raster: drawn in a second viewport; compute: marked by the voxelization, with occupancy bits per slice); propagation skips the rays of empty tiles.", None, None),
+    Setting("psm.coverage", "bool", True, "Coverage optimization: a mask of psm.coverage_tiles^2 tiles (raster: drawn in a second viewport; compute: marked by the voxelization, with occupancy bits per slice); propagation skips the rays of empty tiles. binned: the binning marks the mask (debug view); its tiles skip empty space whatever this says.", None, None),
     Setting("psm.coverage_tiles", "choice", 32, "Coverage mask size, tiles per side (the talk: 8; 32 skipped the most empty rays on the H100, docs/benchmarks.md). At most psm.resolution.", choices=(8, 16, 32, 64)),
     Setting("psm.format", "choice", "rgba8", "rgba8: the talk's multiplicative 4x8-bit packing; optical_depth: -ln T in 16-bit float, additive.", choices=("rgba8", "optical_depth")),
     Setting("psm.fetch", "choice", "pixel", "Where particles fetch their self-shadow: per pixel or per particle (once, at the centre).", choices=("pixel", "particle")),

@@ -25,7 +25,8 @@ SPLAT_ROWS = 2     # rows a voxelize.comp work group walks at once
 BIN_TILE = 8       # rays per tile side: 64 threads, one tile of the bin grid
 BIN_CHUNK = 64     # slices a tile accumulates before propagating them (the bins' slice range)
 BIN_STAGE = BIN_TILE * BIN_TILE  # particle footprints staged in shared memory at a time (one per thread)
-BIN_SCAN_GROUP = 256  # bin_scan.comp: one work group scans every bin
+BIN_SCAN_GROUP = 256  # bin_scan.comp: one work group scans every bin,
+BIN_SCAN_RUN = 16     # each thread a run of this many consecutive bins (4,096 bins a block)
 BIN_SPLIT_MIN = 4  # a particle over more tiles than u_bin_split goes to its chunk's shared list;
                    # the split never drops below this (small particles straddle up to 4 tiles)
 # Shared memory of binned.comp: the chunk's units (uint per slice and ray) and the staged
@@ -57,6 +58,7 @@ CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_BIN_CHUNK": BIN_CHUNK,
     "PSM_BIN_STAGE": BIN_STAGE,
     "PSM_BIN_SCAN_GROUP": BIN_SCAN_GROUP,
+    "PSM_BIN_SCAN_RUN": BIN_SCAN_RUN,
     "PSM_PARTICLES_BUFFER": 0,      # storage buffer: the particle records (voxelize, bin)
     "PSM_BIN_COUNTS_BUFFER": 1,     # particles per bin (bin: count; bin_scan zeroes it)
     "PSM_BIN_OFFSETS_BUFFER": 2,    # exclusive prefix sum of the counts, bins + 1 (bin_scan -> binned)

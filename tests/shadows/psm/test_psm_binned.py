@@ -187,3 +187,18 @@ def test_one_million_small_particles(psm):
     used, capacity, _ = bin_totals(psm)
     assert 0 < used <= capacity  # a disc between texel centres touches none and is binned nowhere
     assert want[-1].min() < 0.1
+
+
+def test_512x512x256_scans_bins_in_several_blocks(psm):
+    """64^2 tiles x 4 chunks + 4 shared lists = 16,388 bins: five blocks of bin_scan.comp's
+    4,096; the offsets are the running sum of the bins' sizes, and the PSM the compute path's."""
+    p = cloud(3000, alpha=0.3, seed=8)
+    want, frame = both_paths(psm, p, psm__resolution=512, psm__depth=256)
+    assert np.array_equal(read_transmittance(frame), want)
+    bins = psm.pass_.technique.bins
+    offsets = np.frombuffer(bins.offsets.read(), np.uint32).astype(np.int64)
+    assert len(offsets) == 64 * 64 * 4 + 4 + 1 == bins.plan.bins + 1
+    sizes = np.diff(offsets)
+    assert (sizes >= 0).all() and offsets[0] == 0 and sizes.sum() == offsets[-1] > 3000
+    # every bin after the first block's 4,096 was reached: tiles of the far corner hold particles too
+    assert sizes[4096:].sum() > 0
