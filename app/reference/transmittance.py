@@ -124,14 +124,13 @@ def format_error_table(rows: list[dict]) -> str:
     """Markdown: |T_psm - T_ref| per resolution and format (cloud / receivers)."""
     alpha = any(r.get("particles_alpha") is not None for r in rows)
     voxelize = len({r.get("voxelize") for r in rows if r["mode"] == "psm"}) > 1  # psm.voxelize, where rows differ
-    out = ["| PSM | format |" + (" particles.alpha |" if alpha else "")
+    out = ["| PSM | format |" + (" particles.alpha |" if alpha else "") + (" psm.voxelize |" if voxelize else "")
            + " cloud RMSE | cloud p99 | cloud max | receivers RMSE | receivers p99 | receivers max |",
-           "| --- | --- |" + (" --- |" if alpha else "") + " --- | --- | --- | --- | --- | --- |"]
+           "| --- | --- |" + (" --- |" if alpha else "") + (" --- |" if voxelize else "") + " --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         size = f"{r['resolution']}²x{r['depth']}" if r["mode"] == "psm" else f"{r['mode']} {r['resolution']}²"
-        if voxelize and r["mode"] == "psm":
-            size += f" {r['voxelize']}"
         a = f" {r['particles_alpha'] if r.get('particles_alpha') is not None else 'scene'} |" if alpha else ""
+        a += f" {r.get('voxelize') if r['mode'] == 'psm' else '—'} |" if voxelize else ""
         out.append(f"| {size} | {r['format']} |{a} {r['cloud_rmse']:.4f} | {r['cloud_p99']:.4f} | {r['cloud_max']:.4f} | "
                    f"{r['receivers_rmse']:.4f} | {r['receivers_p99']:.4f} | {r['receivers_max']:.4f} |")
     return "\n".join(out)

@@ -31,7 +31,7 @@ from app.shadows.psm.constants import (BIN_CHUNK, BIN_SHARED_BYTES, BIN_SPLIT_MI
 
 GL_MAX_COMPUTE_SHARED_MEMORY_SIZE = 0x8262
 BIN_BUDGET_FRACTION = 0.2  # bins (entries + counters) per byte of PSM, where the split allows
-ENTRY_GRANULE = 1 << 16     # entries are allocated in steps of 256 KiB, so a frame's few more particles reuse them
+ENTRY_GRANULE = 1 << 12  # entries are allocated in steps of 16 KiB (Bins.fits keeps them while within 2x)
 MAX_GROUPS_X = 65535
 
 
@@ -118,11 +118,12 @@ class Bins:
 
 def voxelize_propagate(technique, frame, defines: dict) -> None:
     """Bin the particles, then voxelize and propagate every tile (technique: PsmTechnique,
-    whose bins, PSM and masks are allocated for this frame's layout and plan)."""
+    whose bins, PSM and masks are allocated for this frame's layout and bin_plan)."""
     t, ctx = technique, technique.ctx
-    plan, count = t.bins.plan, int(frame.particles.count)
+    # this frame's split (its entries fit the buffers, Bins.fits), the buffers' capacity
+    plan, count = t.bin_plan, int(frame.particles.count)
     t.bin_params.write({"u_bin_tiles": plan.tiles, "u_bin_chunks": plan.chunks, "u_bin_split": plan.split,
-                        "u_bin_capacity": plan.capacity, "u_bin_count": count})
+                        "u_bin_capacity": t.bins.plan.capacity, "u_bin_count": count})
     t.bin_params.bind()
     t.bins.bind()
     frame["particles.buffer"].bind_to_storage_buffer(CONSTANTS["PSM_PARTICLES_BUFFER"])

@@ -72,7 +72,8 @@ class PsmTechnique(ParticleShadowTechnique):
         self.params = BlockBuffer(ctx, PARAMS)
         self.sample_params = BlockBuffer(ctx, SAMPLE)
         self.bin_params = BlockBuffer(ctx, BINS)
-        self.bins: binned.Bins | None = None
+        self.bins: binned.Bins | None = None  # buffers allocated for an earlier plan that fits this frame's
+        self.bin_plan: binned.BinPlan | None = None  # this frame's
 
     # -- resources ------------------------------------------------------------------------
     def _allocate(self, layout: PsmLayout):
@@ -125,7 +126,7 @@ class PsmTechnique(ParticleShadowTechnique):
     def _plan_bins(self, layout: PsmLayout, frame: Frame, volume) -> None:
         """Bins for this frame's particles: kept while they fit, else refused over the budget
         (before anything is allocated) or replaced."""
-        plan = binned.plan_bins(layout, frame.particles, volume)
+        plan = self.bin_plan = binned.plan_bins(layout, frame.particles, volume)
         if self.bins is not None and self.bins.fits(plan):
             return
         binned.check_shared_memory(self.ctx)
