@@ -1,7 +1,8 @@
 // psm.voxelize=compute: the local optical depth of each voxel, accumulated with integer atomics
 // in a res x res x D r32ui array ("the accumulator"), 2^-16 units of tau per step. Integer
 // addition is associative, so the result does not depend on the order the GPU runs particles
-// in (captures stay bit-identical), unlike float atomics.
+// in (captures stay bit-identical), unlike float atomics. psm.voxelize=binned sums the same
+// units per ray in shared memory (shadows/psm/binned.comp), with the same saturation.
 //
 // Why not the talk's geometry shader + blending: on a GPU whose raster units are a small part
 // of the chip (the H100: a few graphics-capable SMs) the blended fill dominates the frame,
