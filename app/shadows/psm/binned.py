@@ -13,17 +13,14 @@ A bin tile is BIN_TILE^2 rays, a chunk BIN_CHUNK slices (app/shadows/psm/constan
 chunk's units and the staged footprints take BIN_SHARED_BYTES of shared memory, checked
 against GL_MAX_COMPUTE_SHARED_MEMORY_SIZE). A particle whose texel box touches k tiles
 takes k entries while k <= split, else one entry in its chunk's shared list, which every
-tile reads. The entries are bounded before anything runs (``BinPlan``): count x min(k of
-the largest particle, split), split chosen so the bins stay within BIN_BUDGET_FRACTION of
-the PSM, but never under BIN_SPLIT_MIN (a million small particles straddle up to 4 tiles
-each: their bins take more, and memory_bytes() says so).
+tile reads. The entries are bounded before anything runs (``BinPlan``): count x split, split
+chosen so the bins stay within BIN_BUDGET_FRACTION of the PSM, but never under BIN_SPLIT_MIN
+(a small particle straddles up to 4 tiles: a million of them take more than the fraction,
+and memory_bytes() says so).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-
-import numpy as np
 
 from app.errors import GpuError
 from app.gpu.glext import get_integer
@@ -54,28 +51,18 @@ class BinPlan:
         return self.counter_bytes() + self.capacity * 4
 
 
-def tiles_touched_bound(radius_texels: float, tiles: int) -> int:
-    """Most bin tiles the texel box of a disc of this radius touches: its box spans at most
-    ceil(2r) + 1 texel centres per axis (one more for the GPU's float32 rounding), which lie
-    in at most ceil(span / BIN_TILE) + 1 tiles."""
-    span = math.ceil(2.0 * radius_texels) + 1
-    per_axis = min(-(-span // BIN_TILE) + 1, tiles)
-    return per_axis * per_axis
-
-
-def plan_bins(layout, particles, volume) -> BinPlan:
+def plan_bins(layout, particles) -> BinPlan:
+    """The bins of this frame's particles, from their count alone (no volume: the GPU fits it,
+    app/particles/fit.py, and a readback would stall the frame). A particle takes at most
+    ``split`` entries, so count x split bounds them whatever the particles' sizes."""
     n, d = layout.resolution, layout.depth_slices
     tiles, chunks = -(-n // BIN_TILE), -(-d // BIN_CHUNK)
     count = int(particles.count)
     psm_bytes = n * n * layout.slice_layers * layout.bytes_per_texel
     counters = BinPlan(tiles, chunks, 1, 0).counter_bytes()
-    if count == 0:
-        return BinPlan(tiles, chunks, BIN_SPLIT_MIN, ENTRY_GRANULE)
     budget_entries = max(int(BIN_BUDGET_FRACTION * psm_bytes - counters) // 4, 0)
-    split = min(max(budget_entries // count, BIN_SPLIT_MIN), tiles * tiles)
-    radius = float(np.max(particles.radius[:count]))
-    radius_texels = radius * n / float(min(volume.extent[0], volume.extent[1]))
-    need = count * min(tiles_touched_bound(radius_texels, tiles), split)
+    split = min(max(budget_entries // max(count, 1), BIN_SPLIT_MIN), tiles * tiles)
+    need = max(count * split, 1)
     return BinPlan(tiles, chunks, split, -(-need // ENTRY_GRANULE) * ENTRY_GRANULE)
 
 

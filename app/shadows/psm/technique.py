@@ -29,8 +29,8 @@ psm.voxelize=binned (STEPS 2-3 fused at the talk's memory footprint, app/shadows
                  compute path's units: the same PSM bit for bit, whatever the particle order),
                  then the propagated texels written once; a chunk without particles writes the
                  ray's value without reading, so an empty tile writes "no shadow". No
-                 accumulator, no clear; memory = the PSM + bins (at 256^3 rgba8, 8K particles,
-                 under 1.25x the PSM; memory_bytes() counts them).
+                 accumulator, no clear; memory = the PSM + bins sized from the particle
+                 count (at 256^3 rgba8 and 10K particles 1.2x the PSM; memory_bytes() counts them).
 STEP 4 (sampling) runs in the receivers' and particles' shaders through
 shaders/shadows/psm/sample.glsl, bound by the PsmBinding that build() returns.
 
@@ -123,10 +123,10 @@ class PsmTechnique(ParticleShadowTechnique):
         for tex in self.masks:
             tex.filter = (ctx.NEAREST, ctx.NEAREST)
 
-    def _plan_bins(self, layout: PsmLayout, frame: Frame, volume) -> None:
+    def _plan_bins(self, layout: PsmLayout, frame: Frame) -> None:
         """Bins for this frame's particles: kept while they fit, else refused over the budget
         (before anything is allocated) or replaced."""
-        plan = self.bin_plan = binned.plan_bins(layout, frame.particles, volume)
+        plan = self.bin_plan = binned.plan_bins(layout, frame.particles)
         if self.bins is not None and self.bins.fits(plan):
             return
         binned.check_shared_memory(self.ctx)
@@ -166,7 +166,7 @@ class PsmTechnique(ParticleShadowTechnique):
         defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
                    "PSM_FROM_ACCUM": int(layout.accumulate), "PSM_KEEP_LOCAL": int(layout.keep_local)}
         if layout.binned:
-            self._plan_bins(layout, frame, volume)
+            self._plan_bins(layout, frame)
             if layout.coverage:
                 self.masks.reverse()  # [this frame's, the next frame's]
             binned.voxelize_propagate(self, frame, defines)

@@ -204,25 +204,6 @@ def test_512x512x256_scans_bins_in_several_blocks(psm):
     assert sizes[4096:].sum() > 0
 
 
-def test_tile_bound_holds_for_every_disc_position():
-    """tiles_touched_bound against the tiles a disc's texel box touches, counted here for
-    random centres and radii (the box of voxelize.comp: centres in [c - r, c + r])."""
-    from app.shadows.psm.binned import tiles_touched_bound
-    from app.shadows.psm.constants import BIN_TILE
-
-    rng = np.random.default_rng(0)
-    n = 256
-    tiles = n // BIN_TILE
-    for radius_texels in (0.01, 0.5, 1.0, 3.9, 4.0, 7.5, 19.3, 64.0, 300.0):
-        c = rng.uniform(0, n, (5000, 2))
-        lo = np.maximum(np.ceil(c - radius_texels - 0.5), 0).astype(int)
-        hi = np.minimum(np.floor(c + radius_texels - 0.5), n - 1).astype(int)
-        ok = (lo <= hi).all(axis=1)
-        k = np.prod(hi[ok] // BIN_TILE - lo[ok] // BIN_TILE + 1, axis=1)
-        assert k.max(initial=1) <= tiles_touched_bound(radius_texels, tiles), radius_texels
-    assert tiles_touched_bound(300.0, tiles) == tiles * tiles
-
-
 def test_bins_follow_the_particle_count_between_frames(psm):
     """Fewer, then many more, then fewer particles: the bins grow when they must and are kept
     while they fit; every frame's entries fit and its PSM is the compute path's."""
