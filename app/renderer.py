@@ -30,6 +30,7 @@ from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
 from app.shadows.off.technique import OFF_BINDING
 from app.passes.particles import ParticlesPass
+from app.particles.bounds import ParticleBoundsPass
 from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
 from app.ssao.passes import SsaoPass
@@ -44,7 +45,7 @@ RENDERER_WRITES = ("scene.mesh", "particles.buffer", "particles.count", "particl
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order."""
-    return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
+    return [ParticleBoundsPass, ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
 def describe_pipeline(passes) -> str:

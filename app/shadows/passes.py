@@ -23,7 +23,7 @@ class _TechniqueWrites:
 
 class ParticleShadowPass(Pass):
     name = "psm"
-    reads = ("particles.buffer",)
+    reads = ("particles.buffer", "particles.bounds")
     writes = _TechniqueWrites()
     times_own_steps = True
 

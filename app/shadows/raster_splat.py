@@ -4,7 +4,9 @@ quad (shaders/shadows/raster_splat/), blended into the target bound by the calle
 The PSM's raster voxelization routes each quad to its slice (layer slice / 4, channel slice % 4,
 and with coverage a second quad into the mask's viewport); the external translucency map is
 the flat variant (``flat=True``, define SPLAT_FLAT): one quad per particle into a 2D target.
-Parameters reach the shaders in the SplatParams block (uniform-block binding 4).
+Parameters reach the shaders in the SplatParams block (uniform-block binding 4); the volume in
+the PsmVolume block (binding 9, app/shadows/psm/constants.py) that the caller's ``volume_block``
+binds: the PSM's GPU fit (app/particles/fit.py) or the external map's packed CPU fit.
 """
 from __future__ import annotations
 
@@ -13,8 +15,6 @@ from app.gpu.interface import BlockBuffer, UniformBlock
 from app.gpu.state import ADDITIVE_BLEND, MULTIPLY_BLEND, NEUTRAL, Drawables, PipelineState
 
 PARAMS = UniformBlock("shadows/raster_splat/params.glsl", "SplatParams", binding=4, fields=(
-    ("u_world_to_volume", "mat4"),  # app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
-    ("u_inv_extent", "vec3"),       # 1 / volume extent (world units) along right, up, forward
     ("u_depth_slices", "int"),      # D (1 for the flat map)
     ("u_mask_layer", "int"),        # the reserved coverage layer (= D / 4)
     ("u_mask_texel_uv", "float"),   # one coverage-mask texel in uv (1 / psm.coverage_tiles)
@@ -28,7 +28,7 @@ class RasterSplat:
         self.drawables = Drawables(ctx)
         self.params = BlockBuffer(ctx, PARAMS)
 
-    def draw(self, frame, volume, *, flat: bool = False, optical_depth: bool = False, coverage: bool = False,
+    def draw(self, frame, volume_block, *, flat: bool = False, optical_depth: bool = False, coverage: bool = False,
              depth_slices: int = 1, mask_layer: int = 0, coverage_tiles: int = 1, viewports=None, resolution: int = 0):
         """Splat frame.particles into the bound framebuffer. ``viewports`` (with coverage): the
         mask's and the whole target's, set after fbo.use(), which resets every viewport."""
@@ -37,9 +37,8 @@ class RasterSplat:
                                       "shadows/raster_splat/splat.geom",
                                       defines={"SPLAT_FLAT": int(flat), "PSM_OPTICAL_DEPTH": int(optical_depth),
                                                "PSM_COVERAGE": int(coverage)})
-        self.params.write({"u_world_to_volume": volume.world_to_volume,
-                           "u_inv_extent": [float(1.0 / e) for e in volume.extent],
-                           "u_depth_slices": int(depth_slices), "u_mask_layer": int(mask_layer),
+        volume_block.bind()
+        self.params.write({"u_depth_slices": int(depth_slices), "u_mask_layer": int(mask_layer),
                            "u_mask_texel_uv": 1.0 / coverage_tiles})
         self.params.bind()
         # rgba8: dst * src, the talk's multiplicative blending; optical depth: dst + src. Both

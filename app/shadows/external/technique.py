@@ -8,6 +8,8 @@ import numpy as np
 
 from app.frame import Frame, Resources
 from app.gpu.interface import BlockBuffer, UniformBlock
+from app.particles.fit import volume_values
+from app.shadows.psm.constants import VOLUME
 from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import ParticleShadowTechnique, TextureBinding, check_budget, register
@@ -36,6 +38,7 @@ class ExternalTechnique(ParticleShadowTechnique):
         self.resolution = 0
         self.splat = RasterSplat(ctx, shaders)
         self.sample_params = BlockBuffer(ctx, SAMPLE)
+        self.volume_block = BlockBuffer(ctx, VOLUME)  # the splat's PsmVolume block, from the CPU fit
 
     def _allocate(self, n: int, budget_mb: int):
         check_budget(self.ctx, n * n, f"psm.mode=external at psm.resolution={n}", budget_mb, n)
@@ -58,7 +61,8 @@ class ExternalTechnique(ParticleShadowTechnique):
         with frame.step("psm.external"):
             self.fbo.use()
             self.fbo.clear(1.0, 1.0, 1.0, 1.0)
-            self.splat.draw(frame, volume, flat=True)
+            self.volume_block.write(volume_values(volume))
+            self.splat.draw(frame, self.volume_block, flat=True)
         frame["psm.translucency"] = self.translucency
         self.sample_params.write({"u_ps_matrix": np.asarray(volume.world_to_volume, np.float32)})
         return ExternalBinding(self.translucency, self.sample_params)
@@ -68,3 +72,4 @@ class ExternalTechnique(ParticleShadowTechnique):
         self.resolution = 0
         self.splat.release()
         self.sample_params.release()
+        self.volume_block.release()

@@ -6,6 +6,9 @@ the shaders as generated includes (app/gpu/interface.py):
   gen/shadows/psm/params.glsl     PsmParams, the per-frame grid parameters of clear, voxelize
                                   (compute) and propagate (uniform-block binding 5)
   gen/shadows/psm/sample_params.glsl  PsmSample, what consumers sample with (binding 6)
+  gen/shadows/psm/volume.glsl     PsmVolume, the light-space volume (binding 9): written on the
+                                  GPU by the fit (app/particles/fit.py), read by the
+                                  voxelizations and the sampling
 """
 from __future__ import annotations
 
@@ -42,8 +45,6 @@ CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
 }, doc="app/shadows/psm/constants.py")
 
 PARAMS = UniformBlock("shadows/psm/params.glsl", "PsmParams", binding=5, fields=(
-    ("u_world_to_volume", "mat4"),  # app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
-    ("u_inv_extent", "vec3"),       # 1 / volume extent (world units) along right, up, forward
     ("u_resolution", "int"),        # n
     ("u_depth_slices", "int"),      # D
     ("u_layers", "int"),            # D / 4 slice layers
@@ -53,7 +54,15 @@ PARAMS = UniformBlock("shadows/psm/params.glsl", "PsmParams", binding=5, fields=
 ))
 
 SAMPLE = UniformBlock("shadows/psm/sample_params.glsl", "PsmSample", binding=6, fields=(
-    ("u_ps_matrix", "mat4"),          # world -> volume coordinates, [0, 1]^3 inside
     ("u_psm_depth", "int"),           # slices D
     ("u_psm_optical_depth", "int"),   # 1: values are tau = -ln T (psm.format=optical_depth)
+))
+
+# The volume fit's result, as the GPU fit writes it (shaders/particles/fit.comp) or a CPU fit
+# is packed (the external map's). lo and extent are there for the lazy CPU readback.
+VOLUME = UniformBlock("shadows/psm/volume.glsl", "PsmVolume", binding=9, fields=(
+    ("u_world_to_volume", "mat4"),  # app/shadows/psm/volume.py: world -> uvw in [0, 1]^3
+    ("u_inv_extent", "vec3"),       # 1 / volume extent (world units) along right, up, forward
+    ("u_volume_lo", "vec3"),        # the volume's light-space minimum corner (right, up, forward)
+    ("u_volume_extent", "vec3"),    # its extent (world units) along right, up, forward
 ))

@@ -23,11 +23,11 @@ def clear(technique, frame, defines: dict) -> None:
     ctx.memory_barrier(ctx.FRAMEBUFFER_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
 
 
-def voxelize(technique, frame, volume) -> None:
+def voxelize(technique, frame, volume_block) -> None:
     t, layout = technique, technique.layout
     t.fbo.use()
     n, tiles = layout.resolution, layout.coverage_tiles
-    t.splat.draw(frame, volume, optical_depth=layout.optical_depth, coverage=layout.coverage,
+    t.splat.draw(frame, volume_block, optical_depth=layout.optical_depth, coverage=layout.coverage,
                  depth_slices=layout.depth_slices, mask_layer=layout.slice_layers, coverage_tiles=tiles,
                  viewports=[(0, 0, tiles, tiles), (0, 0, n, n)] if layout.coverage else None, resolution=n)
 

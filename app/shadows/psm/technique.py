@@ -19,6 +19,8 @@ app/shadows/psm/compute.py):
                  in); empty coverage tiles write "no shadow" without reading anything
   With psm.coverage the voxelization also sets occupancy bits per (8x8-ray tile, slice), and
   propagation reads (and resets) only the accumulator slices a particle touched.
+The volume (psm.fit) is fitted on the GPU from frame['particles.bounds'] into the PsmVolume
+block (app/particles/fit.py); frame['psm.volume'] reads it back only when asked.
 STEP 4 (sampling) runs in the receivers' and particles' shaders through
 shaders/shadows/psm/sample.glsl, bound by the PsmBinding that build() returns.
 
@@ -34,11 +36,11 @@ import numpy as np
 
 from app.frame import Frame, Resources
 from app.gpu.interface import BlockBuffer
+from app.particles.fit import FittedVolume, GpuVolumeFit
 from app.shadows.psm import compute, raster
 from app.shadows.psm.binding import PsmBinding
 from app.shadows.psm.constants import CONSTANTS, PARAMS, SAMPLE
 from app.shadows.psm.layout import PsmLayout, check_layout
-from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import ParticleShadowTechnique, register
 
@@ -58,6 +60,7 @@ class PsmTechnique(ParticleShadowTechnique):
         self.splat = RasterSplat(ctx, shaders)
         self.params = BlockBuffer(ctx, PARAMS)
         self.sample_params = BlockBuffer(ctx, SAMPLE)
+        self.volume = GpuVolumeFit(ctx, shaders)
 
     # -- resources ------------------------------------------------------------------------
     def _allocate(self, layout: PsmLayout):
@@ -112,9 +115,11 @@ class PsmTechnique(ParticleShadowTechnique):
         layout = PsmLayout.from_settings(frame.settings)
         if self.res.stale(layout):
             self._allocate(layout)
-        volume = fit_particles(frame.particles, frame.light_dir, frame.light_basis)
-        frame["psm.volume"] = volume
-        self._write_params(layout, volume)
+        with frame.step("psm.fit"):
+            self.volume.fit(frame["particles.bounds"], frame.light_basis)
+        self.volume.bind()
+        frame["psm.volume"] = FittedVolume(self.volume, frame.light_basis)
+        self._write_params(layout)
         defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
                    "PSM_FROM_ACCUM": int(layout.accumulate), "PSM_KEEP_LOCAL": int(layout.keep_local)}
         if layout.accumulate:
@@ -127,7 +132,7 @@ class PsmTechnique(ParticleShadowTechnique):
             with frame.step("psm.clear"):
                 raster.clear(self, frame, defines)
             with frame.step("psm.voxelize"):
-                raster.voxelize(self, frame, volume)
+                raster.voxelize(self, frame, self.volume)
             if layout.keep_local:
                 with frame.step("psm.copy_local"):
                     raster.copy_local(self)
@@ -138,17 +143,14 @@ class PsmTechnique(ParticleShadowTechnique):
             frame["psm.local"] = self.local
         if layout.coverage:
             frame["psm.coverage_mask"] = self.coverage_out
-        return PsmBinding(self.psm, self.sample_params)
+        return PsmBinding(self.psm, self.sample_params, self.volume)
 
-    def _write_params(self, layout: PsmLayout, volume):
-        self.params.write({"u_world_to_volume": volume.world_to_volume,
-                           "u_inv_extent": [float(1.0 / e) for e in volume.extent],
-                           "u_resolution": layout.resolution, "u_depth_slices": layout.depth_slices,
+    def _write_params(self, layout: PsmLayout):
+        self.params.write({"u_resolution": layout.resolution, "u_depth_slices": layout.depth_slices,
                            "u_layers": layout.slice_layers, "u_mask_layer": layout.slice_layers,
                            "u_mask_tiles": layout.coverage_tiles, "u_tile_texels": layout.tile_texels})
         self.params.bind()
-        self.sample_params.write({"u_ps_matrix": np.asarray(volume.world_to_volume, np.float32),
-                                  "u_psm_depth": layout.depth_slices, "u_psm_optical_depth": int(layout.optical_depth)})
+        self.sample_params.write({"u_psm_depth": layout.depth_slices, "u_psm_optical_depth": int(layout.optical_depth)})
 
     def _propagate(self, layout: PsmLayout, defines: dict):
         """STEP 3 on either voxelization's data; the accumulator, this frame's mask and
@@ -175,3 +177,4 @@ class PsmTechnique(ParticleShadowTechnique):
         self.splat.release()
         self.params.release()
         self.sample_params.release()
+        self.volume.release()

@@ -92,7 +92,7 @@ def fit_particles(particles, light_dir, basis=None) -> PsmVolume:
     floor = max(MIN_EXTENT, RELATIVE_MIN_EXTENT * float(np.abs(centre).max()))
     extent = np.maximum(hi - lo, floor)
     lo = centre - extent / 2
-    return PsmVolume(_world_to_volume(basis, lo, extent), _volume_to_world(basis, lo, extent), basis, lo, extent)
+    return PsmVolume(_world_to_volume(basis, lo, extent), volume_to_world(basis, lo, extent), basis, lo, extent)
 
 
 def _light_extremes(particles, basis) -> tuple[np.ndarray, np.ndarray]:
@@ -159,7 +159,8 @@ def _world_to_volume(basis, lo, extent) -> np.ndarray:
     return math3d.f32(view @ to_uvw)
 
 
-def _volume_to_world(basis, lo, extent) -> np.ndarray:
+def volume_to_world(basis, lo, extent) -> np.ndarray:
+    """uvw -> world (row-vector layout, float32) of the box at light-space ``lo`` with ``extent``."""
     m = np.eye(4)
     m[:3, :3] = basis * extent[:, None]  # row i: axis i scaled, in the row-vector layout
     m[3, :3] = lo @ basis

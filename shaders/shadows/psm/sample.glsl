@@ -8,6 +8,7 @@
 // where s = floor(w * D): two bilinear fetches and a lerp, never a trilinear fetch, because
 // neighbouring slices of a texel sit in different channels.
 #include "gen/shadows/psm/sample_params.glsl"
+#include "gen/shadows/psm/volume.glsl"
 
 uniform sampler2DArray u_psm;
 
@@ -18,7 +19,7 @@ float psm_voxel(vec2 uv, int s) {
 }
 
 float particle_transmittance(vec3 world) {
-    vec3 p = (u_ps_matrix * vec4(world, 1.0)).xyz;
+    vec3 p = (u_world_to_volume * vec4(world, 1.0)).xyz;
     if (any(lessThan(p.xy, vec2(0.0))) || any(greaterThan(p.xy, vec2(1.0)))) return 1.0;
     float x = p.z * float(u_psm_depth);  // in slices
     if (x <= 0.0) return 1.0;

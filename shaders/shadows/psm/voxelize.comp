@@ -7,6 +7,7 @@
 #include "common/particle.glsl"
 #include "gen/shadows/psm/constants.glsl"
 #include "gen/shadows/psm/params.glsl"
+#include "gen/shadows/psm/volume.glsl"
 #include "shadows/psm/splat.glsl"
 
 // A row of PSM_SPLAT_ROW (32) threads walks one texel row: each warp touches one contiguous run of memory.

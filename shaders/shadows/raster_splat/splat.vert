@@ -1,6 +1,6 @@
 // STEP 2 of the talk (and the external translucency map): one point per particle.
 // app/shadows/raster_splat.py draws it.
-#include "gen/shadows/raster_splat/params.glsl"
+#include "gen/shadows/psm/volume.glsl"
 
 layout(location = 0) in vec4 in_position_radius;
 layout(location = 1) in vec4 in_color_alpha;

@@ -1,0 +1,53 @@
+"""Numbers the particle package's Python and GLSL share (bounds, volume fit, sort), written once
+here and reaching the shaders as gen/particles/bounds_sort.glsl (app/gpu/interface.py).
+
+Storage-buffer binding points are one table for every shader of the package, so a buffer stays
+at its point from the pass that writes it to the one that reads it (the particle records at 0,
+as the PSM's voxelization has them: app/shadows/psm/constants.py PSM_PARTICLES_BUFFER).
+"""
+from __future__ import annotations
+
+from app.gpu.interface import GlslConstants
+
+MAX_GROUPS_X = 65535  # GL's guaranteed work-group count per dimension
+BOUNDS_GROUP = 256    # bounds.comp: threads per work group (one shared-memory tree)
+BOUNDS_GROUPS = 1024  # at most this many groups; each thread walks the records with a grid stride
+SORT_KEY_BITS = 16    # a view depth quantized over the frame's depth range (app/particles/sort.py)
+SORT_DIGIT_BITS = 4   # radix of one LSD pass: 16 counters per thread stay in registers
+SORT_DIGITS = 1 << SORT_DIGIT_BITS
+SORT_PASSES = SORT_KEY_BITS // SORT_DIGIT_BITS
+SORT_RUN = 64         # consecutive keys one thread counts and scatters, in index order (stable)
+SORT_GROUP = 64       # threads per work group of the histogram and scatter passes
+SORT_SCAN_GROUP = 256  # sort_scan.comp: one work group scans the whole histogram
+KEY_GROUP = 256       # sort_keys.comp: threads per work group
+
+# Words of the bounds buffer (ordered-uint floats, app/particles/bounds.py): the minima of
+# (centre . right - r, centre . up - r, centre . forward, centre . view_axis), their maxima,
+# then the largest |coordinate| + r of a particle (the fit's float32 rounding slack).
+BOUNDS_MIN = 0
+BOUNDS_MAX = 4
+BOUNDS_ABS = 8
+BOUNDS_WORDS = 12
+
+CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
+    "BOUNDS_GROUP": BOUNDS_GROUP,
+    "BOUNDS_MIN": BOUNDS_MIN,
+    "BOUNDS_MAX": BOUNDS_MAX,
+    "BOUNDS_ABS": BOUNDS_ABS,
+    "SORT_KEY_BITS": SORT_KEY_BITS,
+    "SORT_DIGIT_BITS": SORT_DIGIT_BITS,
+    "SORT_DIGITS": SORT_DIGITS,
+    "SORT_RUN": SORT_RUN,
+    "SORT_GROUP": SORT_GROUP,
+    "SORT_SCAN_GROUP": SORT_SCAN_GROUP,
+    "KEY_GROUP": KEY_GROUP,
+    # storage-buffer binding points
+    "PARTICLES_RECORDS": 0,  # vec4(position, radius), vec4(color, alpha) per particle (app/frame.py)
+    "PARTICLES_BOUNDS": 1,   # the bounds words above
+    "PARTICLES_VOLUME": 2,   # the PsmVolume block's bytes the fit writes (app/particles/fit.py)
+    "SORT_KEYS_IN": 3,
+    "SORT_INDEX_IN": 4,
+    "SORT_KEYS_OUT": 5,
+    "SORT_INDEX_OUT": 6,
+    "SORT_HISTOGRAM": 7,     # digit-major counts, then their exclusive prefix sums
+}, doc="app/particles/bindings.py")

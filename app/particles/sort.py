@@ -1,0 +1,162 @@
+"""Back-to-front order on the GPU (issue 12, item 3): a stable LSD radix sort of each particle's
+view depth, whose result is the uint32 element buffer of the particle draw (app/passes/particles.py).
+
+Keys (shaders/particles/sort_keys.comp): the view depth centre . view[:3, 2] (farther =
+smaller), quantized to SORT_KEY_BITS = 16 over the frame's depth range that the bounds
+reduction found (app/particles/bounds.py), as the numpy ``reference_order`` does: 1/65536 of
+the depth range is far below what blending order can show. Ascending keys are back to front.
+
+Then SORT_PASSES = 4 passes of a SORT_DIGIT_BITS = 4 digit, each three dispatches
+(shaders/particles/sort_digits.comp, sort_scan.comp): per run of SORT_RUN consecutive keys a
+digit histogram, its exclusive prefix sum, and the scatter. A thread walks its run in index
+order, so every pass is stable and equal keys stay in index order: the order is a pure function
+of the keys (no atomics, no float sums), and two frames of the same particles give byte-identical
+index buffers. Keys and indices ping-pong between two pairs of buffers; after an even number of
+passes the result is back in the first pair.
+
+GPU memory: 16 bytes per particle (two key and two index buffers) + 4 bytes per
+SORT_RUN / SORT_DIGITS particles of histogram; a count whose buffers exceed the GPU's largest
+storage block, or the allocation, is refused with a message naming the count.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from app.errors import GpuError
+from app.gpu.uniforms import write_uniform
+from app.particles.bindings import (CONSTANTS, KEY_GROUP, MAX_GROUPS_X, SORT_DIGIT_BITS, SORT_DIGITS, SORT_GROUP,
+                                    SORT_KEY_BITS, SORT_PASSES, SORT_RUN)
+
+MIB = 1 << 20
+
+
+def sort_bytes(count: int) -> int:
+    """GPU memory of the sort's buffers for ``count`` particles."""
+    runs = -(-count // SORT_RUN)
+    return 16 * count + 4 * SORT_DIGITS * runs
+
+
+class GpuSort:
+    """Buffers of one capacity and the dispatches of the sort; ``index`` is the result."""
+
+    def __init__(self, ctx, shaders):
+        self.ctx = ctx
+        self.shaders = shaders
+        self.capacity = -1
+        self.keys = self.indices = ()
+        self.histogram = None
+
+    @property
+    def index(self):
+        """The uint32 indices back to front (valid after ``sort``)."""
+        return self.indices[0]
+
+    @property
+    def sorted_keys(self):
+        """The keys in the sorted order (for tests)."""
+        return self.keys[0]
+
+    def _allocate(self, count: int) -> None:
+        ctx = self.ctx
+        limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 0)
+        if limit and 4 * count > limit:
+            raise GpuError(f"particles.count={count}: the back-to-front sort needs {4 * count / MIB:.0f} MiB "
+                           f"storage buffers; this GPU allows {limit / MIB:.0f} MiB (lower particles.count)")
+        self.release()
+        capacity = max(count, 1024)
+        runs = -(-capacity // SORT_RUN)
+        self.keys = tuple(ctx.buffer(reserve=4 * capacity) for _ in range(2))
+        self.indices = tuple(ctx.buffer(reserve=4 * capacity) for _ in range(2))
+        self.histogram = ctx.buffer(reserve=4 * SORT_DIGITS * runs)
+        err = ctx.error
+        if err != "GL_NO_ERROR":
+            self.release()
+            raise GpuError(f"particles.count={count}: allocating the back-to-front sort's "
+                           f"{sort_bytes(capacity) / MIB:.0f} MiB of GPU memory failed ({err}); lower particles.count")
+        self.capacity = capacity
+
+    def memory_bytes(self) -> int:
+        return 0 if self.capacity < 0 else sort_bytes(self.capacity)
+
+    def sort(self, records, count: int, bounds, view_axis) -> None:
+        """Sort ``count`` particle records of the buffer ``records`` back to front along
+        ``view_axis`` (float32 view[:3, 2]), over the view-depth range of ``bounds``."""
+        count = int(count)
+        if count > self.capacity or self.capacity > max(4 * count, 4096):  # grow, or shrink a 4x surplus
+            self._allocate(count)
+        if count == 0:
+            return
+        ctx, c = self.ctx, CONSTANTS
+        barrier = ctx.SHADER_STORAGE_BARRIER_BIT
+        keys = self.shaders.compute("particles/sort_keys.comp").program
+        records.bind_to_storage_buffer(c["PARTICLES_RECORDS"])
+        bounds.bind()
+        self.keys[0].bind_to_storage_buffer(c["SORT_KEYS_OUT"])
+        self.indices[0].bind_to_storage_buffer(c["SORT_INDEX_OUT"])
+        write_uniform(keys, "u_count", count)
+        write_uniform(keys, "u_view_axis", tuple(float(x) for x in view_axis))
+        keys.run(min(math.ceil(count / KEY_GROUP), MAX_GROUPS_X), 1, 1)
+        ctx.memory_barrier(barrier)
+        runs = -(-count // SORT_RUN)
+        histogram = self.shaders.compute("particles/sort_digits.comp", defines={"SORT_SCATTER": 0}).program
+        scatter = self.shaders.compute("particles/sort_digits.comp", defines={"SORT_SCATTER": 1}).program
+        scan = self.shaders.compute("particles/sort_scan.comp").program
+        for program in (histogram, scatter):
+            write_uniform(program, "u_count", count)
+            write_uniform(program, "u_runs", runs)
+        write_uniform(scan, "u_entries", SORT_DIGITS * runs)
+        self.histogram.bind_to_storage_buffer(c["SORT_HISTOGRAM"])
+        groups = math.ceil(runs / SORT_GROUP)
+        for p in range(SORT_PASSES):
+            src, dst = p % 2, 1 - p % 2
+            self.keys[src].bind_to_storage_buffer(c["SORT_KEYS_IN"])
+            self.indices[src].bind_to_storage_buffer(c["SORT_INDEX_IN"])
+            self.keys[dst].bind_to_storage_buffer(c["SORT_KEYS_OUT"])
+            self.indices[dst].bind_to_storage_buffer(c["SORT_INDEX_OUT"])
+            for program in (histogram, scatter):
+                write_uniform(program, "u_shift", p * SORT_DIGIT_BITS)
+            histogram.run(groups, 1, 1)
+            ctx.memory_barrier(barrier)
+            scan.run(1, 1, 1)
+            ctx.memory_barrier(barrier)
+            scatter.run(groups, 1, 1)
+            ctx.memory_barrier(barrier)
+        ctx.memory_barrier(ctx.ELEMENT_ARRAY_BARRIER_BIT | ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
+
+    def release(self) -> None:
+        for buf in (*self.keys, *self.indices, self.histogram):
+            if buf is not None:
+                buf.release()
+        self.keys = self.indices = ()
+        self.histogram = None
+        self.capacity = -1
+
+
+assert SORT_PASSES % 2 == 0 and SORT_PASSES * SORT_DIGIT_BITS == SORT_KEY_BITS  # the result lands in keys[0]
+
+
+def reference_keys(axes: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """The numpy reference of sort_keys.comp: uint16 keys of view depth quantized over its range;
+    ``axes`` is (3, N), the particles' positions per axis (Particles.position_axes())."""
+    # View-space z (row-vector layout): z = p . view[:3, 2]; farther is more negative.
+    axis = view[:3, 2].astype(np.float32)
+    x, y, z = axes
+    if len(x) == 0:
+        return np.zeros(0, np.uint16)
+    depth = np.multiply(x, axis[0])  # x a0 + y a1 + z a2, in this order, in place
+    term = np.multiply(y, axis[1])
+    depth += term
+    depth += np.multiply(z, axis[2], out=term)
+    lo, hi = float(depth.min()), float(depth.max())
+    scale = float((1 << SORT_KEY_BITS) - 1) / (hi - lo) if hi > lo else 0.0
+    depth -= lo
+    depth *= scale
+    return depth.astype(np.uint16)
+
+
+def reference_order(axes: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """uint32 indices of particles from farthest to nearest (the CPU sort the GPU one replaced):
+    a stable sort of reference_keys, so ties are in index order."""
+    return np.argsort(reference_keys(axes, view), kind="stable").astype(np.uint32)

@@ -1,0 +1,36 @@
+// Exclusive prefix sum of the radix pass's digit-major histogram, in place, by one work group
+// (app/particles/sort.py): thread t sums its contiguous chunk, the group scans the chunk sums
+// in shared memory, then each thread rewrites its chunk with running totals. Integer sums: the
+// result is exact and does not depend on scheduling.
+#include "gen/particles/bounds_sort.glsl"
+
+layout(local_size_x = SORT_SCAN_GROUP) in;
+layout(std430, binding = SORT_HISTOGRAM) buffer Histogram { uint histogram[]; };
+
+uniform int u_entries;
+
+shared uint s_sum[SORT_SCAN_GROUP];
+
+void main() {
+    uint t = gl_LocalInvocationID.x;
+    uint chunk = (uint(u_entries) + uint(SORT_SCAN_GROUP) - 1u) / uint(SORT_SCAN_GROUP);
+    uint first = t * chunk;
+    uint last = min(first + chunk, uint(u_entries));
+    uint sum = 0u;
+    for (uint i = first; i < last; ++i) sum += histogram[i];
+    s_sum[t] = sum;
+    barrier();
+    // Hillis-Steele inclusive scan of the chunk sums.
+    for (uint offset = 1u; offset < uint(SORT_SCAN_GROUP); offset <<= 1u) {
+        uint add = t >= offset ? s_sum[t - offset] : 0u;
+        barrier();
+        s_sum[t] += add;
+        barrier();
+    }
+    uint running = s_sum[t] - sum;
+    for (uint i = first; i < last; ++i) {
+        uint count = histogram[i];
+        histogram[i] = running;
+        running += count;
+    }
+}
