@@ -8,6 +8,7 @@ import pytest
 from app.frame import CameraState, Frame
 from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
+from app.particles.bounds import ParticleBoundsPass
 from app.scene import Particles
 from app.settings import Settings
 from app.shadows.passes import ParticleShadowPass
@@ -37,6 +38,7 @@ class PsmRunner:
     def __init__(self, ctx, shaders):
         self.ctx = ctx
         self.pass_ = ParticleShadowPass(ctx, shaders)
+        self.bounds = ParticleBoundsPass(ctx, shaders)  # writes particles.bounds, which the pass reads
         self.timers = GpuTimers(ctx, enabled=False)
         self.buffer = None
 
@@ -52,6 +54,8 @@ class PsmRunner:
         light = np.asarray(light_dir, np.float64) / np.linalg.norm(light_dir)
         frame = Frame(self.ctx, s, None, 0.0, (64, 64), cam, light, particles, self.timers)
         frame["particles.buffer"] = self.buffer
+        if self.bounds.needed(frame):
+            self.bounds.execute(frame)
         return frame
 
     def run(self, particles: Particles, light_dir=LIGHT, **overrides) -> Frame:
@@ -64,6 +68,7 @@ class PsmRunner:
 
     def release(self):
         self.pass_.release()
+        self.bounds.release()
         if self.buffer is not None:
             self.buffer.release()
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from app.gpu.timers import GpuTimers
-from app.passes.particles import back_to_front
+from app.particles.sort import reference_order as back_to_front
 from conftest import small_settings
 
 

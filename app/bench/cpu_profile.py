@@ -5,8 +5,9 @@ A frame's CPU time is the renderer's own measure (``timers.cpu_ms``: wall time o
 block) and ``ctx.finish()`` runs between frames, outside the measure, so every frame starts
 with the GPU idle. The breakdown wraps, for the measured frames only, the functions that touch
 every particle: the particle update (``ParticleSystem.at``, which also writes the GPU
-records), the upload (the buffer write), the back-to-front sort
-(``app.passes.particles.back_to_front``) and the PSM's volume fit; "rest" is the frame minus
+records), the upload (the buffer write), the back-to-front sort and the PSM's volume fit
+(on the GPU since issue 12: what is left of them on the CPU is their dispatch calls,
+``GpuSort.sort`` and ``GpuVolumeFit.fit``; the external map's CPU fit); "rest" is the frame minus
 those. A cProfile of a few more frames names the costliest
 functions, and any function called about once per particle (a per-particle Python loop).
 """
@@ -24,9 +25,10 @@ from app.bench.configs import Config, plain_settings, swept_values
 from app.bench.stats import percentiles
 from app.renderer import Renderer
 
-# (module, attribute, scope): module-level functions the passes call by name.
-MODULE_PARTS = (("app.passes.particles", "back_to_front", "cpu.sort"),
-                ("app.shadows.psm.technique", "fit_particles", "cpu.psm_fit"),
+# (module, attribute, scope): module-level functions the passes call by name, or methods
+# ("Class.method") of a class whose instances the passes hold.
+MODULE_PARTS = (("app.particles.sort", "GpuSort.sort", "cpu.sort"),
+                ("app.particles.fit", "GpuVolumeFit.fit", "cpu.psm_fit"),
                 ("app.shadows.external.technique", "fit_particles", "cpu.psm_fit"))
 # Fixed settings of the CPU suite: the default pipeline at a modest image size.
 CPU_FIXED = {"render.size": (640, 360)}
@@ -82,8 +84,10 @@ def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: 
                 module = importlib.import_module(module_name)
             except ImportError:
                 continue
-            if hasattr(module, attr):
-                targets.append((module, attr, scope))
+            owner, _, name = attr.rpartition(".")
+            obj = getattr(module, owner, None) if owner else module
+            if obj is not None and hasattr(obj, name):
+                targets.append((obj, name, scope))
         names = [scope for _, _, scope in targets]
         frame_ms, parts = [], {name: [] for name in names + ["cpu.rest"]}
         with ExitStack() as stack:

@@ -10,6 +10,7 @@ from app.errors import PsmlabError
 from app.gpu.interface import GlslConstants
 from app.gpu.programs import ShaderLibrary
 from app.gpu.uniforms import write_uniform
+from app.particles.bounds import ParticleBoundsPass
 from app.renderer import Renderer
 from app.shadows.passes import ParticleShadowPass
 
@@ -61,8 +62,8 @@ def sample_points(source, points) -> np.ndarray:
 
 def sample_transmittance(ctx, scene, settings, points) -> np.ndarray:
     """One frame of the particle-shadow pass alone (the technique psm.mode names), then
-    particle_transmittance() at ``points``."""
-    renderer = Renderer(ctx, scene, settings, pipeline=[ParticleShadowPass])
+    particle_transmittance() at ``points`` (with the bounds pass, whose extremes the PSM's fit reads)."""
+    renderer = Renderer(ctx, scene, settings, pipeline=[ParticleBoundsPass, ParticleShadowPass])
     try:
         renderer.render()
         return sample_points(renderer, points)
