@@ -1,10 +1,15 @@
 """Accuracy of a timed frame against the exact references of the PSM and SSAO issues:
 |T_psm - T_exact| at the documented point set (app/reference/transmittance.py; the technique
-sampled by app/shadows/sampling.py) and
-|AO - AO_ref| over the surface pixels (app/ssao/reference.py). Where a reference module is
+sampled by app/shadows/sampling.py),
+|AO - AO_ref| over the surface pixels (app/ssao/reference.py), and for the particles suite how
+far the GPU volume fit lies outside the CPU float64 fit (app/shadows/psm/volume.py), in texels. Where a reference module is
 missing the result says so; no number is ever made up."""
 from __future__ import annotations
 
+import numpy as np
+
+from app.particles.sort import reference_order
+from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_points
 
 try:
@@ -54,6 +59,31 @@ class PsmAccuracy:
         total = ref.error_metrics(approx, exact)
         return {"metric": self.metric, "value": total["rmse"], "p99": total["p99"], "max": total["max"],
                 "points": total["n"], "subsets": detail, "note": ""}
+
+
+class ParticleFitAccuracy:
+    """How far the GPU fit's box (frame['psm.volume'], read back after the timed frames) lies
+    outside the CPU fit's on any face, in texels (1 / psm.resolution across the light, 1 / psm.depth
+    along it); negative where it lies inside, which would cut a particle off. Beside it, the share
+    of the draw order equal to the numpy reference's (float32 rounding moves a key by a quantum
+    now and then)."""
+
+    metric = "fit_excess_texels"
+
+    def __call__(self, renderer, frame) -> dict:
+        s = frame.settings
+        if s["psm.mode"] != "psm" or frame.particles.count == 0:
+            return {"metric": self.metric, "value": None, "note": "no PSM volume this frame"}
+        gpu = frame["psm.volume"]
+        cpu = fit_particles(frame.particles, frame.light_dir, frame.light_basis)
+        texel = cpu.extent / np.array([s["psm.resolution"], s["psm.resolution"], s["psm.depth"]])
+        below = (cpu.lo - gpu.lo) / texel
+        above = ((gpu.lo + gpu.extent) - (cpu.lo + cpu.extent)) / texel
+        n = frame.particles.count
+        order = np.frombuffer(renderer.pass_named("particles").sorter.index.read(4 * n), np.uint32)
+        same = float(np.mean(order == reference_order(frame.particles.position_axes(), frame.camera.view)))
+        return {"metric": self.metric, "value": float(max(below.max(), above.max())),
+                "min": float(min(below.min(), above.min())), "order_match": same, "note": ""}
 
 
 class SsaoAccuracy:

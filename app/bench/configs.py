@@ -21,7 +21,7 @@ from app.settings import layered_settings
 
 TALK = talk_figures()
 
-SUITES = ("psm", "ssao", "cpu")
+SUITES = ("psm", "ssao", "particles", "cpu")
 SPARSE_SCENE = SCENE_DIR / "sparse.toml"
 
 DEFAULT_FRAMES = 100
@@ -43,6 +43,15 @@ TALK_PSM = {"psm.mode": "psm", "psm.resolution": TALK.psm_resolution, "psm.depth
 SSAO_COMPARED = {"ssao.radius_px": 128.0, "ssao.samples": 16}
 TALK_SIZES = tuple(TALK.ssao)  # the talk's screen sizes
 FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's
+# Particles suite (issue 12): the GPU bounds, volume fit and sort (steps particles.bounds,
+# particles.fit, particles.sort, beside particles.draw) as the count grows, at the talk's PSM
+# with the compute voxelization and small particles (the issue's radius 0.05), no SSAO.
+PARTICLE_COUNTS = (8192, 100_000, 1_000_000)
+# The GPU steps that replaced the CPU's per-particle work; their per-frame sum is the row's
+# "particles.steps" total (the issue's "update + bounds + fit + sort" target, less the update).
+PARTICLE_STEPS = ("particles.bounds", "particles.fit", "particles.sort")
+PARTICLE_COUNTS_QUICK = (1024, 5000)
+PARTICLES_FIXED = {**PSM_FIXED, **TALK_PSM, "psm.voxelize": "compute", "psm.coverage": True, "particles.radius": 0.05}
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
@@ -123,13 +132,18 @@ def ssao_configs(quick: bool) -> list[Config]:
                     {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), **kernels}))
 
 
+def particle_configs(quick: bool) -> list[Config]:
+    fixed = {**PARTICLES_FIXED, "render.size": (96, 60), "psm.resolution": 64, "psm.depth": 32} if quick else PARTICLES_FIXED
+    return _grid("particles", "default", fixed, {"particles.count": PARTICLE_COUNTS_QUICK if quick else PARTICLE_COUNTS})
+
+
 def cpu_counts(quick: bool) -> tuple:
     return (2048,) if quick else (8192, 100_000, 1_000_000)
 
 
 def expected_work(suites, quick: bool) -> dict:
     """{suite: how many configurations it measures}."""
-    sweeps = {"psm": psm_configs, "ssao": ssao_configs, "cpu": cpu_counts}
+    sweeps = {"psm": psm_configs, "ssao": ssao_configs, "particles": particle_configs, "cpu": cpu_counts}
     return {suite: len(sweeps[suite](quick)) for suite in sweeps if suite in suites}
 
 

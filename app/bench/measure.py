@@ -6,7 +6,8 @@ clocks), the timers forget them, then ``frames`` frames run back to back with th
 timer-query ring (the talk's "non-blocking timestamp queries"); ``ctx.finish()`` and
 ``timers.drain()`` then read every result. Each scope gives median, p10 and p90 over the
 frames; so does the suite total (``psm.total``: per frame, the sum of that frame's ``psm.*``
-scopes; ``ssao.total`` likewise; ``gpu.total``: every scope). Accuracy (app/bench/accuracy.py)
+scopes; ``ssao.total`` likewise; ``gpu.total``: every scope; for the particles suite also
+``particles.steps``, the sum of the bounds, fit and sort steps). Accuracy (app/bench/accuracy.py)
 is measured on the last timed frame.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 
 import moderngl
 
-from app.bench.configs import Config, BenchScenes, label_of, plain_settings, swept_values
+from app.bench.configs import PARTICLE_STEPS, Config, BenchScenes, label_of, plain_settings, swept_values
 from app.bench.stats import frame_sums, percentiles
 from app.errors import PsmlabError
 from app.renderer import Renderer
@@ -82,6 +83,8 @@ def add_timings(row: dict, samples: dict) -> None:
     PSM runs where every ray propagates, propagation's achieved bandwidth."""
     suite, values = row["suite"], row["settings"]
     row["scopes"], row["totals"] = scope_rows(samples, suite)
+    if suite == "particles":
+        row["totals"]["particles.steps"] = percentiles(frame_sums(samples, PARTICLE_STEPS))
     if suite == "psm" and values["psm.mode"] == "psm" and not values["psm.coverage"]:
         med = row["scopes"].get("psm.propagate", {}).get("median_ms")
         nbytes = propagate_bytes(values)

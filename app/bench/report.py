@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 from app import DEFAULT_SCENE
-from app.bench.configs import DENSE_PARTICLES, FINER_TILES, PSM_FIXED, SSAO_COMPARED, SWEPT_KEYS, TALK, TALK_SIZES
+from app.bench.configs import (DENSE_PARTICLES, FINER_TILES, PARTICLE_STEPS, PARTICLES_FIXED, PSM_FIXED, SSAO_COMPARED,
+                               SWEPT_KEYS, TALK, TALK_SIZES)
 from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, pct, ratio, scope_ms,
                               talk_psm, talk_ssao)
 from app.bench.plots import write_plots
@@ -216,6 +217,26 @@ def _texture_rate_tables(doc: dict) -> list[str]:
     return out
 
 
+def _particles_table(doc: dict) -> list[str]:
+    """The particles suite: the GPU steps that replaced the CPU's per-particle work (issue 12)."""
+    rows = [c for c in doc["configs"] if c["suite"] == "particles"]
+    if not rows:
+        return []
+    out = _section("Particles on the GPU: bounds, volume fit, back-to-front sort", "particles>", "bounds ms>",
+                   "fit ms>", "sort ms>", "bounds + fit + sort ms>", "draw ms>", "fit excess (texels)>",
+                   "order = numpy's>")
+    for c in rows:
+        acc = c.get("accuracy") or {}
+        excess, same = acc.get("value"), acc.get("order_match")
+        out.append(_row(c["settings"]["particles.count"], *(_cell(c, s) for s in PARTICLE_STEPS),
+                        _cell(c, "particles.steps"), _cell(c, "particles.draw"),
+                        fmt(excess, ".3f"), "—" if same is None else f"{100 * same:.2f}%"))
+    out += ["", "Settings: " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PARTICLES_FIXED.items())
+            + ". Fit excess: how far the GPU box lies outside the CPU float64 fit's on its worst face "
+              "(the tests hold it under one texel); order: the share of draw indices equal to the numpy sort's."]
+    return out
+
+
 def _cpu_tables(doc: dict) -> list[str]:
     if not doc["cpu"]:
         return []
@@ -236,7 +257,8 @@ def _cpu_tables(doc: dict) -> list[str]:
 def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
     out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _cache_table(doc)
-           + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _cpu_tables(doc))
+           + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _particles_table(doc)
+           + _cpu_tables(doc))
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
     return "\n".join(out) + "\n"

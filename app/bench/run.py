@@ -7,9 +7,9 @@ import datetime as _dt
 import sys
 import time
 
-from app.bench.accuracy import PsmAccuracy, SsaoAccuracy
+from app.bench.accuracy import ParticleFitAccuracy, PsmAccuracy, SsaoAccuracy
 from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
-                               psm_configs, ssao_configs)
+                               particle_configs, psm_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
 from app.bench.probes import bandwidth_probe, texture_rate_probe
@@ -64,6 +64,8 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
                                               reps=max(frames, 3), warmup=max(warmup, 1))
         progress.advance("texture-rate probe")
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
+    if "particles" in suites:
+        run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleFitAccuracy())
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
         run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,

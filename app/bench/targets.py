@@ -17,6 +17,8 @@ SSAO_COMPUTE_LIMIT_MS = 0.15
 SSAO_COMPUTE_SPEEDUP = 3.0
 CPU_PARTICLES = 8192
 CPU_LIMIT_MS = 1.0
+PARTICLE_STEPS_COUNT = 1_000_000  # issue 12: update + bounds + fit + sort <= 0.3 ms at 1M particles
+PARTICLE_STEPS_LIMIT_MS = 0.3
 
 
 def schema_default(key: str):
@@ -133,6 +135,14 @@ def cpu_target(doc: dict) -> dict:
             "config": f"default scene, {size[0]}x{size[1]}" if cpu else None}
 
 
+def particle_target(doc: dict) -> dict:
+    cfg = next((c for c in doc["configs"] if c["suite"] == "particles"
+                and c["settings"]["particles.count"] == PARTICLE_STEPS_COUNT), None)
+    return limit_row(f"GPU particle bounds + volume fit + sort at {PARTICLE_STEPS_COUNT // 1_000_000}M particles",
+                     cfg, "particles.steps", PARTICLE_STEPS_LIMIT_MS,
+                     "numpy on the CPU before issue 12: sort 28 ms + volume fit 6 ms at 1M (docs/benchmarks.md)")
+
+
 def check_targets(doc: dict) -> list[dict]:
     """The issue's performance targets, each from figures of this run (medians), in order."""
-    return psm_targets(doc) + bandwidth_targets(doc) + ssao_targets(doc) + [cpu_target(doc)]
+    return psm_targets(doc) + bandwidth_targets(doc) + ssao_targets(doc) + [particle_target(doc), cpu_target(doc)]

@@ -12,8 +12,9 @@ from app.errors import PsmlabError
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", default="all", choices=("psm", "ssao", "cpu", "all"),
-                   help="psm: PSM sweep + bandwidth probe; ssao: SSAO sweep; cpu: CPU time per frame; all (default)")
+    p.add_argument("--suite", default="all", choices=(*SUITES, "all"),
+                   help="psm: PSM sweep + bandwidth probe; ssao: SSAO sweep; particles: GPU bounds, fit and sort "
+                        "at 8K/100K/1M particles; cpu: CPU time per frame; all (default)")
     p.add_argument("--quick", action="store_true", help="a tiny sweep with few frames (a smoke test; numbers mean nothing)")
     p.add_argument("--frames", type=int, default=None, help=f"timed frames per configuration (default {DEFAULT_FRAMES})")
     p.add_argument("--warmup", type=int, default=None, help=f"warm-up frames per configuration (default {DEFAULT_WARMUP})")

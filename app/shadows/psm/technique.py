@@ -19,7 +19,7 @@ app/shadows/psm/compute.py):
                  in); empty coverage tiles write "no shadow" without reading anything
   With psm.coverage the voxelization also sets occupancy bits per (8x8-ray tile, slice), and
   propagation reads (and resets) only the accumulator slices a particle touched.
-The volume (psm.fit) is fitted on the GPU from frame['particles.bounds'] into the PsmVolume
+The volume (step particles.fit) is fitted on the GPU from frame['particles.bounds'] into the PsmVolume
 block (app/particles/fit.py); frame['psm.volume'] reads it back only when asked.
 STEP 4 (sampling) runs in the receivers' and particles' shaders through
 shaders/shadows/psm/sample.glsl, bound by the PsmBinding that build() returns.
@@ -115,7 +115,7 @@ class PsmTechnique(ParticleShadowTechnique):
         layout = PsmLayout.from_settings(frame.settings)
         if self.res.stale(layout):
             self._allocate(layout)
-        with frame.step("psm.fit"):
+        with frame.step("particles.fit"):  # not psm.*: psm.total stays the talk's clear + voxelize + propagate
             self.volume.fit(frame["particles.bounds"], frame.light_basis)
         self.volume.bind()
         frame["psm.volume"] = FittedVolume(self.volume, frame.light_basis)
