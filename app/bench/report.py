@@ -231,7 +231,7 @@ def _particles_table(doc: dict) -> list[str]:
         out.append(_row(c["settings"]["particles.count"], *(_cell(c, s) for s in PARTICLE_STEPS),
                         _cell(c, "particles.steps"), _cell(c, "particles.draw"),
                         fmt(excess, ".3f"), "—" if same is None else f"{100 * same:.2f}%"))
-    out += ["", "Settings: " + ", ".join(f"{k}={_csv_value(v)}" for k, v in PARTICLES_FIXED.items())
+    out += ["", "Settings: " + ", ".join(f"{k}={_csv_value(rows[0]['settings'][k])}" for k in PARTICLES_FIXED)
             + ". Fit excess: how far the GPU box lies outside the CPU float64 fit's on its worst face "
               "(the tests hold it under one texel); order: the share of draw indices equal to the numpy sort's."]
     return out

@@ -7,6 +7,7 @@ as the PSM's voxelization has them: app/shadows/psm/constants.py PSM_PARTICLES_B
 """
 from __future__ import annotations
 
+from app.errors import GpuError
 from app.gpu.interface import GlslConstants
 
 MAX_GROUPS_X = 65535  # GL's guaranteed work-group count per dimension
@@ -51,3 +52,15 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_INDEX_OUT": 6,
     "SORT_HISTOGRAM": 7,     # digit-major counts, then their exclusive prefix sums
 }, doc="app/particles/bindings.py")
+
+MIB = 1 << 20
+RECORD_BYTES = 32  # vec4(position, radius), vec4(color, alpha)
+
+
+def check_storage_block(ctx, nbytes: int, count: int, what: str) -> None:
+    """Refuse a storage buffer over the GPU's largest shader storage block (llvmpipe: 128 MiB, so
+    4M particle records), naming the count: a shader would silently read past what it sees."""
+    limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 0)
+    if limit and nbytes > limit:
+        raise GpuError(f"particles.count={count}: {what} would be {nbytes / MIB:.0f} MiB, over this GPU's largest "
+                       f"storage block ({limit / MIB:.0f} MiB); lower particles.count")

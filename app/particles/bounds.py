@@ -21,7 +21,7 @@ import numpy as np
 from app.frame import Frame, Pass
 from app.gpu.uniforms import write_uniform
 from app.particles.bindings import (BOUNDS_ABS, BOUNDS_GROUP, BOUNDS_GROUPS, BOUNDS_MAX, BOUNDS_MIN, BOUNDS_WORDS,
-                                    CONSTANTS)
+                                    CONSTANTS, RECORD_BYTES, check_storage_block)
 
 # Every minimum starts at +inf, every maximum at -inf, |coordinate| + r at 0 (as ordered uints).
 _EMPTY = np.zeros(BOUNDS_WORDS, np.uint32)
@@ -55,6 +55,7 @@ class ParticleBounds:
 
     def reduce(self, records, count: int, axes: dict) -> None:
         ctx = self.ctx
+        check_storage_block(ctx, RECORD_BYTES * int(count), int(count), "the particle records")
         self.buffer.write(_EMPTY.tobytes())  # 48 bytes, no per-particle data
         self.count = int(count)
         if count:

@@ -26,10 +26,8 @@ import numpy as np
 
 from app.errors import GpuError
 from app.gpu.uniforms import write_uniform
-from app.particles.bindings import (CONSTANTS, KEY_GROUP, MAX_GROUPS_X, SORT_DIGIT_BITS, SORT_DIGITS, SORT_GROUP,
-                                    SORT_KEY_BITS, SORT_PASSES, SORT_RUN)
-
-MIB = 1 << 20
+from app.particles.bindings import (CONSTANTS, KEY_GROUP, MAX_GROUPS_X, MIB, SORT_DIGIT_BITS, SORT_DIGITS,
+                                    SORT_GROUP, SORT_KEY_BITS, SORT_PASSES, SORT_RUN, check_storage_block)
 
 
 def sort_bytes(count: int) -> int:
@@ -60,10 +58,7 @@ class GpuSort:
 
     def _allocate(self, count: int) -> None:
         ctx = self.ctx
-        limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 0)
-        if limit and 4 * count > limit:
-            raise GpuError(f"particles.count={count}: the back-to-front sort needs {4 * count / MIB:.0f} MiB "
-                           f"storage buffers; this GPU allows {limit / MIB:.0f} MiB (lower particles.count)")
+        check_storage_block(ctx, 4 * count, count, "each of the back-to-front sort's key buffers")
         self.release()
         capacity = max(count, 1024)
         runs = -(-capacity // SORT_RUN)

@@ -8,7 +8,7 @@ from argparse import Namespace
 import numpy as np
 
 from app import DEFAULT_SCENE
-from app.bench.configs import BenchScenes, psm_configs, ssao_configs
+from app.bench.configs import BenchScenes, particle_configs, psm_configs, ssao_configs
 from app.bench.measure import add_timings, new_row
 from app.bench.stats import percentiles
 from app.bench.targets import check_targets
@@ -25,7 +25,7 @@ def hand_made_run() -> dict:
            "bandwidth": [{"id": "bench.copy_256MiB", "scope": "bench.copy_256MiB", "bytes_copied": 256 << 20,
                           "bytes_moved": 512 << 20, "median_ms": 0.2, "p10_ms": 0.2, "p90_ms": 0.2, "n": 5,
                           "gb_per_s": (512 << 20) / 0.2e-3 / 1e9}]}
-    for i, cfg in enumerate(psm_configs(False) + ssao_configs(False)):
+    for i, cfg in enumerate(psm_configs(False) + ssao_configs(False) + particle_configs(False)):
         s = scenes.settings(cfg)
         row = new_row(cfg, s, scenes.scenes[cfg.scene], i)
         v = s.as_dict()
@@ -37,6 +37,11 @@ def hand_made_run() -> dict:
                        "particles": [0.3] * 5}
             if v["psm.voxelize"] == "raster":
                 samples["psm.clear"] = [0.01] * 5
+        elif cfg.suite == "particles":  # bounds + fit + sort = 0.25 ms at 1M, growing with the count
+            scale = v["particles.count"] / 1_000_000
+            samples = {"particles.bounds": [0.04 * scale] * 5, "particles.fit": [0.01] * 5,
+                       "particles.sort": [0.2 * scale] * 5, "particles.draw": [1.0] * 5}
+            n = 1
         else:
             n = v["ssao.interleave"]
             w, h = v["render.size"]

@@ -32,7 +32,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     doc = json.loads(proc.stdout)
     assert doc == json.loads((out / "results.json").read_text())
     assert doc["quick"] and doc["device"]["renderer"] and doc["date"]
-    assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao"}
+    assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao", "particles"}
     assert doc["cpu"] and doc["bandwidth"]
     assert {(tuple(r["size"]), r["pattern"]) for r in doc["texture_rate"]} == {((128, 80), "coherent"), ((128, 80), "scattered")}
     assert "configurations" in proc.stderr and "bench [" in proc.stderr  # the count and the progress bar
@@ -40,7 +40,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
-    assert {r["suite"] for r in rows} == {"psm", "ssao", "cpu", "bandwidth", "texture_rate"}
+    assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "cpu", "bandwidth", "texture_rate"}
     timed = [r for r in rows if r["median_ms"]]
     assert timed
     for r in timed:
@@ -49,6 +49,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert "0.58" in tables and "3.47" in tables and doc["device"]["renderer"] in tables
     assert "model 4x4" in tables and "cpu.frame" in {r["scope"] for r in rows}
     assert "Texture-rate probe" in tables and "% of probe" in tables
+    assert "Particles on the GPU" in tables
 
 
 def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
@@ -72,6 +73,9 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
                 assert "psm.clear" not in c["scopes"]
             assert want <= set(c["scopes"])
             assert "psm.total" in c["totals"]
+        elif c["suite"] == "particles":  # the GPU steps of issue 12, each its own timed step
+            assert {"particles.bounds", "particles.fit", "particles.sort", "particles.draw"} <= set(c["scopes"])
+            assert c["totals"]["particles.steps"]["n"]
         else:
             assert s["psm.mode"] == "off" and s["particles.count"] == 0
             assert not any(k.startswith("psm.") for k in c["scopes"])
@@ -90,6 +94,9 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
     for c in doc["configs"]:
         acc = c["accuracy"]
+        if c["suite"] == "particles":  # the GPU fit within a texel of the CPU's; the order numpy's
+            assert abs(acc["value"]) < 1 and abs(acc["min"]) < 1 and acc["order_match"] > 0.99, acc
+            continue
         if have[c["suite"]]:
             assert acc["value"] is not None and math.isfinite(acc["value"]) and acc["value"] >= 0, acc
         else:

@@ -30,6 +30,8 @@ def test_targets_from_the_full_sweep_configurations():
     assert raster[1]["measured"] < 3.0 and raster[1]["met"] is False
     compute_limit = next(r for r in doc["targets"] if r["target"].startswith("SSAO compute 2560x1600 4x4"))
     assert compute_limit["measured"] == pytest.approx(0.1 * 16 / 9 + 0.02) and compute_limit["met"] is False
+    particles = next(r for r in doc["targets"] if r["target"].startswith("GPU particle bounds"))
+    assert particles["measured"] == pytest.approx(0.04 + 0.01 + 0.2) and particles["met"]
     compute_ratio = next(r for r in doc["targets"] if r["target"].startswith("SSAO compute 2560x1600:"))
     assert compute_ratio["measured"] == pytest.approx((0.3 * 16 / 9) / (0.1 * 16 / 9 + 0.02))
 

@@ -135,3 +135,23 @@ def test_a_frames_volume_is_read_back_only_when_asked_and_refused_after_the_next
     r.render(2.0)
     with pytest.raises(RuntimeError, match="read it before rendering the next frame"):
         stale.lo
+
+
+def test_records_over_the_gpus_largest_storage_block_are_refused_by_name(ctx):
+    """llvmpipe's 128 MiB block holds 4M records: 16M particles (the schema's maximum) are refused
+    with the count and the sizes, not read past the end."""
+    from app.errors import GpuError
+    from app.gpu.programs import ShaderLibrary
+    from app.settings import MAX_PARTICLES
+
+    limit = ctx.info["GL_MAX_SHADER_STORAGE_BLOCK_SIZE"]
+    if 32 * MAX_PARTICLES <= limit:
+        pytest.skip("this GPU holds the schema's largest particle count in one storage block")
+    shaders = ShaderLibrary(ctx)
+    bounds = ParticleBounds(ctx, shaders)
+    try:
+        with pytest.raises(GpuError, match=rf"particles.count={MAX_PARTICLES}: the particle records would be 488 MiB"):
+            bounds.reduce(None, MAX_PARTICLES, {})
+    finally:
+        bounds.release()
+        shaders.release()

@@ -117,6 +117,6 @@ class _Ctx:
 
 def test_counts_over_the_gpus_storage_limit_are_refused_by_name():
     sorter = GpuSort(_Ctx(), None)
-    with pytest.raises(GpuError, match=r"particles.count=300000: .* this GPU allows 1 MiB"):
+    with pytest.raises(GpuError, match=r"particles.count=300000: .* over this GPU's largest storage block \(1 MiB\)"):
         sorter.sort(None, 300_000, None, VIEW_AXIS)
     assert sort_bytes(16_000_000) == 16 * 16_000_000 + 4 * 16 * 250_000
