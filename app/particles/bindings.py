@@ -17,9 +17,14 @@ SORT_KEY_BITS = 16    # a view depth quantized over the frame's depth range (app
 SORT_DIGIT_BITS = 4   # radix of one LSD pass: 16 counters per thread stay in registers
 SORT_DIGITS = 1 << SORT_DIGIT_BITS
 SORT_PASSES = SORT_KEY_BITS // SORT_DIGIT_BITS
-SORT_RUN = 64         # consecutive keys one thread counts and scatters, in index order (stable)
+# Consecutive keys one thread counts and scatters, in index order (what makes the pass stable):
+# shorter runs give more threads (31K at 1M keys) for half a histogram word per key. A first
+# guess, to tune on the H100 with `psmlab bench --suite particles`.
+SORT_RUN = 32
 SORT_GROUP = 64       # threads per work group of the histogram and scatter passes
-SORT_SCAN_GROUP = 256  # sort_scan.comp: one work group scans the whole histogram
+SORT_SCAN_GROUP = 256  # threads of sort_tiles.comp's and sort_scan.comp's work groups
+SORT_SCAN_TILE = 1024  # histogram entries per sort_tiles.comp work group (4 per thread)
+assert SORT_SCAN_TILE % SORT_SCAN_GROUP == 0
 KEY_GROUP = 256       # sort_keys.comp: threads per work group
 
 # Words of the bounds buffer (ordered-uint floats, app/particles/bounds.py): the minima of
@@ -41,6 +46,7 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_RUN": SORT_RUN,
     "SORT_GROUP": SORT_GROUP,
     "SORT_SCAN_GROUP": SORT_SCAN_GROUP,
+    "SORT_SCAN_TILE": SORT_SCAN_TILE,
     "KEY_GROUP": KEY_GROUP,
     # storage-buffer binding points
     "PARTICLES_RECORDS": 0,  # vec4(position, radius), vec4(color, alpha) per particle (app/frame.py)
@@ -51,6 +57,7 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_KEYS_OUT": 5,
     "SORT_INDEX_OUT": 6,
     "SORT_HISTOGRAM": 7,     # digit-major counts, then their exclusive prefix sums
+    "SORT_TILE_SUMS": 8,     # the histogram's sums per SORT_SCAN_TILE entries, then their prefix sums
 }, doc="app/particles/bindings.py")
 
 MIB = 1 << 20

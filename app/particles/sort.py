@@ -6,16 +6,18 @@ smaller), quantized to SORT_KEY_BITS = 16 over the frame's depth range that the 
 reduction found (app/particles/bounds.py), as the numpy ``reference_order`` does: 1/65536 of
 the depth range is far below what blending order can show. Ascending keys are back to front.
 
-Then SORT_PASSES = 4 passes of a SORT_DIGIT_BITS = 4 digit, each three dispatches
-(shaders/particles/sort_digits.comp, sort_scan.comp): per run of SORT_RUN consecutive keys a
-digit histogram, its exclusive prefix sum, and the scatter. A thread walks its run in index
+Then SORT_PASSES = 4 passes of a SORT_DIGIT_BITS = 4 digit, each five dispatches
+(shaders/particles/sort_digits.comp, sort_tiles.comp, sort_scan.comp): per run of SORT_RUN
+consecutive keys a digit histogram; its exclusive prefix sum in three levels (sums per tile of
+SORT_SCAN_TILE entries, one work group's scan of those, each tile's scan from its offset); and
+the scatter. A thread walks its run in index
 order, so every pass is stable and equal keys stay in index order: the order is a pure function
 of the keys (no atomics, no float sums), and two frames of the same particles give byte-identical
 index buffers. Keys and indices ping-pong between two pairs of buffers; after an even number of
 passes the result is back in the first pair.
 
 GPU memory: 16 bytes per particle (two key and two index buffers) + 4 bytes per
-SORT_RUN / SORT_DIGITS particles of histogram; a count whose buffers exceed the GPU's largest
+SORT_RUN / SORT_DIGITS particles of histogram (and its tile sums); a count whose buffers exceed the GPU's largest
 storage block, or the allocation, is refused with a message naming the count.
 """
 from __future__ import annotations
@@ -27,13 +29,20 @@ import numpy as np
 from app.errors import GpuError
 from app.gpu.uniforms import write_uniform
 from app.particles.bindings import (CONSTANTS, KEY_GROUP, MAX_GROUPS_X, MIB, SORT_DIGIT_BITS, SORT_DIGITS,
-                                    SORT_GROUP, SORT_KEY_BITS, SORT_PASSES, SORT_RUN, check_storage_block)
+                                    SORT_GROUP, SORT_KEY_BITS, SORT_PASSES, SORT_RUN, SORT_SCAN_TILE,
+                                    check_storage_block)
+
+
+def _entries(count: int) -> tuple[int, int]:
+    """(histogram entries, tiles of them) for ``count`` keys."""
+    entries = SORT_DIGITS * -(-count // SORT_RUN)
+    return entries, -(-entries // SORT_SCAN_TILE)
 
 
 def sort_bytes(count: int) -> int:
     """GPU memory of the sort's buffers for ``count`` particles."""
-    runs = -(-count // SORT_RUN)
-    return 16 * count + 4 * SORT_DIGITS * runs
+    entries, tiles = _entries(count)
+    return 16 * count + 4 * (entries + tiles)
 
 
 class GpuSort:
@@ -44,7 +53,7 @@ class GpuSort:
         self.shaders = shaders
         self.capacity = -1
         self.keys = self.indices = ()
-        self.histogram = None
+        self.histogram = self.tile_sums = None
 
     @property
     def index(self):
@@ -61,10 +70,11 @@ class GpuSort:
         check_storage_block(ctx, 4 * count, count, "each of the back-to-front sort's key buffers")
         self.release()
         capacity = max(count, 1024)
-        runs = -(-capacity // SORT_RUN)
+        entries, tiles = _entries(capacity)
         self.keys = tuple(ctx.buffer(reserve=4 * capacity) for _ in range(2))
         self.indices = tuple(ctx.buffer(reserve=4 * capacity) for _ in range(2))
-        self.histogram = ctx.buffer(reserve=4 * SORT_DIGITS * runs)
+        self.histogram = ctx.buffer(reserve=4 * entries)
+        self.tile_sums = ctx.buffer(reserve=4 * tiles)
         err = ctx.error
         if err != "GL_NO_ERROR":
             self.release()
@@ -95,14 +105,12 @@ class GpuSort:
         keys.run(min(math.ceil(count / KEY_GROUP), MAX_GROUPS_X), 1, 1)
         ctx.memory_barrier(barrier)
         runs = -(-count // SORT_RUN)
+        entries, tiles = _entries(count)
         histogram = self.shaders.compute("particles/sort_digits.comp", defines={"SORT_SCATTER": 0}).program
         scatter = self.shaders.compute("particles/sort_digits.comp", defines={"SORT_SCATTER": 1}).program
-        scan = self.shaders.compute("particles/sort_scan.comp").program
         for program in (histogram, scatter):
             write_uniform(program, "u_count", count)
             write_uniform(program, "u_runs", runs)
-        write_uniform(scan, "u_entries", SORT_DIGITS * runs)
-        self.histogram.bind_to_storage_buffer(c["SORT_HISTOGRAM"])
         groups = math.ceil(runs / SORT_GROUP)
         for p in range(SORT_PASSES):
             src, dst = p % 2, 1 - p % 2
@@ -112,20 +120,40 @@ class GpuSort:
             self.indices[dst].bind_to_storage_buffer(c["SORT_INDEX_OUT"])
             for program in (histogram, scatter):
                 write_uniform(program, "u_shift", p * SORT_DIGIT_BITS)
+            self.histogram.bind_to_storage_buffer(c["SORT_HISTOGRAM"])
             histogram.run(groups, 1, 1)
             ctx.memory_barrier(barrier)
-            scan.run(1, 1, 1)
-            ctx.memory_barrier(barrier)
+            self._scan(entries, tiles)
             scatter.run(groups, 1, 1)
             ctx.memory_barrier(barrier)
         ctx.memory_barrier(ctx.ELEMENT_ARRAY_BARRIER_BIT | ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT)
 
+    def _scan(self, entries: int, tiles: int) -> None:
+        """The histogram's exclusive prefix sum in place: tile sums, their scan, each tile's."""
+        ctx, c = self.ctx, CONSTANTS
+        barrier = ctx.SHADER_STORAGE_BARRIER_BIT
+        up = self.shaders.compute("particles/sort_tiles.comp", defines={"SORT_TILE_DOWN": 0}).program
+        down = self.shaders.compute("particles/sort_tiles.comp", defines={"SORT_TILE_DOWN": 1}).program
+        scan = self.shaders.compute("particles/sort_scan.comp").program
+        for program in (up, down):
+            write_uniform(program, "u_entries", entries)
+        write_uniform(scan, "u_entries", tiles)
+        self.tile_sums.bind_to_storage_buffer(c["SORT_TILE_SUMS"])
+        up.run(tiles, 1, 1)
+        ctx.memory_barrier(barrier)
+        self.tile_sums.bind_to_storage_buffer(c["SORT_HISTOGRAM"])  # sort_scan.comp scans what is bound there
+        scan.run(1, 1, 1)
+        ctx.memory_barrier(barrier)
+        self.histogram.bind_to_storage_buffer(c["SORT_HISTOGRAM"])
+        down.run(tiles, 1, 1)
+        ctx.memory_barrier(barrier)
+
     def release(self) -> None:
-        for buf in (*self.keys, *self.indices, self.histogram):
+        for buf in (*self.keys, *self.indices, self.histogram, self.tile_sums):
             if buf is not None:
                 buf.release()
         self.keys = self.indices = ()
-        self.histogram = None
+        self.histogram = self.tile_sums = None
         self.capacity = -1
 
 

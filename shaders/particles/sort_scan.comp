@@ -1,7 +1,7 @@
-// Exclusive prefix sum of the radix pass's digit-major histogram, in place, by one work group
-// (app/particles/sort.py): thread t sums its contiguous chunk, the group scans the chunk sums
-// in shared memory, then each thread rewrites its chunk with running totals. Integer sums: the
-// result is exact and does not depend on scheduling.
+// Exclusive prefix sum, in place, by one work group, of what is bound at SORT_HISTOGRAM: the
+// radix pass's tile sums (sort_tiles.comp; app/particles/sort.py). Thread t sums its contiguous
+// chunk, the group scans the chunk sums in shared memory, then each thread rewrites its chunk
+// with running totals. Integer sums: the result is exact and does not depend on scheduling.
 #include "gen/particles/bounds_sort.glsl"
 
 layout(local_size_x = SORT_SCAN_GROUP) in;

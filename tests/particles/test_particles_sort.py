@@ -5,7 +5,7 @@ import pytest
 
 from app.errors import GpuError
 from app.particles.bounds import ParticleBounds
-from app.particles.sort import GpuSort, reference_order, sort_bytes
+from app.particles.sort import GpuSort, reference_order
 from particle_records import record_buffer, records
 
 VIEW = np.eye(4, dtype=np.float32)
@@ -35,6 +35,7 @@ def gpu_sort(ctx):
         keys = np.frombuffer(sorter.sorted_keys.read(), np.uint32)[:n].copy()
         return order, keys
 
+    run.sorter = sorter
     yield run
     for obj in (*made, bounds, sorter, shaders):
         obj.release()
@@ -93,6 +94,13 @@ def test_two_sorts_of_the_same_particles_are_byte_identical(gpu_sort):
     assert first.tobytes() == second.tobytes()
 
 
+def test_the_reported_memory_is_what_the_sort_holds(gpu_sort):
+    gpu_sort(np.zeros((100_000, 3), np.float32))
+    sorter = gpu_sort.sorter
+    held = sum(b.size for b in (*sorter.keys, *sorter.indices, sorter.histogram, sorter.tile_sums))
+    assert sorter.memory_bytes() == held and held >= 16 * 100_000
+
+
 def test_two_frames_draw_from_byte_identical_index_buffers(make_renderer, default_scene):
     from conftest import small_settings
 
@@ -119,4 +127,3 @@ def test_counts_over_the_gpus_storage_limit_are_refused_by_name():
     sorter = GpuSort(_Ctx(), None)
     with pytest.raises(GpuError, match=r"particles.count=300000: .* over this GPU's largest storage block \(1 MiB\)"):
         sorter.sort(None, 300_000, None, VIEW_AXIS)
-    assert sort_bytes(16_000_000) == 16 * 16_000_000 + 4 * 16 * 250_000

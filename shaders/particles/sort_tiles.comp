@@ -1,0 +1,58 @@
+// The parallel levels of the radix pass's exclusive prefix sum (app/particles/sort.py), over
+// tiles of SORT_SCAN_TILE histogram entries, one work group per tile:
+//   SORT_TILE_DOWN 0: each tile's sum into tile_sums[tile];
+//   (sort_scan.comp then scans tile_sums, small enough for one work group)
+//   SORT_TILE_DOWN 1: each tile's entries become the tile's offset plus their exclusive prefix
+//                     sum inside the tile (a shared-memory scan of the threads' sums).
+// Integer sums: exact, and independent of scheduling.
+#include "gen/particles/bounds_sort.glsl"
+
+#ifndef SORT_TILE_DOWN
+#define SORT_TILE_DOWN 0
+#endif
+
+#define PER_THREAD (SORT_SCAN_TILE / SORT_SCAN_GROUP)
+
+layout(local_size_x = SORT_SCAN_GROUP) in;
+layout(std430, binding = SORT_HISTOGRAM) buffer Histogram { uint histogram[]; };
+layout(std430, binding = SORT_TILE_SUMS) buffer TileSums { uint tile_sums[]; };
+
+uniform int u_entries;
+
+shared uint s_sum[SORT_SCAN_GROUP];
+
+void main() {
+    uint t = gl_LocalInvocationID.x;
+    uint tile = gl_WorkGroupID.x;
+    uint first = tile * uint(SORT_SCAN_TILE) + t * uint(PER_THREAD);
+    uint values[PER_THREAD];
+    uint sum = 0u;
+    for (int k = 0; k < PER_THREAD; ++k) {
+        uint i = first + uint(k);
+        values[k] = i < uint(u_entries) ? histogram[i] : 0u;
+        sum += values[k];
+    }
+    s_sum[t] = sum;
+#if SORT_TILE_DOWN
+    barrier();
+    // Hillis-Steele inclusive scan of the threads' sums.
+    for (uint offset = 1u; offset < uint(SORT_SCAN_GROUP); offset <<= 1u) {
+        uint add = t >= offset ? s_sum[t - offset] : 0u;
+        barrier();
+        s_sum[t] += add;
+        barrier();
+    }
+    uint running = tile_sums[tile] + s_sum[t] - sum;
+    for (int k = 0; k < PER_THREAD; ++k) {
+        uint i = first + uint(k);
+        if (i < uint(u_entries)) histogram[i] = running;
+        running += values[k];
+    }
+#else
+    for (uint half_size = uint(SORT_SCAN_GROUP) / 2u; half_size > 0u; half_size >>= 1u) {
+        barrier();
+        if (t < half_size) s_sum[t] += s_sum[t + half_size];
+    }
+    if (t == 0u) tile_sums[tile] = s_sum[0];
+#endif
+}
