@@ -32,6 +32,8 @@ from app.shadows.off.technique import OFF_BINDING
 from app.passes.particles import ParticlesPass
 from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
+from app.particles.lazy import LazyParticles
+from app.particles.simulate import SimulatePass
 from app.ssao.passes import SsaoPass
 from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
@@ -39,12 +41,12 @@ from app.settings import Settings
 
 # What the renderer itself puts in every frame before the passes run (neutral defaults of the
 # resources that optional passes overwrite: particle_shadow, ao).
-RENDERER_WRITES = ("scene.mesh", "particles.buffer", "particles.count", "particle_shadow", "ao")
+RENDERER_WRITES = ("scene.mesh", "particles.system", "particles.count", "particle_shadow", "ao")
 
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order."""
-    return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
+    return [SimulatePass, ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
 def describe_pipeline(passes) -> str:
@@ -126,7 +128,7 @@ class Renderer:
         self.frame_index = 0
         self.light_basis = math3d.LightBasis()  # turns with the light from frame to frame
         self.last_frame: Frame | None = None
-        self.cpu_upload_ms = 0.0
+        self.cpu_inputs_ms = 0.0  # the frame's setup before the passes (no per-particle work)
         self._white = ctx.texture((1, 1), 1, data=b"\xff")
         self._fb0 = None
         self._mesh = None
@@ -134,7 +136,6 @@ class Renderer:
         self._particle_system = None
         self._particle_key = None
         self._particle_inputs = None  # (scene, particles.* settings) the emitters were made from
-        self._particle_buffer = None
         self.passes = []
         try:
             classes = pipeline or default_pipeline()
@@ -177,36 +178,27 @@ class Renderer:
             self._particle_inputs = (self.scene, inputs)
         return self._particle_system
 
-    def _upload_particles(self, particles):
-        data = particles.gpu_records()
-        nbytes = max(data.nbytes, 32)
-        if self._particle_buffer is None or self._particle_buffer.size < nbytes or self._particle_buffer.size > 4 * nbytes:
-            if self._particle_buffer is not None:
-                self._particle_buffer.release()
-            self._particle_buffer = self.ctx.buffer(reserve=nbytes, dynamic=True)
-        if data.nbytes:
-            self._particle_buffer.write(data)  # buffer protocol: no extra bytes copy
-        return self._particle_buffer
-
     # -- the frame --------------------------------------------------------------------------
     def render(self, time: float | None = None) -> Frame:
-        """One frame. Its particles' arrays are the particle system's own: valid until the next
-        render (copy them to keep them)."""
+        """One frame. The simulate pass writes its particles on the GPU; ``frame.particles`` is
+        their numpy reference, evaluated only if a consumer asks (app/particles/lazy.py), into
+        the particle system's own arrays: valid until the next render (copy them to keep them)."""
         s = self.settings
         t = s["render.time"] if time is None else float(time)
         size = tuple(s["render.size"])
         self.timers.begin_frame()
         t0 = _time.perf_counter()
-        particles = self.particle_system().at(t, reuse=True)
+        system = self.particle_system()
+        particles = LazyParticles(system, t)
         light = light_direction(self.scene, s)
         frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size), light, particles, self.timers,
                       self.frame_index, light_basis=self.light_basis.update(light))
         frame["scene.mesh"] = self._scene_mesh()
-        frame["particles.buffer"] = self._upload_particles(particles)
-        frame["particles.count"] = particles.count
+        frame["particles.system"] = system
+        frame["particles.count"] = system.count
         frame["particle_shadow"] = OFF_BINDING
         frame["ao"] = self._white
-        self.cpu_upload_ms = (_time.perf_counter() - t0) * 1e3
+        self.cpu_inputs_ms = (_time.perf_counter() - t0) * 1e3
         if self.debug:
             self._check_gl("before the frame")
         ran = []
@@ -228,6 +220,7 @@ class Renderer:
                     raise PipelineError(f"pass '{p.name}' wrote {', '.join(sorted(undeclared))}, "
                                         f"which it does not declare in its writes")
         frame.stats["passes_run"] = ran
+        frame.stats["particles.cpu_evaluated"] = particles.evaluated  # did a pass ask for numpy particles
         NEUTRAL.apply(self.ctx)
         self._park_framebuffer()
         self.timers.end_frame()
@@ -272,7 +265,7 @@ class Renderer:
         self.passes = []
         self.shaders.release()
         self.timers.release()
-        for obj in (self._mesh, self._particle_buffer, self._white):
+        for obj in (self._mesh, self._white):
             if obj is not None:
                 obj.release()
-        self._mesh = self._particle_buffer = None
+        self._mesh = None

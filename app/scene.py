@@ -9,19 +9,23 @@ the light when they cast shadows) whose opacity at distance d from the centre is
 The exact shadow reference (app/reference/transmittance.py) and every shader use this
 falloff (shaders/common/particle.glsl). There is no physics: a particle's position at time t
 is p0 + motion * (sin(w.x t + phase.x), 0.5 sin(w.y t + phase.y), cos(w.z t + phase.z)), with
-p0, w and phase drawn from the emitter's seed, so a capture at time t is reproducible bit
+p0, w and phase hashed from (the emitter's seed, the particle's index) (app/particles/closed_form.py,
+the same in GLSL), so a capture at time t is reproducible bit
 for bit on one machine.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from app.errors import SceneError, SettingsError
+from app.particles import closed_form
+from app.particles.closed_form import KINDS
 from app.settings import MAX_PARTICLES, Settings, layered_settings, read_toml, settings_from_table
 
 
@@ -60,6 +64,13 @@ class Emitter:
     color: tuple = (0.85, 0.85, 0.9)
     seed: int = 1
     motion: float = 0.15  # drift amplitude in world units
+    kind: str = "drift"  # "drift" (around a spawn point) or "plume" (app/particles/closed_form.py)
+    # plume only: the particles rise and their puff grows with age; the emitter circles its centre
+    rise_speed: float = 1.0  # world units per second of age
+    lifetime: float = 4.0  # seconds from birth to fade-out
+    spread: float = 0.3  # growth of the puff's half-size, world units per second of age
+    path_radius: float = 0.0  # world units: the circle the emitter moves on
+    path_speed: float = 0.0  # radians per second along that circle
 
 
 @dataclass(frozen=True)
@@ -178,6 +189,10 @@ def radius_runs(radius) -> tuple:
     return tuple((a, b, r[a]) for a, b in zip(edges[:-1], edges[1:]))
 
 
+# The keys of an emitter table that only a plume takes.
+PLUME_KEYS = ("rise_speed", "lifetime", "spread", "path_radius", "path_speed")
+
+
 # --- validation of the TOML tables ---------------------------------------------------------
 
 class _Table:
@@ -271,9 +286,19 @@ def scene_from_dict(data: dict, where: str = "<scene>") -> Scene:
     emitters = []
     total = 0
     for i, e in enumerate(_list_of_tables(data, "emitters", where)):
-        t = _Table(e, f"{where} [[emitters]] #{i + 1}", {"count", "center", "extent", "shape", "radius", "alpha", "color", "seed", "motion"})
+        t = _Table(e, f"{where} [[emitters]] #{i + 1}", {"count", "center", "extent", "shape", "radius", "alpha", "color", "seed", "motion", "kind", *PLUME_KEYS})
         de = Emitter()
+        kind = t.choice("kind", de.kind, KINDS)
+        stray = [k for k in PLUME_KEYS if k in e] if kind != "plume" else []
+        if stray:
+            raise SceneError(f"{t.where}: '{stray[0]}' applies to kind = \"plume\" only (this emitter's kind is {kind!r})")
         em = Emitter(
+            kind=kind,
+            rise_speed=t.number("rise_speed", de.rise_speed, 0.0, 1e3),
+            lifetime=t.number("lifetime", de.lifetime, 1e-2, 1e4),
+            spread=t.number("spread", de.spread, 0.0, 1e3),
+            path_radius=t.number("path_radius", de.path_radius, 0.0, 1e5),
+            path_speed=t.number("path_speed", de.path_speed, -1e3, 1e3),
             count=t.number("count", de.count, 0, MAX_PARTICLES, integer=True),
             center=t.vec("center", de.center),
             extent=t.vec("extent", de.extent, lo=0, hi=1e5),
@@ -326,58 +351,48 @@ def _replace(e: Emitter, **kw) -> Emitter:
     return Emitter(**{**e.__dict__, **kw})
 
 
-# Particles per block of ParticleSystem.at: a block's float32 temporaries (~10 of them) stay in
-# the CPU caches, and there are few blocks (a Python loop per block, never per particle).
-UPDATE_BLOCK = 1 << 15
-
-
 class ParticleSystem:
-    """Per-emitter constants drawn once from the seed; positions at time t are a closed form."""
+    """The particles of some emitters as a closed form of (seed, index, time), the numpy
+    reference of the GPU simulation (app/particles/closed_form.py). The per-particle constants
+    are drawn on the first at(), not before: a renderer whose frame never asks for numpy
+    particles does no per-particle work on the CPU."""
 
     def __init__(self, emitters: list[Emitter]):
         self.emitters = list(emitters)
-        base, freq, phase, amp, radius, alpha, color = [], [], [], [], [], [], []
+        self.count = sum(e.count for e in self.emitters)
+        self._own = None  # at(reuse=True)'s buffers: (records, axes)
+
+    @cached_property
+    def _constants(self):
+        """(runs, radius, alpha, color, base (3,N), freq, phase, amp, plumes): drift particles
+        have base = p0; a plume's base is written by at() (its (slice, emitter, spawn, birth))."""
+        cat = lambda xs, shape: np.concatenate(xs).astype(np.float32) if xs else np.zeros(shape, np.float32)
+        base, freq, phase, amp, radius, alpha, color, plumes = [], [], [], [], [], [], [], []
+        start = 0
         for e in self.emitters:
-            rng = np.random.default_rng(e.seed)
-            n = e.count
-            if e.shape == "sphere":
-                # Uniform in the unit ball: direction times cube-root radius.
-                v = rng.normal(size=(n, 3))
-                v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-12)
-                u = rng.random((n, 1)) ** (1.0 / 3.0)
-                unit = v * u
-            else:
-                unit = rng.random((n, 3)) * 2.0 - 1.0
-            base.append(np.asarray(e.center) + unit * np.asarray(e.extent))
-            freq.append(rng.uniform(0.2, 0.8, size=(n, 3)))
-            phase.append(rng.uniform(0.0, 2 * math.pi, size=(n, 3)))
-            amp.append(np.full((n, 1), e.motion))
+            n, c = e.count, closed_form.emitter_constants(e)
+            base.append(closed_form.drift_base(e, c["spawn"]) if e.kind == "drift" else np.zeros((3, n), np.float32))
+            if e.kind == "plume":
+                plumes.append((slice(start, start + n), e, c["spawn"], c["birth"]))
+            freq.append(c["freq"])
+            phase.append(c["phase"])
+            amp.append(np.full(n, e.motion, np.float32))
             radius.append(np.full(n, e.radius))
             alpha.append(np.full(n, e.alpha))
             color.append(np.tile(np.asarray(e.color), (n, 1)))
-        cat = lambda xs, shape: np.concatenate(xs).astype(np.float32) if xs else np.zeros(shape, np.float32)
-        per_axis = lambda xs: np.ascontiguousarray(cat(xs, (0, 3)).T)  # (3, N): each axis contiguous
-        self.base = per_axis(base)
-        self.freq = per_axis(freq)
-        self.phase = per_axis(phase)
-        self.amp = cat(amp, (0, 1)).reshape(-1)
-        self.radius = cat(radius, (0,))
-        self.alpha = cat(alpha, (0,))
-        self.color = cat(color, (0, 3))
-        self.runs = radius_runs(self.radius)
-        self._own = None  # at(reuse=True)'s buffers: (records, axes, scratch)
-
-    @property
-    def count(self) -> int:
-        return int(len(self.radius))
+            start += n
+        per_axis = lambda xs: np.ascontiguousarray(np.concatenate(xs, axis=1) if xs else np.zeros((3, 0), np.float32))
+        radius = cat(radius, (0,))
+        return (radius_runs(radius), radius, cat(alpha, (0,)), cat(color, (0, 3)), per_axis(base), per_axis(freq),
+                per_axis(phase), cat(amp, (0,)), plumes)
 
     def _buffers(self, reuse: bool):
         if reuse and self._own is not None:
             return self._own
-        n = self.count
-        # The GPU records with everything but the position, which at() fills in.
-        records = Particles(np.zeros((n, 3), np.float32), self.radius, self.alpha, self.color).gpu_records()
-        buffers = (records, np.empty((3, n), np.float32), np.empty((3, min(n, UPDATE_BLOCK)), np.float32))
+        _runs, radius, alpha, color = self._constants[:4]
+        # The GPU records with everything but the position (and a plume's alpha), which at() fills in.
+        records = Particles(np.zeros((self.count, 3), np.float32), radius, alpha.copy(), color).gpu_records()
+        buffers = (records, np.empty((3, self.count), np.float32))
         if reuse:
             self._own = buffers
         return buffers
@@ -385,26 +400,21 @@ class ParticleSystem:
     def at(self, time: float, reuse: bool = False) -> Particles:
         """The particles at ``time``. With ``reuse`` the arrays are this system's own, rewritten
         by its next at(reuse=True): no allocation, for a renderer that draws one frame at a time."""
-        records, axes, wave = self._buffers(reuse)
-        t = np.float32(time)
-        half = np.float32(0.5)
-        # Per block of particles (its temporaries stay in cache), the three axes at once, in
-        # place: the float32 operations of base + amp * (offset * (1, 0.5, 1)) in the same
-        # order, so positions are bit-identical to that form (x 1 is exact: only y is scaled).
-        for start in range(0, self.count, UPDATE_BLOCK):
-            stop = min(start + UPDATE_BLOCK, self.count)
-            w = wave[:, : stop - start]
-            np.multiply(self.freq[:, start:stop], t, out=w)
-            np.add(w, self.phase[:, start:stop], out=w)
-            np.sin(w[:2], out=w[:2])
-            np.cos(w[2], out=w[2])
-            np.multiply(w[1], half, out=w[1])
-            np.multiply(self.amp[start:stop], w, out=w)
-            out = axes[:, start:stop]
-            np.add(self.base[:, start:stop], w, out=out)
-            for k in range(3):
-                records[start:stop, k] = out[k]
-        return Particles(records[:, 0:3], self.radius, self.alpha, self.color, records=records, axes=axes, runs=self.runs)
+        runs, radius, _alpha, color, base, freq, phase, amp, plumes = self._constants
+        records, axes = self._buffers(reuse)
+        for start in range(0, self.count, UPDATE_BLOCK):  # blocks: the temporaries stay in cache
+            cut = slice(start, min(start + UPDATE_BLOCK, self.count))
+            np.add(base[:, cut], closed_form.drift_wave(freq[:, cut], phase[:, cut], time, amp[cut]), out=axes[:, cut])
+        for cut, e, spawn, birth in plumes:
+            position, alpha = closed_form.plume_base(e, spawn, birth, time)
+            axes[:, cut] += position
+            records[cut, 7] = alpha
+        records[:, 0:3] = axes.T
+        return Particles(records[:, 0:3], radius, records[:, 7], color, records=records, axes=axes, runs=runs)
+
+
+# Particles per block of ParticleSystem.at: a block's float32 temporaries stay in the CPU caches.
+UPDATE_BLOCK = 1 << 15
 
 
 def particles_at(scene: Scene, settings: Settings, time: float | None = None) -> Particles:

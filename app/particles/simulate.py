@@ -1,0 +1,131 @@
+"""The particles on the GPU (issue 12, item 1): shaders/particles/simulate.comp evaluates the
+closed form of app/particles/closed_form.py for every particle into ``particles.buffer``, the
+records every later pass reads (vec4(position, radius), vec4(color, alpha) per particle).
+
+The emitter table (one EMITTER_SLOTS x uvec4 row per emitter: its first particle, count, seed,
+shape and kind, then its float parameters as bits) is uploaded when the particle system
+changes, which the renderer makes only when the emitters change; per frame the CPU writes the
+time (the SimParams block, uniform-block binding 10) and dispatches: no per-particle data.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.errors import PsmlabError
+from app.frame import Frame, Pass
+from app.gpu.interface import BlockBuffer, GlslConstants, UniformBlock
+from app.particles.closed_form import KINDS, SHAPES
+
+SIM_GROUP = 256  # threads per work group, one particle each
+MAX_GROUPS_X = 65535  # GL's guaranteed work-group count per dimension
+RECORD_BYTES = 32  # vec4(position, radius), vec4(color, alpha)
+# The slots (uvec4) of an emitter's row of the table.
+SLOTS = ("head", "center_radius", "extent_motion", "color_alpha", "plume_rise", "plume_path")
+
+CONSTANTS = GlslConstants("particles/simulate.glsl", {
+    "SIM_GROUP": SIM_GROUP,
+    "SIM_EMITTERS_BUFFER": 0,   # storage buffer: the emitter table
+    "SIM_PARTICLES_BUFFER": 1,  # storage buffer: particles.buffer
+    "SIM_EMITTER_SLOTS": len(SLOTS),
+    **{f"SIM_SLOT_{name.upper()}": i for i, name in enumerate(SLOTS)},
+}, doc="app/particles/simulate.py")
+
+PARAMS = UniformBlock("particles/sim_params.glsl", "SimParams", binding=10, fields=(
+    ("u_time", "float"),   # seconds (render.time)
+    ("u_count", "uint"),   # particles in all
+    ("u_emitters", "uint"),  # rows of the emitter table
+    ("u_groups_x", "uint"),  # work groups per row of the dispatch
+))
+
+
+def emitter_table(emitters) -> np.ndarray:
+    """(len(emitters), EMITTER_SLOTS, 4) uint32: each emitter's row of the table, in order."""
+    rows = np.zeros((max(len(emitters), 1), len(SLOTS), 4), np.uint32)
+    first = 0
+    for i, e in enumerate(emitters):
+        floats = np.zeros((len(SLOTS), 4), np.float32)
+        floats[1] = (*e.center, e.radius)
+        floats[2] = (*e.extent, e.motion)
+        floats[3] = (*e.color, e.alpha)
+        floats[4] = (e.rise_speed, e.spread, e.lifetime, np.float32(1.0 / e.lifetime))  # 1/L as numpy's
+        floats[5] = (e.path_radius, e.path_speed, 0.0, 0.0)
+        rows[i] = floats.view(np.uint32)
+        rows[i, 0] = (first, e.count, e.seed, SHAPES.index(e.shape) | KINDS.index(e.kind) << 8)
+        first += e.count
+    return rows
+
+
+def dispatch_groups(count: int) -> tuple[int, int]:
+    """(x, y) work groups covering ``count`` particles, x within GL's guaranteed limit."""
+    groups = -(-count // SIM_GROUP)
+    x = max(1, min(groups, MAX_GROUPS_X))
+    return x, max(1, -(-groups // x))
+
+
+class SimulatePass(Pass):
+    """Writes particles.buffer from the closed form at the frame's time."""
+
+    name = "simulate"
+    reads = ("particles.system",)
+    writes = ("particles.buffer",)
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.params = BlockBuffer(ctx, PARAMS)
+        self.table = None
+        self.records = None
+        self.system = None  # the app.scene.ParticleSystem the table was written from
+
+    def _upload(self, system) -> None:
+        """The emitter table and the record buffer, when the system changed (identity)."""
+        if system is self.system:
+            return
+        table = emitter_table(system.emitters).tobytes()
+        if self.table is None or self.table.size != len(table):
+            self._release(self.table)
+            self.table = self.ctx.buffer(reserve=len(table))
+        self.table.write(table)
+        nbytes = max(system.count, 1) * RECORD_BYTES
+        if self.records is None or self.records.size != nbytes:
+            self._release(self.records)
+            try:
+                self.records = self.ctx.buffer(reserve=nbytes)
+            except Exception as exc:  # moderngl raises a bare Error when the driver refuses
+                self.records = None
+                raise PsmlabError(f"particles: {system.count} particles need a {nbytes / 2**20:.0f} MiB "
+                                  f"particle buffer, which this GPU refused ({exc})") from None
+        self.system = system
+
+    def execute(self, frame: Frame) -> None:
+        system = frame["particles.system"]
+        self._upload(system)
+        if system.count:
+            gx, gy = dispatch_groups(system.count)
+            self.params.write({"u_time": frame.time, "u_count": system.count,
+                               "u_emitters": len(system.emitters), "u_groups_x": gx})
+            self.params.bind()
+            self.table.bind_to_storage_buffer(CONSTANTS["SIM_EMITTERS_BUFFER"])
+            self.records.bind_to_storage_buffer(CONSTANTS["SIM_PARTICLES_BUFFER"])
+            self.shaders.compute("particles/simulate.comp").program.run(gx, gy, 1)
+            # The draw reads the records as vertices, compute passes as storage, export reads them back.
+            ctx = self.ctx
+            ctx.memory_barrier(ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT | ctx.SHADER_STORAGE_BARRIER_BIT | ctx.BUFFER_UPDATE_BARRIER_BIT)
+        frame["particles.buffer"] = self.records
+
+    @staticmethod
+    def _release(buffer) -> None:
+        if buffer is not None:
+            buffer.release()
+
+    def release(self) -> None:
+        self._release(self.table)
+        self._release(self.records)
+        self.params.release()
+        self.table = self.records = self.system = None
+
+
+def read_records(buffer, count: int) -> np.ndarray:
+    """(count, 8) float32 of a particle buffer, read back: what the GPU computed."""
+    if count == 0:
+        return np.zeros((0, 8), np.float32)
+    return np.frombuffer(buffer.read(size=count * RECORD_BYTES), np.float32).reshape(count, 8).copy()
