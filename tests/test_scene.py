@@ -8,6 +8,14 @@ from app.scene import effective_emitters, load_scene, particles_at, scene_from_d
 from app.settings import Settings, apply_assignments
 
 
+def test_the_plume_scene_is_a_million_particles_of_one_plume():
+    from app import ROOT
+
+    scene = load_scene(ROOT / "assets" / "scenes" / "plume.toml")
+    (e,) = scene.emitters
+    assert e.kind == "plume" and e.count == 1_000_000 and e.path_speed != 0 and e.lifetime > 0
+
+
 def test_default_scene_has_what_shadows_need():
     scene = load_scene(DEFAULT_SCENE)
     assert scene.boxes and scene.emitters and scene.ground_size > 0
@@ -43,6 +51,13 @@ def test_particle_overrides(default_scene):
     ({"boxes": [{"center": [0, 0, 0], "size": "big"}]}, ["[[boxes]] #1", "size"]),
     ({"settings": {"psm": {"resolution": 3}}}, ["[settings]", "psm.resolution"]),
     ({"emitters": {"count": 1}}, ["array of tables"]),
+    ({"emitters": [{"kind": "fountain"}]}, ["[[emitters]] #1", "kind", "'plume'"]),
+    ({"emitters": [{"rise_speed": 2.0}]}, ["[[emitters]] #1", "'rise_speed' applies to kind = \"plume\" only"]),
+    ({"emitters": [{"kind": "plume", "lifetime": 0}]}, ["lifetime", "[0.01, 10000]"]),
+    ({"emitters": [{"kind": "plume", "spread": -1}]}, ["spread"]),
+    ({"emitters": [{"kind": "plume", "path_speed": float("nan")}]}, ["path_speed", "nan"]),
+    ({"emitters": [{"count": 16_000_001}]}, ["count", "16000001"]),
+    ({"emitters": [{"count": 9_000_000}, {"count": 7_000_001}]}, ["16000001 particles in all", "at most 16000000"]),
 ])
 def test_scene_refusals(data, words):
     with pytest.raises(SceneError) as e:
@@ -62,31 +77,28 @@ def test_scene_file_errors(tmp_path):
         load_scene(tmp_path)
 
 
-# --- the per-frame update: bit-identical to the closed form, reused buffers ------------------
-
-def _closed_form(system, t):
-    """The module doc's formula in plain float32 numpy, particle-major (the form at() replaced)."""
-    t = np.float32(t)
-    arg = system.freq.T * t + system.phase.T
-    offset = np.stack([np.sin(arg[:, 0]), np.sin(arg[:, 1]), np.cos(arg[:, 2])], axis=1)
-    return system.base.T + system.amp[:, None] * (offset * np.array([1.0, 0.5, 1.0], np.float32))
-
+# --- the per-frame update: the closed form, reused buffers -------------------------------------
 
 @pytest.mark.parametrize("count", [0, 1, 10_240, 70_001])  # 70_001: blocks of UPDATE_BLOCK, a partial last one
-def test_update_is_the_closed_form_bit_for_bit(default_scene, count):
+def test_update_is_the_closed_form(default_scene, count):
     from app.scene import ParticleSystem
+    from particle_oracle import particles as oracle_particles
 
-    system = ParticleSystem(effective_emitters(default_scene, apply_assignments(Settings(), [f"particles.count={count}"])))
+    emitters = effective_emitters(default_scene, apply_assignments(Settings(), [f"particles.count={count}"]))
+    system = ParticleSystem(emitters)
+    assert system.count == count
     for t in (0.0, 1.25, 1234.5):
-        for reuse in (False, True):
-            p = system.at(t, reuse=reuse)
-            expected = _closed_form(system, t)
-            assert p.position.dtype == np.float32 and p.position.tobytes() == expected.astype(np.float32).tobytes()
-            assert p.position_axes().tobytes() == np.ascontiguousarray(expected.T).tobytes()
-            records = p.gpu_records()
-            assert records.shape == (count, 8) and records.dtype == np.float32
-            assert np.array_equal(records[:, 3], system.radius) and np.array_equal(records[:, 7], system.alpha)
-            assert np.array_equal(records[:, 4:7], system.color)
+        fresh = system.at(t).gpu_records().copy()
+        p = system.at(t, reuse=True)
+        assert p.gpu_records().tobytes() == fresh.tobytes()  # reused buffers: the same bits
+        assert p.position_axes().tobytes() == np.ascontiguousarray(p.position.T).tobytes()
+        idx, pos, alpha = oracle_particles(emitters, t, limit=200)
+        np.testing.assert_allclose(p.position[idx], pos, rtol=0, atol=2e-4 if t > 100 else 2e-5)
+        records = p.gpu_records()
+        assert records.shape == (count, 8) and records.dtype == np.float32
+        radius = np.concatenate([np.full(e.count, e.radius, np.float32) for e in emitters])
+        assert np.array_equal(records[:, 3], radius) and np.array_equal(records[:, 7], p.alpha)
+        assert np.allclose(records[idx, 7], alpha)
 
 
 def test_reuse_rewrites_the_systems_own_buffers_and_plain_calls_do_not(default_scene):
@@ -106,8 +118,8 @@ def test_bounds_by_radius_runs_equal_the_per_particle_form(default_scene):
     from app.scene import MAX_RADIUS_RUNS, Particles, ParticleSystem, radius_runs
 
     system = ParticleSystem(effective_emitters(default_scene, Settings()))
-    assert len(system.runs) == len(default_scene.emitters) == 2  # one radius per emitter
     p = system.at(0.7)
+    assert len(p.radius_runs()) == len(default_scene.emitters) == 2  # one radius per emitter
 
     def per_particle(position, radius):
         r = radius[:, None].astype(np.float64)

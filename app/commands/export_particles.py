@@ -1,4 +1,5 @@
-"""Write the particles and the light exactly as the renderer uses them (.npz: position, radius, alpha, light_dir)."""
+"""Write the particles and the light exactly as the renderer uses them (.npz: position, radius,
+alpha, light_dir): the records the GPU simulation computed (app/particles/simulate.py), read back."""
 from __future__ import annotations
 
 import io
@@ -13,21 +14,34 @@ def add_arguments(p):
     p.add_argument("--out", required=True, help="output .npz: position (N,3), radius (N,), alpha (N,), light_dir (3,)")
 
 
-def export_particles(scene, settings) -> dict:
-    """The arrays written by the command: the renderer's particles at render.time (float32, as
-    uploaded) and the unit direction light travels (float64, as the passes get it)."""
-    from app.scene import light_direction, particles_at
+def export_particles(ctx, scene, settings) -> dict:
+    """The arrays written by the command: the particles at render.time as the GPU simulated them
+    (float32, read back from particles.buffer) and the unit direction light travels (float64, as
+    the passes get it)."""
+    from app.particles.simulate import SimulatePass, read_records
+    from app.renderer import Renderer
+    from app.scene import light_direction
 
-    particles = particles_at(scene, settings)
-    return {"position": particles.position, "radius": particles.radius, "alpha": particles.alpha,
+    renderer = Renderer(ctx, scene, settings, pipeline=[SimulatePass], timers=False)
+    try:
+        frame = renderer.render()
+        records = read_records(frame["particles.buffer"], frame.particles.count)
+    finally:
+        renderer.release()
+    return {"position": records[:, 0:3].copy(), "radius": records[:, 3].copy(), "alpha": records[:, 7].copy(),
             "light_dir": light_direction(scene, settings)}
 
 
 def run(args) -> int:
     from app.fileio import atomic_write_bytes
+    from app.gpu.context import create_headless_context
 
     scene, settings = common_settings(args)
-    arrays = export_particles(scene, settings)
+    ctx = create_headless_context()
+    try:
+        arrays = export_particles(ctx, scene, settings)
+    finally:
+        ctx.release()
     data = io.BytesIO()
     np.savez(data, **arrays)
     atomic_write_bytes(args.out, data.getvalue())

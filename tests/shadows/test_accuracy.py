@@ -52,7 +52,8 @@ def test_commands_round_trip_against_the_reference(tmp_path):
     scene = load_scene(DEFAULT_SCENE)
     s = scene_settings(scene)
     s.update({"particles.count": 800, "render.time": 1.5})
-    assert np.array_equal(d["position"], particles_at(scene, s).position)
+    # what the GPU computed (read back), within float tolerance of the numpy closed form
+    np.testing.assert_allclose(d["position"], particles_at(scene, s).position, rtol=0, atol=1e-4)
     assert np.allclose(d["light_dir"], light_direction(scene, s)) and np.linalg.norm(d["light_dir"]) == pytest.approx(1)
     class P:
         count = 800
