@@ -33,7 +33,7 @@ from app.passes.particles import ParticlesPass
 from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
 from app.particles.lazy import LazyParticles
-from app.particles.simulate import SimulatePass
+from app.particles.simulate import ParticleSimulation
 from app.ssao.passes import SsaoPass
 from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
@@ -41,12 +41,12 @@ from app.settings import Settings
 
 # What the renderer itself puts in every frame before the passes run (neutral defaults of the
 # resources that optional passes overwrite: particle_shadow, ao).
-RENDERER_WRITES = ("scene.mesh", "particles.system", "particles.count", "particle_shadow", "ao")
+RENDERER_WRITES = ("scene.mesh", "particles.buffer", "particles.count", "particle_shadow", "ao")
 
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order."""
-    return [SimulatePass, ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
+    return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
 def describe_pipeline(passes) -> str:
@@ -137,6 +137,7 @@ class Renderer:
         self._particle_key = None
         self._particle_inputs = None  # (scene, particles.* settings) the emitters were made from
         self.passes = []
+        self.simulation = ParticleSimulation(ctx, self.shaders)
         try:
             classes = pipeline or default_pipeline()
             check_resource_flow(classes)
@@ -194,11 +195,12 @@ class Renderer:
         frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size), light, particles, self.timers,
                       self.frame_index, light_basis=self.light_basis.update(light))
         frame["scene.mesh"] = self._scene_mesh()
-        frame["particles.system"] = system
         frame["particles.count"] = system.count
         frame["particle_shadow"] = OFF_BINDING
         frame["ao"] = self._white
         self.cpu_inputs_ms = (_time.perf_counter() - t0) * 1e3
+        with self.timers.scope("simulate"):  # the particles of this frame, on the GPU
+            frame["particles.buffer"] = self.simulation.run(system, t)
         if self.debug:
             self._check_gl("before the frame")
         ran = []
@@ -263,6 +265,7 @@ class Renderer:
         for p in self.passes:
             p.release()
         self.passes = []
+        self.simulation.release()
         self.shaders.release()
         self.timers.release()
         for obj in (self._mesh, self._white):

@@ -4,10 +4,12 @@ A frame's CPU time is the renderer's own measure (``timers.cpu_ms``: wall time o
 ``Renderer.render``). GPU waits are kept out of it: timer queries are off (no query read can
 block) and ``ctx.finish()`` runs between frames, outside the measure, so every frame starts
 with the GPU idle. The breakdown wraps, for the measured frames only, the functions that touch
-every particle: the particle update (``ParticleSystem.at``, which also writes the GPU
-records), the upload (the buffer write), the back-to-front sort
-(``app.passes.particles.back_to_front``) and the PSM's volume fit; "rest" is the frame minus
-those. A cProfile of a few more frames names the costliest
+every particle on the CPU: the numpy particles (``ParticleSystem.at``, which runs only when a
+pass asks for ``frame.particles``' arrays: app/particles/lazy.py), the back-to-front sort
+(``app.passes.particles.back_to_front``) and the PSM's volume fit; and "upload", the CPU side of
+the GPU particle update (``ParticleSimulation.run``: the time written and one dispatch, since the
+renderer's simulate step computes the particles on the GPU). "rest" is the frame minus those. Each row
+also says in how many measured frames a pass asked for the numpy particles. A cProfile of a few more frames names the costliest
 functions, and any function called about once per particle (a per-particle Python loop).
 """
 from __future__ import annotations
@@ -76,7 +78,8 @@ def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: 
             renderer.render()
             ctx.finish()
         watch = Stopwatch()
-        targets = [(renderer.particle_system(), "at", "cpu.particles_at"), (renderer, "_upload_particles", "cpu.upload")]
+        targets = [(renderer.particle_system(), "at", "cpu.particles_at"),
+                   (renderer.simulation, "run", "cpu.upload")]
         for module_name, attr, scope in MODULE_PARTS:
             try:
                 module = importlib.import_module(module_name)
@@ -85,13 +88,14 @@ def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: 
             if hasattr(module, attr):
                 targets.append((module, attr, scope))
         names = [scope for _, _, scope in targets]
-        frame_ms, parts = [], {name: [] for name in names + ["cpu.rest"]}
+        frame_ms, parts, evaluated = [], {name: [] for name in names + ["cpu.rest"]}, 0
         with ExitStack() as stack:
             for obj, attr, scope in targets:
                 stack.enter_context(patched(obj, attr, watch.wrap(scope, getattr(obj, attr))))
             for _ in range(frames):
                 watch.reset()
-                renderer.render()
+                frame = renderer.render()
+                evaluated += bool(frame.stats.get("particles.cpu_evaluated"))
                 total = renderer.timers.cpu_ms[-1]
                 ctx.finish()  # outside the measure: the next frame starts with the GPU idle
                 frame_ms.append(total)
@@ -101,7 +105,7 @@ def measure_cpu(ctx, scene, settings, frames: int, warmup: int, profile_frames: 
         profile = top_functions(renderer, ctx, profile_frames) if profile_frames else []
     finally:
         renderer.release()
-    return {"frame": frame_ms, "parts": parts, "profile": profile}
+    return {"frame": frame_ms, "parts": parts, "profile": profile, "numpy_particles_frames": evaluated}
 
 
 def top_functions(renderer, ctx, frames: int, limit: int = 10) -> list[dict]:
@@ -145,6 +149,8 @@ def run_cpu_suite(ctx, scenes, counts, frames: int, warmup: int, progress, profi
             "settings": plain_settings(settings), "swept": swept_values(values),
             "frame": percentiles(m["frame"]), "parts": {k: percentiles(v) for k, v in m["parts"].items()},
             "profile": m["profile"],
+            # measured frames in which a pass asked for the numpy particles (of len(frame))
+            "numpy_particles_frames": m["numpy_particles_frames"],
             "per_particle_python_calls": per_particle_calls(m["profile"], int(values["particles.count"])),
         })
         progress.advance(label)

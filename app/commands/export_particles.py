@@ -18,16 +18,18 @@ def export_particles(ctx, scene, settings) -> dict:
     """The arrays written by the command: the particles at render.time as the GPU simulated them
     (float32, read back from particles.buffer) and the unit direction light travels (float64, as
     the passes get it)."""
-    from app.particles.simulate import SimulatePass, read_records
-    from app.renderer import Renderer
-    from app.scene import light_direction
+    from app.gpu.programs import ShaderLibrary
+    from app.particles.simulate import ParticleSimulation, read_records
+    from app.scene import ParticleSystem, effective_emitters, light_direction
 
-    renderer = Renderer(ctx, scene, settings, pipeline=[SimulatePass], timers=False)
+    system = ParticleSystem(effective_emitters(scene, settings))
+    shaders = ShaderLibrary(ctx)
+    simulation = ParticleSimulation(ctx, shaders)
     try:
-        frame = renderer.render()
-        records = read_records(frame["particles.buffer"], frame.particles.count)
+        records = read_records(simulation.run(system, settings["render.time"]), system.count)
     finally:
-        renderer.release()
+        simulation.release()
+        shaders.release()
     return {"position": records[:, 0:3].copy(), "radius": records[:, 3].copy(), "alpha": records[:, 7].copy(),
             "light_dir": light_direction(scene, settings)}
 

@@ -6,13 +6,13 @@ The emitter table (one EMITTER_SLOTS x uvec4 row per emitter: its first particle
 shape and kind, then its float parameters as bits) is uploaded when the particle system
 changes, which the renderer makes only when the emitters change; per frame the CPU writes the
 time (the SimParams block, uniform-block binding 10) and dispatches: no per-particle data.
+The renderer runs it before the passes, timed as the GPU scope ``simulate``.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from app.errors import PsmlabError
-from app.frame import Frame, Pass
 from app.gpu.interface import BlockBuffer, GlslConstants, UniformBlock
 from app.particles.closed_form import KINDS, SHAPES
 
@@ -62,15 +62,13 @@ def dispatch_groups(count: int) -> tuple[int, int]:
     return x, max(1, -(-groups // x))
 
 
-class SimulatePass(Pass):
-    """Writes particles.buffer from the closed form at the frame's time."""
-
-    name = "simulate"
-    reads = ("particles.system",)
-    writes = ("particles.buffer",)
+class ParticleSimulation:
+    """The renderer's first step of a frame: particles.buffer from the closed form at its time.
+    A renderer step, not a pass, so every pipeline (a single pass in a test or a sampler
+    included) gets the particle buffer the renderer always gave it."""
 
     def __init__(self, ctx, shaders):
-        super().__init__(ctx, shaders)
+        self.ctx, self.shaders = ctx, shaders
         self.params = BlockBuffer(ctx, PARAMS)
         self.table = None
         self.records = None
@@ -91,26 +89,27 @@ class SimulatePass(Pass):
             try:
                 self.records = self.ctx.buffer(reserve=nbytes)
             except Exception as exc:  # moderngl raises a bare Error when the driver refuses
-                self.records = None
+                self.records = self.system = None
                 raise PsmlabError(f"particles: {system.count} particles need a {nbytes / 2**20:.0f} MiB "
                                   f"particle buffer, which this GPU refused ({exc})") from None
         self.system = system
 
-    def execute(self, frame: Frame) -> None:
-        system = frame["particles.system"]
+    def run(self, system, time: float):
+        """particles.buffer (system.count records, at least one record's bytes) at ``time``."""
         self._upload(system)
         if system.count:
+            ctx = self.ctx
             gx, gy = dispatch_groups(system.count)
-            self.params.write({"u_time": frame.time, "u_count": system.count,
+            self.params.write({"u_time": time, "u_count": system.count,
                                "u_emitters": len(system.emitters), "u_groups_x": gx})
             self.params.bind()
             self.table.bind_to_storage_buffer(CONSTANTS["SIM_EMITTERS_BUFFER"])
             self.records.bind_to_storage_buffer(CONSTANTS["SIM_PARTICLES_BUFFER"])
             self.shaders.compute("particles/simulate.comp").program.run(gx, gy, 1)
             # The draw reads the records as vertices, compute passes as storage, export reads them back.
-            ctx = self.ctx
-            ctx.memory_barrier(ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT | ctx.SHADER_STORAGE_BARRIER_BIT | ctx.BUFFER_UPDATE_BARRIER_BIT)
-        frame["particles.buffer"] = self.records
+            ctx.memory_barrier(ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT | ctx.SHADER_STORAGE_BARRIER_BIT
+                               | ctx.BUFFER_UPDATE_BARRIER_BIT)
+        return self.records
 
     @staticmethod
     def _release(buffer) -> None:

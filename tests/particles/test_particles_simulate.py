@@ -7,7 +7,8 @@ import pytest
 
 from app.errors import SettingsError
 from app.particles import closed_form
-from app.particles.simulate import SIM_GROUP, SimulatePass, read_records
+from app.particles.simulate import SIM_GROUP, read_records
+from app.passes.geometry import GeometryPass
 from app.scene import Emitter, ParticleSystem, scene_from_dict, scene_settings
 from app.settings import MAX_PARTICLES, Settings, apply_assignments
 from test_particles_closed_form import DRIFT_BOX, DRIFT_SPHERE, PLUME
@@ -24,7 +25,7 @@ def _table(e: Emitter) -> dict:
 
 
 def _gpu_records(make_renderer, scene, t):
-    r = make_renderer(scene, scene_settings(scene), pipeline=[SimulatePass])
+    r = make_renderer(scene, scene_settings(scene), pipeline=[GeometryPass])
     frame = r.render(t)
     assert not frame.stats["particles.cpu_evaluated"]  # nothing asked for numpy particles
     return read_records(frame["particles.buffer"], frame.particles.count), r
@@ -67,7 +68,7 @@ def test_the_emitter_table_is_uploaded_only_when_the_emitters_change(make_render
     monkeypatch.setattr(simulate, "emitter_table", lambda em, _f=simulate.emitter_table: packed.append(1) or _f(em))
     s = scene_settings(default_scene)
     s.update({"particles.count": 3000})
-    r = make_renderer(default_scene, s, pipeline=[SimulatePass])
+    r = make_renderer(default_scene, s, pipeline=[GeometryPass])
     for t in (0.0, 0.5, 1.0):
         frame = r.render(t)
     _assert_matches(read_records(frame["particles.buffer"], 3000), r.particle_system(), 1.0)
@@ -106,7 +107,7 @@ def test_the_hash_is_bit_identical_on_the_gpu(ctx, seed, stream):
 def test_frame_particles_are_lazy_and_count_is_free(make_renderer, default_scene):
     s = scene_settings(default_scene)
     s.update({"particles.count": 5000})
-    r = make_renderer(default_scene, s, pipeline=[SimulatePass])
+    r = make_renderer(default_scene, s, pipeline=[GeometryPass])
     frame = r.render(2.0)
     p = frame.particles
     assert p.count == 5000 and not p.evaluated
