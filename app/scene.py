@@ -360,7 +360,7 @@ class ParticleSystem:
     def __init__(self, emitters: list[Emitter]):
         self.emitters = list(emitters)
         self.count = sum(e.count for e in self.emitters)
-        self._own = None  # at(reuse=True)'s buffers: (records, axes)
+        self._own = None  # at(reuse=True)'s buffers: (records, axes, scratch)
 
     @cached_property
     def _constants(self):
@@ -392,7 +392,7 @@ class ParticleSystem:
         _runs, radius, alpha, color = self._constants[:4]
         # The GPU records with everything but the position (and a plume's alpha), which at() fills in.
         records = Particles(np.zeros((self.count, 3), np.float32), radius, alpha.copy(), color).gpu_records()
-        buffers = (records, np.empty((3, self.count), np.float32))
+        buffers = (records, np.empty((3, self.count), np.float32), np.empty((3, min(self.count, UPDATE_BLOCK)), np.float32))
         if reuse:
             self._own = buffers
         return buffers
@@ -401,15 +401,19 @@ class ParticleSystem:
         """The particles at ``time``. With ``reuse`` the arrays are this system's own, rewritten
         by its next at(reuse=True): no allocation, for a renderer that draws one frame at a time."""
         runs, radius, _alpha, color, base, freq, phase, amp, plumes = self._constants
-        records, axes = self._buffers(reuse)
+        records, axes, scratch = self._buffers(reuse)
         for start in range(0, self.count, UPDATE_BLOCK):  # blocks: the temporaries stay in cache
             cut = slice(start, min(start + UPDATE_BLOCK, self.count))
-            np.add(base[:, cut], closed_form.drift_wave(freq[:, cut], phase[:, cut], time, amp[cut]), out=axes[:, cut])
+            wave = closed_form.drift_wave(freq[:, cut], phase[:, cut], time, amp[cut], out=scratch[:, : cut.stop - start])
+            np.add(base[:, cut], wave, out=axes[:, cut])
+            if not plumes:
+                records[cut, 0:3] = axes[:, cut].T
         for cut, e, spawn, birth in plumes:
             position, alpha = closed_form.plume_base(e, spawn, birth, time)
             axes[:, cut] += position
             records[cut, 7] = alpha
-        records[:, 0:3] = axes.T
+        if plumes:
+            records[:, 0:3] = axes.T
         return Particles(records[:, 0:3], radius, records[:, 7], color, records=records, axes=axes, runs=runs)
 
 

@@ -107,11 +107,16 @@ def emitter_constants(e) -> dict:
     return {"spawn": spawn, "freq": freq, "phase": phase, "birth": uniforms(e.seed, e.count, STREAM_BIRTH, 1)[0]}
 
 
-def drift_wave(freq, phase, t, motion) -> np.ndarray:
-    """(3, N) float32 motion * (sin(w.x t + f.x), 0.5 sin(w.y t + f.y), cos(w.z t + f.z))."""
-    w = freq * _F(t) + phase
-    wave = np.stack([np.sin(w[0]), np.sin(w[1]) * _F(0.5), np.cos(w[2])])
-    return _F(motion) * wave
+def drift_wave(freq, phase, t, motion, out=None) -> np.ndarray:
+    """(3, N) float32 motion * (sin(w.x t + f.x), 0.5 sin(w.y t + f.y), cos(w.z t + f.z)), in
+    place in ``out`` (3, N) if given (a renderer's scratch block: no allocation per frame)."""
+    w = np.multiply(freq, _F(t), out=out)
+    w += phase
+    np.sin(w[:2], out=w[:2])
+    np.cos(w[2], out=w[2])
+    w[1] *= _F(0.5)
+    w *= motion if np.ndim(motion) else _F(motion)
+    return w
 
 
 def drift_base(e, spawn) -> np.ndarray:
