@@ -90,7 +90,9 @@ def test_memory_report_counts_what_the_technique_allocated(ctx, shaders, monkeyp
 
 def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_renderer, default_scene):
     """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off,
-    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures).
+    rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures),
+    regenerated from this test's settings when the particles' closed form moved every particle
+    (issue 12: a hash that numpy and GLSL share instead of numpy's RNG; branch gpu-sim).
 
     One change since is meant to show: bac0e88's particles wrote depth (its
     ``ctx.depth_mask = False`` set nothing: moderngl keeps the mask on the framebuffer), so a
