@@ -26,6 +26,7 @@ DEBUG_VIEWS = shadow_map ao psm.transmittance psm.local psm.coverage ssao.depth_
 SHOT = $(BIN)/psmlab capture --size 640x360 --set render.shadow_map_size=2048
 screenshots: $(STAMP)
 	$(BIN)/psmlab capture --size 960x540 --out screenshots/default.png
+	$(BIN)/psmlab capture --scene assets/scenes/plume.toml --size 960x540 --time 12 --out screenshots/plume.png
 	$(SHOT) --set psm.mode=psm --out screenshots/psm_mode_psm.png
 	$(SHOT) --set psm.mode=external --out screenshots/psm_mode_external.png
 	$(SHOT) --set psm.mode=off --out screenshots/psm_mode_off.png

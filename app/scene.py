@@ -9,9 +9,10 @@ the light when they cast shadows) whose opacity at distance d from the centre is
 The exact shadow reference (app/reference/transmittance.py) and every shader use this
 falloff (shaders/common/particle.glsl). There is no physics: a particle's position at time t
 is p0 + motion * (sin(w.x t + phase.x), 0.5 sin(w.y t + phase.y), cos(w.z t + phase.z)), with
-p0, w and phase hashed from (the emitter's seed, the particle's index) (app/particles/closed_form.py,
-the same in GLSL), so a capture at time t is reproducible bit
-for bit on one machine.
+p0, w and phase hashed from (the emitter's seed, the particle's index), so a capture at time t
+is reproducible bit for bit on one machine. An emitter of kind "plume" adds a rising, spreading,
+fading plume from a moving emitter. The closed form itself is app/particles/closed_form.py (the
+same in shaders/particles/closed_form.glsl, which the GPU evaluates every frame).
 """
 from __future__ import annotations
 

@@ -134,3 +134,13 @@ def test_captures_at_100k_particles_are_byte_identical(make_renderer, default_sc
         images.append(r.read_color().tobytes())
         r.release()
     assert images[0] == images[1]
+
+
+def test_the_simulate_step_is_timed_like_the_passes(make_renderer, default_scene):
+    from conftest import small_settings
+
+    r = make_renderer(default_scene, small_settings(default_scene))
+    for _ in range(12):  # the timer ring is read a few frames later
+        frame = r.render(0.5)
+    assert "simulate" in {row["pass"] for row in r.timings()}
+    assert frame.stats["passes_run"][0] == "shadow_map"  # a renderer step, not a pass
