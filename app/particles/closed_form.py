@@ -100,11 +100,11 @@ def unit_spawn(shape: str, u: np.ndarray) -> np.ndarray:
 
 def emitter_constants(e) -> dict:
     """The per-particle constants of emitter ``e`` (an app.scene.Emitter): (3, N) float32 unit
-    spawn points, frequencies and phases, and (N,) birth phases."""
+    spawn points, frequencies and phases, and (N,) birth phases (a plume's; None for a drift)."""
     spawn = unit_spawn(e.shape, uniforms(e.seed, e.count, STREAM_SPAWN, 3))
     freq = _F(FREQ_MIN) + uniforms(e.seed, e.count, STREAM_FREQ, 3) * _F(FREQ_SPAN)
     phase = uniforms(e.seed, e.count, STREAM_PHASE, 3) * TWO_PI
-    return {"spawn": spawn, "freq": freq, "phase": phase, "birth": uniforms(e.seed, e.count, STREAM_BIRTH, 1)[0]}
+    return {"spawn": spawn, "freq": freq, "phase": phase, "birth": uniforms(e.seed, e.count, STREAM_BIRTH, 1)[0] if e.kind == "plume" else None}
 
 
 def drift_wave(freq, phase, t, motion, out=None) -> np.ndarray:

@@ -32,9 +32,10 @@ CONSTANTS = GlslConstants("particles/simulate.glsl", {
 
 PARAMS = UniformBlock("particles/sim_params.glsl", "SimParams", binding=10, fields=(
     ("u_time", "float"),   # seconds (render.time)
-    ("u_count", "uint"),   # particles in all
+    ("u_count", "uint"),   # particles of this dispatch
     ("u_emitters", "uint"),  # rows of the emitter table
     ("u_groups_x", "uint"),  # work groups per row of the dispatch
+    ("u_first", "uint"),   # the first particle of this dispatch (a chunk of the buffer)
 ))
 
 
@@ -55,6 +56,14 @@ def emitter_table(emitters) -> np.ndarray:
     return rows
 
 
+def chunks(count: int, max_block_bytes: int) -> list[tuple[int, int]]:
+    """(first, count) pieces of the record buffer that each fit one storage block binding
+    (GL_MAX_SHADER_STORAGE_BLOCK_SIZE: 128 MiB, 4M particles, on llvmpipe), each a whole number
+    of work groups so every binding offset stays aligned."""
+    step = max(SIM_GROUP, max_block_bytes // RECORD_BYTES // SIM_GROUP * SIM_GROUP)
+    return [(first, min(step, count - first)) for first in range(0, count, step)]
+
+
 def dispatch_groups(count: int) -> tuple[int, int]:
     """(x, y) work groups covering ``count`` particles, x within GL's guaranteed limit."""
     groups = -(-count // SIM_GROUP)
@@ -73,6 +82,7 @@ class ParticleSimulation:
         self.table = None
         self.records = None
         self.system = None  # the app.scene.ParticleSystem the table was written from
+        self.max_block_bytes = ctx.info["GL_MAX_SHADER_STORAGE_BLOCK_SIZE"]  # one binding's limit
 
     def _upload(self, system) -> None:
         """The emitter table and the record buffer, when the system changed (identity)."""
@@ -99,16 +109,20 @@ class ParticleSimulation:
         self._upload(system)
         if system.count:
             ctx = self.ctx
-            gx, gy = dispatch_groups(system.count)
-            self.params.write({"u_time": time, "u_count": system.count,
-                               "u_emitters": len(system.emitters), "u_groups_x": gx})
-            self.params.bind()
+            program = self.shaders.compute("particles/simulate.comp").program
             self.table.bind_to_storage_buffer(CONSTANTS["SIM_EMITTERS_BUFFER"])
-            self.records.bind_to_storage_buffer(CONSTANTS["SIM_PARTICLES_BUFFER"])
-            self.shaders.compute("particles/simulate.comp").program.run(gx, gy, 1)
+            for first, count in chunks(system.count, self.max_block_bytes):
+                gx, gy = dispatch_groups(count)
+                self.params.write({"u_time": time, "u_count": count, "u_emitters": len(system.emitters),
+                                   "u_groups_x": gx, "u_first": first})
+                self.params.bind()
+                self.records.bind_to_storage_buffer(CONSTANTS["SIM_PARTICLES_BUFFER"], offset=first * RECORD_BYTES,
+                                                    size=count * RECORD_BYTES)
+                program.run(gx, gy, 1)
             # The draw reads the records as vertices, compute passes as storage, export reads them back.
             ctx.memory_barrier(ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT | ctx.SHADER_STORAGE_BARRIER_BIT
                                | ctx.BUFFER_UPDATE_BARRIER_BIT)
+            self.records.bind_to_storage_buffer(CONSTANTS["SIM_PARTICLES_BUFFER"])  # whole again for readers
         return self.records
 
     @staticmethod

@@ -15,9 +15,11 @@ vec4 slot(uint e, int s) {
 }
 
 void main() {
-    uint i = (gl_WorkGroupID.y * u_groups_x + gl_WorkGroupID.x) * uint(SIM_GROUP) + gl_LocalInvocationIndex;
-    if (i >= u_count)
+    // records[] is this dispatch's chunk of particles.buffer, from particle u_first on.
+    uint local = (gl_WorkGroupID.y * u_groups_x + gl_WorkGroupID.x) * uint(SIM_GROUP) + gl_LocalInvocationIndex;
+    if (local >= u_count)
         return;
+    uint i = u_first + local;
     // The emitter holding particle i: the table is in particle order (a few rows).
     uint e = 0u;
     uvec4 head = emitters[0];
@@ -42,6 +44,6 @@ void main() {
     } else {
         base = center_radius.xyz + spawn * extent_motion.xyz;
     }
-    records[2u * i] = vec4(base + wave, center_radius.w);
-    records[2u * i + 1u] = vec4(color_alpha.xyz, alpha);
+    records[2u * local] = vec4(base + wave, center_radius.w);
+    records[2u * local + 1u] = vec4(color_alpha.xyz, alpha);
 }

@@ -144,3 +144,21 @@ def test_the_simulate_step_is_timed_like_the_passes(make_renderer, default_scene
         frame = r.render(0.5)
     assert "simulate" in {row["pass"] for row in r.timings()}
     assert frame.stats["passes_run"][0] == "shadow_map"  # a renderer step, not a pass
+
+
+def test_a_buffer_larger_than_one_storage_binding_is_simulated_in_chunks(ctx):
+    from app.gpu.programs import ShaderLibrary
+    from app.particles.simulate import RECORD_BYTES, ParticleSimulation, chunks
+
+    assert chunks(1000, 300 * RECORD_BYTES) == [(0, 256), (256, 256), (512, 256), (768, 232)]
+    assert chunks(10, 1) == [(0, 10)]  # never less than a work group
+    system = ParticleSystem([DRIFT_SPHERE, PLUME])  # 1600 particles
+    lib = ShaderLibrary(ctx)
+    sim = ParticleSimulation(ctx, lib)
+    try:
+        sim.max_block_bytes = 2 * SIM_GROUP * RECORD_BYTES  # chunks of 512: the last one partial
+        gpu = read_records(sim.run(system, 2.25), system.count)
+    finally:
+        sim.release()
+        lib.release()
+    _assert_matches(gpu, system, 2.25)
