@@ -3,9 +3,8 @@ frame and writes named outputs to it; passes never reach into each other.
 
 Frame resources (name -> object) the built-in passes agree on:
 
-  particles.system     the app.scene.ParticleSystem of the frame (its emitters; count, no arrays)
   particles.buffer     Buffer of particles.count records: vec4(position, radius), vec4(color, alpha),
-                       written on the GPU by the simulate pass (app/particles/simulate.py)
+                       written on the GPU by the renderer's simulate step (app/particles/simulate.py)
   shadow.depth         opaque shadow map (depth texture); shadow.matrix: world -> light clip (4x4 f32)
   gbuffer.depth        depth texture of the opaque pass (particles depth-test against it)
   gbuffer.linear_depth R32F view-space depth (> 0), 0 where there is no surface (sky)

@@ -8,6 +8,10 @@ neutral state. A pass whose ``needed(frame)`` is False (psm.mode=off, ssao.enabl
 particles) is not run; what it would have written keeps the renderer's neutral default (no
 particle shadow, AO = 1) so readers need no special case. With ``debug`` a pass that writes a
 resource it did not declare fails at once, as does a GL error.
+
+Before the passes the renderer simulates the particles on the GPU (app/particles/simulate.py,
+timed as ``simulate``) into ``particles.buffer``; ``frame.particles``, their numpy reference,
+is evaluated only if a pass reads its arrays (app/particles/lazy.py).
 """
 from __future__ import annotations
 
@@ -181,7 +185,7 @@ class Renderer:
 
     # -- the frame --------------------------------------------------------------------------
     def render(self, time: float | None = None) -> Frame:
-        """One frame. The simulate pass writes its particles on the GPU; ``frame.particles`` is
+        """One frame. Its simulate step writes the particles on the GPU; ``frame.particles`` is
         their numpy reference, evaluated only if a consumer asks (app/particles/lazy.py), into
         the particle system's own arrays: valid until the next render (copy them to keep them)."""
         s = self.settings

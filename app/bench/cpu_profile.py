@@ -6,10 +6,11 @@ block) and ``ctx.finish()`` runs between frames, outside the measure, so every f
 with the GPU idle. The breakdown wraps, for the measured frames only, the functions that touch
 every particle on the CPU: the numpy particles (``ParticleSystem.at``, which runs only when a
 pass asks for ``frame.particles``' arrays: app/particles/lazy.py), the back-to-front sort
-(``app.passes.particles.back_to_front``) and the PSM's volume fit; and "upload", the CPU side of
-the GPU particle update (``ParticleSimulation.run``: the time written and one dispatch, since the
-renderer's simulate step computes the particles on the GPU). "rest" is the frame minus those. Each row
-also says in how many measured frames a pass asked for the numpy particles. A cProfile of a few more frames names the costliest
+(``app.passes.particles.back_to_front``) and the PSM's volume fit; and "upload", the CPU side
+of the GPU particle update (``ParticleSimulation.run``: the time written and one dispatch per
+chunk, since the renderer's simulate step computes the particles on the GPU). "rest" is the
+frame minus those. Each row also says in how many measured frames a pass asked for the numpy
+particles (``numpy_particles_frames``). A cProfile of a few more frames names the costliest
 functions, and any function called about once per particle (a per-particle Python loop).
 """
 from __future__ import annotations
