@@ -2,7 +2,8 @@
 // bin.comp, binned.comp), so all of them touch the same texels with the same values: the
 // texels the geometry-shader path rasterizes (texel centres inside the disc of the
 // light-facing quad, falloff at the centre's squared distance) in slice floor(z * D).
-// Needs gen/shadows/psm/params.glsl (the volume and the grid) before it.
+// Needs gen/shadows/psm/params.glsl (the grid) before it; the volume is the GPU fit's PsmVolume.
+#include "gen/shadows/psm/volume.glsl"
 #include "common/particle.glsl"
 #include "shadows/psm/splat.glsl"
 

@@ -5,6 +5,7 @@
 // touches (exact, hence conservative), psm.coverage_tiles per side.
 #include "gen/shadows/psm/constants.glsl"
 #include "gen/shadows/psm/params.glsl"
+#include "gen/shadows/psm/volume.glsl"
 #include "shadows/psm/footprint.glsl"
 
 // A row of PSM_SPLAT_ROW (32) threads walks one texel row: each warp touches one contiguous run of memory.

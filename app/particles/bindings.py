@@ -1,0 +1,73 @@
+"""Numbers the particle package's Python and GLSL share (bounds, volume fit, sort), written once
+here and reaching the shaders as gen/particles/bounds_sort.glsl (app/gpu/interface.py).
+
+Storage-buffer binding points are one table for every shader of the package, so a buffer stays
+at its point from the pass that writes it to the one that reads it (the particle records at 0,
+as the PSM's voxelization has them: app/shadows/psm/constants.py PSM_PARTICLES_BUFFER).
+"""
+from __future__ import annotations
+
+from app.errors import GpuError
+from app.gpu.interface import GlslConstants
+
+MAX_GROUPS_X = 65535  # GL's guaranteed work-group count per dimension
+BOUNDS_GROUP = 256    # bounds.comp: threads per work group (one shared-memory tree)
+BOUNDS_GROUPS = 1024  # at most this many groups; each thread walks the records with a grid stride
+SORT_KEY_BITS = 16    # a view depth quantized over the frame's depth range (app/particles/sort.py)
+SORT_DIGIT_BITS = 4   # radix of one LSD pass: 16 counters per thread stay in registers
+SORT_DIGITS = 1 << SORT_DIGIT_BITS
+SORT_PASSES = SORT_KEY_BITS // SORT_DIGIT_BITS
+# Consecutive keys one thread counts and scatters, in index order (what makes the pass stable):
+# shorter runs give more threads (31K at 1M keys) for half a histogram word per key. A first
+# guess, to tune on the H100 with `psmlab bench --suite particles`.
+SORT_RUN = 32
+SORT_GROUP = 64       # threads per work group of the histogram and scatter passes
+SORT_SCAN_GROUP = 256  # threads of sort_tiles.comp's and sort_scan.comp's work groups
+SORT_SCAN_TILE = 1024  # histogram entries per sort_tiles.comp work group (4 per thread)
+assert SORT_SCAN_TILE % SORT_SCAN_GROUP == 0
+KEY_GROUP = 256       # sort_keys.comp: threads per work group
+
+# Words of the bounds buffer (ordered-uint floats, app/particles/bounds.py): the minima of
+# (centre . right - r, centre . up - r, centre . forward, centre . view_axis), their maxima,
+# then the largest |coordinate| + r of a particle (the fit's float32 rounding slack).
+BOUNDS_MIN = 0
+BOUNDS_MAX = 4
+BOUNDS_ABS = 8
+BOUNDS_WORDS = 12
+
+CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
+    "BOUNDS_GROUP": BOUNDS_GROUP,
+    "BOUNDS_MIN": BOUNDS_MIN,
+    "BOUNDS_MAX": BOUNDS_MAX,
+    "BOUNDS_ABS": BOUNDS_ABS,
+    "SORT_KEY_BITS": SORT_KEY_BITS,
+    "SORT_DIGIT_BITS": SORT_DIGIT_BITS,
+    "SORT_DIGITS": SORT_DIGITS,
+    "SORT_RUN": SORT_RUN,
+    "SORT_GROUP": SORT_GROUP,
+    "SORT_SCAN_GROUP": SORT_SCAN_GROUP,
+    "SORT_SCAN_TILE": SORT_SCAN_TILE,
+    "KEY_GROUP": KEY_GROUP,
+    # storage-buffer binding points
+    "PARTICLES_RECORDS": 0,  # vec4(position, radius), vec4(color, alpha) per particle (app/frame.py)
+    "PARTICLES_BOUNDS": 1,   # the bounds words above
+    "PARTICLES_VOLUME": 2,   # the PsmVolume block's bytes the fit writes (app/particles/fit.py)
+    "SORT_KEYS_IN": 3,
+    "SORT_INDEX_IN": 4,
+    "SORT_KEYS_OUT": 5,
+    "SORT_INDEX_OUT": 6,
+    "SORT_HISTOGRAM": 7,     # digit-major counts, then their exclusive prefix sums
+    "SORT_TILE_SUMS": 8,     # the histogram's sums per SORT_SCAN_TILE entries, then their prefix sums
+}, doc="app/particles/bindings.py")
+
+MIB = 1 << 20
+RECORD_BYTES = 32  # vec4(position, radius), vec4(color, alpha)
+
+
+def check_storage_block(ctx, nbytes: int, count: int, what: str) -> None:
+    """Refuse a storage buffer over the GPU's largest shader storage block (llvmpipe: 128 MiB, so
+    4M particle records), naming the count: a shader would silently read past what it sees."""
+    limit = ctx.info.get("GL_MAX_SHADER_STORAGE_BLOCK_SIZE", 0)
+    if limit and nbytes > limit:
+        raise GpuError(f"particles.count={count}: {what} would be {nbytes / MIB:.0f} MiB, over this GPU's largest "
+                       f"storage block ({limit / MIB:.0f} MiB); lower particles.count")
