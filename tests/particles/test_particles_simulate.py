@@ -143,7 +143,7 @@ def test_the_simulate_step_is_timed_like_the_passes(make_renderer, default_scene
     for _ in range(12):  # the timer ring is read a few frames later
         frame = r.render(0.5)
     assert "simulate" in {row["pass"] for row in r.timings()}
-    assert frame.stats["passes_run"][0] == "shadow_map"  # a renderer step, not a pass
+    assert "simulate" not in frame.stats["passes_run"]  # a renderer step, not a pass
 
 
 def test_a_buffer_larger_than_one_storage_binding_is_simulated_in_chunks(ctx):
