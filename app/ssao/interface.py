@@ -29,8 +29,10 @@ CONSTANTS = GlslConstants("ssao/constants.glsl", {
     "SSAO_LAYER_PITCH_ALIGN": 32,
     # Texture units
     "SSAO_U_DEPTH": 0, "SSAO_U_NORMAL": 1, "SSAO_U_DEPTH_LAYERS": 2, "SSAO_U_AO_LAYERS": 3, "SSAO_U_AO_IN": 4,
-    # Image unit of every compute step's output (u_out, u_layers)
-    "SSAO_I_OUT": 0,
+    "SSAO_U_NORMAL_LAYERS": 5,
+    # Image units: every compute step's output (u_out, u_layers), and the deinterleave's second
+    # output, the normal layers (u_normal_layers)
+    "SSAO_I_OUT": 0, "SSAO_I_NORMALS": 1,
     # Storage buffers: the offset table (SsaoKernel, ssao/ao.glsl) and the deinterleaved depth
     # of ssao.layer_fetch=buffer (SsaoDepthLayers, ssao/layer_buffer.glsl)
     "SSAO_B_KERNEL": 0, "SSAO_B_DEPTH_LAYERS": 1,
@@ -43,7 +45,8 @@ MAX_LAYERS = CONSTANTS["SSAO_MAX_LAYERS"]
 LAYER_PITCH_ALIGN = CONSTANTS["SSAO_LAYER_PITCH_ALIGN"]
 U_DEPTH, U_NORMAL = CONSTANTS["SSAO_U_DEPTH"], CONSTANTS["SSAO_U_NORMAL"]
 U_DEPTH_LAYERS, U_AO_LAYERS, U_AO_IN = (CONSTANTS[k] for k in ("SSAO_U_DEPTH_LAYERS", "SSAO_U_AO_LAYERS", "SSAO_U_AO_IN"))
-I_OUT = CONSTANTS["SSAO_I_OUT"]
+I_OUT, I_NORMALS = CONSTANTS["SSAO_I_OUT"], CONSTANTS["SSAO_I_NORMALS"]
+U_NORMAL_LAYERS = CONSTANTS["SSAO_U_NORMAL_LAYERS"]
 B_KERNEL, B_DEPTH_LAYERS = CONSTANTS["SSAO_B_KERNEL"], CONSTANTS["SSAO_B_DEPTH_LAYERS"]
 
 # std140 pads every element of an int array to 16 bytes: u_layer_cell is MAX_LAYERS ints as

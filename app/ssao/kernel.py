@@ -34,6 +34,12 @@ rotation and radial offset at every pixel; the only difference left
 is the snapping (round to the N-grid instead of the pixel grid): at most N/2 px per axis per
 sample, which matters for small kernels and not for large ones.
 
+Sample order (ssao.sample_order). The table's samples of a cell may be reordered: spiral (the
+index i above, inner samples first), rows (by the snapped offset's y, then x) or angle (by the
+snapped offset's angle around the centre). The same samples in another order: the AO changes
+only by the rounding of its sum; what changes is which texels a warp fetches one after another
+(the texture cache's view of the loop), which the bench measures (issue 14).
+
 Coordinates are GL texel coordinates: x from the left column, y from the bottom row (as
 texelFetch and gl_FragCoord). Samples outside [0, W) x [0, H) are not fetched: the shader skips
 them and they do not count in the average.
@@ -50,6 +56,7 @@ from app.errors import SettingsError
 JITTER_TILE = 4
 JITTER_TILES = (2, 4)
 INTERLEAVES = (1, 2, 4)
+SAMPLE_ORDERS = ("spiral", "rows", "angle")
 GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 REFERENCE_SAMPLES = 256
 # The reference kernel: one unjittered cell (rotation 0, radial offset in the middle).
@@ -113,10 +120,13 @@ class Kernel:
     interleave: int = 1
     tile: int = JITTER_TILE  # the effective jitter tile (1 for the reference)
     reference: bool = False
+    order: str = "spiral"  # SAMPLE_ORDERS: the order of each cell's samples in the table
 
     @classmethod
-    def for_mode(cls, samples: int, radius_px: float, interleave: int, jitter_tile: int = JITTER_TILE) -> "Kernel":
-        return cls(int(samples), float(radius_px), interleave, effective_tile(interleave, jitter_tile))
+    def for_mode(cls, samples: int, radius_px: float, interleave: int, jitter_tile: int = JITTER_TILE,
+                 order: str = "spiral") -> "Kernel":
+        _check_choice("ssao.sample_order", order, SAMPLE_ORDERS)
+        return cls(int(samples), float(radius_px), interleave, effective_tile(interleave, jitter_tile), order=order)
 
     @classmethod
     def reference_kernel(cls, radius_px: float, samples: int = REFERENCE_SAMPLES) -> "Kernel":
@@ -135,7 +145,15 @@ class Kernel:
         for interleave N, full-res pixels for 1). This array is what the GPU reads."""
         n = self.interleave
         rows = [unit_offsets(self.samples, rot, rad) * self.radius_px for rot, rad in self.cells]
-        return _round(np.stack(rows) / n)
+        table = _round(np.stack(rows) / n)
+        if self.order == "spiral":
+            return table
+        if self.order == "rows":
+            keys = table[..., 1].astype(np.int64) * (1 << 20) + table[..., 0]
+        else:  # angle
+            keys = np.arctan2(table[..., 1], table[..., 0])
+        order = np.argsort(keys, axis=1, kind="stable")
+        return np.take_along_axis(table, order[..., None], axis=1)
 
     def cell_of_layer(self, layer: int) -> int:
         """Offset-table row of interleaved layer k = a + N*b: cell (a % T, b % T)."""

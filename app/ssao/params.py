@@ -9,6 +9,19 @@ from app.ssao.kernel import Kernel
 
 MAX_SIZE = (7680, 4320)
 
+# What ssao.group_shape = auto and ssao.sample_order = auto pick per interleave factor. These are
+# today's shapes (8x8, the spiral), not measured choices: the H100 run of `psmlab bench --suite
+# ssao` sweeps every shape and order per factor (tables.md, "AO step by work-group shape and
+# sample order") and these change to its fastest only from that run (issue 14 item 2).
+TUNED_GROUP_SHAPE = {1: (8, 8), 2: (8, 8), 4: (8, 8)}
+TUNED_SAMPLE_ORDER = {1: "spiral", 2: "spiral", 4: "spiral"}
+
+
+def parse_group_shape(text: str) -> tuple[int, int]:
+    """ssao.group_shape "WxH" -> (W, H) invocations."""
+    w, h = (int(v) for v in text.split("x"))
+    return w, h
+
 
 @dataclass(frozen=True)
 class SsaoParams:
@@ -24,12 +37,17 @@ class SsaoParams:
     reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
     layer_fetch: str = "texture"  # interleaved compute: how the AO step reads the depth layers
     fused_interleave: bool = False  # interleaved compute: the AO step writes full-res AO (no STEP 3)
+    normal_fetch: str = "layers"  # interleaved: normals from layers deinterleaved with the depth, or "full"
+    group_shape: str = "auto"  # compute AO step's work group "WxH", or auto (TUNED_GROUP_SHAPE)
+    sample_order: str = "auto"  # the table's sample order, or auto (TUNED_SAMPLE_ORDER)
 
     @classmethod
     def from_settings(cls, s) -> "SsaoParams":
         return cls(int(s["ssao.interleave"]), s["ssao.path"], float(s["ssao.radius_px"]), int(s["ssao.samples"]),
                    float(s["ssao.intensity"]), bool(s["ssao.blur"]), int(s["ssao.jitter_tile"]),
-                   layer_fetch=s["ssao.layer_fetch"], fused_interleave=bool(s["ssao.fused_interleave"]))
+                   layer_fetch=s["ssao.layer_fetch"], fused_interleave=bool(s["ssao.fused_interleave"]),
+                   normal_fetch=s["ssao.normal_fetch"], group_shape=s["ssao.group_shape"],
+                   sample_order=s["ssao.sample_order"])
 
     @property
     def compute(self) -> bool:
@@ -47,10 +65,29 @@ class SsaoParams:
         baseline's per-pixel jitter scatters a warp's loads, so it has nothing to coalesce)."""
         return self.compute and self.interleave > 1 and self.layer_fetch == "buffer"
 
+    @property
+    def layer_normals(self) -> bool:
+        """Interleaved with normal_fetch = layers: the deinterleave also writes normal layers
+        and the AO step reads its normal from its own layer (nothing full-res in the loop)."""
+        return self.interleave > 1 and self.normal_fetch == "layers"
+
+    @property
+    def ao_group(self) -> tuple[int, int]:
+        """The compute AO step's work-group shape (invocations x, y)."""
+        if self.group_shape == "auto":
+            return TUNED_GROUP_SHAPE[self.interleave]
+        return parse_group_shape(self.group_shape)
+
+    @property
+    def order(self) -> str:
+        if self.reference:
+            return "spiral"
+        return TUNED_SAMPLE_ORDER[self.interleave] if self.sample_order == "auto" else self.sample_order
+
     def kernel(self) -> Kernel:
         if self.reference:
             return Kernel.reference_kernel(self.radius_px, self.samples)
-        return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile)
+        return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile, self.order)
 
 
 def check_size(size) -> None:

@@ -3,13 +3,17 @@
 compute shaders (ssao.path=compute), with an optional depth-aware blur.
 
 Interleaved steps, each GPU-timed:
-  ssao.deinterleave  depth -> N*N-layer R32F array of iDivUp(W,N) x iDivUp(H,N)
-                     (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4; compute: one
-                     dispatch, a shared-memory transpose per tile; compute with
-                     ssao.layer_fetch=buffer: the same texels into a storage buffer instead)
+  ssao.deinterleave  depth -> N*N-layer R32F array of iDivUp(W,N) x iDivUp(H,N), and (with
+                     ssao.normal_fetch=layers, the default) the normals -> an RGBA16F array of
+                     the same layers (raster: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4, as
+                     many again for the normals; compute: one dispatch for both, a shared-memory
+                     transpose per tile; compute with ssao.layer_fetch=buffer: the depth texels
+                     into a storage buffer instead)
   ssao.ao            raster: one jitter-free draw per layer, the layer's jitter a constant;
-                     compute: one dispatch over all layers (layer = work group z), the depth
-                     by texelFetch of the array or (buffer) by storage-buffer loads
+                     compute: one dispatch over all layers (layer = work group z, the group's
+                     shape ssao.group_shape), the depth by texelFetch of the array or (buffer)
+                     by storage-buffer loads, the normal from the layer's own normal layer
+                     (ssao.normal_fetch=full: from the full-res buffer, a stride-N fetch)
   ssao.interleave    raster: one draw, one texture-array fetch per pixel; compute: one
                      dispatch, the transpose back
   ssao.blur          two separable depth-aware passes (ssao.blur)
@@ -36,8 +40,9 @@ from app.gpu.glext import attach_layers
 from app.gpu.interface import BlockBuffer
 from app.gpu.state import NEUTRAL, Drawables
 from app.gpu.uniforms import write_uniform
-from app.ssao.interface import (B_DEPTH_LAYERS, B_KERNEL, GROUP, I_OUT, RUN_BLOCK, U_AO_IN, U_AO_LAYERS, U_DEPTH,
-                                U_DEPTH_LAYERS, U_NORMAL, kernel_entries, layer_buffer_layout, run_values)
+from app.ssao.interface import (B_DEPTH_LAYERS, B_KERNEL, GROUP, I_NORMALS, I_OUT, RUN_BLOCK, U_AO_IN, U_AO_LAYERS,
+                                U_DEPTH, U_DEPTH_LAYERS, U_NORMAL, U_NORMAL_LAYERS, kernel_entries, layer_buffer_layout,
+                                run_values)
 from app.ssao.kernel import Kernel, layer_size
 from app.ssao.params import SsaoParams, check_size
 
@@ -66,6 +71,7 @@ class SsaoPass(Pass):
         self.blur_res = Resources()  # key: size -> blur intermediate and output
         self.layers = Resources()   # key: (size, N) -> layer arrays and per-layer framebuffers
         self.layer_buffers = Resources()  # key: (size, N) -> depth-layer storage buffer (layer_fetch=buffer)
+        self.normal_res = Resources()  # key: (size, N) -> normal-layer array and its framebuffers (normal_fetch=layers)
         self.table = Resources()    # key: Kernel -> offset-table storage buffer
         self.run_block = BlockBuffer(ctx, RUN_BLOCK)
         self.drawables = Drawables(ctx)
@@ -118,6 +124,8 @@ class SsaoPass(Pass):
         self._ensure_table(kernel)
         if n > 1:
             self._ensure_layers(frame.size, n)
+        if params.layer_normals:
+            self._ensure_normal_layers(frame.size, n)
         if params.layer_buffer:
             self._ensure_layer_buffer(frame.size, n)
             self.depth_layer_buffer.bind_to_storage_buffer(B_DEPTH_LAYERS)
@@ -152,17 +160,34 @@ class SsaoPass(Pass):
         self.ao_layers = self.layers.keep(ctx.texture_array((*ls, count), 1, dtype="f2"))
         for t in (self.depth_layers, self.ao_layers):
             t.filter = (moderngl.NEAREST, moderngl.NEAREST)
-        mrt = min(count, MAX_MRT)
-        self.deinterleave_fbos = []
-        for first in range(0, count, mrt):
-            fbo = self.layers.keep(ctx.framebuffer([self.depth_layers] * mrt))
-            attach_layers(ctx, fbo, self.depth_layers, first)
-            self.deinterleave_fbos.append((first, fbo))
+        self.deinterleave_fbos = self._mrt_fbos(self.layers, self.depth_layers)
         self.ao_layer_fbos = []
         for k in range(count):
             fbo = self.layers.keep(ctx.framebuffer([self.ao_layers]))
             attach_layers(ctx, fbo, self.ao_layers, k)
             self.ao_layer_fbos.append(fbo)
+
+    def _ensure_normal_layers(self, size, n):
+        key = (tuple(size), n)
+        if not self.normal_res.stale(key):
+            return
+        self.normal_res.reset(key)
+        # RGBA16F as the G-buffer's normal: the layers hold its values unchanged.
+        self.normal_layers = self.normal_res.keep(self.ctx.texture_array((*layer_size(size, n), n * n), 4, dtype="f2"))
+        self.normal_layers.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self.normal_fbos = self._mrt_fbos(self.normal_res, self.normal_layers)
+
+    def _mrt_fbos(self, res: Resources, array) -> list:
+        """(first layer, framebuffer) per raster deinterleave draw into ``array``: MAX_MRT
+        layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4)."""
+        count = array.layers
+        mrt = min(count, MAX_MRT)
+        out = []
+        for first in range(0, count, mrt):
+            fbo = res.keep(self.ctx.framebuffer([array] * mrt))
+            attach_layers(self.ctx, fbo, array, first)
+            out.append((first, fbo))
+        return out
 
     def _ensure_layer_buffer(self, size, n):
         key = (tuple(size), n)
@@ -192,50 +217,66 @@ class SsaoPass(Pass):
             return self.shaders.compute(path, defines)
         return self.shaders.program("common/fullscreen.vert", path, defines=defines)
 
-    def _fill(self, handle, compute: bool, target, fbo, grid, barrier, layers: int = 1):
-        """Run ``handle`` over ``grid``: a dispatch storing to image ``target`` then ``barrier``
-        (compute), or a fullscreen draw into ``fbo`` (fragment)."""
+    def _fill(self, handle, compute: bool, target, fbo, grid, barrier, layers: int = 1, group=(GROUP, GROUP)):
+        """Run ``handle`` over ``grid``: a dispatch of ``group``-shaped work groups storing to
+        image ``target`` then ``barrier`` (compute), or a fullscreen draw into ``fbo`` (fragment)."""
         if not compute:
             fbo.use()
             self.drawables.render(handle, vertices=3)
             return
         if target is not None:
             target.bind_to_image(I_OUT, read=False, write=True)
-        w, h = grid
-        handle.program.run(-(-w // GROUP), -(-h // GROUP), layers)
+        (w, h), (gx, gy) = grid, group
+        handle.program.run(-(-w // gx), -(-h // gy), layers)
         self.ctx.memory_barrier(barrier)
 
     # -- steps ------------------------------------------------------------------------------
     def _baseline(self, frame, params):
-        handle = self._program("ssao/ao_main.glsl", params.compute, SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
+        defines = dict(SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
+        if params.compute:
+            defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
+        handle = self._program("ssao/ao_main.glsl", params.compute, **defines)
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         frame["gbuffer.normal"].use(U_NORMAL)
-        self._fill(handle, params.compute, self.ao, self.ao_fbo, frame.size, BARRIER_OUTPUT)
+        self._fill(handle, params.compute, self.ao, self.ao_fbo, frame.size, BARRIER_OUTPUT, group=params.ao_group)
 
     def _deinterleave(self, frame, params):
-        n, compute = params.interleave, params.compute
+        n, compute, normals = params.interleave, params.compute, params.layer_normals
         defines = dict(SSAO_GRID=n, SSAO_LAYER_BUFFER=int(params.layer_buffer))
-        if not compute:
-            defines["SSAO_MRT"] = min(n * n, MAX_MRT)
-        handle = self._program("ssao/deinterleave.glsl", compute, **defines)
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        if compute:  # one work group per GROUP x GROUP layer texels
+        frame["gbuffer.normal"].use(U_NORMAL)
+        if compute:  # one dispatch for depth and normals, one work group per GROUP x GROUP layer texels
+            handle = self._program("ssao/deinterleave.glsl", True, SSAO_LAYER_NORMALS=int(normals), **defines)
             target, barrier = (None, BARRIER_LAYER_BUFFER) if params.layer_buffer else (self.depth_layers, BARRIER_NEXT_STEP)
-            self._fill(handle, compute, target, None, layer_size(frame.size, n), barrier)
+            if normals:
+                self.normal_layers.bind_to_image(I_NORMALS, read=False, write=True)
+                barrier |= BARRIER_NEXT_STEP  # the AO step fetches the normal layers
+            self._fill(handle, True, target, None, layer_size(frame.size, n), barrier)
             return
-        for first, fbo in self.deinterleave_fbos:
-            write_uniform(handle.program, "u_first_layer", first)
-            self._fill(handle, compute, None, fbo, frame.size, None)
+        defines["SSAO_MRT"] = min(n * n, MAX_MRT)
+        draws = [(0, self.deinterleave_fbos)] + ([(1, self.normal_fbos)] if normals else [])
+        for what, fbos in draws:  # the depth layers, then the normal layers: draws of the same shape
+            handle = self._program("ssao/deinterleave.glsl", False, SSAO_LAYER_NORMALS=what, **defines)
+            for first, fbo in fbos:
+                write_uniform(handle.program, "u_first_layer", first)
+                self._fill(handle, False, None, fbo, frame.size, None)
 
     def _layer_ao(self, frame, params, n):
-        handle = self._program("ssao/ao_main.glsl", params.compute, SSAO_INTERLEAVED=1,
-                               SSAO_LAYER_BUFFER=int(params.layer_buffer), SSAO_FUSED_INTERLEAVE=int(params.fused))
-        frame["gbuffer.normal"].use(U_NORMAL)
+        defines = dict(SSAO_INTERLEAVED=1, SSAO_LAYER_BUFFER=int(params.layer_buffer),
+                       SSAO_FUSED_INTERLEAVE=int(params.fused), SSAO_LAYER_NORMALS=int(params.layer_normals))
+        if params.compute:
+            defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
+        handle = self._program("ssao/ao_main.glsl", params.compute, **defines)
+        if params.layer_normals:
+            self.normal_layers.use(U_NORMAL_LAYERS)
+        else:
+            frame["gbuffer.normal"].use(U_NORMAL)
         if not params.layer_buffer:
             self.depth_layers.use(U_DEPTH_LAYERS)
         if params.compute:  # all layers in one dispatch, layer = work group z
             target, barrier = (self.ao, BARRIER_OUTPUT) if params.fused else (self.ao_layers, BARRIER_NEXT_STEP)
-            self._fill(handle, True, target, None, layer_size(frame.size, n), barrier, layers=n * n)
+            self._fill(handle, True, target, None, layer_size(frame.size, n), barrier, layers=n * n,
+                       group=params.ao_group)
             return
         for k in range(n * n):
             write_uniform(handle.program, "u_layer", k)
@@ -260,5 +301,5 @@ class SsaoPass(Pass):
     def release(self):
         self.drawables.release()
         self.run_block.release()
-        for r in (self.full, self.blur_res, self.layers, self.layer_buffers, self.table):
+        for r in (self.full, self.blur_res, self.layers, self.layer_buffers, self.normal_res, self.table):
             r.release()

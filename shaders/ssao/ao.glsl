@@ -2,7 +2,10 @@
 // and compute, and the reference (app/ssao/reference.py). Defines: SSAO_INTERLEAVED (0: depth
 // from the full-res texture; 1: from one layer of the deinterleaved depth), SSAO_LAYER_BUFFER
 // (interleaved compute only; 0: the layers by texelFetch of the R32F array, 1: by loads from
-// the storage buffer of ssao/layer_buffer.glsl, the same values).
+// the storage buffer of ssao/layer_buffer.glsl, the same values), SSAO_LAYER_NORMALS
+// (interleaved only; 1: the centre's normal from its own layer of the deinterleaved normals,
+// so the layer loop reads nothing full-res; 0: from the full-res normal buffer, a stride-N
+// fetch; the same values either way).
 //
 // Formula: a normal-oriented hemisphere test (the per-sample term of HBAO+ / gl_ssao):
 //   v = P_sample - P_centre (view space)
@@ -18,10 +21,19 @@
 // direction (term 0, counted). Samples outside the image are unknown: skipped, not counted.
 
 const float SSAO_NDOTV_BIAS = 0.1;
+#ifndef SSAO_LAYER_NORMALS
+#define SSAO_LAYER_NORMALS 0
+#endif
 
 #include "gen/ssao/constants.glsl"
 #include "gen/ssao/run_block.glsl"
+#if SSAO_INTERLEAVED && SSAO_LAYER_NORMALS
+layout(binding = SSAO_U_NORMAL_LAYERS) uniform sampler2DArray u_normal_layers;
+vec3 ssao_world_normal(ivec3 grid, ivec2 full_px) { return texelFetch(u_normal_layers, grid, 0).xyz; }
+#else
 layout(binding = SSAO_U_NORMAL) uniform sampler2D u_normal;  // world-space normal, full res
+vec3 ssao_world_normal(ivec3 grid, ivec2 full_px) { return texelFetch(u_normal, full_px, 0).xyz; }
+#endif
 
 // The offset table of app/ssao/kernel.py (offsets in grid texels; kernel_entries in
 // app/ssao/interface.py), sample-major: sample i of cell c is entry i * u_kernel_cells + c;
@@ -85,7 +97,7 @@ float ssao_ambient(ivec3 grid, ivec2 origin, int cell) {
     if (any(greaterThanEqual(full_px, u_size)) || u_radius_px <= 0.0) return 1.0;
     float zc = ssao_grid_depth(grid);
     if (!ssao_is_surface(zc)) return 1.0;
-    vec3 nw = texelFetch(u_normal, full_px, 0).xyz;
+    vec3 nw = ssao_world_normal(grid, full_px);
     if (!(dot(nw, nw) > 1e-12)) return 1.0;
     SsaoCentre c;
     c.grid = grid;

@@ -5,6 +5,12 @@
 #ifndef SSAO_FUSED_INTERLEAVE
 #define SSAO_FUSED_INTERLEAVE 0
 #endif
+// Compute: the work group is SSAO_AO_GROUP_X x SSAO_AO_GROUP_Y invocations (ssao.group_shape,
+// tuned per interleave factor by the bench; Python dispatches by the same two numbers).
+#ifndef SSAO_AO_GROUP_X
+#define SSAO_AO_GROUP_X SSAO_GROUP
+#define SSAO_AO_GROUP_Y SSAO_GROUP
+#endif
 #include "ssao/ao.glsl"
 
 // u_tile, u_layer_cell (an ivec4 per 4 layers, std140) and u_grid_size: the SsaoRun block
@@ -18,7 +24,7 @@ float ao_at(ivec2 p, int layer) {
 }
 
 #if SSAO_COMPUTE
-layout(local_size_x = SSAO_GROUP, local_size_y = SSAO_GROUP) in;
+layout(local_size_x = SSAO_AO_GROUP_X, local_size_y = SSAO_AO_GROUP_Y) in;
 #if SSAO_INTERLEAVED && SSAO_FUSED_INTERLEAVE
 // ssao.fused_interleave: STEP 3 folded into the stores, each layer texel straight to its
 // full-res pixel. A warp's stores then scatter N pixels apart, but the whole image is written

@@ -45,7 +45,9 @@ def test_bindings_are_distinct_and_in_the_ssao_range():
     c = CONSTANTS.values
     units = [v for k, v in c.items() if k.startswith("SSAO_U_")]
     storage = [v for k, v in c.items() if k.startswith("SSAO_B_")]
-    assert len(set(units)) == len(units) == 5
+    images = [v for k, v in c.items() if k.startswith("SSAO_I_")]
+    assert len(set(units)) == len(units) == 6
+    assert len(set(images)) == len(images) == 2
     assert len(set(storage)) == len(storage) == 2
     assert 0 <= c["SSAO_BLOCK_RUN"] <= 3  # uniform-block bindings 0..3 are SSAO's, 4..7 the shadows'
     assert RUN_BLOCK.binding == c["SSAO_BLOCK_RUN"]

@@ -236,17 +236,20 @@ def test_layer_buffer_fetch_gives_the_texture_fetch_image(sized, ctx, size):
 
 def test_layer_buffer_step_barriers(bench, ctx, monkeypatch):
     """With the layer buffer the deinterleave ends in a storage-buffer barrier (the AO loads
-    it); dispatches as with the texture; the depth-layer array is not published then."""
+    it), and a texture-fetch one too when it also wrote the normal layers (the AO fetches
+    them); dispatches as with the texture; the depth-layer array is not published then."""
     runs, barriers = [], []
     run, barrier = moderngl.ComputeShader.run, moderngl.Context.memory_barrier
     monkeypatch.setattr(moderngl.ComputeShader, "run", lambda self, *g: (runs.append(g), run(self, *g))[1])
     monkeypatch.setattr(moderngl.Context, "memory_barrier",
                         lambda self, bits, *a: (barriers.append(bits), barrier(self, bits, *a))[1])
-    bench.ao(interleave=4, path="compute", radius_px=24.0, layer_fetch="buffer")
     lw, lh = layer_size(SIZE, 4)
     groups = (-(-lw // 8), -(-lh // 8))
-    assert runs == [(*groups, 1), (*groups, 16), (*groups, 1)]
-    assert barriers == [BARRIER_LAYER_BUFFER, BARRIER_NEXT_STEP, BARRIER_OUTPUT]
+    for normals, first in (("full", BARRIER_LAYER_BUFFER), ("layers", BARRIER_LAYER_BUFFER | BARRIER_NEXT_STEP)):
+        runs.clear(), barriers.clear()
+        bench.ao(interleave=4, path="compute", radius_px=24.0, layer_fetch="buffer", normal_fetch=normals)
+        assert runs == [(*groups, 1), (*groups, 16), (*groups, 1)]
+        assert barriers == [first, BARRIER_NEXT_STEP, BARRIER_OUTPUT], normals
     assert ctx.error == "GL_NO_ERROR"
 
 

@@ -1,0 +1,129 @@
+"""Per-layer normals (ssao.normal_fetch=layers), the AO step's work-group shape
+(ssao.group_shape) and the sample order (ssao.sample_order), on llvmpipe.
+
+Tolerances (AO in [0, 1], R16F output):
+  normal layers vs the G-buffer's normals, as stored:     exact (the same RGBA16F values)
+  AO with normal layers vs with the full-res normals:     exact (the same inputs, the same math)
+  AO over work-group shapes:                              exact (each pixel's arithmetic is unchanged)
+  AO over sample orders, vs the spiral order:             <= 1e-3 (the sum's rounding, then one
+                                                          fp16 step: 2^-11 ~ 4.9e-4 near 1)
+  raster vs compute:                                      <= 2e-3 (as test_ssao_passes.py)
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.ssao.kernel import SAMPLE_ORDERS, Kernel, layer_size
+from app.ssao.params import SsaoParams
+from tests.ssao.test_ssao_passes import SIZE, Bench, gl_rows
+
+SIZES = [SIZE, (97, 61), (203, 131), (5, 3)]
+
+
+@pytest.fixture(scope="module")
+def bench(gl_session, default_scene):
+    b = Bench(gl_session, default_scene)
+    yield b
+    b.release()
+
+
+@pytest.fixture
+def sized(bench, ctx):
+    yield bench
+    bench.resize(SIZE)
+
+
+def _ao(bench, **kw) -> np.ndarray:
+    return gl_rows(bench.ssao.run(bench.frame, SsaoParams(**kw), timed=False), 1, np.float16)[..., 0].astype(np.float32)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_normal_layers_hold_the_gbuffer_normals_of_their_pixels(sized, ctx, size):
+    sized.resize(size)
+    w, h = size
+    normal = gl_rows(sized.frame["gbuffer.normal"], 4, np.float16)  # (H, W, 4), GL rows
+    for n in (2, 4):
+        lw, lh = layer_size(size, n)
+        padded = np.zeros((lh * n, lw * n, 4), np.float16)
+        padded[:h, :w] = normal
+        for path in ("raster", "compute"):
+            sized.ao(interleave=n, path=path, radius_px=24.0)
+            assert ctx.error == "GL_NO_ERROR", (n, path)
+            layers = gl_rows(sized.ssao.normal_layers, 4, np.float16).reshape(n * n, lh, lw, 4)
+            for k in range(n * n):
+                a, b = k % n, k // n
+                assert np.array_equal(layers[k], padded[b::n, a::n]), (n, path, k)
+
+
+@pytest.mark.parametrize("size", SIZES)
+def test_layer_normals_give_the_full_res_normal_image(sized, ctx, size):
+    """The acceptance of issue 14 item 2: the AO with each layer's own normals equals the AO with
+    the full-res normal fetch, on both paths, 2x2 and 4x4, separate and fused, odd sizes."""
+    sized.resize(size)
+    for n in (2, 4):
+        for path, fused in (("raster", False), ("compute", False), ("compute", True)):
+            for radius in (24.0, 128.0):
+                got = {f: _ao(sized, interleave=n, path=path, radius_px=radius, fused_interleave=fused, normal_fetch=f)
+                       for f in ("full", "layers")}
+                assert ctx.error == "GL_NO_ERROR", (n, path)
+                assert np.array_equal(got["full"], got["layers"]), (size, n, path, fused, radius)
+        raster = _ao(sized, interleave=n, path="raster", radius_px=24.0)
+        compute = _ao(sized, interleave=n, path="compute", radius_px=24.0)
+        assert np.abs(raster - compute).max() <= 2e-3, n
+
+
+def test_the_layer_ao_step_reads_nothing_full_res(bench, ctx):
+    """With normal layers the interleaved AO program has no full-res sampler left: its only
+    textures are the depth and normal layers (the layer buffer: the normal layers only)."""
+    for path in ("raster", "compute"):
+        for fetch in ("texture", "buffer"):
+            params = SsaoParams(interleave=4, path=path, radius_px=24.0, layer_fetch=fetch)
+            bench.ssao.run(bench.frame, params, timed=False)
+            defines = dict(SSAO_INTERLEAVED=1, SSAO_LAYER_BUFFER=int(params.layer_buffer),
+                           SSAO_FUSED_INTERLEAVE=0, SSAO_LAYER_NORMALS=1)
+            if params.compute:
+                defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
+            program = bench.ssao._program("ssao/ao_main.glsl", params.compute, **defines).program
+            names = set(program)
+            assert "u_normal" not in names and "u_depth" not in names, (path, fetch, names)
+            assert "u_normal_layers" in names
+            assert ("u_depth_layers" in names) == (not params.layer_buffer)
+    assert ctx.error == "GL_NO_ERROR"
+
+
+@pytest.mark.parametrize("size", [SIZE, (97, 61)])
+def test_every_group_shape_gives_the_same_image(sized, ctx, size):
+    sized.resize(size)
+    for n in (1, 2, 4):
+        base = _ao(sized, interleave=n, path="compute", radius_px=32.0)
+        for shape in ("8x4", "16x4", "16x8", "32x2", "32x4"):
+            for fused in ((False, True) if n > 1 else (False,)):
+                ao = _ao(sized, interleave=n, path="compute", radius_px=32.0, group_shape=shape, fused_interleave=fused)
+                assert ctx.error == "GL_NO_ERROR", (n, shape)
+                assert np.array_equal(ao, base), (n, shape, fused)
+
+
+def test_sample_orders_reorder_the_same_samples():
+    for n in (1, 2, 4):
+        spiral = Kernel.for_mode(16, 96.0, n).offset_table()
+        for order in SAMPLE_ORDERS[1:]:
+            table = Kernel.for_mode(16, 96.0, n, order=order).offset_table()
+            assert not np.array_equal(table, spiral), (n, order)
+            for cell in range(len(table)):  # each cell: a permutation of its own samples
+                assert sorted(map(tuple, table[cell])) == sorted(map(tuple, spiral[cell]))
+        rows = Kernel.for_mode(16, 96.0, n, order="rows").offset_table()
+        assert all(np.all(np.diff(r[:, 1]) >= 0) for r in rows)
+        angle = Kernel.for_mode(16, 96.0, n, order="angle").offset_table()
+        assert all(np.all(np.diff(np.arctan2(a[:, 1], a[:, 0])) >= 0) for a in angle)
+
+
+def test_sample_orders_give_the_same_ao_within_rounding(bench, ctx):
+    for n in (1, 2, 4):
+        spiral = _ao(bench, interleave=n, path="compute", radius_px=48.0)
+        assert spiral.min() < 0.9
+        for order in SAMPLE_ORDERS[1:]:
+            for path in ("raster", "compute"):
+                ao = _ao(bench, interleave=n, path=path, radius_px=48.0, sample_order=order)
+                assert ctx.error == "GL_NO_ERROR", (n, order, path)
+                assert np.abs(ao - spiral).max() <= (1e-3 if path == "compute" else 2e-3), (n, order, path)
