@@ -104,14 +104,23 @@ def report(renderer, frame, settings) -> dict:
 
 
 def modeled_cache(settings) -> dict:
-    """The texture-cache model (app/ssao/cache_model.py) over this capture's SSAO kernel:
-    modeled, not measured (OpenGL exposes no cache counters)."""
-    from app.ssao.cache_model import modeled_hit_rates
+    """The texture-cache model (app/ssao/cache_model.py) over this capture's SSAO kernel, with
+    the cache fitted to a GPU's times (app/ssao/cache_fit.json) where a fit that predicts is
+    kept: modeled, not measured (OpenGL exposes no cache counters); no rates without one."""
+    from app.ssao.cache_fit import load_fit
+    from app.ssao.cache_model import centre_region, modeled_hit_rates
+    from app.ssao.params import sample_orders
 
     w, h = settings["render.size"]
-    region = (max(w // 2 - 64, 0), max(h // 2 - 64, 0), min(128, w), min(128, h))
-    rates = modeled_hit_rates((w, h), settings["ssao.radius_px"], settings["ssao.samples"], region=region)
-    return {"note": "modeled, not measured", "region": list(region),
+    region = centre_region((w, h))
+    fit = load_fit()
+    if fit is None:
+        return {"note": "no hit rates: no fit of the cache model that predicts (app/ssao/cache_fit.json)",
+                "region": list(region)}
+    rates = modeled_hit_rates((w, h), settings["ssao.radius_px"], settings["ssao.samples"], region=region,
+                              cfg=fit.config(), jitter_tile=settings["ssao.jitter_tile"],
+                              order=sample_orders(settings["ssao.sample_order"]))
+    return {"note": f"modeled, not measured; {fit.label()}", "region": list(region),
             "by_interleave": {str(n): round(r, 4) for n, r in rates.items()}}
 
 

@@ -42,12 +42,20 @@ TALK_PSM = {"psm.mode": "psm", "psm.resolution": TALK.psm_resolution, "psm.depth
 # radius nor sample count, so these are the bench's choice.
 SSAO_COMPARED = {"ssao.radius_px": 128.0, "ssao.samples": 16}
 TALK_SIZES = tuple(TALK.ssao)  # the talk's screen sizes
+# Beyond the L2 (issue 14 item 3): an 8K depth buffer (133 MB R32F) does not fit an H100's 50 MB.
+BEYOND_L2_SIZE = (7680, 4320)
+# Where the compute AO step's work-group shape and sample order are swept, per interleave factor
+# (issue 14 item 2: "tuned per interleave factor, measured, not guessed"): inside and beyond the L2.
+TUNING_SIZES = ((2560, 1600), BEYOND_L2_SIZE)
+GROUP_SHAPES = ("8x4", "8x8", "16x4", "16x8", "32x2", "32x4")
+SAMPLE_ORDERS = ("spiral", "rows", "angle")
 FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
               "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
-              "ssao.fused_interleave", "ssao.radius_px", "ssao.samples")
+              "ssao.fused_interleave", "ssao.normal_fetch", "ssao.group_shape", "ssao.sample_order", "ssao.radius_px",
+              "ssao.samples")
 
 
 @dataclass(frozen=True)
@@ -104,11 +112,39 @@ def psm_configs(quick: bool) -> list[Config]:
     return out
 
 
+def _quick_ssao_configs() -> list[Config]:
+    fixed = {**SSAO_FIXED, "render.size": (128, 80), "ssao.radius_px": 16.0, "ssao.samples": 8}
+    return (_grid("ssao", "default", fixed, {"ssao.interleave": (1, 4), "ssao.path": ("raster", "compute")})
+            + _grid("ssao", "default", {**fixed, "ssao.path": "compute", "ssao.interleave": 4},
+                    {"ssao.normal_fetch": ("full",), "ssao.group_shape": ("32x2",), "ssao.sample_order": ("rows",)}))
+
+
+def _tuning_configs() -> list[Config]:
+    """Compute, the compared kernel, per interleave factor: every work-group shape (the tuned
+    order), then every sample order (the tuned shape), one at a time."""
+    fixed = {**SSAO_FIXED, **SSAO_COMPARED, "ssao.path": "compute", "ssao.layer_fetch": "texture",
+             "ssao.fused_interleave": False}
+    axes = {"render.size": TUNING_SIZES, "ssao.interleave": (1, 2, 4)}
+    return (_grid("ssao", "default", fixed, {**axes, "ssao.group_shape": GROUP_SHAPES})
+            + _grid("ssao", "default", fixed, {**axes, "ssao.sample_order": SAMPLE_ORDERS}))
+
+
+def _beyond_l2_configs() -> list[Config]:
+    """7680x4320, compute, the compared kernel: full-res, 2x2, 4x4, separate and fused (issue 14
+    item 3), and the interleaved ones with the full-res normal fetch of before (item 2), also at
+    the talk's sizes."""
+    fixed = {**SSAO_FIXED, **SSAO_COMPARED, "ssao.path": "compute", "ssao.layer_fetch": "texture"}
+    return (_grid("ssao", "default", {**fixed, "render.size": BEYOND_L2_SIZE, "ssao.fused_interleave": False},
+                  {"ssao.interleave": (1, 2, 4)})
+            + _grid("ssao", "default", {**fixed, "render.size": BEYOND_L2_SIZE, "ssao.fused_interleave": True},
+                    {"ssao.interleave": (2, 4)})
+            + _grid("ssao", "default", {**fixed, "ssao.fused_interleave": False, "ssao.normal_fetch": "full"},
+                    {"render.size": (*TALK_SIZES, BEYOND_L2_SIZE), "ssao.interleave": (2, 4)}))
+
+
 def ssao_configs(quick: bool) -> list[Config]:
     if quick:
-        return _grid("ssao", "default", {**SSAO_FIXED, "render.size": (128, 80), "ssao.radius_px": 16.0,
-                                         "ssao.samples": 8},
-                     {"ssao.interleave": (1, 4), "ssao.path": ("raster", "compute")})
+        return _quick_ssao_configs()
     kernels = {"ssao.radius_px": (32.0, 128.0), "ssao.samples": (8, 16, 32)}
     return (_grid("ssao", "default", {**SSAO_FIXED, "ssao.layer_fetch": "texture", "ssao.fused_interleave": False},
                   {"render.size": TALK_SIZES, "ssao.interleave": (1, 2, 4), "ssao.path": ("raster", "compute"),
@@ -120,7 +156,8 @@ def ssao_configs(quick: bool) -> list[Config]:
             # ... and with STEP 3 folded into the AO step's stores.
             + _grid("ssao", "default", {**SSAO_FIXED, "ssao.path": "compute", "ssao.layer_fetch": "texture",
                                         "ssao.fused_interleave": True},
-                    {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), **kernels}))
+                    {"render.size": TALK_SIZES, "ssao.interleave": (2, 4), **kernels})
+            + _beyond_l2_configs() + _tuning_configs())
 
 
 def cpu_counts(quick: bool) -> tuple:
@@ -150,6 +187,9 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         variant = v("ssao.path") == "compute" and n > 1
         fetch = " buffer-loads" if variant and v("ssao.layer_fetch") == "buffer" else ""
         fetch += " fused" if variant and v("ssao.fused_interleave") else ""
+        fetch += " full-res-normals" if n > 1 and v("ssao.normal_fetch") == "full" else ""
+        fetch += f" group-{v('ssao.group_shape')}" if v("ssao.path") == "compute" and v("ssao.group_shape") != "auto" else ""
+        fetch += f" order-{v('ssao.sample_order')}" if v("ssao.sample_order") != "auto" else ""
         return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"
     return f"{v('particles.count')} particles"
 

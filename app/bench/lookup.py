@@ -37,13 +37,17 @@ def talk_psm(doc, scene, coverage, voxelize="compute", **extra) -> dict | None:
     return find_config(doc, "psm", scene, **want)
 
 
-def talk_ssao(doc, size, interleave, path, layer_fetch="texture", fused=False) -> dict | None:
+def talk_ssao(doc, size, interleave, path, layer_fetch="texture", fused=False, normal_fetch="layers",
+              group_shape="auto", sample_order="auto") -> dict | None:
     """An SSAO configuration at the compared kernel (SSAO_COMPARED); ``layer_fetch`` and
-    ``fused`` apply to the compute path's interleaved variants only."""
+    ``fused`` apply to the compute path's interleaved variants only, ``normal_fetch`` to the
+    interleaved ones, ``group_shape`` to compute."""
     variant = path == "compute" and interleave > 1
     return find_config(doc, "ssao", "default", render__size=size, ssao__interleave=interleave, ssao__path=path,
                        ssao__layer_fetch=layer_fetch if variant else "texture",
                        ssao__fused_interleave=fused if variant else False,
+                       ssao__normal_fetch=normal_fetch if interleave > 1 else "layers",
+                       ssao__group_shape=group_shape if path == "compute" else "auto", ssao__sample_order=sample_order,
                        ssao__radius_px=SSAO_COMPARED["ssao.radius_px"], ssao__samples=SSAO_COMPARED["ssao.samples"])
 
 

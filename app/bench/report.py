@@ -10,11 +10,13 @@ import sys
 from pathlib import Path
 
 from app import DEFAULT_SCENE
-from app.bench.configs import DENSE_PARTICLES, FINER_TILES, PSM_FIXED, SSAO_COMPARED, SWEPT_KEYS, TALK, TALK_SIZES
+from app.bench.configs import (BEYOND_L2_SIZE, DENSE_PARTICLES, FINER_TILES, GROUP_SHAPES, PSM_FIXED, SAMPLE_ORDERS,
+                               SSAO_COMPARED, SWEPT_KEYS, TALK, TALK_SIZES, TUNING_SIZES)
 from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, pct, ratio, scope_ms,
                               talk_psm, talk_ssao)
 from app.bench.plots import write_plots
 from app.fileio import atomic_write_text
+from app.ssao.cache_fit import CacheFit
 
 # Columns of results.csv (one row per configuration and scope), in order.
 CSV_COLUMNS = ("config", "suite", "scene", "label", *SWEPT_KEYS, "scope", "median_ms", "p10_ms", "p90_ms", "n",
@@ -153,11 +155,87 @@ def _ssao_tables(doc: dict) -> list[str]:
     return out
 
 
+def _beyond_l2_table(doc: dict) -> list[str]:
+    """7680x4320, compute: the steps of full-res, 2x2 and 4x4 (separate, fused), and the ratios
+    issue 14 item 3 asks for (4x4 faster than 2x2, and at least 3x full-res)."""
+    size = BEYOND_L2_SIZE
+    c = {(n, fused): talk_ssao(doc, size, n, "compute", fused=fused) for n in (1, 2, 4) for fused in (False, True)}
+    if not any(c.values()):
+        return []
+    out = _section(f"SSAO beyond the L2: {size[0]}x{size[1]}, compute", "variant", "deinterleave>", "AO>", "interleave>",
+                   "total>")
+    for (n, fused), cfg in c.items():
+        if n > 1 or not fused:
+            out.append(_row(("full-res" if n == 1 else f"{n}x{n}") + (" fused" if fused else ""),
+                            *(_cell(cfg, s) for s in ("ssao.deinterleave", "ssao.ao", "ssao.interleave", "ssao.total"))))
+    t = {k: scope_ms(v, "ssao.total") for k, v in c.items()}
+    full = t[1, False]
+    out += ["", *_table_head("ratio of totals", "separate>", "fused>", "goal")]
+    out.append(_row("2x2 / 4x4", fmt(ratio(t[2, False], t[4, False]), ".2f"), fmt(ratio(t[2, True], t[4, True]), ".2f"),
+                    "> 1: 4x4 faster than 2x2"))
+    out.append(_row("full-res / 4x4", fmt(ratio(full, t[4, False]), ".2f"), fmt(ratio(full, t[4, True]), ".2f"), ">= 3"))
+    out.append(_row("full-res / 2x2", fmt(ratio(full, t[2, False]), ".2f"), fmt(ratio(full, t[2, True]), ".2f"), "—"))
+    return out
+
+
+def _normals_table(doc: dict) -> list[str]:
+    """The interleaved compute AO step with each layer's own normals against the full-res
+    normal fetch of before (issue 14 item 2)."""
+    sizes = (*TALK_SIZES, BEYOND_L2_SIZE)
+    pairs = [(size, n, talk_ssao(doc, size, n, "compute"), talk_ssao(doc, size, n, "compute", normal_fetch="full"))
+             for size in sizes for n in (2, 4)]
+    if not any(full for *_, full in pairs):
+        return []
+    out = _section("SSAO normals per layer (ssao.normal_fetch), compute AO step", "size", "mode", "layers ms>",
+                   "full-res normals ms>", "speed-up>")
+    for (w, h), n, layers, full in pairs:
+        out.append(_row(f"{w}x{h}", f"{n}x{n}", _cell(layers, "ssao.ao"), _cell(full, "ssao.ao"),
+                        fmt(ratio(scope_ms(full, "ssao.ao"), scope_ms(layers, "ssao.ao")), ".2f") + "x"))
+    return out
+
+
+def _tuning_line(doc, size, n, name, values, key) -> str:
+    """One row of the tuning table: the AO step per value of ``key``, the fastest in bold."""
+    cells = {v: scope_ms(talk_ssao(doc, size, n, "compute", **{key: v}), "ssao.ao") for v in values}
+    best = min((ms, v) for v, ms in cells.items() if ms is not None)[1] if any(cells.values()) else None
+    return _row(f"{size[0]}x{size[1]}", "full-res" if n == 1 else f"{n}x{n}", name,
+                ", ".join(f"{v} **{fmt_ms(ms)}**" if v == best else f"{v} {fmt_ms(ms)}" for v, ms in cells.items()))
+
+
+def _tuning_tables(doc: dict) -> list[str]:
+    """AO step ms by work-group shape (tuned order) and by sample order (tuned shape), per
+    interleave factor: what app/ssao/params.py TUNED_GROUP_SHAPE / TUNED_SAMPLE_ORDER pick from."""
+    if not any(talk_ssao(doc, size, 1, "compute", group_shape=GROUP_SHAPES[0]) for size in TUNING_SIZES):
+        return []
+    out = _section("SSAO AO step by work-group shape and sample order (compute; fastest in bold)", "size", "mode",
+                   "swept", "AO step ms")
+    for size in TUNING_SIZES:
+        for n in (1, 2, 4):
+            out.append(_tuning_line(doc, size, n, "ssao.group_shape", GROUP_SHAPES, "group_shape"))
+            out.append(_tuning_line(doc, size, n, "ssao.sample_order", SAMPLE_ORDERS, "sample_order"))
+    return out
+
+
 def _cache_table(doc: dict) -> list[str]:
-    out = []
+    """The cache model's fit to this run's AO-step times, and its hit rates beside the talk's
+    measured ones only where the fit predicts."""
+    fit = doc.get("cache_fit") or {}
+    if not fit:
+        return []
+    out = ["", "## Texture-cache model (app/ssao/cache_model.py) fitted to this run (app/bench/calibration.py)", ""]
+    if "note" in fit:
+        return out + [fit["note"] + "."]
+    out.append(f"Fit over {fit['observations']} compute AO-step times (size x radius x samples x interleave): "
+               f"{fit['label']}; AO ms = {fit['ms_fixed']:.4f} + {fit['ns_per_fetch']:.4g} ns x depth fetches + "
+               f"{fit['ns_per_miss']:.4g} ns x modeled misses; R² {fit['r2']:.3f} ({fit['r2_without_cache']:.3f} "
+               f"without the miss term).")
+    if not fit["predicts"]:
+        return out + ["", "**The model does not predict this GPU's AO-step times**: no modeled hit rates are shown, "
+                          "and none beside the talk's measured rates."]
     cache_rows = [c for c in doc.get("cache_model", []) if "hit_rates" in c]
     if cache_rows:
-        out += ["### Texture-cache hit rates: modeled (app/ssao/cache_model.py), beside the talk's measured ones", "",
+        out += ["", f"### Texture-cache hit rates: modeled with the cache fitted on {fit['gpu']}, beside the talk's "
+                    "measured ones", "",
                 *_table_head("size", "talk non-interleaved>", "model full-res>", "model 2x2>", "talk 4x4>", "model 4x4>")]
         for c in cache_rows:
             hits = {h["interleave"]: h["hit_rate"] for h in c["hit_rates"]}
@@ -165,7 +243,6 @@ def _cache_table(doc: dict) -> list[str]:
             t1, t4 = (f"{talk.hit_rate_full_res:.0%}", f"{talk.hit_rate_4x4:.0%}") if talk else ("—", "—")
             out.append(f"| {c['size'][0]}x{c['size'][1]} | {t1} | {pct(hits.get(1))} | {pct(hits.get(2))} | {t4} | "
                        f"{pct(hits.get(4))} |")
-        out.append("")
     return out + [c["note"] for c in doc.get("cache_model", []) if "note" in c]
 
 
@@ -235,7 +312,8 @@ def _cpu_tables(doc: dict) -> list[str]:
 
 def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
-    out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _cache_table(doc)
+    out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _beyond_l2_table(doc)
+           + _normals_table(doc) + _tuning_tables(doc) + _cache_table(doc)
            + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _cpu_tables(doc))
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
@@ -301,6 +379,9 @@ def write_results(doc: dict, out_dir, plots: bool = True, stream=None, plots_dir
     w.writerows(csv_rows(doc))
     written["csv"] = atomic_write_text(out_dir / "results.csv", buf.getvalue())
     written["tables"] = atomic_write_text(out_dir / "tables.md", tables_markdown(doc))
+    fit = doc.get("cache_fit") or {}
+    if "r2" in fit:  # kept in app/ssao/cache_fit.json by hand where it predicts (docs/benchmarks.md)
+        written["cache_fit"] = atomic_write_text(out_dir / "cache_fit.json", CacheFit.from_dict(fit).to_json())
     if plots:
         paths, note = write_plots(doc, Path(plots_dir) if plots_dir else out_dir / "plots")
         written["plots"] = paths

@@ -8,6 +8,7 @@ import sys
 import time
 
 from app.bench.accuracy import PsmAccuracy, SsaoAccuracy
+from app.bench.calibration import calibrate
 from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
                                psm_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
@@ -17,23 +18,23 @@ from app.bench.progress import Progress
 from app.bench.targets import check_targets
 from app.gpu.context import describe
 
-try:
-    from app.ssao.cache_model import modeled_hit_rates
-except ImportError as exc:
-    modeled_hit_rates, _NO_CACHE_MODEL = None, f"no modeled hit rates: app/ssao/cache_model.py is missing ({exc})"
-else:
-    _NO_CACHE_MODEL = None
+from app.ssao.cache_fit import PREDICTS_R2, CacheFit
+from app.ssao.cache_model import modeled_hit_rates
 
 
-def modeled_cache(sizes) -> list[dict]:
+def modeled_cache(sizes, fit: dict) -> list[dict]:
     """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
-    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel."""
-    if modeled_hit_rates is None:
-        return [{"note": _NO_CACHE_MODEL}]
+    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel, with
+    the cache this run's times were fitted to; none where the fit does not predict."""
+    if not fit.get("predicts"):
+        why = fit.get("note") or f"R² {fit['r2']:.3f} < the {PREDICTS_R2:g} a prediction needs"
+        return [{"note": f"no modeled texture-cache hit rates: the cache model does not predict this GPU's AO-step "
+                         f"times ({why})"}]
+    cfg = CacheFit.from_dict(fit).config()
     radius, samples = SSAO_COMPARED["ssao.radius_px"], SSAO_COMPARED["ssao.samples"]
-    return [{"size": list(size), "radius_px": radius, "samples": samples,
+    return [{"size": list(size), "radius_px": radius, "samples": samples, "fitted": fit["label"],
              "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
-                           modeled_hit_rates(size, radius_px=radius, samples=samples).items()]}
+                           modeled_hit_rates(size, radius_px=radius, samples=samples, cfg=cfg).items()]}
             for size in sizes]
 
 
@@ -89,7 +90,8 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         run.notes.append(interrupted)
     finally:
         progress.close()
-    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
+    fit = calibrate(run.configs, describe(ctx)["renderer"]) if "ssao" in suites else {}
+    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),), fit) if "ssao" in suites else []
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {
@@ -107,6 +109,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "bandwidth": run.bandwidth,
         "texture_rate": run.texture_rate,
         "cpu": run.cpu,
+        "cache_fit": fit,
         "cache_model": cache,
         "notes": run.notes,
     }

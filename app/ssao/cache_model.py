@@ -2,7 +2,13 @@
 
 OpenGL exposes no hardware cache counters (the talk read ``tex0_cache_sector_queries`` and
 ``..._misses`` through NVIDIA PerfKit), so psmlab models the cache instead. Every figure this
-module returns is *modeled*, not measured.
+module returns is *modeled*, not measured. The cache's size, ways and line (sector) size are
+free parameters: app/bench/calibration.py fits them to a GPU's measured AO-step times, and a
+fit that predicts is kept as app/ssao/cache_fit.json (app/ssao/cache_fit.py); without one, the
+defaults below are a guess, and the UI hides the hit rates.
+
+The region. A model run covers ``MODEL_REGION_PX`` x ``MODEL_REGION_PX`` full-res pixels at the
+image centre (``centre_region``), the same in ``capture``, the bench, the calibration and the UI.
 
 The model
 ---------
@@ -31,12 +37,17 @@ access *of the longest set*, after dropping re-uses of a set's most recent line 
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from app.errors import PsmlabError
+from app.ssao.kernel import JITTER_TILE
+
+# The edge of the modeled region, full-res pixels: one value for every caller (issue 14 item 4).
+MODEL_REGION_PX = 128
 
 
 @dataclass(frozen=True)
@@ -191,18 +202,20 @@ def stats_of_trace(x, y, layer, step, sm, texture_size, cfg: CacheConfig = Cache
 Kernel = Callable[..., tuple[np.ndarray, np.ndarray]]
 
 
-def ssao_texels(px, py, interleave: int, radius_px: float, samples: int, size):
+def ssao_texels(px, py, interleave: int, radius_px: float, samples: int, size, jitter_tile: int = JITTER_TILE,
+                order: str = "spiral"):
     """The texels the SSAO shader fetches, for arrays of full-res pixels: two (pixels, samples)
     arrays in the grid the pass samples (full-res for interleave 1, the pixel's layer for 2 and
     4). Samples the shader skips (outside the image) are -1.
 
     The same table lookup as app.ssao.kernel.sample_texels / sample_texels_in_layer, done
-    for many pixels at once: the table is what the GPU reads."""
+    for many pixels at once: the table is what the GPU reads, with its jitter tile
+    (ssao.jitter_tile) and sample order (ssao.sample_order)."""
     from app.ssao.kernel import Kernel, inside_image, jitter_cell, layer_of
 
     px, py = np.asarray(px, np.int64), np.asarray(py, np.int64)
     n = interleave
-    k = Kernel.for_mode(samples, radius_px, n)
+    k = Kernel.for_mode(samples, radius_px, n, jitter_tile, order)
     table = k.offset_table().astype(np.int64)
     if n == 1:
         row = jitter_cell(px, py, k.tile)
@@ -231,12 +244,13 @@ def _kernel_texels(kernel: Kernel, px, py, interleave, radius_px, samples, size)
 
 
 def interleaved_trace(size, interleave: int, radius_px: float, samples: int, region, kernel: Kernel | None = None,
-                      schedule: Schedule = Schedule()):
+                      schedule: Schedule = Schedule(), jitter_tile: int = JITTER_TILE, order: str = "spiral"):
     """Fetches of the pixels of ``region`` = (x0, y0, w, h) full-res pixels, in GPU issue order.
+    ``jitter_tile`` and ``order`` pick the table of the default kernel (``ssao_texels``).
 
     Returns (x, y, layer, step, sm) per fetch and the texture size the coordinates index.
     """
-    kernel = kernel or ssao_texels
+    kernel = kernel or functools.partial(ssao_texels, jitter_tile=jitter_tile, order=order)
     W, H = size
     n = interleave
     x0, y0, rw, rh = _check_region(region, size)
@@ -276,11 +290,17 @@ def interleaved_trace(size, interleave: int, radius_px: float, samples: int, reg
     return (x[order], y[order], layer[order], step[order], sm[order]), layer_size
 
 
+def centre_region(size, edge_px: int = MODEL_REGION_PX) -> tuple[int, int, int, int]:
+    """(x0, y0, w, h): the modeled region, ``edge_px`` square at the image centre (clipped to it)."""
+    W, H = size
+    rw, rh = min(edge_px, W), min(edge_px, H)
+    return (W - rw) // 2, (H - rh) // 2, rw, rh
+
+
 def _check_region(region, size):
     W, H = size
     if region is None:
-        rw, rh = min(256, W), min(256, H)
-        return (W - rw) // 2, (H - rh) // 2, rw, rh
+        return centre_region(size)
     x0, y0, rw, rh = (int(v) for v in region)
     if rw < 1 or rh < 1 or x0 < 0 or y0 < 0 or x0 + rw > W or y0 + rh > H:
         raise PsmlabError(f"cache model: region {tuple(region)} is not inside the {W}x{H} screen")
@@ -289,20 +309,25 @@ def _check_region(region, size):
 
 def modeled_hit_rates(size=(1920, 1200), radius_px: float = 128.0, samples: int = 16, region=None,
                       cfg: CacheConfig = CacheConfig(), schedule: Schedule = Schedule(),
-                      kernel: Kernel | None = None, interleaves=(1, 2, 4)) -> dict[int, float]:
+                      kernel: Kernel | None = None, interleaves=(1, 2, 4), jitter_tile: int = JITTER_TILE,
+                      order: str | dict = "spiral") -> dict[int, float]:
     """Modeled texture-cache hit rate of SSAO's depth fetches for each interleave factor.
 
-    ``region`` = (x0, y0, w, h) in full-res pixels (default: a 256x256 block at the centre);
+    ``region`` = (x0, y0, w, h) in full-res pixels (default: ``centre_region``);
     ``kernel(px, py, interleave, radius_px, samples, size)`` returns the texels of arrays of
-    pixels in the grid each pass samples; it defaults to ``ssao_texels``, the real shader's.
+    pixels in the grid each pass samples; it defaults to ``ssao_texels``, the real shader's,
+    with ``jitter_tile`` and ``order`` (one for all, or {interleave: order}: ``sample_orders``).
     """
-    return {n: modeled_stats(size, n, radius_px, samples, region, cfg, schedule, kernel).hit_rate
+    return {n: modeled_stats(size, n, radius_px, samples, region, cfg, schedule, kernel, jitter_tile,
+                             order[n] if isinstance(order, dict) else order).hit_rate
             for n in interleaves}
 
 
 def modeled_stats(size, interleave, radius_px, samples, region=None, cfg: CacheConfig = CacheConfig(),
-                  schedule: Schedule = Schedule(), kernel: Kernel | None = None) -> CacheStats:
-    (x, y, layer, step, sm), tex_size = interleaved_trace(size, interleave, radius_px, samples, region, kernel, schedule)
+                  schedule: Schedule = Schedule(), kernel: Kernel | None = None, jitter_tile: int = JITTER_TILE,
+                  order: str = "spiral") -> CacheStats:
+    (x, y, layer, step, sm), tex_size = interleaved_trace(size, interleave, radius_px, samples, region, kernel, schedule,
+                                                          jitter_tile, order)
     return stats_of_trace(x, y, layer, step, sm, tex_size, cfg)
 
 
@@ -321,7 +346,8 @@ def main(argv=None) -> int:
     cfg = CacheConfig(coalesce=not args.per_texel)
     rates = modeled_hit_rates(size, args.radius_px, args.samples, cfg=cfg)
     print(f"modeled texture-cache hit rate, {size[0]}x{size[1]}, radius {args.radius_px:g} px, {args.samples} samples, "
-          f"{cfg.capacity_bytes // 1024} KiB {cfg.ways}-way, {cfg.line_texels[0]}x{cfg.line_texels[1]}-texel lines:")
+          f"{cfg.capacity_bytes // 1024} KiB {cfg.ways}-way, {cfg.line_texels[0]}x{cfg.line_texels[1]}-texel lines "
+          "(the unfitted default cache, a guess: app/bench/calibration.py fits it to a GPU):")
     for n, rate in rates.items():
         print(f"  {'full-res jittered' if n == 1 else f'{n}x{n} interleaved':>18}: {rate:6.1%} (modeled)")
     return 0

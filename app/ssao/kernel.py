@@ -162,11 +162,12 @@ class Kernel:
 
 
 def sample_texels(px: int, py: int, interleave: int, radius_px: float, samples: int, size,
-                  jitter_tile: int = JITTER_TILE) -> np.ndarray:
-    """(samples, 2) int32 full-res texel coordinates that pixel (px, py) samples in a mode.
+                  jitter_tile: int = JITTER_TILE, order: str = "spiral") -> np.ndarray:
+    """(samples, 2) int32 full-res texel coordinates that pixel (px, py) samples in a mode, in
+    the table's sample order.
 
     Entries outside the image are not fetched (see ``inside_image``)."""
-    k = Kernel.for_mode(samples, radius_px, interleave, jitter_tile)
+    k = Kernel.for_mode(samples, radius_px, interleave, jitter_tile, order)
     return kernel_texels(k, px, py, size)
 
 

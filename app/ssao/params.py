@@ -90,6 +90,11 @@ class SsaoParams:
         return Kernel.for_mode(self.samples, self.radius_px, self.interleave, self.jitter_tile, self.order)
 
 
+def sample_orders(sample_order: str) -> dict[int, str]:
+    """{interleave: the table's sample order} of an ssao.sample_order value (auto: per factor)."""
+    return {n: SsaoParams(interleave=n, sample_order=sample_order).order for n in TUNED_SAMPLE_ORDER}
+
+
 def check_size(size) -> None:
     w, h = size
     if w > MAX_SIZE[0] or h > MAX_SIZE[1]:

@@ -5,8 +5,10 @@ mode fetches (full-res jittered, 2x2 and 4x4 interleaved, snapped to the layer g
 one warp starting at that pixel the texels every sample index fetches, coloured by sample
 index: the talk's picture of adjacent pixels fetching adjacent texels (interleaved) or
 far-apart texels (jittered). The addresses come from app/ssao/kernel.py, the table the GPU
-reads; beside them, the texture-cache hit rates of app/ssao/cache_model.py (modeled,
-not measured), recomputed only when the pixel or the SSAO settings change.
+reads; beside them, the texture-cache hit rates of app/ssao/cache_model.py (modeled, not
+measured), recomputed only when the pixel or the SSAO settings change, and shown only with a
+fit of the model to a GPU's times that predicts (app/ssao/cache_fit.json), labelled with that
+GPU; without one they are hidden (issue 14 item 4).
 
 A warp is 8x4 pixels of the grid its draw runs over: adjacent full-res pixels for the
 baseline, pixels N apart (one layer, one low-res draw) for NxN interleaving.
@@ -18,11 +20,12 @@ import colorsys
 import numpy as np
 from imgui_bundle import imgui
 
-from app.ssao.cache_model import modeled_hit_rates, modeled_stats
+from app.ssao.cache_fit import load_fit
+from app.ssao.cache_model import MODEL_REGION_PX, modeled_hit_rates, modeled_stats
 from app.ssao.kernel import INTERLEAVES, inside_image, sample_texels
+from app.ssao.params import sample_orders
 
 WARP = (8, 4)
-MODEL_REGION_PX = 128
 MODE_NAMES = {1: "full-res jittered", 2: "2x2 interleaved", 4: "4x4 interleaved"}
 # (r, g, b) of each mode's kernel marks; sample indices of the warp use a hue ramp instead.
 MODE_COLORS = {1: (255, 255, 255), 2: (40, 230, 255), 4: (255, 70, 230)}
@@ -108,7 +111,9 @@ class SamplingGrid:
         self.warp_origins: np.ndarray | None = None
         self.warp_rates: dict[int, float] = {}
         self.region_rates: dict[int, float] = {}
+        self.orders = sample_orders("auto")
         self._model_key = None
+        self.fit = load_fit()  # None: no fit that predicts, so no hit rates
 
     def pick(self, texel):
         if texel is not None:
@@ -122,21 +127,25 @@ class SamplingGrid:
             self.pixel = (w // 2, h // 2)
         self.samples, self.radius_px = int(settings["ssao.samples"]), float(settings["ssao.radius_px"])
         self.jitter_tile, self.interleave = int(settings["ssao.jitter_tile"]), int(settings["ssao.interleave"])
+        self.orders = sample_orders(settings["ssao.sample_order"])
         px, py = self.pixel
         self.kernels = {n: self._texels(px, py, n) for n in INTERLEAVES}
         mode = self.warp_mode or self.interleave
         self.warp_origins = warp_pixels(px, py, mode, self.size)
         self.warp = np.stack([self._texels(x, y, mode) for x, y in self.warp_origins])
-        key = (self.pixel, self.size, self.samples, self.radius_px)
-        if key != self._model_key:
+        key = (self.pixel, self.size, self.samples, self.radius_px, self.jitter_tile, tuple(self.orders.values()))
+        if key != self._model_key and self.fit is not None:
             self._model_key = key
+            cfg, tile = self.fit.config(), self.jitter_tile
             self.warp_rates = {n: modeled_stats(self.size, n, self.radius_px, self.samples,
-                                                region=warp_region(px, py, n, self.size)).hit_rate for n in INTERLEAVES}
-            self.region_rates = modeled_hit_rates(self.size, self.radius_px, self.samples,
-                                                  region=model_region(px, py, self.size))
+                                                region=warp_region(px, py, n, self.size), cfg=cfg, jitter_tile=tile,
+                                                order=self.orders[n]).hit_rate for n in INTERLEAVES}
+            self.region_rates = modeled_hit_rates(self.size, self.radius_px, self.samples, cfg=cfg, jitter_tile=tile,
+                                                  region=model_region(px, py, self.size), order=self.orders)
 
     def _texels(self, px, py, n):
-        return sample_texels(int(px), int(py), n, self.radius_px, self.samples, self.size, self.jitter_tile)
+        return sample_texels(int(px), int(py), n, self.radius_px, self.samples, self.size, self.jitter_tile,
+                             self.orders[n])
 
     # -- drawing ----------------------------------------------------------------------------
     def draw(self, draw_list, rect):
@@ -187,7 +196,12 @@ class SamplingGrid:
             self.warp_mode = modes[current]
         imgui.text_disabled("colour = sample index (first red, last violet); yellow boxes = the warp's 8x4 pixels")
         imgui.separator()
-        imgui.text("texture-cache hit rate (modeled: app/ssao/cache_model.py, not measured)")
+        if self.fit is None:
+            imgui.text_wrapped("texture-cache hit rates hidden: no fit of the cache model (app/ssao/cache_model.py) "
+                               "to a GPU's measured AO times predicts them (psmlab bench --suite ssao writes "
+                               "cache_fit.json; docs/benchmarks.md)")
+            return
+        imgui.text(f"texture-cache hit rate (modeled, not measured; {self.fit.label()})")
         if imgui.begin_table("modeled_hit_rates", 3, imgui.TableFlags_.borders_inner_h):
             for label in ("mode", "warp (modeled)", f"{MODEL_REGION_PX}x{MODEL_REGION_PX} (modeled)"):
                 imgui.table_setup_column(label)

@@ -20,6 +20,10 @@ def hand_made_run() -> dict:
     scenes = BenchScenes(args)
     doc = {"configs": [], "date": "2013-03-25T00:00:00", "device": {"renderer": "hand-made", "vendor": "-", "version": "-"},
            "command": "test", "frames": 5, "warmup": 0, "quick": False, "notes": [], "cpu": [],
+           "cache_fit": {"gpu": "hand-made", "r2": 0.95, "r2_without_cache": 0.5, "observations": 54,
+                         "line_texels": [8, 4], "set_grid": [8, 4], "ways": 4, "ms_fixed": 0.01, "ns_per_fetch": 0.001,
+                         "ns_per_miss": 0.01, "region_px": 128, "predicts": True,
+                         "label": "fitted on hand-made: 16 KiB 4-way, 128-byte lines, R² 0.950"},
            "cache_model": [{"size": [1920, 1200], "radius_px": 128.0, "samples": 16,
                             "hit_rates": [{"interleave": 1, "hit_rate": 0.1}, {"interleave": 4, "hit_rate": 0.7}]}],
            "bandwidth": [{"id": "bench.copy_256MiB", "scope": "bench.copy_256MiB", "bytes_copied": 256 << 20,

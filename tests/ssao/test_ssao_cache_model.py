@@ -173,6 +173,45 @@ def test_model_streams_are_the_ssao_kernels_addresses(interleave):
         assert (gx[i][~inside] == -1).all()
 
 
+def test_one_region_for_every_caller():
+    """capture, the bench's calibration and the default of modeled_stats model the same centre
+    square of MODEL_REGION_PX (issue 14: capture modeled 128², the bench 256²)."""
+    import inspect
+
+    from app import capture
+    from app.bench import calibration
+    from app.ssao.cache_model import MODEL_REGION_PX, centre_region
+    from app.ui import sampling_grid
+
+    assert centre_region((1920, 1200)) == (960 - 64, 600 - 64, 128, 128) and MODEL_REGION_PX == 128
+    assert centre_region((100, 40)) == (0, 0, 100, 40)
+    size = (640, 400)
+    default = modeled_stats(size, 4, 64.0, 8)
+    assert default == modeled_stats(size, 4, 64.0, 8, region=centre_region(size))
+    assert default != modeled_stats(size, 4, 64.0, 8, region=(0, 0, 256, 256))
+    assert "centre_region" in inspect.getsource(capture.modeled_cache)
+    assert inspect.signature(calibration.modeled_misses).parameters["region_px"].default == MODEL_REGION_PX
+    assert sampling_grid.MODEL_REGION_PX is MODEL_REGION_PX
+
+
+def test_jitter_tile_and_sample_order_reach_the_model():
+    from app.ssao import kernel as ssao_kernel
+    from app.ssao.cache_model import ssao_texels
+
+    size, px, py = (250, 130), np.array([5, 77, 130]), np.array([9, 64, 3])
+    for tile in (2, 4):
+        for order in ("spiral", "rows"):
+            gx, gy = ssao_texels(px, py, 1, 40.0, 12, size, jitter_tile=tile, order=order)
+            for i in range(len(px)):
+                want = ssao_kernel.sample_texels(int(px[i]), int(py[i]), 1, 40.0, 12, size, tile, order)
+                inside = ssao_kernel.inside_image(want, size)
+                np.testing.assert_array_equal(np.stack([gx[i], gy[i]], -1)[inside], want[inside])
+    rates = {t: modeled_stats((640, 400), 1, 64.0, 16, jitter_tile=t).hit_rate for t in (2, 4)}
+    assert rates[2] != rates[4]  # a 2x2 tile repeats offsets twice as often
+    # 2x2 interleaving runs with a 2x2 tile whatever the setting says (kernel.effective_tile)
+    assert modeled_stats((640, 400), 2, 64.0, 16, jitter_tile=4) == modeled_stats((640, 400), 2, 64.0, 16, jitter_tile=2)
+
+
 @pytest.mark.skipif(not HAS_SSAO_KERNEL, reason="app/ssao/kernel.py (SSAO engineer) is not in this checkout")
 def test_command_prints_modeled_rates(capsys):
     from app.ssao.cache_model import main

@@ -301,6 +301,12 @@ def test_sampling_grid_marks_sit_on_the_kernel_texels(ctx, ui, rendered_frame):
         for n in (1, 2, 4):
             expect = sample_texels(60, 50, n, s["ssao.radius_px"], s["ssao.samples"], size, s["ssao.jitter_tile"])
             assert np.array_equal(grid.kernels[n], expect)
+        if grid.fit is None:  # no kept fit of the cache model that predicts: no hit rates at all
+            assert not grid.warp_rates and not grid.region_rates
+        from app.ssao.cache_fit import CacheFit
+        grid.fit = CacheFit("test GPU", 0.95, 0.5, 54, (8, 4), (8, 4), 4, 0.01, 0.001, 0.01, 128)
+        grid._model_key = None
+        grid.update(size, frame.settings)
         assert set(grid.warp_rates) == set(grid.region_rates) == {1, 2, 4}
         assert all(0.0 <= r <= 1.0 for r in (*grid.warp_rates.values(), *grid.region_rates.values()))
         # Draw the marks over a black screen, the image filling it: the 2x2 kernel's cyan dots
