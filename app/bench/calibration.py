@@ -77,9 +77,16 @@ def observations(configs: list[dict]) -> list[Observation]:
 
 
 def modeled_misses(obs: list[Observation], caches: list[CacheConfig], region_px: int = MODEL_REGION_PX) -> np.ndarray:
-    """(caches, observations): modeled misses of each AO step over its whole image."""
+    """(caches, observations): modeled misses of each AO step over its whole image (the model
+    runs once per distinct kernel and size: the sweep measures some twice)."""
     out = np.zeros((len(caches), len(obs)))
+    done: dict[tuple, int] = {}
     for j, o in enumerate(obs):
+        key = (o.size, o.interleave, o.radius_px, o.samples, o.jitter_tile, o.order)
+        if key in done:
+            out[:, j] = out[:, done[key]]
+            continue
+        done[key] = j
         region = centre_region(o.size, region_px)
         (x, y, layer, step, sm), tex_size = interleaved_trace(o.size, o.interleave, o.radius_px, o.samples, region,
                                                               jitter_tile=o.jitter_tile, order=o.order)
@@ -140,6 +147,6 @@ def calibrate(configs: list[dict], gpu: str) -> dict:
     obs = observations(configs)
     if len(obs) < MIN_OBSERVATIONS:
         return {"note": f"cache model not fitted: {len(obs)} compute AO-step times measured, the fit needs at least "
-                        f"{MIN_OBSERVATIONS} (the full SSAO sweep gives 54)"}
+                        f"{MIN_OBSERVATIONS} (the full SSAO sweep, without --quick, measures enough)"}
     fit = fit_cache_model(obs, gpu)
     return {**json.loads(fit.to_json()), "predicts": fit.predicts, "label": fit.label()}

@@ -71,6 +71,19 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
                       profile_frames=1 if quick else 3, rows=run.cpu)
 
 
+def _cache_fit(ctx, run: BenchRun, stream) -> tuple[dict, list[dict]]:
+    """The cache model fitted to this run's AO-step times, and its hit rates where it predicts;
+    a time limit (SIGTERM) here keeps the measurements and drops only the fit."""
+    stream.write("psmlab bench: fitting the texture-cache model to the AO-step times (app/bench/calibration.py)\n")
+    try:
+        fit = calibrate(run.configs, describe(ctx)["renderer"])
+        return fit, modeled_cache(TALK_SIZES if not run.quick else ((128, 80),), fit)
+    except KeyboardInterrupt:
+        fit = {"note": "cache model not fitted: interrupted"}
+        run.notes.append(fit["note"])
+        return fit, []
+
+
 def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=None) -> dict:
     """Run the suites; returns the results document (what results.json holds)."""
     stream = stream or sys.stderr
@@ -90,8 +103,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         run.notes.append(interrupted)
     finally:
         progress.close()
-    fit = calibrate(run.configs, describe(ctx)["renderer"]) if "ssao" in suites else {}
-    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),), fit) if "ssao" in suites else []
+    fit, cache = _cache_fit(ctx, run, stream) if "ssao" in suites else ({}, [])
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {

@@ -47,7 +47,8 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
         assert float(r["p10_ms"]) <= float(r["median_ms"]) <= float(r["p90_ms"]), r
     tables = (out / "tables.md").read_text()
     assert "0.58" in tables and "3.47" in tables and doc["device"]["renderer"] in tables
-    assert "model 4x4" in tables and "cpu.frame" in {r["scope"] for r in rows}
+    assert "cache model not fitted" in tables and "model 4x4" not in tables  # the quick sweep: too few AO steps
+    assert "cpu.frame" in {r["scope"] for r in rows}
     assert "Texture-rate probe" in tables and "% of probe" in tables
 
 
