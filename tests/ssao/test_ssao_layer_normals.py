@@ -16,22 +16,10 @@ import pytest
 
 from app.ssao.kernel import SAMPLE_ORDERS, Kernel, layer_size
 from app.ssao.params import SsaoParams
-from tests.ssao.test_ssao_passes import SIZE, Bench, gl_rows
+# The module's Bench and its fixtures (one G-buffer renderer and SSAO pass per module).
+from tests.ssao.test_ssao_passes import SIZE, bench, gl_rows, sized  # noqa: F401
 
 SIZES = [SIZE, (97, 61), (203, 131), (5, 3)]
-
-
-@pytest.fixture(scope="module")
-def bench(gl_session, default_scene):
-    b = Bench(gl_session, default_scene)
-    yield b
-    b.release()
-
-
-@pytest.fixture
-def sized(bench, ctx):
-    yield bench
-    bench.resize(SIZE)
 
 
 def _ao(bench, **kw) -> np.ndarray:
