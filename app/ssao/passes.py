@@ -231,11 +231,19 @@ class SsaoPass(Pass):
         self.ctx.memory_barrier(barrier)
 
     # -- steps ------------------------------------------------------------------------------
-    def _baseline(self, frame, params):
-        defines = dict(SSAO_INTERLEAVED=0, SSAO_LAYER_BUFFER=0)
+    @staticmethod
+    def ao_defines(params: SsaoParams) -> dict:
+        """The defines of the AO step's program (ssao/ao_main.glsl) for ``params``."""
+        interleaved = params.interleave > 1
+        defines = dict(SSAO_INTERLEAVED=int(interleaved), SSAO_LAYER_BUFFER=int(params.layer_buffer))
+        if interleaved:
+            defines.update(SSAO_FUSED_INTERLEAVE=int(params.fused), SSAO_LAYER_NORMALS=int(params.layer_normals))
         if params.compute:
             defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
-        handle = self._program("ssao/ao_main.glsl", params.compute, **defines)
+        return defines
+
+    def _baseline(self, frame, params):
+        handle = self._program("ssao/ao_main.glsl", params.compute, **self.ao_defines(params))
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         frame["gbuffer.normal"].use(U_NORMAL)
         self._fill(handle, params.compute, self.ao, self.ao_fbo, frame.size, BARRIER_OUTPUT, group=params.ao_group)
@@ -262,11 +270,7 @@ class SsaoPass(Pass):
                 self._fill(handle, False, None, fbo, frame.size, None)
 
     def _layer_ao(self, frame, params, n):
-        defines = dict(SSAO_INTERLEAVED=1, SSAO_LAYER_BUFFER=int(params.layer_buffer),
-                       SSAO_FUSED_INTERLEAVE=int(params.fused), SSAO_LAYER_NORMALS=int(params.layer_normals))
-        if params.compute:
-            defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
-        handle = self._program("ssao/ao_main.glsl", params.compute, **defines)
+        handle = self._program("ssao/ao_main.glsl", params.compute, **self.ao_defines(params))
         if params.layer_normals:
             self.normal_layers.use(U_NORMAL_LAYERS)
         else:

@@ -68,10 +68,8 @@ def test_the_layer_ao_step_reads_nothing_full_res(bench, ctx):
         for fetch in ("texture", "buffer"):
             params = SsaoParams(interleave=4, path=path, radius_px=24.0, layer_fetch=fetch)
             bench.ssao.run(bench.frame, params, timed=False)
-            defines = dict(SSAO_INTERLEAVED=1, SSAO_LAYER_BUFFER=int(params.layer_buffer),
-                           SSAO_FUSED_INTERLEAVE=0, SSAO_LAYER_NORMALS=1)
-            if params.compute:
-                defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
+            defines = bench.ssao.ao_defines(params)
+            assert defines["SSAO_LAYER_NORMALS"] == 1
             program = bench.ssao._program("ssao/ao_main.glsl", params.compute, **defines).program
             names = set(program)
             assert "u_normal" not in names and "u_depth" not in names, (path, fetch, names)
