@@ -179,18 +179,22 @@ def _beyond_l2_table(doc: dict) -> list[str]:
 
 
 def _normals_table(doc: dict) -> list[str]:
-    """The interleaved compute AO step with each layer's own normals against the full-res
-    normal fetch of before (issue 14 item 2)."""
+    """The interleaved compute path with each layer's own normals against the full-res normal
+    fetch of before (issue 14 item 2): the AO step loses its stride-N normal fetch, the
+    deinterleave gains a read and a write of the normals (8 bytes a pixel each); the totals say
+    which wins."""
     sizes = (*TALK_SIZES, BEYOND_L2_SIZE)
     pairs = [(size, n, talk_ssao(doc, size, n, "compute"), talk_ssao(doc, size, n, "compute", normal_fetch="full"))
              for size in sizes for n in (2, 4)]
     if not any(full for *_, full in pairs):
         return []
-    out = _section("SSAO normals per layer (ssao.normal_fetch), compute AO step", "size", "mode", "layers ms>",
-                   "full-res normals ms>", "speed-up>")
+    out = _section("SSAO normals per layer (ssao.normal_fetch), compute: layers / full-res normals", "size", "mode",
+                   "deinterleave ms>", "AO step ms>", "total ms>", "total speed-up>")
     for (w, h), n, layers, full in pairs:
-        out.append(_row(f"{w}x{h}", f"{n}x{n}", _cell(layers, "ssao.ao"), _cell(full, "ssao.ao"),
-                        fmt(ratio(scope_ms(full, "ssao.ao"), scope_ms(layers, "ssao.ao")), ".2f") + "x"))
+        cells = [f"{fmt_ms(scope_ms(layers, s))} / {fmt_ms(scope_ms(full, s))}"
+                 for s in ("ssao.deinterleave", "ssao.ao", "ssao.total")]
+        out.append(_row(f"{w}x{h}", f"{n}x{n}", *cells,
+                        fmt(ratio(scope_ms(full, "ssao.total"), scope_ms(layers, "ssao.total")), ".2f") + "x"))
     return out
 
 
@@ -227,8 +231,8 @@ def _cache_table(doc: dict) -> list[str]:
         return out + [fit["note"] + "."]
     out.append(f"Fit over {fit['observations']} compute AO-step times (size x radius x samples x interleave): "
                f"{fit['label']}; AO ms = {fit['ms_fixed']:.4f} + {fit['ns_per_fetch']:.4g} ns x depth fetches + "
-               f"{fit['ns_per_miss']:.4g} ns x modeled misses; R² {fit['r2']:.3f} ({fit['r2_without_cache']:.3f} "
-               f"without the miss term).")
+               f"{fit['ns_per_miss']:.4g} ns x modeled misses; without the miss term R² "
+               f"{fit['r2_without_cache']:.3f}.")
     if not fit["predicts"]:
         return out + ["", "**The model does not predict this GPU's AO-step times**: no modeled hit rates are shown, "
                           "and none beside the talk's measured rates."]
@@ -243,6 +247,7 @@ def _cache_table(doc: dict) -> list[str]:
             t1, t4 = (f"{talk.hit_rate_full_res:.0%}", f"{talk.hit_rate_4x4:.0%}") if talk else ("—", "—")
             out.append(f"| {c['size'][0]}x{c['size'][1]} | {t1} | {pct(hits.get(1))} | {pct(hits.get(2))} | {t4} | "
                        f"{pct(hits.get(4))} |")
+        out.append("")
     return out + [c["note"] for c in doc.get("cache_model", []) if "note" in c]
 
 

@@ -103,7 +103,10 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         run.notes.append(interrupted)
     finally:
         progress.close()
-    fit, cache = _cache_fit(ctx, run, stream) if "ssao" in suites else ({}, [])
+    if "ssao" in suites and not interrupted:
+        fit, cache = _cache_fit(ctx, run, stream)
+    else:  # interrupted (a time limit): write what was measured now, without minutes of fitting
+        fit, cache = ({"note": "cache model not fitted: the run was interrupted"}, []) if "ssao" in suites else ({}, [])
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {

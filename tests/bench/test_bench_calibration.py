@@ -107,3 +107,29 @@ def test_report_states_the_ratios_beyond_the_l2():
     assert "| 2x2 / 4x4 | 1.00 | 1.00 | > 1: 4x4 faster than 2x2 |" in md
     assert "| 7680x4320 | 4x4 |" in md  # the normals table
     assert "ssao.group_shape" in md and "ssao.sample_order" in md  # the tuning table
+
+
+@pytest.mark.parametrize("stop_in", ["sweep", "fit"])
+def test_a_time_limit_keeps_the_run_and_drops_only_the_fit(ctx, monkeypatch, stop_in):
+    """SIGTERM (KeyboardInterrupt in the bench) during the SSAO sweep: no fit is started (it
+    takes minutes); during the fit: the document is still written, with a note."""
+    import argparse
+    import io
+
+    from app import DEFAULT_SCENE
+    from app.bench import run
+
+    def stop(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(run, "texture_rate_probe", lambda *a, **kw: [])
+    if stop_in == "sweep":
+        monkeypatch.setattr(run, "run_gpu_suite", stop)
+        monkeypatch.setattr(run, "calibrate", lambda *a: pytest.fail("fitted after an interrupt"))
+    else:
+        monkeypatch.setattr(run, "run_gpu_suite", lambda *a, **kw: None)
+        monkeypatch.setattr(run, "calibrate", stop)
+    args = argparse.Namespace(scene=str(DEFAULT_SCENE), preset=None, assignments=[], time=None, size=None, quick=True)
+    doc = run.run_bench(ctx, args, ("ssao",), quick=True, frames=1, warmup=0, stream=io.StringIO())
+    assert "interrupted" in doc["cache_fit"]["note"] and doc["cache_model"] == []
+    assert "interrupted" in tables_markdown(doc)
