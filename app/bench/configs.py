@@ -131,15 +131,16 @@ def _tuning_configs() -> list[Config]:
 
 def _beyond_l2_configs() -> list[Config]:
     """7680x4320, compute, the compared kernel: full-res, 2x2, 4x4, separate and fused (issue 14
-    item 3), and the interleaved ones with the full-res normal fetch of before (item 2), also at
-    the talk's sizes."""
+    item 3), and the interleaved ones with the full-res normal fetch of before and with
+    octahedral normal layers (item 2), also at the talk's sizes."""
     fixed = {**SSAO_FIXED, **SSAO_COMPARED, "ssao.path": "compute", "ssao.layer_fetch": "texture"}
     return (_grid("ssao", "default", {**fixed, "render.size": BEYOND_L2_SIZE, "ssao.fused_interleave": False},
                   {"ssao.interleave": (1, 2, 4)})
             + _grid("ssao", "default", {**fixed, "render.size": BEYOND_L2_SIZE, "ssao.fused_interleave": True},
                     {"ssao.interleave": (2, 4)})
-            + _grid("ssao", "default", {**fixed, "ssao.fused_interleave": False, "ssao.normal_fetch": "full"},
-                    {"render.size": (*TALK_SIZES, BEYOND_L2_SIZE), "ssao.interleave": (2, 4)}))
+            + _grid("ssao", "default", {**fixed, "ssao.fused_interleave": False},
+                    {"ssao.normal_fetch": ("full", "layers_oct"), "render.size": (*TALK_SIZES, BEYOND_L2_SIZE),
+                     "ssao.interleave": (2, 4)}))
 
 
 def ssao_configs(quick: bool) -> list[Config]:
@@ -187,7 +188,7 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         variant = v("ssao.path") == "compute" and n > 1
         fetch = " buffer-loads" if variant and v("ssao.layer_fetch") == "buffer" else ""
         fetch += " fused" if variant and v("ssao.fused_interleave") else ""
-        fetch += " full-res-normals" if n > 1 and v("ssao.normal_fetch") == "full" else ""
+        fetch += {"full": " full-res-normals", "layers_oct": " oct-normals"}.get(v("ssao.normal_fetch"), "") if n > 1 else ""
         fetch += f" group-{v('ssao.group_shape')}" if v("ssao.path") == "compute" and v("ssao.group_shape") != "auto" else ""
         fetch += f" order-{v('ssao.sample_order')}" if v("ssao.sample_order") != "auto" else ""
         return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"

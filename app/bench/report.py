@@ -179,22 +179,22 @@ def _beyond_l2_table(doc: dict) -> list[str]:
 
 
 def _normals_table(doc: dict) -> list[str]:
-    """The interleaved compute path with each layer's own normals against the full-res normal
-    fetch of before (issue 14 item 2): the AO step loses its stride-N normal fetch, the
-    deinterleave gains a read and a write of the normals (8 bytes a pixel each); the totals say
-    which wins."""
-    sizes = (*TALK_SIZES, BEYOND_L2_SIZE)
-    pairs = [(size, n, talk_ssao(doc, size, n, "compute"), talk_ssao(doc, size, n, "compute", normal_fetch="full"))
-             for size in sizes for n in (2, 4)]
-    if not any(full for *_, full in pairs):
+    """The interleaved compute path with each layer's own normals (RGBA16F, or octahedral in
+    32 bits) against the full-res normal fetch of before (issue 14 item 2): the AO step loses its
+    stride-N normal fetch, the deinterleave gains a read of the normals (8 bytes a pixel) and a
+    write of them (8 or 4 bytes); the totals say which wins."""
+    variants = ("layers", "layers_oct", "full")
+    rows = [(size, n, [talk_ssao(doc, size, n, "compute", normal_fetch=v) for v in variants])
+            for size in (*TALK_SIZES, BEYOND_L2_SIZE) for n in (2, 4)]
+    if not any(cfgs[2] for *_, cfgs in rows):
         return []
-    out = _section("SSAO normals per layer (ssao.normal_fetch), compute: layers / full-res normals", "size", "mode",
-                   "deinterleave ms>", "AO step ms>", "total ms>", "total speed-up>")
-    for (w, h), n, layers, full in pairs:
-        cells = [f"{fmt_ms(scope_ms(layers, s))} / {fmt_ms(scope_ms(full, s))}"
-                 for s in ("ssao.deinterleave", "ssao.ao", "ssao.total")]
-        out.append(_row(f"{w}x{h}", f"{n}x{n}", *cells,
-                        fmt(ratio(scope_ms(full, "ssao.total"), scope_ms(layers, "ssao.total")), ".2f") + "x"))
+    out = _section("SSAO normals per layer (ssao.normal_fetch), compute: layers / layers_oct / full", "size", "mode",
+                   "deinterleave ms>", "AO step ms>", "total ms>", "full / layers>", "full / layers_oct>")
+    for (w, h), n, cfgs in rows:
+        cells = [" / ".join(fmt_ms(scope_ms(c, s)) for c in cfgs) for s in ("ssao.deinterleave", "ssao.ao", "ssao.total")]
+        totals = [scope_ms(c, "ssao.total") for c in cfgs]
+        out.append(_row(f"{w}x{h}", f"{n}x{n}", *cells, fmt(ratio(totals[2], totals[0]), ".2f") + "x",
+                        fmt(ratio(totals[2], totals[1]), ".2f") + "x"))
     return out
 
 

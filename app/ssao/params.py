@@ -37,7 +37,8 @@ class SsaoParams:
     reference: bool = False  # full-res, unjittered, ``samples`` may go to 256
     layer_fetch: str = "texture"  # interleaved compute: how the AO step reads the depth layers
     fused_interleave: bool = False  # interleaved compute: the AO step writes full-res AO (no STEP 3)
-    normal_fetch: str = "layers"  # interleaved: normals from layers deinterleaved with the depth, or "full"
+    normal_fetch: str = "layers"  # interleaved: normals from layers deinterleaved with the depth (RGBA16F, or
+    # "layers_oct": 32-bit octahedral), or "full"
     group_shape: str = "auto"  # compute AO step's work group "WxH", or auto (TUNED_GROUP_SHAPE)
     sample_order: str = "auto"  # the table's sample order, or auto (TUNED_SAMPLE_ORDER)
 
@@ -67,9 +68,14 @@ class SsaoParams:
 
     @property
     def layer_normals(self) -> bool:
-        """Interleaved with normal_fetch = layers: the deinterleave also writes normal layers
-        and the AO step reads its normal from its own layer (nothing full-res in the loop)."""
-        return self.interleave > 1 and self.normal_fetch == "layers"
+        """Interleaved with normal_fetch = layers or layers_oct: the deinterleave also writes
+        normal layers and the AO step reads its normal from its own layer (nothing full-res)."""
+        return self.interleave > 1 and self.normal_fetch in ("layers", "layers_oct")
+
+    @property
+    def packed_normals(self) -> bool:
+        """The normal layers are 32-bit octahedral (R32UI) rather than RGBA16F."""
+        return self.layer_normals and self.normal_fetch == "layers_oct"
 
     @property
     def ao_group(self) -> tuple[int, int]:

@@ -125,7 +125,7 @@ class SsaoPass(Pass):
         if n > 1:
             self._ensure_layers(frame.size, n)
         if params.layer_normals:
-            self._ensure_normal_layers(frame.size, n)
+            self._ensure_normal_layers(frame.size, n, params.packed_normals)
         if params.layer_buffer:
             self._ensure_layer_buffer(frame.size, n)
             self.depth_layer_buffer.bind_to_storage_buffer(B_DEPTH_LAYERS)
@@ -167,13 +167,16 @@ class SsaoPass(Pass):
             attach_layers(ctx, fbo, self.ao_layers, k)
             self.ao_layer_fbos.append(fbo)
 
-    def _ensure_normal_layers(self, size, n):
-        key = (tuple(size), n)
+    def _ensure_normal_layers(self, size, n, packed: bool):
+        key = (tuple(size), n, packed)
         if not self.normal_res.stale(key):
             return
         self.normal_res.reset(key)
-        # RGBA16F as the G-buffer's normal: the layers hold its values unchanged.
-        self.normal_layers = self.normal_res.keep(self.ctx.texture_array((*layer_size(size, n), n * n), 4, dtype="f2"))
+        # RGBA16F as the G-buffer's normal (the layers hold its values unchanged), or one R32UI
+        # octahedral word (shaders/ssao/normal_pack.glsl).
+        components, dtype = (1, "u4") if packed else (4, "f2")
+        self.normal_layers = self.normal_res.keep(self.ctx.texture_array((*layer_size(size, n), n * n), components,
+                                                                         dtype=dtype))
         self.normal_layers.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self.normal_fbos = self._mrt_fbos(self.normal_res, self.normal_layers)
 
@@ -237,7 +240,8 @@ class SsaoPass(Pass):
         interleaved = params.interleave > 1
         defines = dict(SSAO_INTERLEAVED=int(interleaved), SSAO_LAYER_BUFFER=int(params.layer_buffer))
         if interleaved:
-            defines.update(SSAO_FUSED_INTERLEAVE=int(params.fused), SSAO_LAYER_NORMALS=int(params.layer_normals))
+            defines.update(SSAO_FUSED_INTERLEAVE=int(params.fused), SSAO_LAYER_NORMALS=int(params.layer_normals),
+                           SSAO_NORMALS_PACKED=int(params.packed_normals))
         if params.compute:
             defines["SSAO_AO_GROUP_X"], defines["SSAO_AO_GROUP_Y"] = params.ao_group
         return defines
@@ -254,7 +258,8 @@ class SsaoPass(Pass):
         frame["gbuffer.linear_depth"].use(U_DEPTH)
         frame["gbuffer.normal"].use(U_NORMAL)
         if compute:  # one dispatch for depth and normals, one work group per GROUP x GROUP layer texels
-            handle = self._program("ssao/deinterleave.glsl", True, SSAO_LAYER_NORMALS=int(normals), **defines)
+            handle = self._program("ssao/deinterleave.glsl", True, SSAO_LAYER_NORMALS=int(normals),
+                                   SSAO_NORMALS_PACKED=int(params.packed_normals), **defines)
             target, barrier = (None, BARRIER_LAYER_BUFFER) if params.layer_buffer else (self.depth_layers, BARRIER_NEXT_STEP)
             if normals:
                 self.normal_layers.bind_to_image(I_NORMALS, read=False, write=True)
@@ -264,7 +269,8 @@ class SsaoPass(Pass):
         defines["SSAO_MRT"] = min(n * n, MAX_MRT)
         draws = [(0, self.deinterleave_fbos)] + ([(1, self.normal_fbos)] if normals else [])
         for what, fbos in draws:  # the depth layers, then the normal layers: draws of the same shape
-            handle = self._program("ssao/deinterleave.glsl", False, SSAO_LAYER_NORMALS=what, **defines)
+            handle = self._program("ssao/deinterleave.glsl", False, SSAO_LAYER_NORMALS=what,
+                                   SSAO_NORMALS_PACKED=int(params.packed_normals), **defines)
             for first, fbo in fbos:
                 write_uniform(handle.program, "u_first_layer", first)
                 self._fill(handle, False, None, fbo, frame.size, None)

@@ -5,7 +5,8 @@
 // the storage buffer of ssao/layer_buffer.glsl, the same values), SSAO_LAYER_NORMALS
 // (interleaved only; 1: the centre's normal from its own layer of the deinterleaved normals,
 // so the layer loop reads nothing full-res; 0: from the full-res normal buffer, a stride-N
-// fetch; the same values either way).
+// fetch; the same values either way), SSAO_NORMALS_PACKED (with SSAO_LAYER_NORMALS; 1: the
+// normal layers are 32-bit octahedral words, ssao/normal_pack.glsl).
 //
 // Formula: a normal-oriented hemisphere test (the per-sample term of HBAO+ / gl_ssao):
 //   v = P_sample - P_centre (view space)
@@ -24,10 +25,17 @@ const float SSAO_NDOTV_BIAS = 0.1;
 #ifndef SSAO_LAYER_NORMALS
 #define SSAO_LAYER_NORMALS 0
 #endif
+#ifndef SSAO_NORMALS_PACKED
+#define SSAO_NORMALS_PACKED 0
+#endif
 
 #include "gen/ssao/constants.glsl"
 #include "gen/ssao/run_block.glsl"
-#if SSAO_INTERLEAVED && SSAO_LAYER_NORMALS
+#if SSAO_INTERLEAVED && SSAO_LAYER_NORMALS && SSAO_NORMALS_PACKED
+#include "ssao/normal_pack.glsl"
+layout(binding = SSAO_U_NORMAL_LAYERS) uniform usampler2DArray u_normal_layers;
+vec3 ssao_world_normal(ivec3 grid, ivec2 full_px) { return ssao_unpack_normal(texelFetch(u_normal_layers, grid, 0).r); }
+#elif SSAO_INTERLEAVED && SSAO_LAYER_NORMALS
 layout(binding = SSAO_U_NORMAL_LAYERS) uniform sampler2DArray u_normal_layers;
 vec3 ssao_world_normal(ivec3 grid, ivec2 full_px) { return texelFetch(u_normal_layers, grid, 0).xyz; }
 #else

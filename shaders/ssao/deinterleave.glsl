@@ -6,7 +6,8 @@
 // fetch would give, without the stride-N access (issue 14).
 // Defines: SSAO_GRID (N), SSAO_COMPUTE, SSAO_LAYER_NORMALS (compute: this dispatch also writes
 // the normal layers; fragment: this draw writes normal layers instead of depth layers),
-// SSAO_LAYER_BUFFER (compute only; 1: the depth layers go to the storage buffer of
+// SSAO_NORMALS_PACKED (with SSAO_LAYER_NORMALS; 1: the normal layers are R32UI octahedral words,
+// ssao/normal_pack.glsl), SSAO_LAYER_BUFFER (compute only; 1: the depth layers go to the storage buffer of
 // ssao/layer_buffer.glsl instead of the array).
 // Fragment: SSAO_MRT layers per draw (the talk: 4x4 = 2 draws of 8 MRTs, 2x2 = 1 draw of 4;
 // the normal layers take as many draws again, of the same shape). Compute: one work group per
@@ -20,6 +21,10 @@ layout(binding = SSAO_U_NORMAL) uniform sampler2D u_normal;  // world-space norm
 bool inside_image(ivec2 p) { return all(lessThan(p, u_size)); }
 float full_depth(ivec2 p) { return inside_image(p) ? texelFetch(u_depth, p, 0).r : 0.0; }
 vec4 full_normal(ivec2 p) { return inside_image(p) ? texelFetch(u_normal, p, 0) : vec4(0.0); }
+#if SSAO_NORMALS_PACKED
+#include "ssao/normal_pack.glsl"
+uint full_packed_normal(ivec2 p) { return ssao_pack_normal(full_normal(p).xyz); }
+#endif
 
 #if SSAO_COMPUTE
 #include "ssao/layer_tile.glsl"
@@ -31,11 +36,18 @@ void store_layer_texel(ivec3 g, float z) { ssao_depth_layers[ssao_layer_index(g)
 layout(r32f, binding = SSAO_I_OUT) writeonly uniform image2DArray u_layers;
 void store_layer_texel(ivec3 g, float z) { imageStore(u_layers, g, vec4(z)); }
 #endif
-#if SSAO_LAYER_NORMALS
+#if SSAO_LAYER_NORMALS && SSAO_NORMALS_PACKED
+layout(r32ui, binding = SSAO_I_NORMALS) writeonly uniform uimage2DArray u_normal_layers;
+shared uint tile_normals[TILE_N * TILE_N * TILE_LAYER_STRIDE];
+uint tile_normal(ivec2 p) { return full_packed_normal(p); }
+void store_normal_texel(ivec3 g, uint h) { imageStore(u_normal_layers, g, uvec4(h)); }
+#elif SSAO_LAYER_NORMALS
 layout(rgba16f, binding = SSAO_I_NORMALS) writeonly uniform image2DArray u_normal_layers;
-// Half floats as stored (packHalf2x16 of a value read from RGBA16F is exact): a quarter of a
+// Half floats as stored (packHalf2x16 of a value read from RGBA16F is exact): half of a
 // vec4's shared memory.
 shared uvec2 tile_normals[TILE_N * TILE_N * TILE_LAYER_STRIDE];
+uvec2 tile_normal(ivec2 p) { vec4 nw = full_normal(p); return uvec2(packHalf2x16(nw.xy), packHalf2x16(nw.zw)); }
+void store_normal_texel(ivec3 g, uvec2 h) { imageStore(u_normal_layers, g, vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y))); }
 #endif
 void main() {
     for (int s = 0; s < TILE_STEPS; ++s) {
@@ -43,8 +55,7 @@ void main() {
         ivec2 p = tile_full_origin() + t;
         tile_texels[tile_index(t)] = full_depth(p);
 #if SSAO_LAYER_NORMALS
-        vec4 nw = full_normal(p);
-        tile_normals[tile_index(t)] = uvec2(packHalf2x16(nw.xy), packHalf2x16(nw.zw));
+        tile_normals[tile_index(t)] = tile_normal(p);
 #endif
     }
     barrier();
@@ -55,14 +66,16 @@ void main() {
         if (!all(lessThan(g, layer_size))) continue;
         store_layer_texel(ivec3(g, l.z), tile_texels[tile_index(l)]);
 #if SSAO_LAYER_NORMALS
-        uvec2 h = tile_normals[tile_index(l)];
-        imageStore(u_normal_layers, ivec3(g, l.z), vec4(unpackHalf2x16(h.x), unpackHalf2x16(h.y)));
+        store_normal_texel(ivec3(g, l.z), tile_normals[tile_index(l)]);
 #endif
     }
 }
 #else
 uniform int u_first_layer;  // 0, or 8 for the second draw of 4x4
-#if SSAO_LAYER_NORMALS
+#if SSAO_LAYER_NORMALS && SSAO_NORMALS_PACKED
+layout(location = 0) out uint out_layer[SSAO_MRT];
+#define FULL_VALUE full_packed_normal
+#elif SSAO_LAYER_NORMALS
 layout(location = 0) out vec4 out_layer[SSAO_MRT];
 #define FULL_VALUE full_normal
 #else

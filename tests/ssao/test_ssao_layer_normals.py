@@ -3,7 +3,10 @@
 
 Tolerances (AO in [0, 1], R16F output):
   normal layers vs the G-buffer's normals, as stored:     exact (the same RGBA16F values)
+  octahedral layers (layers_oct), decoded in numpy:       <= 2e-4 rad from the G-buffer normal
   AO with normal layers vs with the full-res normals:     exact (the same inputs, the same math)
+  AO with octahedral layers vs the full-res normals:      max <= 2e-3 (one or two fp16 steps
+                                                          where a term crosses a clamp), mean <= 1e-4
   AO over work-group shapes:                              exact (each pixel's arithmetic is unchanged)
   AO over sample orders, vs the spiral order:             <= 1e-3 (the sum's rounding, then one
                                                           fp16 step: 2^-11 ~ 4.9e-4 near 1)
@@ -20,6 +23,18 @@ from app.ssao.params import SsaoParams
 from tests.ssao.test_ssao_passes import SIZE, bench, gl_rows, sized  # noqa: F401
 
 SIZES = [SIZE, (97, 61), (203, 131), (5, 3)]
+
+
+def unpack_octahedral(words: np.ndarray) -> np.ndarray:
+    """shaders/ssao/normal_pack.glsl's decode in numpy (float64): (..., 3), zero for 0x80008000."""
+    lo = (words & 0xFFFF).astype(np.uint16).view(np.int16).astype(np.float64)
+    hi = (words >> 16).astype(np.uint16).view(np.int16).astype(np.float64)
+    e = np.clip(np.stack([lo, hi], -1) / 32767.0, -1.0, 1.0)
+    n = np.concatenate([e, 1.0 - np.abs(e).sum(-1, keepdims=True)], -1)
+    t = np.maximum(-n[..., 2:], 0.0)
+    n[..., :2] -= t * np.where(n[..., :2] >= 0.0, 1.0, -1.0)
+    n[words == 0x80008000] = 0.0
+    return n
 
 
 def _ao(bench, **kw) -> np.ndarray:
@@ -42,6 +57,17 @@ def test_normal_layers_hold_the_gbuffer_normals_of_their_pixels(sized, ctx, size
             for k in range(n * n):
                 a, b = k % n, k // n
                 assert np.array_equal(layers[k], padded[b::n, a::n]), (n, path, k)
+            sized.ao(interleave=n, path=path, radius_px=24.0, normal_fetch="layers_oct")
+            assert ctx.error == "GL_NO_ERROR", (n, path)
+            words = gl_rows(sized.ssao.normal_layers, 1, np.uint32)[..., 0].reshape(n * n, lh, lw)
+            for k in range(n * n):
+                a, b = k % n, k // n
+                want = padded[b::n, a::n, :3].astype(np.float64)
+                got = unpack_octahedral(words[k])
+                none = ~(np.abs(want).sum(axis=-1) > 1e-12)
+                assert np.array_equal(np.abs(got).sum(axis=-1) == 0, none), (n, path, k)
+                cos = (got * want).sum(-1)[~none] / (np.linalg.norm(got, axis=-1) * np.linalg.norm(want, axis=-1))[~none]
+                assert np.all(np.arccos(np.clip(cos, -1, 1)) <= 2e-4), (n, path, k)
 
 
 @pytest.mark.parametrize("size", SIZES)
@@ -53,9 +79,11 @@ def test_layer_normals_give_the_full_res_normal_image(sized, ctx, size):
         for path, fused in (("raster", False), ("compute", False), ("compute", True)):
             for radius in (24.0, 128.0):
                 got = {f: _ao(sized, interleave=n, path=path, radius_px=radius, fused_interleave=fused, normal_fetch=f)
-                       for f in ("full", "layers")}
+                       for f in ("full", "layers", "layers_oct")}
                 assert ctx.error == "GL_NO_ERROR", (n, path)
                 assert np.array_equal(got["full"], got["layers"]), (size, n, path, fused, radius)
+                diff = np.abs(got["layers_oct"] - got["full"])
+                assert diff.max() <= 2e-3 and diff.mean() <= 1e-4, (size, n, path, fused, radius, diff.max())
         raster = _ao(sized, interleave=n, path="raster", radius_px=24.0)
         compute = _ao(sized, interleave=n, path="compute", radius_px=24.0)
         assert np.abs(raster - compute).max() <= 2e-3, n
@@ -64,17 +92,18 @@ def test_layer_normals_give_the_full_res_normal_image(sized, ctx, size):
 def test_the_layer_ao_step_reads_nothing_full_res(bench, ctx):
     """With normal layers the interleaved AO program has no full-res sampler left: its only
     textures are the depth and normal layers (the layer buffer: the normal layers only)."""
-    for path in ("raster", "compute"):
-        for fetch in ("texture", "buffer"):
-            params = SsaoParams(interleave=4, path=path, radius_px=24.0, layer_fetch=fetch)
-            bench.ssao.run(bench.frame, params, timed=False)
-            defines = bench.ssao.ao_defines(params)
-            assert defines["SSAO_LAYER_NORMALS"] == 1
-            program = bench.ssao._program("ssao/ao_main.glsl", params.compute, **defines).program
-            names = set(program)
-            assert "u_normal" not in names and "u_depth" not in names, (path, fetch, names)
-            assert "u_normal_layers" in names
-            assert ("u_depth_layers" in names) == (not params.layer_buffer)
+    for path, fetch, normals in (("raster", "texture", "layers"), ("raster", "texture", "layers_oct"),
+                                 ("compute", "texture", "layers"), ("compute", "buffer", "layers"),
+                                 ("compute", "buffer", "layers_oct")):
+        params = SsaoParams(interleave=4, path=path, radius_px=24.0, layer_fetch=fetch, normal_fetch=normals)
+        bench.ssao.run(bench.frame, params, timed=False)
+        defines = bench.ssao.ao_defines(params)
+        assert defines["SSAO_LAYER_NORMALS"] == 1
+        program = bench.ssao._program("ssao/ao_main.glsl", params.compute, **defines).program
+        names = set(program)
+        assert "u_normal" not in names and "u_depth" not in names, (path, fetch, names)
+        assert "u_normal_layers" in names
+        assert ("u_depth_layers" in names) == (not params.layer_buffer)
     assert ctx.error == "GL_NO_ERROR"
 
 

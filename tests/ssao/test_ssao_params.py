@@ -36,7 +36,9 @@ def test_auto_picks_the_tuned_shape_and_order_per_interleave_factor():
     for n in (1, 2, 4):
         p = SsaoParams(interleave=n)
         assert p.ao_group == TUNED_GROUP_SHAPE[n] and p.order == TUNED_SAMPLE_ORDER[n] == p.kernel().order
-        assert p.layer_normals == (n > 1)  # normal_fetch=layers is the default
+        assert p.layer_normals == (n > 1) and not p.packed_normals  # normal_fetch=layers is the default
+        oct_ = SsaoParams(interleave=n, normal_fetch="layers_oct")
+        assert oct_.layer_normals == oct_.packed_normals == (n > 1)
     assert SsaoParams(interleave=1, reference=True, sample_order="angle").kernel().order == "spiral"
 
 
