@@ -161,6 +161,15 @@ class Particles:
             self._extremes = (np.minimum.reduceat(axes, starts, axis=1).T, np.maximum.reduceat(axes, starts, axis=1).T)
         return self._extremes
 
+    def conservative_bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """A world (min, max) that holds every particle's sphere: here bounds(); a frame's lazy
+        particles (app/particles/lazy.py) answer from their emitters without evaluating them."""
+        return self.bounds()
+
+    def max_alpha(self) -> float:
+        """The largest particle alpha (0 without particles)."""
+        return float(np.max(self.alpha[: self.count])) if self.count else 0.0
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
         """World (min, max) float64 of every particle's sphere: min(p - r), max(p + r)."""
         if self.count == 0:

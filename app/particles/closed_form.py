@@ -141,3 +141,38 @@ def plume_base(e, spawn, birth, t) -> tuple[np.ndarray, np.ndarray]:
     size = np.asarray(e.extent, np.float32)[:, None] + _F(e.spread) * age
     rise = np.stack([np.zeros_like(age), _F(e.rise_speed) * age, np.zeros_like(age)])
     return emitter + spawn * size + rise, _F(e.alpha) * (_F(1.0) - f)
+
+
+# Relative slack of emitter_bounds over float32 rounding of the closed form (a few ulps of the
+# largest coordinate), so the bound holds for the GPU's sin/cos as well as numpy's.
+BOUND_SLACK = 1e-5
+
+
+def emitter_bounds(e) -> tuple[np.ndarray, np.ndarray] | None:
+    """World (min, max) float64 that every particle's sphere of emitter ``e`` stays inside at
+    every time, from the emitter's constants alone (no per-particle work): the unit spawn point
+    lies in [-1, 1]^3 for both shapes, the wobble in +-motion * (1, 0.5, 1), a plume's puff grows
+    to extent + spread * lifetime, rises by up to rise_speed * lifetime and is born on the
+    emitter's circle of path_radius. None for an emitter without particles."""
+    if e.count == 0:
+        return None
+    wobble = e.motion * np.array([1.0, 0.5, 1.0]) + e.radius
+    center, extent = np.asarray(e.center, np.float64), np.asarray(e.extent, np.float64)
+    ages = (0.0, e.lifetime) if e.kind == "plume" else (0.0,)
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for age in ages:  # position and puff size are linear in age: the extremes are at its ends
+        grow = e.spread * age if e.kind == "plume" else 0.0
+        path = e.path_radius if e.kind == "plume" else 0.0
+        mid = center + np.array([0.0, e.rise_speed * age if e.kind == "plume" else 0.0, 0.0])
+        reach = extent + grow + wobble + np.array([path, 0.0, path])
+        lo, hi = np.minimum(lo, mid - reach), np.maximum(hi, mid + reach)
+    slack = BOUND_SLACK * (1.0 + np.maximum(np.abs(lo), np.abs(hi)).max())
+    return lo - slack, hi + slack
+
+
+def emitters_bounds(emitters) -> tuple[np.ndarray, np.ndarray] | None:
+    """The union of emitter_bounds over ``emitters``; None when none has particles."""
+    boxes = [b for b in (emitter_bounds(e) for e in emitters) if b is not None]
+    if not boxes:
+        return None
+    return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)

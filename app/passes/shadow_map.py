@@ -56,9 +56,10 @@ class ShadowMapPass(Pass):
 
 
 def light_matrix(frame: Frame) -> np.ndarray:
-    """World -> light clip: orthographic, fitted to receivers plus particles."""
+    """World -> light clip: orthographic, fitted to receivers plus where the particles can be (the
+    emitters' analytic bound: no per-particle work on the CPU)."""
     lo, hi = frame.scene.receiver_bounds()
-    b = frame.particles.bounds()
+    b = frame.particles.conservative_bounds()
     if b is not None:
         lo, hi = np.minimum(lo, b[0]), np.maximum(hi, b[1])
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])

@@ -92,7 +92,10 @@ def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_ren
     """tests/images/psm_off_192x108.png: the default scene at these settings, psm.mode=off,
     rendered by commit bac0e88 (one sampling shader with a runtime mode and dummy textures),
     regenerated from this test's settings when the particles' closed form moved every particle
-    (issue 12: a hash that numpy and GLSL share instead of numpy's RNG; branch gpu-sim).
+    (issue 12: a hash that numpy and GLSL share instead of numpy's RNG; branch gpu-sim), and
+    again when the opaque shadow map was fitted to the emitters' analytic bound instead of the
+    particles' extremes of the frame (issue 12: no per-particle CPU work; 184 pixels along the
+    boxes' shadow edges moved, by up to 12 8-bit steps, as the shadow map's texels shifted).
 
     One change since is meant to show: bac0e88's particles wrote depth (its
     ``ctx.depth_mask = False`` set nothing: moderngl keeps the mask on the framebuffer), so a

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from app.gpu.uniforms import write_uniform
 from app.shadows.psm.constants import ACCUM_SAT, ACCUM_SCALE, ACCUM_TAU_MAX_LOCAL, CONSTANTS
@@ -20,7 +19,7 @@ def may_saturate(particles) -> bool:
     count = int(particles.count)
     if count == 0:
         return False
-    alpha = float(np.max(particles.alpha[:count]))
+    alpha = particles.max_alpha()
     tau = -math.log1p(-alpha) if alpha < 1.0 else math.inf
     units = min(tau, ACCUM_TAU_MAX_LOCAL) * ACCUM_SCALE + 2.0  # + float32 rounding on the GPU
     return count * units >= ACCUM_SAT
