@@ -183,6 +183,8 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("particles.alpha", "float", None, "Peak particle opacity, for every emitter (alpha*(1-(d/r)^2)^2).", 0.0, 1.0, nullable=True),
     Setting("particles.seed", "int", None, "Random seed; emitter i uses seed + i.", 0, 2**31 - 1, nullable=True),
     Setting("particles.lit", "bool", True, "Particles are lit by the sun through the particle shadow (self-shadowing).", None, None),
+    Setting("particles.resolution", "choice", "full", "Where particles are blended: full (into the HDR image, the reference) or off-screen at half / quarter resolution against the nearest opaque depth, composited by a depth-aware upsample (Cantlay, GPU Gems 3 ch. 23).", choices=("full", "half", "quarter")),
+    Setting("particles.edge_refine", "bool", True, "With particles.resolution half/quarter: the pixels next to an opaque depth edge get the particles re-drawn at full resolution (Cantlay's mixed-resolution edges) instead of the nearest-depth upsample.", None, None),
     # Light
     Setting("light.direction", "vec3", None, "Direction the light travels (from the light into the scene), world space.", nullable=True),
     Setting("light.intensity", "float", 3.0, "Sun intensity.", 0.0, 100.0),

@@ -1,9 +1,14 @@
 """Particles: soft discs facing the viewer, sorted back to front, alpha-blended over the HDR
 scene and lit by the sun through the particle shadow (self-shadowing).
 
-Two timed steps: particles.sort, the GPU radix sort of view depth (app/particles/sort.py) into
+Timed steps: particles.sort, the GPU radix sort of view depth (app/particles/sort.py) into
 the uint32 element buffer the draw uses, over the depth range of frame['particles.bounds'];
 and particles.draw. No per-particle data passes through the CPU.
+
+particles.resolution = half / quarter draws the same sorted particles with the same shaders
+off screen (app/passes/particles_offscreen.py, Cantlay, GPU Gems 3 ch. 23): steps
+particles.downsample_depth, particles.draw (into the low-res target), particles.upsample and,
+with particles.edge_refine, particles.edge_refine (the edge pixels re-drawn at full resolution).
 """
 from __future__ import annotations
 
@@ -13,13 +18,16 @@ from app.frame import Frame, Pass
 from app.gpu.state import ALPHA_BLEND, Drawables, PipelineState
 from app.gpu.uniforms import write_uniform
 from app.particles.sort import GpuSort
+from app.passes.particles_offscreen import LOWRES_DRAW_STATE, RESOLUTION_FACTORS, OffscreenParticles, lowres_view_proj
 
 
 class ParticlesPass(Pass):
     name = "particles"
-    reads = ("particles.buffer", "particles.bounds", "hdr.fbo", "shadow.depth", "scene.light", "particle_shadow")
+    reads = ("particles.buffer", "particles.bounds", "hdr.fbo", "shadow.depth", "scene.light", "particle_shadow",
+             "gbuffer.depth", "gbuffer.linear_depth")
     writes = ("hdr",)
     # Depth-tested against the opaque depth, not written: particles are blended back to front.
+    # The off-screen steps apply their own states (app/passes/particles_offscreen.py).
     state = PipelineState(depth_test=True, depth_write=False, blend=ALPHA_BLEND)
     times_own_steps = True
 
@@ -27,6 +35,7 @@ class ParticlesPass(Pass):
         super().__init__(ctx, shaders)
         self.drawables = Drawables(ctx)
         self.sorter = GpuSort(ctx, shaders)
+        self.offscreen = OffscreenParticles(ctx, shaders)
 
     def needed(self, frame: Frame) -> bool:
         return frame.particles.count > 0
@@ -38,26 +47,52 @@ class ParticlesPass(Pass):
             self.sorter.sort(frame["particles.buffer"], n, frame["particles.bounds"],
                              np.asarray(view, np.float32)[:3, 2])
         frame.stats["particles.sort_bytes"] = self.sorter.memory_bytes()
+        factor = RESOLUTION_FACTORS[frame.settings["particles.resolution"]]
+        if factor == 1:
+            with frame.step("particles.draw"):
+                self._draw(frame, n, self.state, frame["hdr.fbo"], frame.camera.view_proj)
+            return
+        off = self.offscreen
+        off.targets(frame.size, factor)
+        frame.stats["particles.offscreen_bytes"] = off.memory_bytes()
+        with frame.step("particles.downsample_depth"):
+            off.downsample(frame)
         with frame.step("particles.draw"):
-            self._draw(frame, n, view)
+            self._draw(frame, n, LOWRES_DRAW_STATE, off.draw_fbo, lowres_view_proj(frame.camera.view_proj, frame.size, factor))
+        refine = bool(frame.settings["particles.edge_refine"])
+        with frame.step("particles.upsample"):
+            off.upsample(frame, refine)
+        if refine:
+            with frame.step("particles.edge_refine"):
+                self._draw(frame, n, self.state, frame["hdr.fbo"], frame.camera.view_proj, edge_factor=factor)
 
-    def _draw(self, frame: Frame, n: int, view):
+    def _draw(self, frame: Frame, n: int, state: PipelineState, fbo, view_proj, edge_factor: int = 0):
+        """The sorted particles into ``fbo``; with ``edge_factor`` only into the full-res pixels
+        next to a depth-edge tile of the off-screen target of that factor."""
         ctx = self.ctx
+        view = frame.camera.view
         shadow = frame["particle_shadow"]
         handle = self.shaders.program("scene/particle.vert", "scene/particle.frag", "scene/particle.geom",
-                                      defines={"PSM_FETCH_PER_PARTICLE": int(frame.settings["psm.fetch"] == "particle")},
+                                      defines={"PSM_FETCH_PER_PARTICLE": int(frame.settings["psm.fetch"] == "particle"),
+                                               "PARTICLES_EDGE_ONLY": int(edge_factor > 0)},
                                       includes=shadow.includes)
         p = handle.program
-        self.state.target(frame["hdr.fbo"])
+        state.apply(ctx)
+        state.target(fbo)
         frame["shadow.depth"].use(0)
         write_uniform(p, "u_shadow_map", 0)
-        shadow.bind(p, 1)
+        units = shadow.bind(p, 1)
+        if edge_factor:
+            edge_unit = 1 + int(units or 0)
+            self.offscreen.minmax.use(edge_unit)
+            write_uniform(p, "u_lowres_minmax", edge_unit)
+            write_uniform(p, "u_factor", edge_factor)
         write_uniform(p, "u_ps_is_particle", 1)  # the external map must not self-shadow (shadows/external/sample.glsl)
         frame["scene.light"].bind()
         # Rows of the view's rotation part are the camera axes (row-vector layout: columns).
         write_uniform(p, "u_cam_right", tuple(float(x) for x in view[:3, 0]))
         write_uniform(p, "u_cam_up", tuple(float(x) for x in view[:3, 1]))
-        write_uniform(p, "u_view_proj", frame.camera.view_proj)
+        write_uniform(p, "u_view_proj", view_proj)
         write_uniform(p, "u_lit", int(frame.settings["particles.lit"]))
         self.drawables.render(handle, ctx.POINTS, vertices=n,
                               content=[(frame["particles.buffer"], "4f 4f", "in_position_radius", "in_color_alpha")],
@@ -66,3 +101,4 @@ class ParticlesPass(Pass):
     def release(self):
         self.drawables.release()
         self.sorter.release()
+        self.offscreen.release()

@@ -1,4 +1,7 @@
 // Soft disc, alpha-blended back to front, lit by the sun through the particle shadow.
+// The same shader draws into the HDR image (particles.resolution=full), into the off-screen
+// low-res target (the pass's blend state makes that (colour, transmittance)), and, with
+// PARTICLES_EDGE_ONLY, the full-res re-draw of the edge pixels only (particles.edge_refine).
 #include "common/particle.glsl"
 #include "gen/scene/light.glsl"
 #include "shadows/technique.glsl"
@@ -9,12 +12,20 @@ in vec4 f_color_alpha;
 in float f_shadow;
 
 uniform int u_lit;
+#if PARTICLES_EDGE_ONLY
+#include "scene/particles_offscreen.glsl"
+uniform sampler2D u_lowres_minmax;
+uniform int u_factor;
+#endif
 
 layout(location = 0) out vec4 out_color;
 
 void main() {
     float q = dot(f_offset, f_offset);
     if (q >= 1.0) discard;
+#if PARTICLES_EDGE_ONLY
+    if (!particles_edge_pixel(u_lowres_minmax, ivec2(gl_FragCoord.xy), u_factor)) discard;
+#endif
     float a = f_color_alpha.a * particle_falloff(q);
     float shadow = f_shadow;
 #if !PSM_FETCH_PER_PARTICLE
