@@ -1,4 +1,5 @@
-"""Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius (Markdown)."""
+"""Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius, the
+off-screen particle paths against the full-res draw (Markdown)."""
 from __future__ import annotations
 
 from app.commands.common import add_common_arguments, common_settings
@@ -10,7 +11,7 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "ssao", "fetch", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "ssao", "fetch", "particles", "all"), default="all")
     p.add_argument("--faint", action="store_true",
                    help="PSM table also at particles.alpha=0.002, where 8-bit blending loses faint particles")
 
@@ -23,6 +24,8 @@ def run(args) -> int:
         print(fetch_table(scene, settings))
     if args.suite in ("ssao", "all"):
         print(ssao_table(scene, settings))
+    if args.suite in ("particles", "all"):
+        print(particles_table(scene, settings))
     return 0
 
 
@@ -53,6 +56,18 @@ def fetch_table(scene, settings) -> str:
             f"{int(covered.sum())} pixels particles cover at {w}x{h}\n\n"
             "| mean abs diff | p99 | max | pixels off by > 8 |\n| --- | --- | --- | --- |\n"
             f"| {diff.mean():.2f} | {np.percentile(diff, 99):.1f} | {diff.max():.0f} | {(diff > 8).mean():.1%} |\n")
+
+
+def particles_table(scene, settings) -> str:
+    """particles.resolution half / quarter (edge refinement off and on) against full."""
+    from app.gpu.context import create_headless_context
+    from app.passes.particles_error import format_particle_errors, particle_errors
+
+    ctx = create_headless_context()
+    try:
+        return format_particle_errors(particle_errors(ctx, scene, settings), settings["render.size"])
+    finally:
+        ctx.release()
 
 
 def psm_table(scene, settings, faint: bool) -> str:

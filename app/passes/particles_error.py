@@ -1,0 +1,91 @@
+"""The error of the off-screen particle paths (app/passes/particles_offscreen.py) against the
+full-res draw (issue 16 item 3), measured on the final 8-bit image.
+
+Coverage is known by rendering the same frame without particles: a pixel is covered where the
+full-res image differs from it (alpha > 0 that shows in 8 bits). Over the covered pixels each
+path reports the mean |difference| (the largest of the three channels, in 1/255), its p99 and
+the share of pixels off by more than 2/255, and the same over the covered depth-edge pixels:
+those whose low-res tile (factor x factor full-res pixels, as the GPU tiles them from the
+bottom-left corner) holds opaque view depths spread by more than PARTICLES_EDGE_RELATIVE of
+the nearest (sky counts as the far plane), computed here in numpy from the read-back depth.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.passes.particles_offscreen import PARTICLES_EDGE_RELATIVE, RESOLUTION_FACTORS
+
+OFF_BY = 2.0  # the issue's threshold, in 1/255
+PATHS = (("full", False), ("half", False), ("half", True), ("quarter", False), ("quarter", True))
+
+
+def depth_edge_mask(linear_depth: np.ndarray, far: float, factor: int) -> np.ndarray:
+    """(H, W) bool, top row first: pixels whose tile's opaque depths spread by more than
+    PARTICLES_EDGE_RELATIVE of the tile's nearest (linear_depth top row first, 0 = sky)."""
+    z = np.where(linear_depth > 0, linear_depth, far).astype(np.float64)[::-1]  # bottom row first, as GL
+    h, w = z.shape
+    th, tw = -(-h // factor), -(-w // factor)
+    lo = np.full((th * factor, tw * factor), np.inf)
+    hi = np.full((th * factor, tw * factor), -np.inf)
+    lo[:h, :w] = z
+    hi[:h, :w] = z
+    tmin = lo.reshape(th, factor, tw, factor).min(axis=(1, 3))
+    tmax = hi.reshape(th, factor, tw, factor).max(axis=(1, 3))
+    edge = (tmax - tmin) > PARTICLES_EDGE_RELATIVE * tmin
+    return np.repeat(np.repeat(edge, factor, 0), factor, 1)[:h, :w][::-1]
+
+
+def error_stats(diff: np.ndarray) -> dict:
+    """mean, p99 and share off by > OFF_BY of |difference| values (1/255)."""
+    if diff.size == 0:
+        return {"mean": float("nan"), "p99": float("nan"), "off": float("nan"), "pixels": 0}
+    return {"mean": float(diff.mean()), "p99": float(np.percentile(diff, 99)),
+            "off": float((diff > OFF_BY).mean()), "pixels": int(diff.size)}
+
+
+def render_image(ctx, scene, settings, overrides: dict):
+    """(final RGB as float64 top row first, linear depth, camera far) of one headless frame."""
+    from app.capture import render_headless
+    from app.ssao.reference import texture_to_array
+
+    s = settings.copy()
+    s.update(overrides)
+    renderer, frame = render_headless(ctx, scene, s)
+    try:
+        return (renderer.read_color()[..., :3].astype(np.float64), texture_to_array(frame["gbuffer.linear_depth"]),
+                float(frame.camera.far))
+    finally:
+        renderer.release()
+
+
+def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
+    """One row per (particles.resolution, particles.edge_refine) path: the errors against the
+    full-res draw over the covered pixels and over the covered depth-edge pixels."""
+    full, depth, far = render_image(ctx, scene, settings, {"particles.resolution": "full"})
+    bare, _, _ = render_image(ctx, scene, settings, {"particles.count": 0})
+    covered = np.abs(full - bare).max(axis=2) > 0
+    rows = []
+    for resolution, refine in paths:
+        img = full if resolution == "full" else render_image(
+            ctx, scene, settings, {"particles.resolution": resolution, "particles.edge_refine": refine})[0]
+        diff = np.abs(img - full).max(axis=2)
+        edges = depth_edge_mask(depth, far, RESOLUTION_FACTORS[resolution]) & covered
+        rows.append({"resolution": resolution, "edge_refine": refine, "covered": int(covered.sum()),
+                     "all": error_stats(diff[covered]), "edges": error_stats(diff[edges]),
+                     "elsewhere": error_stats(diff[covered & ~edges])})
+    return rows
+
+
+def format_particle_errors(rows, size) -> str:
+    w, h = size
+    n = rows[0]["covered"] if rows else 0
+    out = [f"particles.resolution against the full-res draw, final image (1/255, max over RGB), over the "
+           f"{n} pixels particles cover at {w}x{h}; edges: covered pixels of a depth-edge tile",
+           "", "| path | mean | p99 | > 2/255 | edge pixels | edge mean | edge p99 | edge > 2/255 | mean elsewhere |",
+           "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in rows:
+        a, e, o = r["all"], r["edges"], r["elsewhere"]
+        name = r["resolution"] + (" + edge refine" if r["edge_refine"] and r["resolution"] != "full" else "")
+        out.append(f"| {name} | {a['mean']:.2f} | {a['p99']:.1f} | {a['off']:.1%} | {e['pixels']} | {e['mean']:.2f} | "
+                   f"{e['p99']:.1f} | {e['off']:.1%} | {o['mean']:.2f} |")
+    return "\n".join(out) + "\n"
