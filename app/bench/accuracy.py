@@ -2,13 +2,17 @@
 |T_psm - T_exact| at the documented point set (app/reference/transmittance.py; the technique
 sampled by app/shadows/sampling.py),
 |AO - AO_ref| over the surface pixels (app/ssao/reference.py), and for the particles suite how
-far the GPU volume fit lies outside the CPU float64 fit (app/shadows/psm/volume.py), in texels. Where a reference module is
+far the GPU volume fit lies outside the CPU float64 fit (app/shadows/psm/volume.py), in texels,
+or, for an off-screen particles row, its error against the full-res draw of the same frame
+(app/passes/particles_error.py). Where a reference module is
 missing the result says so; no number is ever made up."""
 from __future__ import annotations
 
 import numpy as np
 
 from app.particles.sort import reference_order
+from app.passes.particles_error import compare_images
+from app.passes.particles_offscreen import RESOLUTION_FACTORS
 from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_points
 
@@ -113,3 +117,37 @@ class SsaoAccuracy:
             self._cache[key] = exact
         mean_abs, p99 = ref.ao_errors(ao, self._cache[key], mask)
         return {"metric": self.metric, "value": mean_abs, "p99": p99, "pixels": int(mask.sum()), "note": ""}
+
+
+class ParticleResolutionAccuracy:
+    """A particles-suite row: for particles.resolution = half / quarter, the mean |difference|
+    (1/255) of its final image against the full-res draw of the same frame over the pixels
+    particles cover, with p99, the share off by > 2/255 and the depth-edge pixels' mean; the
+    renderer re-renders that frame full-res and without particles after the timed frames. For
+    the full-res rows, the fit's accuracy (ParticleFitAccuracy)."""
+
+    metric = "particles_mean_abs_255"
+
+    def __init__(self):
+        self.fit = ParticleFitAccuracy()
+
+    def __call__(self, renderer, frame) -> dict:
+        from app.ssao.reference import texture_to_array
+
+        s = frame.settings
+        if s["particles.resolution"] == "full" or frame.particles.count == 0:
+            return self.fit(renderer, frame)
+        img = renderer.read_color()[..., :3].astype(np.float64)
+        depth, far = texture_to_array(frame["gbuffer.linear_depth"]), float(frame.camera.far)
+        images = []
+        saved = {k: renderer.settings[k] for k in ("particles.resolution", "particles.count")}
+        try:
+            for change in ({"particles.resolution": "full"}, {"particles.count": 0}):
+                renderer.settings.update({**saved, **change})
+                renderer.render(frame.time)
+                images.append(renderer.read_color()[..., :3].astype(np.float64))
+        finally:
+            renderer.settings.update(saved)
+        e = compare_images(img, images[0], images[1], depth, far, RESOLUTION_FACTORS[s["particles.resolution"]])
+        return {"metric": self.metric, "value": e["all"]["mean"], "p99": e["all"]["p99"], "off_2_255": e["all"]["off"],
+                "edge_mean": e["edges"]["mean"], "pixels": e["covered"], "note": ""}

@@ -59,12 +59,18 @@ PARTICLE_COUNTS = (8192, 100_000, 1_000_000)
 PARTICLE_STEPS = ("particles.bounds", "particles.fit", "particles.sort")
 PARTICLE_COUNTS_QUICK = (1024, 5000)
 PARTICLES_FIXED = {**PSM_FIXED, **TALK_PSM, "psm.voxelize": "compute", "psm.coverage": True, "particles.radius": 0.05}
+# Off-screen particles (issue 16 items 1 and 3): particles.resolution (and edge refinement) x
+# screen size x load (the talk's 8K large particles; 1M small ones), the full-res draw beside them.
+OFFSCREEN_SIZES = ((1920, 1080), (1920, 1200))
+OFFSCREEN_LOADS = (DENSE_PARTICLES, {"particles.count": 1_000_000, "particles.radius": 0.05})
+OFFSCREEN_PATHS = ({"particles.resolution": "full", "particles.edge_refine": False},
+                   *({"particles.resolution": r, "particles.edge_refine": e} for r in ("half", "quarter") for e in (False, True)))
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
               "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
               "ssao.fused_interleave", "ssao.normal_fetch", "ssao.group_shape", "ssao.sample_order", "ssao.radius_px",
-              "ssao.samples")
+              "ssao.samples", "particles.resolution", "particles.edge_refine")
 
 
 @dataclass(frozen=True)
@@ -172,7 +178,15 @@ def ssao_configs(quick: bool) -> list[Config]:
 
 def particle_configs(quick: bool) -> list[Config]:
     fixed = {**PARTICLES_FIXED, "render.size": (96, 60), "psm.resolution": 64, "psm.depth": 32} if quick else PARTICLES_FIXED
-    return _grid("particles", "default", fixed, {"particles.count": PARTICLE_COUNTS_QUICK if quick else PARTICLE_COUNTS})
+    return (_grid("particles", "default", fixed, {"particles.count": PARTICLE_COUNTS_QUICK if quick else PARTICLE_COUNTS})
+            + _offscreen_configs(fixed, quick))
+
+
+def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
+    sizes = ((97, 61),) if quick else OFFSCREEN_SIZES
+    loads = ({**DENSE_PARTICLES, "particles.count": 1024},) if quick else OFFSCREEN_LOADS
+    return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
+            for load in loads for size in sizes for path in OFFSCREEN_PATHS]
 
 
 def cpu_counts(quick: bool) -> tuple:
@@ -206,7 +220,11 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         fetch += f" group-{v('ssao.group_shape')}" if v("ssao.path") == "compute" and v("ssao.group_shape") != "auto" else ""
         fetch += f" order-{v('ssao.sample_order')}" if v("ssao.sample_order") != "auto" else ""
         return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"
-    return f"{v('particles.count')} particles"
+    w, h = v("render.size")
+    res = v("particles.resolution") or "full"
+    refine = " edge-refine" if v("particles.edge_refine") and res != "full" else ""
+    radius = f" r{v('particles.radius'):g}" if v("particles.radius") is not None else ""
+    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}"
 
 
 class BenchScenes:

@@ -7,7 +7,7 @@ import datetime as _dt
 import sys
 import time
 
-from app.bench.accuracy import ParticleFitAccuracy, PsmAccuracy, SsaoAccuracy
+from app.bench.accuracy import ParticleResolutionAccuracy, PsmAccuracy, SsaoAccuracy
 from app.bench.calibration import calibrate
 from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
                                particle_configs, psm_configs, ssao_configs)
@@ -66,7 +66,7 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         progress.advance("texture-rate probe")
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
     if "particles" in suites:
-        run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleFitAccuracy())
+        run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleResolutionAccuracy())
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
         run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,

@@ -63,17 +63,23 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
     full-res draw over the covered pixels and over the covered depth-edge pixels."""
     full, depth, far = render_image(ctx, scene, settings, {"particles.resolution": "full"})
     bare, _, _ = render_image(ctx, scene, settings, {"particles.count": 0})
-    covered = np.abs(full - bare).max(axis=2) > 0
     rows = []
     for resolution, refine in paths:
         img = full if resolution == "full" else render_image(
             ctx, scene, settings, {"particles.resolution": resolution, "particles.edge_refine": refine})[0]
-        diff = np.abs(img - full).max(axis=2)
-        edges = depth_edge_mask(depth, far, RESOLUTION_FACTORS[resolution]) & covered
-        rows.append({"resolution": resolution, "edge_refine": refine, "covered": int(covered.sum()),
-                     "all": error_stats(diff[covered]), "edges": error_stats(diff[edges]),
-                     "elsewhere": error_stats(diff[covered & ~edges])})
+        rows.append({"resolution": resolution, "edge_refine": refine,
+                     **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
     return rows
+
+
+def compare_images(img, full, bare, depth, far: float, factor: int) -> dict:
+    """The errors of ``img`` against ``full`` (final RGB, 0..255) over the pixels where ``full``
+    differs from ``bare`` (the frame without particles), over their depth-edge pixels and elsewhere."""
+    covered = np.abs(full - bare).max(axis=2) > 0
+    diff = np.abs(img - full).max(axis=2)
+    edges = depth_edge_mask(depth, far, factor) & covered
+    return {"covered": int(covered.sum()), "all": error_stats(diff[covered]), "edges": error_stats(diff[edges]),
+            "elsewhere": error_stats(diff[covered & ~edges])}
 
 
 def format_particle_errors(rows, size) -> str:
