@@ -172,3 +172,27 @@ def test_depth_edge_mask_marks_tiles_that_straddle_a_step():
 def test_unknown_resolution_is_refused_by_name():
     with pytest.raises(PsmlabError, match="particles.resolution"):
         Settings({"particles.resolution": "eighth"})
+
+
+def test_accuracy_command_prints_the_particles_table():
+    import subprocess
+    import sys
+
+    from app import ROOT
+
+    proc = subprocess.run([sys.executable, "-m", "app", "accuracy", "--suite", "particles", "--size", "96x54"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if line.startswith("| half") or line.startswith("| quarter")]
+    assert len(rows) == 4 and "over the" in proc.stdout and "96x54" in proc.stdout
+
+
+def test_unknown_resolution_on_the_command_line_exits_2():
+    import subprocess
+    import sys
+
+    from app import ROOT
+
+    proc = subprocess.run([sys.executable, "-m", "app", "accuracy", "--suite", "particles", "--set",
+                           "particles.resolution=eighth"], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 2 and "particles.resolution" in proc.stderr and "Traceback" not in proc.stderr

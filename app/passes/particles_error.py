@@ -92,6 +92,6 @@ def format_particle_errors(rows, size) -> str:
     for r in rows:
         a, e, o = r["all"], r["edges"], r["elsewhere"]
         name = r["resolution"] + (" + edge refine" if r["edge_refine"] and r["resolution"] != "full" else "")
-        out.append(f"| {name} | {a['mean']:.2f} | {a['p99']:.1f} | {a['off']:.1%} | {e['pixels']} | {e['mean']:.2f} | "
-                   f"{e['p99']:.1f} | {e['off']:.1%} | {o['mean']:.2f} |")
+        edge = (f"{e['mean']:.2f} | {e['p99']:.1f} | {e['off']:.1%}" if e["pixels"] else "— | — | —")
+        out.append(f"| {name} | {a['mean']:.2f} | {a['p99']:.1f} | {a['off']:.1%} | {e['pixels']} | {edge} | {o['mean']:.2f} |")
     return "\n".join(out) + "\n"

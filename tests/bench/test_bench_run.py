@@ -77,6 +77,9 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
         elif c["suite"] == "particles":  # the GPU steps of issue 12, each its own timed step
             assert {"particles.bounds", "particles.fit", "particles.sort", "particles.draw"} <= set(c["scopes"])
             assert c["totals"]["particles.steps"]["n"]
+            if s["particles.resolution"] != "full":  # issue 16: each off-screen step timed
+                steps = {"particles.downsample_depth", "particles.upsample"}
+                assert steps | ({"particles.edge_refine"} if s["particles.edge_refine"] else set()) <= set(c["scopes"])
         else:
             assert s["psm.mode"] == "off" and s["particles.count"] == 0
             assert not any(k.startswith("psm.") for k in c["scopes"])
@@ -95,6 +98,10 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
     for c in doc["configs"]:
         acc = c["accuracy"]
+        if c["suite"] == "particles" and c["settings"]["particles.resolution"] != "full":
+            # off-screen particles against the full-res draw of the same frame (1/255)
+            assert acc["metric"] == "particles_mean_abs_255" and 0 <= acc["value"] < 12 and acc["pixels"] > 0, acc  # 97x61: 25x16 at quarter
+            continue
         if c["suite"] == "particles":  # the GPU fit within a texel of the CPU's; the order numpy's
             assert abs(acc["value"]) < 1 and abs(acc["min"]) < 1 and acc["order_match"] > 0.99, acc
             continue
@@ -102,6 +109,8 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             assert acc["value"] is not None and math.isfinite(acc["value"]) and acc["value"] >= 0, acc
         else:
             assert acc["value"] is None and "missing" in acc["note"]
+    offscreen = [c["accuracy"]["value"] for c in doc["configs"] if c["settings"]["particles.resolution"] != "full"]
+    assert offscreen and max(offscreen) > 0  # (quarter + edge refine re-draws every pixel of a 97x61 image)
     if have["psm"]:
         dense = [c for c in doc["configs"] if c["suite"] == "psm" and c["scene"] == "dense"]
         psm = min(c["accuracy"]["value"] for c in dense if c["settings"]["psm.mode"] == "psm")
