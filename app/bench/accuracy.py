@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.particles.sort import reference_order
-from app.passes.particles_error import compare_images
+from app.passes.particles_error import compare_images, frame_depth
 from app.passes.particles_offscreen import RESOLUTION_FACTORS
 from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_points
@@ -132,13 +132,11 @@ class ParticleResolutionAccuracy:
         self.fit = ParticleFitAccuracy()
 
     def __call__(self, renderer, frame) -> dict:
-        from app.ssao.reference import texture_to_array
-
         s = frame.settings
         if s["particles.resolution"] == "full" or frame.particles.count == 0:
             return self.fit(renderer, frame)
         img = renderer.read_color()[..., :3].astype(np.float64)
-        depth, far = texture_to_array(frame["gbuffer.linear_depth"]), float(frame.camera.far)
+        depth, far = frame_depth(frame)
         images = []
         saved = {k: renderer.settings[k] for k in ("particles.resolution", "particles.count")}
         try:

@@ -43,17 +43,22 @@ def error_stats(diff: np.ndarray) -> dict:
             "off": float((diff > OFF_BY).mean()), "pixels": int(diff.size)}
 
 
+def frame_depth(frame) -> tuple[np.ndarray, float]:
+    """(the frame's opaque view depth, top row first, 0 = sky; the camera's far plane)."""
+    from app.ssao.reference import texture_to_array
+
+    return texture_to_array(frame["gbuffer.linear_depth"]), float(frame.camera.far)
+
+
 def render_image(ctx, scene, settings, overrides: dict):
     """(final RGB as float64 top row first, linear depth, camera far) of one headless frame."""
     from app.capture import render_headless
-    from app.ssao.reference import texture_to_array
 
     s = settings.copy()
     s.update(overrides)
     renderer, frame = render_headless(ctx, scene, s)
     try:
-        return (renderer.read_color()[..., :3].astype(np.float64), texture_to_array(frame["gbuffer.linear_depth"]),
-                float(frame.camera.far))
+        return (renderer.read_color()[..., :3].astype(np.float64), *frame_depth(frame))
     finally:
         renderer.release()
 
