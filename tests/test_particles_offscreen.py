@@ -90,6 +90,10 @@ def test_targets_follow_size_and_factor_changes(ctx, default_scene):
         renderer.render()
         assert ctx.error == "GL_NO_ERROR"
         assert off.particles.size == (25, 16) and off.minmax.size == (25, 16)
+        assert off.memory_bytes() == 25 * 16 * (8 + 8 + 4)
+        renderer.settings.update({"particles.resolution": "full"})
+        renderer.render()
+        assert ctx.error == "GL_NO_ERROR" and off.memory_bytes() == 0  # released, not kept
     finally:
         renderer.release()
 

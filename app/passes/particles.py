@@ -49,6 +49,7 @@ class ParticlesPass(Pass):
         frame.stats["particles.sort_bytes"] = self.sorter.memory_bytes()
         factor = RESOLUTION_FACTORS[frame.settings["particles.resolution"]]
         if factor == 1:
+            self.offscreen.release_targets()
             with frame.step("particles.draw"):
                 self._draw(frame, n, self.state, frame["hdr.fbo"], frame.camera.view_proj)
             return

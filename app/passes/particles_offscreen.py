@@ -96,6 +96,11 @@ class OffscreenParticles:
         self.downsample_fbo = self.res.keep(ctx.framebuffer([self.minmax, self.particles], depth_attachment=self.depth))
         self.draw_fbo = self.res.keep(ctx.framebuffer([self.particles], depth_attachment=self.depth))
 
+    def release_targets(self) -> None:
+        """Back to the full-res draw: the low-res targets are not kept."""
+        if self.res.key is not None:
+            self.res.release()
+
     def memory_bytes(self) -> int:
         if self.res.key is None:
             return 0
