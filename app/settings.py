@@ -188,7 +188,7 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("light.intensity", "float", 3.0, "Sun intensity.", 0.0, 100.0),
     Setting("light.ambient", "float", 0.35, "Sky (ambient) intensity, modulated by SSAO.", 0.0, 10.0),
     # PSM
-    Setting("psm.mode", "choice", "psm", "Particle shadows: psm (the talk's 3D map), external (Crytek-style 2D translucency map), off.", choices=("psm", "external", "off")),
+    Setting("psm.mode", "choice", "psm", "Particle shadows: psm (the talk's 3D map), external (Crytek-style 2D translucency map), fom (Fourier opacity map), moments (moment-based transmittance map), off.", choices=("psm", "external", "fom", "moments", "off")),
     Setting("psm.resolution", "choice", 256, "PSM width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
     Setting("psm.depth", "choice", 256, "PSM slices along the light.", choices=(4, 8, 16, 32, 64, 128, 256, 512)),
     Setting("psm.coverage", "bool", True, "Coverage optimization: a mask of psm.coverage_tiles^2 tiles (raster: drawn in a second viewport; compute: marked by the voxelization, with occupancy bits per slice); propagation skips the rays of empty tiles.", None, None),
@@ -199,6 +199,15 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("psm.voxelize", "choice", "compute", "STEP 2: compute (one workgroup per particle, integer atomics into an optical-depth accumulator; fast where raster units are few, e.g. the H100) or raster (the talk's geometry shader + multiplicative blending).", choices=("compute", "raster")),
     Setting("psm.clear", "choice", "compute", "STEP 1 of psm.voxelize=raster: compute (imageStore of every voxel) or raster (framebuffer clear of the layered array). The compute voxelization clears in its propagation.", choices=("compute", "raster")),
     Setting("psm.keep_local", "bool", False, "Keep a copy of the voxelized local transmittances before propagation (debug view; costs a copy and its memory).", None, None),
+    # Fourier opacity mapping (psm.mode=fom, app/shadows/fom/)
+    Setting("fom.coefficients", "int", 4, "psm.mode=fom: Fourier terms K of the optical-depth density along each light ray (2K + 1 float32 values a texel).", 1, 8),
+    Setting("fom.window", "choice", "hanning", "psm.mode=fom: window factors on the series against ringing: none, hanning (Jansen & Bavoil 2010) or lanczos (sinc).", choices=("none", "hanning", "lanczos")),
+    Setting("fom.resolution", "choice", 256, "psm.mode=fom: map width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
+    # Moment-based transmittance (psm.mode=moments, app/shadows/moments/)
+    Setting("moments.precision", "choice", "float32", "psm.mode=moments: storage of the optical depth and its 4 power moments of depth (float16 halves the memory and needs moments.bias ~5e-5).", choices=("float32", "float16")),
+    Setting("moments.bias", "float", 5e-7, "psm.mode=moments: how far the normalized moments are pulled towards (0, 0.375, 0, 0.375) before the bound (keeps it defined; more bias, more leaking). MBOIT: ~5e-7 at 32 bits, ~5e-5 at 16.", 1e-8, 0.1),
+    Setting("moments.overestimation", "float", 0.25, "psm.mode=moments: 0 takes the Hamburger lower bound of the optical depth in front (leaks light), 1 the upper bound (too dark); MBOIT uses 0.25.", 0.0, 1.0),
+    Setting("moments.resolution", "choice", 256, "psm.mode=moments: map width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
     # SSAO
     Setting("ssao.enabled", "bool", True, "Screen-space ambient occlusion on the opaque receivers.", None, None),
     Setting("ssao.interleave", "choice", 4, "1: full-res jittered (the talk's 'before'); 2 or 4: NxN interleaved rendering.", choices=(1, 2, 4)),

@@ -4,6 +4,9 @@ quad (shaders/shadows/raster_splat/), blended into the target bound by the calle
 The PSM's raster voxelization routes each quad to its slice (layer slice / 4, channel slice % 4,
 and with coverage a second quad into the mask's viewport); the external translucency map is
 the flat variant (``flat=True``, define SPLAT_FLAT): one quad per particle into a 2D target.
+The depth-function maps (app/shadows/depth_map.py: FOM, moments) draw the flat variant through
+their own ``fragment`` shader (``includes``/``defines`` for it), which reads the particle's
+depth (f_depth) and writes several float targets; their blending is additive.
 Parameters reach the shaders in the SplatParams block (uniform-block binding 4).
 """
 from __future__ import annotations
@@ -29,14 +32,14 @@ class RasterSplat:
         self.params = BlockBuffer(ctx, PARAMS)
 
     def draw(self, frame, volume, *, flat: bool = False, optical_depth: bool = False, coverage: bool = False,
-             depth_slices: int = 1, mask_layer: int = 0, coverage_tiles: int = 1, viewports=None, resolution: int = 0):
+             depth_slices: int = 1, mask_layer: int = 0, coverage_tiles: int = 1, viewports=None, resolution: int = 0,
+             fragment: str = "shadows/raster_splat/splat.frag", defines: dict | None = None, includes: dict | None = None):
         """Splat frame.particles into the bound framebuffer. ``viewports`` (with coverage): the
         mask's and the whole target's, set after fbo.use(), which resets every viewport."""
         ctx = self.ctx
-        handle = self.shaders.program("shadows/raster_splat/splat.vert", "shadows/raster_splat/splat.frag",
-                                      "shadows/raster_splat/splat.geom",
+        handle = self.shaders.program("shadows/raster_splat/splat.vert", fragment, "shadows/raster_splat/splat.geom",
                                       defines={"SPLAT_FLAT": int(flat), "PSM_OPTICAL_DEPTH": int(optical_depth),
-                                               "PSM_COVERAGE": int(coverage)})
+                                               "PSM_COVERAGE": int(coverage), **(defines or {})}, includes=includes)
         self.params.write({"u_world_to_volume": volume.world_to_volume,
                            "u_inv_extent": [float(1.0 / e) for e in volume.extent],
                            "u_depth_slices": int(depth_slices), "u_mask_layer": int(mask_layer),

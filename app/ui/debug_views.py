@@ -98,6 +98,12 @@ VIEWS: tuple[ViewSpec, ...] = (
              "same settings), computed while this view is shown. Blue: darker than full-res; red: lighter.",
              value=VALUE_DIFF, lo=-0.1, hi=0.1, range_min=-1.0, colormap="diverging",
              baseline=BASELINE_SSAO_FULL_RES, requires=(("ssao.enabled", True),)),
+    ViewSpec("fom.coefficients", "fom.map", "Fourier opacity map (psm.mode=fom), its first target: A, the ray's "
+             "total optical depth (channel 0; C_1, S_1, C_2 in 1..3).", colormap="heat", hi=4.0, range_max=64.0,
+             requires=(("psm.mode", "fom"),)),
+    ViewSpec("moments.moments", "moments.map", "Moment map (psm.mode=moments), its first target: b_0, the ray's "
+             "total optical depth (channel 0; b_1..b_3 in 1..3).", colormap="heat", hi=4.0, range_max=64.0,
+             requires=(("psm.mode", "moments"),)),
     ViewSpec("receivers.transmittance", "gbuffer.position", "Particle shadow on the opaque receivers: "
              "particle_transmittance() of each receiver pixel, as the composite samples it (sky: dark blue).",
              colormap="heat", shader="ui/receiver_transmittance.frag", particle_shadow=True),

@@ -27,6 +27,7 @@ in float g_alpha[];
 
 flat out int f_channel;  // 0..3; -1 marks the coverage-mask primitive
 flat out float f_alpha;
+flat out float f_depth;  // the centre's depth along the light, [0, 1] (read by the depth-function maps)
 out vec2 f_offset;       // in units of the radius, [-1, 1]^2 at the disc's bounding square
 
 void emit_quad(vec2 centre, vec2 half_size, vec2 offset_scale) {
@@ -45,6 +46,7 @@ void main() {
     if (!(alpha > 0.0)) return;
     vec2 centre = g_uvw[0].xy;
     vec2 half_size = g_radius_uv[0];
+    f_depth = g_uvw[0].z;
 #if SPLAT_FLAT
     f_channel = 0;
     f_alpha = alpha;

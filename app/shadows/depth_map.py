@@ -1,0 +1,138 @@
+"""A 2D light-space map that stores, per texel, a few numbers describing optical depth as a
+function of depth along the light ray: shared by psm.mode=fom (Fourier coefficients) and
+psm.mode=moments (power moments).
+
+Accumulation: the raster splat's flat variant (app/shadows/raster_splat.py: one light-facing
+quad per particle, a disc at its centre's depth, as in the PSM) draws through
+shaders/shadows/depth_map/splat.frag, which computes the particle's optical depth
+tau = -ln(1 - alpha * falloff) at the texel and asks the technique's GLSL (``contribution``,
+included as shadows/depth_map/contribution.glsl) for its ``channels`` values; those go to up to
+MAP_MAX_TARGETS float colour targets (4 channels each, the last with 1, 2 or 4) with additive
+blending. A sum is order-independent up to float rounding (float blending is not associative),
+so reversing the particle order changes a texel by a few ulps, never more. Raster, not compute:
+GL 4.5 has no float atomics, and fixed-point integer atomics would need a scale per channel for
+values (depth^k, cos, sin) of very different sizes.
+
+Sampling: ``DepthMapBinding`` binds the targets to ``u_map[MAP_MAX_TARGETS]`` (unused slots get
+the first target again, so no slot points at a unit of another sampler type) and the
+technique's parameter block; shaders/shadows/depth_map/fetch.glsl reads a channel.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from app.errors import GpuError
+from app.frame import Resources
+from app.gpu.interface import GlslConstants
+from app.gpu.uniforms import write_uniform
+from app.shadows.psm.volume import fit_particles
+from app.shadows.raster_splat import RasterSplat
+from app.shadows.technique import MIB, ParticleShadowBinding
+
+MAX_TARGETS = 5  # 2 * 8 + 1 Fourier channels in 4-channel targets
+CONSTANTS = GlslConstants("shadows/depth_map/constants.glsl", {
+    "MAP_MAX_TARGETS": MAX_TARGETS,  # size of the sampler array u_map
+    "MAP_TAU_MAX_LOCAL": 16.0,       # one particle's optical depth cap (T = 1e-7; -ln 0 is undefined)
+}, doc="app/shadows/depth_map.py")
+BYTES = {"f4": 4, "f2": 2}
+
+
+def target_components(channels: int) -> list[int]:
+    """Components of each colour target for ``channels`` values: 4s, then 1, 2 or 4 (RGB float
+    targets are not colour-renderable in GL 4.5)."""
+    full, rest = divmod(channels, 4)
+    return [4] * full + ([{1: 1, 2: 2, 3: 4}[rest]] if rest else [])
+
+
+def map_bytes(resolution: int, channels: int, dtype: str) -> int:
+    return resolution * resolution * sum(target_components(channels)) * BYTES[dtype]
+
+
+class DepthMapBinding(ParticleShadowBinding):
+    """The targets as ``u_map[]`` and one parameter block (a BlockBuffer written for the frame)."""
+
+    def __init__(self, technique: str, glsl: str, textures, params):
+        self.technique, self.glsl = technique, glsl
+        self.textures, self.params = list(textures), params
+
+    def bind(self, program, first_unit: int) -> int:
+        units = []
+        for i in range(MAX_TARGETS):
+            tex = self.textures[i] if i < len(self.textures) else self.textures[0]
+            tex.use(first_unit + i)
+            units.append(first_unit + i)
+        # The driver keeps only the array elements the program can reach (fewer than
+        # MAP_MAX_TARGETS where the loop's reads are folded away).
+        declared = program.get("u_map", None)
+        if declared is not None:
+            write_uniform(program, "u_map", units[: declared.array_length])
+        self.params.bind()
+        return MAX_TARGETS
+
+
+class DepthMap:
+    """The targets, their framebuffer and the splat of one technique (see the module doc)."""
+
+    def __init__(self, ctx, shaders, contribution: str, setting_prefix: str):
+        self.ctx, self.shaders = ctx, shaders
+        self.contribution = contribution  # the technique's GLSL: void map_contribution(...)
+        self.prefix = setting_prefix  # "fom" or "moments", for messages
+        self.res = Resources()
+        self.splat = RasterSplat(ctx, shaders)
+        self.textures: list = []
+        self.key = None
+
+    def allocate(self, resolution: int, channels: int, dtype: str, budget_mb: int) -> None:
+        key = (resolution, channels, dtype)
+        if not self.res.stale(key):
+            return
+        need = map_bytes(resolution, channels, dtype)
+        where = f"psm.mode={self.prefix} at {self.prefix}.resolution={resolution} ({channels} values a texel)"
+        if need > budget_mb * MIB:
+            raise GpuError(f"{where} needs {need / MIB:.1f} MiB of GPU memory, over psm.memory_budget_mb={budget_mb}: "
+                           f"lower {self.prefix}.resolution or raise psm.memory_budget_mb")
+        max_size = self.ctx.info.get("GL_MAX_TEXTURE_SIZE", 0)
+        if resolution > max_size:
+            raise GpuError(f"{self.prefix}.resolution={resolution} exceeds this GPU's largest texture ({max_size})")
+        comps = target_components(channels)
+        max_targets = self.ctx.info.get("GL_MAX_DRAW_BUFFERS", 8)
+        if len(comps) > min(max_targets, MAX_TARGETS):
+            raise GpuError(f"{where} needs {len(comps)} colour targets; this GPU draws to {max_targets}")
+        self.res.reset(key)
+        self.key = key
+        self.textures = []
+        for c in comps:
+            tex = self.res.keep(self.ctx.texture((resolution, resolution), c, dtype=dtype))
+            tex.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+            tex.repeat_x = tex.repeat_y = False
+            self.textures.append(tex)
+        self.fbo = self.res.keep(self.ctx.framebuffer(self.textures))
+
+    def memory_bytes(self) -> int:
+        return 0 if self.key is None else map_bytes(*self.key)
+
+    def build(self, frame, step: str, defines: dict):
+        """Fit the volume, clear the targets to 0 and splat the particles; returns the volume."""
+        volume = fit_particles(frame.particles, frame.light_dir, frame.light_basis)
+        with frame.step(step):
+            self.fbo.use()
+            self.fbo.clear(0.0, 0.0, 0.0, 0.0)
+            self.splat.draw(frame, volume, flat=True, optical_depth=True, fragment="shadows/depth_map/splat.frag",
+                            defines={"MAP_TARGETS": len(self.textures), "MAP_CHANNELS": self.key[1], **defines},
+                            includes={"shadows/depth_map/contribution.glsl": self.contribution})
+        return volume
+
+    def read_channels(self):
+        """(channels, res, res) float64: every channel of the map, for the tests and plots."""
+        out = []
+        for tex in self.textures:
+            v = np.frombuffer(tex.read(), np.float32 if tex.dtype == "f4" else np.float16)
+            out.append(v.reshape(tex.height, tex.width, tex.components).astype(np.float64).transpose(2, 0, 1))
+        return np.concatenate(out)[: self.key[1]]
+
+    def release(self):
+        self.res.release()
+        self.key = None
+        self.textures = []
+        self.splat.release()
+

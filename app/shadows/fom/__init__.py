@@ -1,0 +1,1 @@
+"""psm.mode=fom: Fourier Opacity Mapping (technique.py)."""

@@ -1,0 +1,1 @@
+"""psm.mode=moments: moment-based transmittance maps (technique.py)."""

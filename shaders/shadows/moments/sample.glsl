@@ -1,0 +1,55 @@
+// psm.mode=moments (app/shadows/moments/technique.py): the Hamburger 4-moment bound on the
+// fraction of the ray's optical depth in front of the receiver, as in MBOIT's
+// computeTransmittanceAtDepthFrom4PowerMoments (Muenstermann et al. 2018, its Algorithm 2).
+#include "gen/shadows/moments/sample_params.glsl"
+#include "shadows/depth_map/fetch.glsl"
+
+// Fraction of the distribution with moments (1, b) in front of depth z: the canonical
+// representation through z has support z and the two roots of a quadratic; the bound sums the
+// weights of the roots before z and u_overestimation of z's own weight.
+float moments_fraction_before(vec4 b, float z) {
+    b = mix(b, vec4(0.0, 0.375, 0.0, 0.375), u_bias);
+    // Cholesky factorization of the Hankel matrix of (1, b1, b2, b3, b4).
+    float l21d11 = b.z - b.x * b.y;
+    float d11 = b.y - b.x * b.x;
+    float l21 = l21d11 / d11;
+    float d22 = (b.w - b.y * b.y) - l21d11 * l21;
+    // Solve B c = (1, z, z^2): the kernel polynomial c0 + c1 x + c2 x^2 has roots z1, z2.
+    vec3 c = vec3(1.0, z, z * z);
+    c.y -= b.x;
+    c.z -= b.y + l21 * c.y;
+    c.y /= d11;
+    c.z /= d22;
+    c.y -= l21 * c.z;
+    c.x -= dot(c.yz, b.xy);
+    float p = c.y / c.z;
+    float q = c.x / c.z;
+    float r = sqrt(max(p * p * 0.25 - q, 0.0));
+    float z1 = -p * 0.5 - r;
+    float z2 = -p * 0.5 + r;
+    // Weights of the three support points through the interpolating polynomial (divided differences).
+    float f0 = u_overestimation;
+    float f1 = z1 < z ? 1.0 : 0.0;
+    float f2 = z2 < z ? 1.0 : 0.0;
+    float f01 = (f1 - f0) / (z1 - z);
+    float f12 = (f2 - f1) / (z2 - z1);
+    float f012 = (f12 - f01) / (z2 - z);
+    // Newton form f0 + f01 (x - z) + f012 (x - z)(x - z1), expanded in powers of x.
+    float a = f01 - f012 * z1;
+    float p2 = f012;
+    float p1 = a - f012 * z;
+    float p0 = f0 - a * z;
+    return p0 + dot(b.xy, vec2(p1, p2));
+}
+
+float particle_transmittance(vec3 world) {
+    vec3 p = (u_ps_matrix * vec4(world, 1.0)).xyz;
+    if (!map_covers(p) || p.z <= 0.0) return 1.0;
+    float c[MAP_MAX_TARGETS * 4];
+    map_fetch(p.xy, u_targets, c);
+    float b0 = max(c[0], 0.0);
+    if (p.z >= 1.0 || b0 < 1.0e-7) return exp(-b0);
+    vec4 b = vec4(c[1], c[2], c[3], c[4]) / b0;
+    float f = moments_fraction_before(b, 2.0 * p.z - 1.0);
+    return exp(-b0 * clamp(f, 0.0, 1.0));
+}
