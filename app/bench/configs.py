@@ -23,6 +23,8 @@ TALK = talk_figures()
 
 SUITES = ("psm", "ssao", "cpu")
 SPARSE_SCENE = SCENE_DIR / "sparse.toml"
+# Scenes made to break the 2D depth-function maps (issue 15): FOM rings on sheets, moments leak on layers.
+BREAK_SCENES = {"sheets": SCENE_DIR / "sheets.toml", "layers": SCENE_DIR / "layers.toml"}
 
 DEFAULT_FRAMES = 100
 DEFAULT_WARMUP = 20
@@ -46,7 +48,8 @@ FINER_TILES = (16, 32)  # psm.coverage_tiles beside the talk's
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
-              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
+              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "fom.coefficients", "fom.window",
+              "fom.resolution", "moments.precision", "moments.resolution", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
               "ssao.fused_interleave", "ssao.radius_px", "ssao.samples")
 
 
@@ -77,7 +80,19 @@ def _quick_psm_configs() -> list[Config]:
     return (_grid("psm", "dense", {**dense, **base}, {"psm.voxelize": ("raster", "compute"),
                                                        "psm.coverage": (False, True)})
             + [Config("psm", "sparse", tuple({**sparse, **base, "psm.coverage": True}.items())),
-               Config("psm", "dense", tuple({**dense, "psm.mode": "external", "psm.resolution": 64}.items()))])
+               Config("psm", "dense", tuple({**dense, "psm.mode": "external", "psm.resolution": 64}.items())),
+               Config("psm", "dense", tuple({**dense, "psm.mode": "fom", "fom.resolution": 64, "fom.coefficients": 4}.items())),
+               Config("psm", "dense", tuple({**dense, "psm.mode": "moments", "moments.resolution": 64}.items()))])
+
+
+def technique_configs(scene: str, fixed: dict) -> list[Config]:
+    """FOM and the moments beside the PSM and the external map (issue 15): one Pareto front."""
+    return (_grid("psm", scene, {**fixed, "psm.mode": "fom"},
+                  {"fom.resolution": (128, 256, 512), "fom.coefficients": (2, 4, 8), "fom.window": ("none", "hanning")})
+            # float16 needs the larger bias (MBOIT's order of magnitude; app/settings.py)
+            + [cfg for precision, bias in (("float32", 5e-7), ("float16", 5e-5))
+               for cfg in _grid("psm", scene, {**fixed, "psm.mode": "moments", "moments.precision": precision,
+                                               "moments.bias": bias}, {"moments.resolution": (128, 256, 512)})])
 
 
 def psm_configs(quick: bool) -> list[Config]:
@@ -93,9 +108,17 @@ def psm_configs(quick: bool) -> list[Config]:
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.coverage": True},
                      {"psm.voxelize": ("raster", "compute"), "psm.coverage_tiles": FINER_TILES})
         out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
+        out += technique_configs(scene, fixed)
         # A raster clear (a naive implementation's) beside the compute one.
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
                      {"psm.coverage": (False, True)})
+    # The scenes made to break FOM and the moments: every technique on them.
+    for scene in BREAK_SCENES:
+        fixed = dict(PSM_FIXED)
+        out += _grid("psm", scene, {**fixed, "psm.mode": "psm", "psm.voxelize": "compute", "psm.coverage": True},
+                     {"psm.resolution": (128, 256), "psm.depth": (128, 256), "psm.format": ("rgba8", "optical_depth")})
+        out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (256,)})
+        out += technique_configs(scene, fixed)
     # Where particles fetch their self-shadow (the talk fetches per vertex to save work): the
     # cost shows in the particles pass, at a screen size where particle fill matters.
     out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",
@@ -138,6 +161,10 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     if suite == "psm":
         if v("psm.mode") == "external":
             return f"{scene} external {v('psm.resolution')}²"
+        if v("psm.mode") == "fom":
+            return f"{scene} fom K={v('fom.coefficients')} {v('fom.window')} {v('fom.resolution')}²"
+        if v("psm.mode") == "moments":
+            return f"{scene} moments4 {v('moments.precision')} {v('moments.resolution')}²"
         extra = " coverage" if v("psm.coverage") else ""
         extra += f"{v('psm.coverage_tiles')}²" if v("psm.coverage") and v("psm.coverage_tiles") != TALK.coverage_tiles else ""
         extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
@@ -161,7 +188,8 @@ class BenchScenes:
     def __init__(self, args):
         self.args = args
         main = Path(getattr(args, "scene", None) or DEFAULT_SCENE)
-        self.scenes = {"default": load_scene(main), "dense": load_scene(main), "sparse": load_scene(SPARSE_SCENE)}
+        self.scenes = {"default": load_scene(main), "dense": load_scene(main), "sparse": load_scene(SPARSE_SCENE),
+                       **{name: load_scene(path) for name, path in BREAK_SCENES.items()}}
 
     def settings(self, cfg: Config):
         return layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,

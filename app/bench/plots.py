@@ -3,6 +3,11 @@
 
   psm_pareto.png, ssao_pareto.png   error vs GPU ms of every configuration, Pareto front marked
   psm_talk_bars.png                 PSM 256³ 8K: clear / voxelize / propagate, talk vs here
+  techniques_pareto_ms.png          every particle-shadow technique (psm.mode): error vs GPU ms, per scene
+  techniques_pareto_memory.png      the same against GPU memory
+``write_technique_plots`` (``psmlab accuracy --suite techniques --plots DIR``) draws, from the
+accuracy table alone, techniques_memory.png (cloud error vs memory) and techniques_ray.png
+(T along one light ray per scene, each technique against the exact reference).
   ssao_talk_bars.png                SSAO 4x4 vs full-res at the talk's sizes, talk vs here
 """
 from __future__ import annotations
@@ -14,6 +19,9 @@ from app.bench.configs import TALK, TALK_SIZES
 from app.bench.lookup import PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, scope_ms, talk_psm, talk_ssao
 from app.bench.stats import pareto_front
 from app.fileio import atomic_write_bytes
+from app.shadows.accuracy import technique_label
+
+_AXES = {"ms": "GPU ms (psm.total, median)", "memory": "GPU memory (MiB)"}
 
 COLORS = ("#8da0cb", "#66c2a5", "#fc8d62")  # one per step
 
@@ -35,6 +43,13 @@ def write_plots(doc: dict, folder) -> tuple[list, str]:
             skipped.append(f"{suite}_pareto.png (no {suite.upper()} configuration has both a time and an error)")
         else:
             paths.append(_save(plt, fig, folder / f"{suite}_pareto.png"))
+    for axis in ("ms", "memory"):
+        fig = _technique_figure(plt, _technique_bench_points(doc, axis), _AXES[axis], "bench accuracy (RMSE, all points)",
+                                f"{doc['device'].get('renderer')} — {doc['date'][:10]}")
+        if fig is None:
+            skipped.append(f"techniques_pareto_{axis}.png (no technique configuration has both a {axis} and an error)")
+        else:
+            paths.append(_save(plt, fig, folder / f"techniques_pareto_{axis}.png"))
     for name, make in (("psm_talk_bars.png", _psm_bars), ("ssao_talk_bars.png", _ssao_bars)):
         fig = make(plt, doc)
         if fig is None:
@@ -105,7 +120,7 @@ def _series(suite, configs) -> list[str]:
     for c in configs:
         s = c["settings"]
         if suite == "psm":
-            out.append("external" if s["psm.mode"] == "external" else
+            out.append(s["psm.mode"] if s["psm.mode"] != "psm" else
                        f"{s['psm.format']}{' coverage' if s['psm.coverage'] else ''}")
         else:
             n = s["ssao.interleave"]
@@ -116,7 +131,7 @@ def _series(suite, configs) -> list[str]:
 def _short(c) -> str:
     s = c["settings"]
     if c["suite"] == "psm":
-        return f"{s['psm.resolution']}²" if s["psm.mode"] == "external" else f"{s['psm.resolution']}²x{s['psm.depth']}"
+        return f"{s['psm.resolution']}²x{s['psm.depth']}" if s["psm.mode"] == "psm" else technique_label(s)
     return f"r{s['ssao.radius_px']:g} s{s['ssao.samples']}"
 
 
@@ -171,3 +186,87 @@ def _ssao_bars(plt, doc):
     fig.suptitle(f"talk: {TALK.gpu}; here: {doc['device'].get('renderer')}", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+# --- every particle-shadow technique -----------------------------------------------------
+
+def _technique_bench_points(doc, axis: str) -> list[dict]:
+    """Bench configurations of the psm suite as {scene, series (psm.mode), label, x, y}."""
+    out = []
+    for c in doc["configs"]:
+        if c["suite"] != "psm" or c["accuracy"].get("value") is None:
+            continue
+        if axis == "ms":
+            x = (c.get("totals", {}).get("psm.total") or {}).get("median_ms")
+        else:
+            x = None if c.get("memory_bytes") is None else c["memory_bytes"] / (1 << 20)
+        if x is not None:
+            s = c["settings"]
+            out.append({"scene": c["scene"], "series": s["psm.mode"], "label": technique_label(s), "x": x,
+                        "y": c["accuracy"]["value"]})
+    return out
+
+
+def _technique_figure(plt, pts: list[dict], xlabel: str, ylabel: str, title: str):
+    """One panel per scene: each technique a colour, the Pareto front (lower x and error) marked."""
+    if not pts:
+        return None
+    scenes = list(dict.fromkeys(p["scene"] for p in pts))
+    fig, axes = plt.subplots(1, len(scenes), figsize=(5.2 * len(scenes), 4.6), squeeze=False)
+    for ax, scene in zip(axes[0], scenes):
+        sub = [p for p in pts if p["scene"] == scene]
+        for series in dict.fromkeys(p["series"] for p in sub):
+            mine = [p for p in sub if p["series"] == series]
+            ax.scatter([p["x"] for p in mine], [p["y"] for p in mine], s=20, alpha=0.8, label=series)
+        front = pareto_front([(p["x"], p["y"]) for p in sub])
+        ax.step([sub[i]["x"] for i in front], [sub[i]["y"] for i in front], where="post", color="black",
+                linewidth=1.0, label="Pareto front")
+        for i in front:
+            ax.annotate(sub[i]["label"], (sub[i]["x"], sub[i]["y"]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        xs = [p["x"] for p in sub]
+        if min(xs) > 0 and max(xs) / min(xs) > 20:
+            ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+        ax.set_title(scene)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def write_technique_plots(rows: list[dict], scenes: dict, base_settings: dict, folder) -> tuple[list, str]:
+    """From ``psmlab accuracy --suite techniques``: techniques_memory.png (cloud RMSE against
+    GPU memory, from ``rows``) and techniques_ray.png (app/shadows/accuracy.py: ray_profiles)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return [], "matplotlib is not installed: no plots (install the optional extra: pip install 'psmlab[plots]')"
+    from app.shadows.accuracy import ray_profiles
+
+    folder = Path(folder)
+    pts = [{"scene": r["scene"], "series": r["mode"], "label": r["label"], "x": r["memory_bytes"] / (1 << 20),
+            "y": r["cloud_rmse"]} for r in rows if r.get("memory_bytes")]
+    paths = []
+    fig = _technique_figure(plt, pts, _AXES["memory"], "cloud RMSE |T - T_ref|",
+                            "every technique: error inside the cloud against GPU memory (psmlab accuracy --suite techniques)")
+    if fig is not None:
+        paths.append(_save(plt, fig, folder / "techniques_memory.png"))
+    profiles = ray_profiles(scenes, base_settings)
+    fig, axes = plt.subplots(1, len(profiles), figsize=(5.2 * len(profiles), 4.2), squeeze=False)
+    for ax, (scene, (z, exact, curves)) in zip(axes[0], profiles.items()):
+        ax.plot(z, exact, color="black", linewidth=2.0, label="exact (float64)")
+        for label, t in curves.items():
+            ax.plot(z, t, linewidth=1.0, label=label)
+        ax.set_xlabel("depth along the light (0, 1: the particles' near and far sides)")
+        ax.set_ylabel("transmittance T")
+        ax.set_title(f"{scene}: the light ray through the particles' mean")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    paths.append(_save(plt, fig, folder / "techniques_ray.png"))
+    return paths, ""

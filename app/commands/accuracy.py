@@ -1,7 +1,10 @@
-"""Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius (Markdown)."""
+"""Print the accuracy tables: PSM error vs resolution and format, every particle-shadow
+technique's error and memory on four scenes (--suite techniques, with --plots DIR: the error
+against memory Pareto plot and transmittance along one light ray per scene), SSAO error vs
+radius (Markdown)."""
 from __future__ import annotations
 
-from app.commands.common import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, common_settings, user_layer
 
 PSM_SIZES = (64, 128, 256)
 PSM_FORMATS = ("rgba8", "optical_depth")
@@ -10,7 +13,9 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "ssao", "fetch", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "all"), default="all")
+    p.add_argument("--plots", metavar="DIR", help="--suite techniques: write techniques_memory.png (error against "
+                   "memory) and techniques_ray.png (T along a light ray against the exact reference) there")
     p.add_argument("--faint", action="store_true",
                    help="PSM table also at particles.alpha=0.002, where 8-bit blending loses faint particles")
 
@@ -19,6 +24,8 @@ def run(args) -> int:
     scene, settings = common_settings(args)
     if args.suite in ("psm", "all"):
         print(psm_table(scene, settings, args.faint))
+    if args.suite in ("techniques", "all"):
+        print(techniques_table(args, settings))
     if args.suite in ("fetch", "all"):
         print(fetch_table(scene, settings))
     if args.suite in ("ssao", "all"):
@@ -68,6 +75,27 @@ def psm_table(scene, settings, faint: bool) -> str:
                 s.update({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": fmt, "particles.alpha": alpha})
                 runs.append(s)
     return "PSM: |T_psm - T_ref| (exact float64 reference)\n\n" + format_error_table(error_table(scene, runs)) + "\n"
+
+
+def techniques_table(args, settings) -> str:
+    from app import SCENE_DIR
+    from app.bench.plots import write_technique_plots
+    from app.scene import load_scene
+    from app.settings import layered_settings
+    from app.shadows.accuracy import TECHNIQUE_SCENES, format_technique_table, technique_table
+
+    scenes, base = {}, {}
+    for name in TECHNIQUE_SCENES:
+        scene = load_scene(args.scene if name == "dense" else SCENE_DIR / f"{name}.toml")
+        scenes[name] = scene
+        base[name] = settings if name == "dense" else layered_settings(scene.settings, **user_layer(args))
+    rows = technique_table(scenes, base)
+    out = ("Every technique: |T - T_ref| (exact float64 reference) and GPU memory; dense = "
+           f"{args.scene}\n\n" + format_technique_table(rows) + "\n")
+    if args.plots:
+        paths, note = write_technique_plots(rows, scenes, base, args.plots)
+        out += "".join(f"wrote {p}\n" for p in paths) + (note + "\n" if note else "")
+    return out
 
 
 def ssao_table(scene, settings) -> str:

@@ -1,6 +1,11 @@
 """The error table: each technique's |T - T_ref| against the exact float64 reference
 (app/reference/transmittance.py) on the documented point set, one row per settings; the
-technique is whichever psm.mode each settings names, sampled through app/shadows/sampling.py."""
+technique is whichever psm.mode each settings names, sampled through app/shadows/sampling.py.
+
+The techniques table (``psmlab accuracy --suite techniques``): every technique (TECHNIQUE_RUNS)
+on the dense, sparse, sheets and layers scenes (TECHNIQUE_SCENES; the last two are made to
+break FOM and the moments), with its GPU memory; ``technique_label`` names a configuration
+the same way here, in the bench and in the plots."""
 from __future__ import annotations
 
 import numpy as np
@@ -35,8 +40,10 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
                 ps = reference_points(scene, particles, light, n_cloud=n_cloud, grid=grid)
                 cache[key] = (ps, reference_transmittance(particles.position, particles.radius, particles.alpha, light, ps.points))
             ps, t_ref = cache[key]
-            t = sample_transmittance(ctx, scene, s, ps.points)
-            row = {"mode": s["psm.mode"], "resolution": s["psm.resolution"], "depth": s["psm.depth"],
+            stats = {}
+            t = sample_transmittance(ctx, scene, s, ps.points, stats)
+            row = {"mode": s["psm.mode"], "label": technique_label(s), "memory_bytes": stats.get("psm.memory_bytes"),
+                   "resolution": s["psm.resolution"], "depth": s["psm.depth"],
                    "format": s["psm.format"], "coverage": s["psm.coverage"], "particles": particles.count,
                    "particles_alpha": s["particles.alpha"]}  # None: as the scene's emitters say
             for name, sel in (("cloud", ps.subset == "cloud"), ("receivers", ps.subset == "receivers"),
@@ -48,3 +55,105 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
         if own_ctx:
             ctx.release()
     return rows
+
+
+# Every technique at sizes a game would pick: the PSM at three sizes (optical-depth storage,
+# its more accurate format), the external map, FOM at K = 1, 2, 4, 8 with and without the
+# window, the moments in both precisions and with the lower bound (overestimation 0).
+TECHNIQUE_RUNS = (
+    *({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": "optical_depth"} for n in (64, 128, 256)),
+    {"psm.mode": "psm", "psm.resolution": 256, "psm.depth": 256, "psm.format": "rgba8"},
+    {"psm.mode": "external", "psm.resolution": 256},
+    *({"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": k, "fom.window": w}
+      for k in (1, 2, 4, 8) for w in ("none", "hanning")),
+    {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7},
+    {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float16", "moments.bias": 5e-5},
+    {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7,
+     "moments.overestimation": 0.0},
+)
+TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers")  # dense: the main scene
+
+
+def technique_label(s) -> str:
+    """A short name of a configuration's technique and its size (s: Settings or a dict)."""
+    mode = s["psm.mode"]
+    if mode == "psm":
+        return f"psm {s['psm.resolution']}²x{s['psm.depth']} {s['psm.format']}"
+    if mode == "external":
+        return f"external {s['psm.resolution']}²"
+    if mode == "fom":
+        return f"fom K={s['fom.coefficients']} {s['fom.window']} {s['fom.resolution']}²"
+    if mode == "moments":
+        over = s.get("moments.overestimation")
+        bound = "" if over is None or over == 0.25 else f" over={over:g}"
+        return f"moments4 {s['moments.precision']}{bound} {s['moments.resolution']}²"
+    return mode
+
+
+def technique_table(scenes: dict, base_settings: dict, runs=TECHNIQUE_RUNS, n_cloud: int = 2048,
+                    grid: int = 40) -> list[dict]:
+    """error_table of every run on every scene ({name: Scene}); ``base_settings`` ({name:
+    Settings}) are each scene's settings with the user's layer; rows gain ``scene``."""
+    ctx = create_headless_context()
+    rows = []
+    try:
+        for name, scene in scenes.items():
+            runs_here = []
+            for overrides in runs:
+                s = base_settings[name].copy()
+                s.update(dict(overrides), where="accuracy techniques sweep")
+                runs_here.append(s)
+            for row in error_table(scene, runs_here, ctx=ctx, n_cloud=n_cloud, grid=grid):
+                rows.append({"scene": name, **row})
+    finally:
+        ctx.release()
+    return rows
+
+
+def format_technique_table(rows: list[dict]) -> str:
+    """Markdown: per scene and technique, memory and |T - T_ref| (cloud / receivers)."""
+    out = ["| scene | technique | memory MiB | cloud RMSE | cloud p99 | cloud max | receivers RMSE | receivers max |",
+           "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for r in rows:
+        mib = "" if r["memory_bytes"] is None else f"{r['memory_bytes'] / (1 << 20):.2f}"
+        out.append(f"| {r['scene']} | {r['label']} | {mib} | {r['cloud_rmse']:.4f} | {r['cloud_p99']:.4f} | "
+                   f"{r['cloud_max']:.4f} | {r['receivers_rmse']:.4f} | {r['receivers_max']:.4f} |")
+    return "\n".join(out)
+
+
+# The ray plot's techniques: one of each, at the sizes of TECHNIQUE_RUNS.
+RAY_RUNS = (
+    {"psm.mode": "psm", "psm.resolution": 128, "psm.depth": 128, "psm.format": "optical_depth"},
+    {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 2, "fom.window": "none"},
+    {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 8, "fom.window": "none"},
+    {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 8, "fom.window": "hanning"},
+    {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7},
+)
+
+
+def ray_profiles(scenes: dict, base_settings: dict, runs=RAY_RUNS, n: int = 160) -> dict:
+    """{scene: (depth (n,), exact T (n,), {label: T (n,)})} along the light ray through the
+    particles' mean position, from just before the particles' volume to just beyond it
+    (depth 0..1 = the volume's near and far sides)."""
+    from app.shadows.psm.volume import fit_particles
+
+    ctx = create_headless_context()
+    out = {}
+    try:
+        for name, scene in scenes.items():
+            s0 = base_settings[name]
+            particles, light = particles_at(scene, s0), light_direction(scene, s0)
+            vol = fit_particles(particles, light)
+            uv = vol.to_volume(particles.position.astype(np.float64).mean(axis=0, keepdims=True))[0, :2]
+            z = np.linspace(-0.05, 1.05, n)
+            points = vol.to_world(np.stack([np.full(n, uv[0]), np.full(n, uv[1]), z], axis=1))
+            exact = reference_transmittance(particles.position, particles.radius, particles.alpha, light, points)
+            curves = {}
+            for overrides in runs:
+                s = s0.copy()
+                s.update(dict(overrides), where="accuracy ray plot")
+                curves[technique_label(s)] = sample_transmittance(ctx, scene, s, points)
+            out[name] = (z, exact, curves)
+    finally:
+        ctx.release()
+    return out

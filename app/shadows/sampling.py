@@ -59,12 +59,15 @@ def sample_points(source, points) -> np.ndarray:
             shaders.release()
 
 
-def sample_transmittance(ctx, scene, settings, points) -> np.ndarray:
+def sample_transmittance(ctx, scene, settings, points, stats: dict | None = None) -> np.ndarray:
     """One frame of the particle-shadow pass alone (the technique psm.mode names), then
-    particle_transmittance() at ``points``."""
+    particle_transmittance() at ``points``; ``stats`` (a dict) gets the frame's stats (its
+    psm.memory_bytes)."""
     renderer = Renderer(ctx, scene, settings, pipeline=[ParticleShadowPass])
     try:
         renderer.render()
+        if stats is not None:
+            stats.update(renderer.last_frame.stats)
         return sample_points(renderer, points)
     finally:
         renderer.release()

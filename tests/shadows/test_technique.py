@@ -34,7 +34,7 @@ def test_the_registry_serves_every_psm_mode_choice():
         assert set(cls.writes) <= set(ParticleShadowPass.writes), mode
     # What the pass declares it may write: the binding and every technique's resources.
     assert ParticleShadowPass.writes == ("particle_shadow", "psm.volume", "psm.texture", "psm.local",
-                                         "psm.coverage_mask", "psm.translucency")
+                                         "psm.coverage_mask", "psm.translucency", "fom.map", "moments.map")
     with pytest.raises(KeyError, match="psm.mode='nope'"):
         technique_class("nope")
 

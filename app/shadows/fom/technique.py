@@ -69,7 +69,8 @@ def fom_depth(z):
 @register
 class FomTechnique(ParticleShadowTechnique):
     mode = "fom"
-    settings_keys = ("fom.coefficients", "fom.window", "fom.resolution", "psm.memory_budget_mb")
+    settings_group = "fom"  # and psm.memory_budget_mb, which every technique answers to
+    settings_keys = ("fom.coefficients", "fom.window", "fom.resolution")
     writes = ("psm.volume", "fom.map")
     debug_views = ("fom.coefficients", "receivers.transmittance")
 

@@ -44,8 +44,8 @@ SAMPLE = UniformBlock("shadows/moments/sample_params.glsl", "MomentsSample", bin
 @register
 class MomentsTechnique(ParticleShadowTechnique):
     mode = "moments"
-    settings_keys = ("moments.precision", "moments.bias", "moments.overestimation", "moments.resolution",
-                     "psm.memory_budget_mb")
+    settings_group = "moments"  # and psm.memory_budget_mb, which every technique answers to
+    settings_keys = ("moments.precision", "moments.bias", "moments.overestimation", "moments.resolution")
     writes = ("psm.volume", "moments.map")
     debug_views = ("moments.moments", "receivers.transmittance")
 
