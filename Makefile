@@ -6,7 +6,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.installed
 
-.PHONY: run test capture screenshots bench clean
+.PHONY: run test capture screenshots technique-plots bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,10 +30,21 @@ screenshots: $(STAMP)
 	$(SHOT) --set psm.mode=external --out screenshots/psm_mode_external.png
 	$(SHOT) --set psm.mode=off --out screenshots/psm_mode_off.png
 	for n in 1 2 4; do $(SHOT) --set ssao.interleave=$$n --view ao --out screenshots/ao_interleave_$$n.png; done
+	# issue 15's failure cases, side by side: FOM rings on thin sheets, the moments leak on far-apart layers
+	$(SHOT) --scene assets/scenes/sheets.toml --set psm.mode=psm --set psm.format=optical_depth --out screenshots/sheets_psm.png
+	$(SHOT) --scene assets/scenes/sheets.toml --set psm.mode=fom --set fom.coefficients=2 --set fom.window=none --out screenshots/sheets_fom_k2.png
+	$(SHOT) --scene assets/scenes/sheets.toml --set psm.mode=fom --set fom.coefficients=8 --set fom.window=hanning --out screenshots/sheets_fom_k8.png
+	$(SHOT) --scene assets/scenes/layers.toml --set psm.mode=psm --set psm.format=optical_depth --out screenshots/layers_psm.png
+	$(SHOT) --scene assets/scenes/layers.toml --set psm.mode=moments --out screenshots/layers_moments.png
+	$(SHOT) --scene assets/scenes/layers.toml --set psm.mode=moments --set moments.overestimation=0 --out screenshots/layers_moments_lower.png
 	xvfb-run -a -s "-screen 0 1280x800x24" $(BIN)/psmlab --size 1280x720 --frames 20 --screenshot screenshots/window.png
 	for v in $(DEBUG_VIEWS); do \
 	  xvfb-run -a -s "-screen 0 1280x800x24" $(BIN)/psmlab --frames 20 --debug-view $$v --screenshot screenshots/view_$$v.png || exit 1; \
 	done
+
+# Every particle-shadow technique's error and memory (the README's trade; the tables in techniques.md).
+technique-plots: $(STAMP)
+	$(BIN)/psmlab accuracy --suite techniques --plots docs/plots > docs/plots/techniques.md
 
 bench: $(STAMP)
 	$(BIN)/psmlab bench --suite all --out bench-out

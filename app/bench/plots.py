@@ -19,7 +19,7 @@ from app.bench.configs import TALK, TALK_SIZES
 from app.bench.lookup import PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SIZE, scope_ms, talk_psm, talk_ssao
 from app.bench.stats import pareto_front
 from app.fileio import atomic_write_bytes
-from app.shadows.accuracy import technique_label
+from app.shadows.accuracy import ray_profiles, technique_label
 
 _AXES = {"ms": "GPU ms (psm.total, median)", "memory": "GPU memory (MiB)"}
 
@@ -246,8 +246,6 @@ def write_technique_plots(rows: list[dict], scenes: dict, base_settings: dict, f
         import matplotlib.pyplot as plt
     except ImportError:
         return [], "matplotlib is not installed: no plots (install the optional extra: pip install 'psmlab[plots]')"
-    from app.shadows.accuracy import ray_profiles
-
     folder = Path(folder)
     pts = [{"scene": r["scene"], "series": r["mode"], "label": r["label"], "x": r["memory_bytes"] / (1 << 20),
             "y": r["cloud_rmse"]} for r in rows if r.get("memory_bytes")]

@@ -14,6 +14,7 @@ from app.gpu.context import create_headless_context
 from app.reference.transmittance import error_metrics, reference_points, reference_transmittance
 from app.scene import light_direction, particles_at, scene_settings
 from app.settings import Settings
+from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_transmittance
 
 
@@ -135,8 +136,6 @@ def ray_profiles(scenes: dict, base_settings: dict, runs=RAY_RUNS, n: int = 160)
     """{scene: (depth (n,), exact T (n,), {label: T (n,)})} along the light ray through the
     particles' mean position, from just before the particles' volume to just beyond it
     (depth 0..1 = the volume's near and far sides)."""
-    from app.shadows.psm.volume import fit_particles
-
     ctx = create_headless_context()
     out = {}
     try:

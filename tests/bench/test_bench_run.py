@@ -63,8 +63,8 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
         if c["suite"] == "psm":
             assert s["ssao.enabled"] is False  # only what the configuration is about
             assert not any(k.startswith("ssao.") for k in c["scopes"])
-            if s["psm.mode"] == "external":
-                want = {"psm.external"}
+            if s["psm.mode"] in ("external", "fom", "moments"):  # one step each
+                want = {f"psm.{s['psm.mode']}"}
             elif s["psm.voxelize"] == "raster":
                 want = {"psm.clear", "psm.voxelize", "psm.propagate"}
             else:  # the compute voxelization's clear is folded into its propagation
