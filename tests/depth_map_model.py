@@ -1,11 +1,30 @@
 """Float64 numpy models of the depth-function maps (psm.mode=fom and moments) for
 tests/shadows/fom/ and tests/shadows/moments/, written from the papers' formulas, not from the
-GLSL: each texel's channels summed over the particles, and the reconstruction at a depth."""
+GLSL: each texel's channels summed over the particles, and the reconstruction at a depth; and
+the runner both test modules drive the pass with."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
+
+from shadow_frames import PsmRunner
 
 TAU_MAX_LOCAL = 16.0  # one particle's cap (app/shadows/depth_map.py)
+
+
+@pytest.fixture
+def runner(ctx, shaders):
+    """(Imported by the test modules that use it.) The particle-shadow pass on hand-made particles."""
+    r = PsmRunner(ctx, shaders)
+    yield r
+    r.release()
+
+
+def run_map(runner, mode, particles, light, **kw):
+    """One frame of psm.mode=``mode`` at a 32² map (unless ``kw`` says), and its channels read back."""
+    kw = {"psm__mode": mode, f"{mode}__resolution": 32, **kw}
+    frame = runner.run(particles, light_dir=light, **kw)
+    return frame, runner.pass_.technique.map.read_channels()
 
 
 def texel_taus(particles, volume, resolution):

@@ -23,11 +23,11 @@ import numpy as np
 
 from app.errors import GpuError
 from app.frame import Resources
-from app.gpu.interface import GlslConstants
+from app.gpu.interface import BlockBuffer, GlslConstants
 from app.gpu.uniforms import write_uniform
 from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
-from app.shadows.technique import MIB, ParticleShadowBinding
+from app.shadows.technique import MIB, ParticleShadowBinding, ParticleShadowTechnique
 
 MAX_TARGETS = 5  # 2 * 8 + 1 Fourier channels in 4-channel targets
 CONSTANTS = GlslConstants("shadows/depth_map/constants.glsl", {
@@ -136,3 +136,35 @@ class DepthMap:
         self.textures = []
         self.splat.release()
 
+
+
+class DepthMapTechnique(ParticleShadowTechnique):
+    """What FOM and the moments share: a DepthMap, a sample block whose fields include
+    u_ps_matrix and u_targets, frame outputs psm.volume and ``<mode>.map`` (the first target)."""
+
+    contribution = ""  # the technique's GLSL of map_contribution()
+    glsl = ""  # the technique's GLSL of particle_transmittance()
+    sample_block = None  # its UniformBlock
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.map = DepthMap(ctx, shaders, self.contribution, self.mode)
+        self.sample_params = BlockBuffer(ctx, self.sample_block)
+
+    def memory_bytes(self) -> int:
+        return self.map.memory_bytes()
+
+    def splat(self, frame, resolution: int, channels: int, dtype: str, defines: dict, params: dict) -> DepthMapBinding:
+        """Allocate (if the size changed), splat the frame's particles, write the sample block
+        (``params`` besides the matrix and target count) and return the binding."""
+        self.map.allocate(resolution, channels, dtype, frame.settings["psm.memory_budget_mb"])
+        volume = self.map.build(frame, f"psm.{self.mode}", defines)
+        frame["psm.volume"] = volume
+        frame[f"{self.mode}.map"] = self.map.textures[0]
+        self.sample_params.write({"u_ps_matrix": np.asarray(volume.world_to_volume, np.float32),
+                                  "u_targets": len(self.map.textures), **params})
+        return DepthMapBinding(self.mode, self.glsl, self.map.textures, self.sample_params)
+
+    def release(self):
+        self.map.release()
+        self.sample_params.release()

@@ -25,9 +25,9 @@ import math
 import numpy as np
 
 from app.frame import Frame
-from app.gpu.interface import BlockBuffer, GlslConstants, UniformBlock
-from app.shadows.depth_map import DepthMap, DepthMapBinding
-from app.shadows.technique import ParticleShadowTechnique, register
+from app.gpu.interface import GlslConstants, UniformBlock
+from app.shadows.depth_map import DepthMapBinding, DepthMapTechnique
+from app.shadows.technique import register
 
 MAX_TERMS = 8
 DEPTH_MARGIN = 0.1
@@ -67,34 +67,19 @@ def fom_depth(z):
 
 
 @register
-class FomTechnique(ParticleShadowTechnique):
+class FomTechnique(DepthMapTechnique):
     mode = "fom"
     settings_group = "fom"  # and psm.memory_budget_mb, which every technique answers to
     settings_keys = ("fom.coefficients", "fom.window", "fom.resolution")
     writes = ("psm.volume", "fom.map")
     debug_views = ("fom.coefficients", "receivers.transmittance")
-
-    def __init__(self, ctx, shaders):
-        super().__init__(ctx, shaders)
-        self.map = DepthMap(ctx, shaders, "shadows/fom/contribution.glsl", "fom")
-        self.sample_params = BlockBuffer(ctx, SAMPLE)
-
-    def memory_bytes(self) -> int:
-        return self.map.memory_bytes()
+    contribution = "shadows/fom/contribution.glsl"
+    glsl = "shadows/fom/sample.glsl"
+    sample_block = SAMPLE
 
     def build(self, frame: Frame) -> DepthMapBinding:
         s = frame.settings
         terms = s["fom.coefficients"]
-        self.map.allocate(s["fom.resolution"], 2 * terms + 1, "f4", s["psm.memory_budget_mb"])
-        volume = self.map.build(frame, "psm.fom", {"FOM_TERMS": terms})
-        frame["psm.volume"] = volume
-        frame["fom.map"] = self.map.textures[0]
         sigma = window_factors(s["fom.window"], terms) + [0.0] * (MAX_TERMS - terms)
-        self.sample_params.write({"u_ps_matrix": np.asarray(volume.world_to_volume, np.float32),
-                                  "u_sigma": np.reshape(sigma, (2, 4)), "u_terms": terms,
-                                  "u_targets": len(self.map.textures)})
-        return DepthMapBinding(self.mode, "shadows/fom/sample.glsl", self.map.textures, self.sample_params)
-
-    def release(self):
-        self.map.release()
-        self.sample_params.release()
+        return self.splat(frame, s["fom.resolution"], 2 * terms + 1, "f4", {"FOM_TERMS": terms},
+                          {"u_sigma": np.reshape(sigma, (2, 4)), "u_terms": terms})

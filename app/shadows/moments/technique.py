@@ -24,12 +24,10 @@ moments.map (the first target: b_0..b_3; DepthMap.read_channels reads every chan
 """
 from __future__ import annotations
 
-import numpy as np
-
 from app.frame import Frame
-from app.gpu.interface import BlockBuffer, UniformBlock
-from app.shadows.depth_map import DepthMap, DepthMapBinding
-from app.shadows.technique import ParticleShadowTechnique, register
+from app.gpu.interface import UniformBlock
+from app.shadows.depth_map import DepthMapBinding, DepthMapTechnique
+from app.shadows.technique import register
 
 CHANNELS = 5  # b_0 and 4 power moments
 DTYPES = {"float32": "f4", "float16": "f2"}
@@ -42,32 +40,17 @@ SAMPLE = UniformBlock("shadows/moments/sample_params.glsl", "MomentsSample", bin
 
 
 @register
-class MomentsTechnique(ParticleShadowTechnique):
+class MomentsTechnique(DepthMapTechnique):
     mode = "moments"
     settings_group = "moments"  # and psm.memory_budget_mb, which every technique answers to
     settings_keys = ("moments.precision", "moments.bias", "moments.overestimation", "moments.resolution")
     writes = ("psm.volume", "moments.map")
     debug_views = ("moments.moments", "receivers.transmittance")
-
-    def __init__(self, ctx, shaders):
-        super().__init__(ctx, shaders)
-        self.map = DepthMap(ctx, shaders, "shadows/moments/contribution.glsl", "moments")
-        self.sample_params = BlockBuffer(ctx, SAMPLE)
-
-    def memory_bytes(self) -> int:
-        return self.map.memory_bytes()
+    contribution = "shadows/moments/contribution.glsl"
+    glsl = "shadows/moments/sample.glsl"
+    sample_block = SAMPLE
 
     def build(self, frame: Frame) -> DepthMapBinding:
         s = frame.settings
-        self.map.allocate(s["moments.resolution"], CHANNELS, DTYPES[s["moments.precision"]], s["psm.memory_budget_mb"])
-        volume = self.map.build(frame, "psm.moments", {})
-        frame["psm.volume"] = volume
-        frame["moments.map"] = self.map.textures[0]
-        self.sample_params.write({"u_ps_matrix": np.asarray(volume.world_to_volume, np.float32),
-                                  "u_bias": float(s["moments.bias"]), "u_overestimation": float(s["moments.overestimation"]),
-                                  "u_targets": len(self.map.textures)})
-        return DepthMapBinding(self.mode, "shadows/moments/sample.glsl", self.map.textures, self.sample_params)
-
-    def release(self):
-        self.map.release()
-        self.sample_params.release()
+        return self.splat(frame, s["moments.resolution"], CHANNELS, DTYPES[s["moments.precision"]], {},
+                          {"u_bias": float(s["moments.bias"]), "u_overestimation": float(s["moments.overestimation"])})

@@ -13,7 +13,11 @@ void map_fetch(vec2 uv, int targets, out float c[MAP_MAX_TARGETS * 4]) {
     }
 }
 
-// Light-space coordinates of a world point, and whether the map covers it across the light.
-bool map_covers(vec3 p) {
-    return all(greaterThanEqual(p.xy, vec2(0.0))) && all(lessThanEqual(p.xy, vec2(1.0)));
+// The volume coordinates p of a world point and its texel's channels; false where the map
+// casts nothing on it (outside the map across the light, or in front of the volume).
+bool map_lookup(vec3 world, mat4 ps_matrix, int targets, out vec3 p, out float c[MAP_MAX_TARGETS * 4]) {
+    p = (ps_matrix * vec4(world, 1.0)).xyz;
+    if (any(lessThan(p.xy, vec2(0.0))) || any(greaterThan(p.xy, vec2(1.0))) || p.z <= 0.0) return false;
+    map_fetch(p.xy, targets, c);
+    return true;
 }

@@ -5,10 +5,9 @@
 #include "shadows/depth_map/fetch.glsl"
 
 float particle_transmittance(vec3 world) {
-    vec3 p = (u_ps_matrix * vec4(world, 1.0)).xyz;
-    if (!map_covers(p) || p.z <= 0.0) return 1.0;
+    vec3 p;
     float c[MAP_MAX_TARGETS * 4];
-    map_fetch(p.xy, u_targets, c);
+    if (!map_lookup(world, u_ps_matrix, u_targets, p, c)) return 1.0;
     float total = max(c[0], 0.0);
     if (p.z >= 1.0) return exp(-total);
     float d = FOM_DEPTH_MARGIN + p.z * (1.0 - 2.0 * FOM_DEPTH_MARGIN);

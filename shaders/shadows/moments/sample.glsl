@@ -43,10 +43,9 @@ float moments_fraction_before(vec4 b, float z) {
 }
 
 float particle_transmittance(vec3 world) {
-    vec3 p = (u_ps_matrix * vec4(world, 1.0)).xyz;
-    if (!map_covers(p) || p.z <= 0.0) return 1.0;
+    vec3 p;
     float c[MAP_MAX_TARGETS * 4];
-    map_fetch(p.xy, u_targets, c);
+    if (!map_lookup(world, u_ps_matrix, u_targets, p, c)) return 1.0;
     float b0 = max(c[0], 0.0);
     if (p.z >= 1.0 || b0 < 1.0e-7) return exp(-b0);
     vec4 b = vec4(c[1], c[2], c[3], c[4]) / b0;

@@ -10,21 +10,12 @@ from app.shadows.fom.technique import DEPTH_MARGIN, window_factors
 from app.shadows.sampling import sample_points
 from app import SCENE_DIR
 
-from depth_map_model import (assert_sound, fom_channels, fom_tau, ray_points, texel_points, texel_taus)
-from shadow_frames import LIGHT, PsmRunner, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
+from depth_map_model import (assert_sound, fom_channels, fom_tau, ray_points, texel_points, texel_taus, run_map, runner)  # noqa: F401 (runner: a fixture)
+from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 
-@pytest.fixture
-def fom(ctx, shaders):
-    runner = PsmRunner(ctx, shaders)
-    yield runner
-    runner.release()
-
-
-def run(fom, particles, light=LIGHT, **kw):
-    kw = {"psm__mode": "fom", "fom__resolution": 32, **kw}
-    frame = fom.run(particles, light_dir=light, **kw)
-    return frame, fom.pass_.technique.map.read_channels()
+def run(runner, particles, light=LIGHT, **kw):
+    return run_map(runner, "fom", particles, light, **kw)
 
 
 def test_window_factors_closed_forms():
@@ -36,9 +27,9 @@ def test_window_factors_closed_forms():
 
 
 @pytest.mark.parametrize("terms,window", [(1, "none"), (3, "hanning"), (8, "lanczos")])
-def test_map_and_reconstruction_match_the_float64_model(fom, terms, window):
+def test_map_and_reconstruction_match_the_float64_model(runner, terms, window):
     p = cloud(40, seed=4, alpha=0.35, radius=0.9, spread=(1.2, 0.8, 1.2))
-    frame, ch = run(fom, p, fom__coefficients=terms, fom__window=window)
+    frame, ch = run(runner, p, fom__coefficients=terms, fom__window=window)
     vol = frame["psm.volume"]
     tau, depth = texel_taus(p, vol, 32)
     want = fom_channels(tau, depth, terms, DEPTH_MARGIN)
@@ -55,7 +46,7 @@ def test_map_and_reconstruction_match_the_float64_model(fom, terms, window):
     assert outside[0] == pytest.approx(np.exp(-want[0, 16, 16]), rel=1e-4) and outside[1] == 1.0
 
 
-def test_against_the_exact_reference_on_a_small_cloud(fom):
+def test_against_the_exact_reference_on_a_small_cloud(runner):
     """Stated tolerance, from this test's own measurement (RMSE over 600 cloud points): K = 8
     within 0.05, K = 1 within 0.12 and worse than K = 8 (more terms, closer)."""
     p = cloud(800, seed=2, alpha=0.3, radius=0.4)
@@ -64,7 +55,7 @@ def test_against_the_exact_reference_on_a_small_cloud(fom):
     ref = reference_transmittance(p.position, p.radius, p.alpha, LIGHT, pts)
     rmse = {}
     for k in (1, 8):
-        frame, ch = run(fom, p, fom__resolution=64, fom__coefficients=k, fom__window="none")
+        frame, ch = run(runner, p, fom__resolution=64, fom__coefficients=k, fom__window="none")
         t = sample_points(frame, pts)
         assert_sound(ch, t)
         rmse[k] = np.sqrt(np.mean((t - ref) ** 2))
@@ -72,9 +63,9 @@ def test_against_the_exact_reference_on_a_small_cloud(fom):
 
 
 @pytest.mark.parametrize("alpha", [0.0, 1e-6, 1.0])
-def test_sound_for_every_alpha(fom, alpha):
+def test_sound_for_every_alpha(runner, alpha):
     p = cloud(300, seed=5, alpha=alpha, radius=0.5)
-    frame, ch = run(fom, p, fom__coefficients=8, fom__window="none")
+    frame, ch = run(runner, p, fom__coefficients=8, fom__window="none")
     vol = frame["psm.volume"]
     pts, _ = ray_points(vol, (0.5, 0.5))
     t = sample_points(frame, np.concatenate([pts, p.position.astype(np.float64)]))
@@ -89,9 +80,9 @@ def test_sound_for_every_alpha(fom, alpha):
         assert np.abs(ch[0] - tau.sum(-1)).max() < 1e-4 * tau.sum(-1).max() and t.min() < 1e-3
 
 
-def test_one_particle_casts_its_own_factor_beyond_it(fom):
+def test_one_particle_casts_its_own_factor_beyond_it(runner):
     p = make_particles([[0.3, 2.0, -0.2]], radius=0.6, alpha=0.4)
-    frame, ch = run(fom, p, light=(0, -1, 0), fom__coefficients=4)
+    frame, ch = run(runner, p, light=(0, -1, 0), fom__coefficients=4)
     vol = frame["psm.volume"]
     t = sample_points(frame, vol.to_world(np.array([[0.5, 0.5, 1.5], [0.5, 0.5, 1.0], [0.5, 0.5, -0.5]])))
     ref = reference_transmittance(p.position, p.radius, p.alpha, (0, -1, 0), vol.to_world(np.array([[0.5, 0.5, 1.5]])))
@@ -100,23 +91,23 @@ def test_one_particle_casts_its_own_factor_beyond_it(fom):
     assert_sound(ch, t)
 
 
-def test_grazing_light_and_many_particles(fom):
+def test_grazing_light_and_many_particles(runner):
     """200K particles (what runs in seconds on llvmpipe; 1M is left to the bench) under a light
     that grazes the cloud: finite, in [0, 1], darker beyond than in front."""
     p = cloud(200_000, seed=6, alpha=0.05, radius=0.05)
     for light in (LIGHT, (1.0, -1e-3, 0.0)):
-        frame, ch = run(fom, p, light=light, fom__resolution=64, fom__coefficients=8, fom__window="none")
+        frame, ch = run(runner, p, light=light, fom__resolution=64, fom__coefficients=8, fom__window="none")
         pts, _ = ray_points(frame["psm.volume"], (0.5, 0.5), 32)
         t = sample_points(frame, pts)
         assert_sound(ch, t)
         assert t[-1] < 0.5 < t[0], light
 
 
-def test_reversed_particle_order_gives_the_same_map(fom):
+def test_reversed_particle_order_gives_the_same_map(runner):
     p = cloud(3000, seed=7, alpha=0.3)
-    _, a = run(fom, p, fom__coefficients=8)
+    _, a = run(runner, p, fom__coefficients=8)
     rev = make_particles(p.position[::-1].copy(), p.radius[::-1].copy(), p.alpha[::-1].copy())
-    _, b = run(fom, rev, fom__coefficients=8)
+    _, b = run(runner, rev, fom__coefficients=8)
     # Float blending: the same sums in another order, a few ulps of the largest value apart.
     assert np.abs(a - b).max() <= 1e-5 * np.abs(a).max()
 
@@ -133,7 +124,7 @@ def max_rise_along_rays(frame, p, light, uvs=((0.5, 0.5), (0.4, 0.6), (0.6, 0.45
     return worst
 
 
-def test_ringing_on_the_sheets_scene(fom):
+def test_ringing_on_the_sheets_scene(runner):
     """The known failure, measured on assets/scenes/sheets.toml (64² map, 3 rays of 96 points):
     the unwindowed series has negative density lobes, so T rises along the ray behind a sheet
     (measured: 0.016 at K = 2, 0.045 at K = 8); the Hanning window removes it (0.002 at K = 8)
@@ -144,9 +135,9 @@ def test_ringing_on_the_sheets_scene(fom):
     light = light_direction(scene, s)
     rise = {}
     for k, window in ((2, "none"), (8, "none"), (8, "hanning")):
-        frame, _ = run(fom, p, light=light, fom__resolution=64, fom__coefficients=k, fom__window=window)
+        frame, _ = run(runner, p, light=light, fom__resolution=64, fom__coefficients=k, fom__window=window)
         rise[k, window] = max_rise_along_rays(frame, p, light)
-    frame = fom.run(p, light_dir=light, psm__mode="psm", psm__format="optical_depth")
+    frame = runner.run(p, light_dir=light, psm__mode="psm", psm__format="optical_depth")
     rise["psm"] = max_rise_along_rays(frame, p, light)
     assert rise[2, "none"] > 0.01 and rise[8, "none"] > 0.03, rise
     assert rise[8, "hanning"] < 0.005 and rise["psm"] < 1e-6, rise

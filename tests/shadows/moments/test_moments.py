@@ -11,28 +11,19 @@ from app.scene import light_direction, load_scene, particles_at, scene_settings
 from app.shadows.sampling import sample_points
 
 from depth_map_model import (assert_sound, moments_channels, moments_transmittance, ray_points, texel_points,
-                             texel_taus)
-from shadow_frames import LIGHT, PsmRunner, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
+                             texel_taus, run_map, runner)
+from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 
-@pytest.fixture
-def moments(ctx, shaders):
-    runner = PsmRunner(ctx, shaders)
-    yield runner
-    runner.release()
-
-
-def run(moments, particles, light=LIGHT, **kw):
-    kw = {"psm__mode": "moments", "moments__resolution": 32, **kw}
-    frame = moments.run(particles, light_dir=light, **kw)
-    return frame, moments.pass_.technique.map.read_channels()
+def run(runner, particles, light=LIGHT, **kw):
+    return run_map(runner, "moments", particles, light, **kw)
 
 
 @pytest.mark.parametrize("overestimation", [0.0, 0.25, 1.0])
-def test_map_and_bound_match_the_float64_model(moments, overestimation):
+def test_map_and_bound_match_the_float64_model(runner, overestimation):
     p = cloud(40, seed=4, alpha=0.35, radius=0.9, spread=(1.2, 0.8, 1.2))
     bias = 5e-7
-    frame, ch = run(moments, p, moments__overestimation=overestimation, moments__bias=bias)
+    frame, ch = run(runner, p, moments__overestimation=overestimation, moments__bias=bias)
     vol = frame["psm.volume"]
     tau, depth = texel_taus(p, vol, 32)
     want = moments_channels(tau, depth)
@@ -47,7 +38,7 @@ def test_map_and_bound_match_the_float64_model(moments, overestimation):
     assert outside[0] == pytest.approx(np.exp(-want[0, 16, 16]), rel=1e-4) and outside[1] == 1.0
 
 
-def test_the_bound_brackets_the_truth_and_two_layers_are_exact(moments):
+def test_the_bound_brackets_the_truth_and_two_layers_are_exact(runner):
     """Over a ray, the lower bound (overestimation 0) lets through at least the exact light and
     the upper bound (1) at most; with all the optical depth at two depths (two particles on one
     ray) four moments determine it, so between them the bounds agree with the exact T."""
@@ -55,7 +46,7 @@ def test_the_bound_brackets_the_truth_and_two_layers_are_exact(moments):
     light = (0, -1, 0)
     t = {}
     for o in (0.0, 1.0):
-        frame, _ = run(moments, p, light=light, moments__overestimation=o)
+        frame, _ = run(runner, p, light=light, moments__overestimation=o)
         pts = frame["psm.volume"].to_world(np.array([[0.5 + 0.5 / 32] * 2 + [z] for z in (0.2, 0.5, 0.8)]))
         t[o] = sample_points(frame, pts)
     exact = reference_transmittance(p.position, p.radius, p.alpha, light, pts)
@@ -63,7 +54,7 @@ def test_the_bound_brackets_the_truth_and_two_layers_are_exact(moments):
     assert np.abs(t[0.0] - exact).max() < 0.01 and np.abs(t[1.0] - exact).max() < 0.01
 
 
-def test_against_the_exact_reference_on_a_small_cloud(moments):
+def test_against_the_exact_reference_on_a_small_cloud(runner):
     """Stated tolerance, from this test's own measurement (RMSE over 600 cloud points): within
     0.09 in float32 and float16 (bias 5e-5) alike, and within 0.01 of each other."""
     p = cloud(800, seed=2, alpha=0.3, radius=0.4)
@@ -72,7 +63,7 @@ def test_against_the_exact_reference_on_a_small_cloud(moments):
     ref = reference_transmittance(p.position, p.radius, p.alpha, LIGHT, pts)
     rmse = {}
     for precision, bias in (("float32", 5e-7), ("float16", 5e-5)):
-        frame, ch = run(moments, p, moments__resolution=64, moments__precision=precision, moments__bias=bias)
+        frame, ch = run(runner, p, moments__resolution=64, moments__precision=precision, moments__bias=bias)
         t = sample_points(frame, pts)
         assert_sound(ch, t)
         rmse[precision] = np.sqrt(np.mean((t - ref) ** 2))
@@ -81,9 +72,9 @@ def test_against_the_exact_reference_on_a_small_cloud(moments):
 
 @pytest.mark.parametrize("precision", ["float32", "float16"])
 @pytest.mark.parametrize("alpha", [0.0, 1e-6, 1.0])
-def test_sound_for_every_alpha(moments, alpha, precision):
+def test_sound_for_every_alpha(runner, alpha, precision):
     p = cloud(300, seed=5, alpha=alpha, radius=0.5)
-    frame, ch = run(moments, p, moments__precision=precision, moments__bias=5e-5 if precision == "float16" else 5e-7)
+    frame, ch = run(runner, p, moments__precision=precision, moments__bias=5e-5 if precision == "float16" else 5e-7)
     vol = frame["psm.volume"]
     pts, _ = ray_points(vol, (0.5, 0.5))
     t = sample_points(frame, np.concatenate([pts, p.position.astype(np.float64)]))
@@ -99,22 +90,22 @@ def test_sound_for_every_alpha(moments, alpha, precision):
         assert np.abs(ch[0] - tau.sum(-1)).max() < tol * tau.sum(-1).max() and t.min() < 1e-3
 
 
-def test_one_particle_casts_its_own_factor_beyond_it(moments):
+def test_one_particle_casts_its_own_factor_beyond_it(runner):
     p = make_particles([[0.3, 2.0, -0.2]], radius=0.6, alpha=0.4)
-    frame, ch = run(moments, p, light=(0, -1, 0))
+    frame, ch = run(runner, p, light=(0, -1, 0))
     vol = frame["psm.volume"]
     t = sample_points(frame, vol.to_world(np.array([[0.5, 0.5, 1.5], [0.5, 0.5, 1.0], [0.5, 0.5, -0.5]])))
     assert t[0] == pytest.approx(0.6, abs=0.01) and t[1] == pytest.approx(t[0], abs=1e-6) and t[2] == 1.0
     assert_sound(ch, t)
 
 
-def test_grazing_light_and_many_particles(moments):
+def test_grazing_light_and_many_particles(runner):
     """200K particles (what runs in seconds on llvmpipe; 1M is left to the bench) under a light
     that grazes the cloud, both precisions: finite, in [0, 1], darker beyond than in front."""
     p = cloud(200_000, seed=6, alpha=0.05, radius=0.05)
     for light in (LIGHT, (1.0, -1e-3, 0.0)):
         for precision, bias in (("float32", 5e-7), ("float16", 5e-5)):
-            frame, ch = run(moments, p, light=light, moments__resolution=64, moments__precision=precision,
+            frame, ch = run(runner, p, light=light, moments__resolution=64, moments__precision=precision,
                             moments__bias=bias)
             pts, _ = ray_points(frame["psm.volume"], (0.5, 0.5), 32)
             t = sample_points(frame, pts)
@@ -122,23 +113,23 @@ def test_grazing_light_and_many_particles(moments):
             assert t[-1] < 0.5 < t[0], (light, precision)
 
 
-def test_reversed_particle_order_gives_the_same_map(moments):
+def test_reversed_particle_order_gives_the_same_map(runner):
     p = cloud(3000, seed=7, alpha=0.3)
-    _, a = run(moments, p)
+    _, a = run(runner, p)
     rev = make_particles(p.position[::-1].copy(), p.radius[::-1].copy(), p.alpha[::-1].copy())
-    _, b = run(moments, rev)
+    _, b = run(runner, rev)
     assert np.abs(a - b).max() <= 1e-5 * np.abs(a).max()  # float blending: a few ulps
 
 
-def test_float16_halves_the_memory(moments):
+def test_float16_halves_the_memory(runner):
     p = cloud(100)
-    run(moments, p, moments__resolution=64)
-    full = moments.pass_.technique.memory_bytes()
-    run(moments, p, moments__resolution=64, moments__precision="float16", moments__bias=5e-5)
-    assert full == 64 * 64 * (4 + 1) * 4 and moments.pass_.technique.memory_bytes() == full // 2
+    run(runner, p, moments__resolution=64)
+    full = runner.pass_.technique.memory_bytes()
+    run(runner, p, moments__resolution=64, moments__precision="float16", moments__bias=5e-5)
+    assert full == 64 * 64 * (4 + 1) * 4 and runner.pass_.technique.memory_bytes() == full // 2
 
 
-def test_light_leaks_on_the_layers_scene(moments):
+def test_light_leaks_on_the_layers_scene(runner):
     """The known failure, measured on assets/scenes/layers.toml (64² maps, 3 light rays of 96
     points): behind the first of four far-apart layers the bound cannot tell where the optical
     depth sits and lets through too much light: max(T - T_ref) 0.43 at MBOIT's overestimation
@@ -150,7 +141,7 @@ def test_light_leaks_on_the_layers_scene(moments):
     leak = {}
     for name, kw in (("moments", {}), ("lower", {"moments__overestimation": 0.0}),
                      ("psm", {"psm__mode": "psm", "psm__format": "optical_depth"})):
-        frame = moments.run(p, light_dir=light, **{"psm__mode": "moments", "moments__resolution": 64, **kw})
+        frame = runner.run(p, light_dir=light, **{"psm__mode": "moments", "moments__resolution": 64, **kw})
         worst = 0.0
         for uv in ((0.5, 0.5), (0.4, 0.6), (0.6, 0.45)):
             pts, _ = ray_points(frame["psm.volume"], uv, 96)
