@@ -262,7 +262,7 @@ def write_technique_plots(rows: list[dict], scenes: dict, base_settings: dict, f
             ax.plot(z, t, linewidth=1.0, label=label)
         ax.set_xlabel("depth along the light (0, 1: the particles' near and far sides)")
         ax.set_ylabel("transmittance T")
-        ax.set_title(f"{scene}: the light ray through the particles' mean")
+        ax.set_title(f"{scene}: a light ray through the cloud")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
     fig.tight_layout()

@@ -4,6 +4,8 @@ against memory Pareto plot and transmittance along one light ray per scene), SSA
 radius (Markdown)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from app.commands.common import add_common_arguments, common_settings, user_layer
 
 PSM_SIZES = (64, 128, 256)
@@ -91,7 +93,7 @@ def techniques_table(args, settings) -> str:
         base[name] = settings if name == "dense" else layered_settings(scene.settings, **user_layer(args))
     rows = technique_table(scenes, base)
     out = ("Every technique: |T - T_ref| (exact float64 reference) and GPU memory; dense = "
-           f"{args.scene}\n\n" + format_technique_table(rows) + "\n")
+           f"{Path(args.scene).name}\n\n" + format_technique_table(rows) + "\n")
     if args.plots:
         paths, note = write_technique_plots(rows, scenes, base, args.plots)
         out += "".join(f"wrote {p}\n" for p in paths) + (note + "\n" if note else "")

@@ -60,7 +60,8 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
 
 # Every technique at sizes a game would pick: the PSM at three sizes (optical-depth storage,
 # its more accurate format), the external map, FOM at K = 1, 2, 4, 8 with and without the
-# window, the moments in both precisions and with the lower bound (overestimation 0).
+# window, the moments in both precisions and with the lower bound (overestimation 0), all at
+# 256²; then FOM and the moments at 64² and 128².
 TECHNIQUE_RUNS = (
     *({"psm.mode": "psm", "psm.resolution": n, "psm.depth": n, "psm.format": "optical_depth"} for n in (64, 128, 256)),
     {"psm.mode": "psm", "psm.resolution": 256, "psm.depth": 256, "psm.format": "rgba8"},
@@ -71,6 +72,12 @@ TECHNIQUE_RUNS = (
     {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float16", "moments.bias": 5e-5},
     {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7,
      "moments.overestimation": 0.0},
+    # Smaller maps: the 2D maps' memory is texels x channels, so at PSM-like budgets they can
+    # spend it on resolution across the light or on terms along it.
+    *({"psm.mode": "fom", "fom.resolution": n, "fom.coefficients": k, "fom.window": "none"}
+      for n in (64, 128) for k in (4, 8)),
+    *({"psm.mode": "moments", "moments.resolution": n, "moments.precision": p, "moments.bias": b}
+      for n in (64, 128) for p, b in (("float32", 5e-7), ("float16", 5e-5))),
 )
 TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers")  # dense: the main scene
 
@@ -134,7 +141,7 @@ RAY_RUNS = (
 
 def ray_profiles(scenes: dict, base_settings: dict, runs=RAY_RUNS, n: int = 160) -> dict:
     """{scene: (depth (n,), exact T (n,), {label: T (n,)})} along the light ray through the
-    particles' mean position, from just before the particles' volume to just beyond it
+    particle nearest the particles' mean position, from just before the particles' volume to just beyond it
     (depth 0..1 = the volume's near and far sides)."""
     ctx = create_headless_context()
     out = {}
@@ -143,7 +150,9 @@ def ray_profiles(scenes: dict, base_settings: dict, runs=RAY_RUNS, n: int = 160)
             s0 = base_settings[name]
             particles, light = particles_at(scene, s0), light_direction(scene, s0)
             vol = fit_particles(particles, light)
-            uv = vol.to_volume(particles.position.astype(np.float64).mean(axis=0, keepdims=True))[0, :2]
+            pos = particles.position.astype(np.float64)
+            nearest = pos[np.argmin(((pos - pos.mean(axis=0)) ** 2).sum(axis=1))]  # a ray that meets particles
+            uv = vol.to_volume(nearest[None])[0, :2]
             z = np.linspace(-0.05, 1.05, n)
             points = vol.to_world(np.stack([np.full(n, uv[0]), np.full(n, uv[1]), z], axis=1))
             exact = reference_transmittance(particles.position, particles.radius, particles.alpha, light, points)

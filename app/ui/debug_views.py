@@ -98,12 +98,14 @@ VIEWS: tuple[ViewSpec, ...] = (
              "same settings), computed while this view is shown. Blue: darker than full-res; red: lighter.",
              value=VALUE_DIFF, lo=-0.1, hi=0.1, range_min=-1.0, colormap="diverging",
              baseline=BASELINE_SSAO_FULL_RES, requires=(("ssao.enabled", True),)),
-    ViewSpec("fom.coefficients", "fom.map", "Fourier opacity map (psm.mode=fom), its first target: A, the ray's "
-             "total optical depth (channel 0; C_1, S_1, C_2 in 1..3).", colormap="heat", hi=4.0, range_max=64.0,
-             requires=(("psm.mode", "fom"),)),
-    ViewSpec("moments.moments", "moments.map", "Moment map (psm.mode=moments), its first target: b_0, the ray's "
-             "total optical depth (channel 0; b_1..b_3 in 1..3).", colormap="heat", hi=4.0, range_max=64.0,
-             requires=(("psm.mode", "moments"),)),
+    ViewSpec("fom.coefficients", "fom.map", "Fourier opacity map (psm.mode=fom): C_1 = sum tau cos(2 pi z), the "
+             "first cosine coefficient of each ray's optical-depth density (blue < 0 < red; channels 0..3 of the "
+             "first target: A, C_1, S_1, C_2).", channel=1, lo=-2.0, hi=2.0, range_min=-64.0, range_max=64.0,
+             colormap="diverging", requires=(("psm.mode", "fom"),)),
+    ViewSpec("moments.moments", "moments.map", "Moment map (psm.mode=moments): b_1 = sum tau z, the first power "
+             "moment of depth z in [-1, 1] (blue: optical depth nearer the light; channels 0..3 of the first "
+             "target: b_0..b_3).", channel=1, lo=-2.0, hi=2.0, range_min=-64.0, range_max=64.0,
+             colormap="diverging", requires=(("psm.mode", "moments"),)),
     ViewSpec("receivers.transmittance", "gbuffer.position", "Particle shadow on the opaque receivers: "
              "particle_transmittance() of each receiver pixel, as the composite samples it (sky: dark blue).",
              colormap="heat", shader="ui/receiver_transmittance.frag", particle_shadow=True),

@@ -11,7 +11,7 @@ from app.scene import light_direction, load_scene, particles_at, scene_settings
 from app.shadows.sampling import sample_points
 
 from depth_map_model import (assert_sound, moments_channels, moments_transmittance, ray_points, texel_points,
-                             texel_taus, run_map, runner)
+                             texel_taus, run_map, runner)  # noqa: F401 (runner: a fixture)
 from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 
