@@ -233,10 +233,28 @@ def _cpu_tables(doc: dict) -> list[str]:
     return out
 
 
+def _technique_table(doc: dict) -> list[str]:
+    """Every particle-shadow technique of the psm suite (issue 15): GPU ms, memory and error per
+    scene, sorted by memory within a scene (the Pareto plots draw the same rows)."""
+    rows = [c for c in doc["configs"] if c["suite"] == "psm" and c["settings"]["psm.mode"] in ("fom", "moments")]
+    if not rows:
+        return []
+    others = [c for c in doc["configs"] if c["suite"] == "psm" and c["settings"]["psm.mode"] in ("psm", "external")
+              and c["scene"] in {r["scene"] for r in rows}]
+    out = _section("Every particle-shadow technique: GPU ms, memory, error (psm suite)", "scene", "technique",
+                   "psm.total ms [p10–p90]>", "memory MiB>", "RMSE |T - T_ref|>")
+    for c in sorted(rows + others, key=lambda c: (c["scene"], c.get("memory_bytes") or 0)):
+        mib = "—" if c.get("memory_bytes") is None else f"{c['memory_bytes'] / (1 << 20):.2f}"
+        err = c["accuracy"].get("value")
+        out.append(_row(c["scene"], c["label"].removeprefix(c["scene"] + " "), _cell(c, "psm.total"), mib,
+                        "—" if err is None else f"{err:.4f}"))
+    return out + [""]
+
+
 def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
     out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _cache_table(doc)
-           + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _cpu_tables(doc))
+           + _technique_table(doc) + _targets_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _cpu_tables(doc))
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
     return "\n".join(out) + "\n"
