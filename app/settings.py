@@ -205,7 +205,7 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("fom.resolution", "choice", 256, "psm.mode=fom: map width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
     # Moment-based transmittance (psm.mode=moments, app/shadows/moments/)
     Setting("moments.precision", "choice", "float32", "psm.mode=moments: storage of the optical depth and its 4 power moments of depth (float16 halves the memory and needs moments.bias ~5e-5).", choices=("float32", "float16")),
-    Setting("moments.bias", "float", 5e-7, "psm.mode=moments: how far the normalized moments are pulled towards (0, 0.375, 0, 0.375) before the bound (keeps it defined; more bias, more leaking). MBOIT: ~5e-7 at 32 bits, ~5e-5 at 16.", 1e-8, 0.1),
+    Setting("moments.bias", "float", 5e-7, "psm.mode=moments: how far the normalized moments are pulled towards (0, 0.375, 0, 0.375) before the bound (keeps it defined; more bias, more leaking): 5e-7 for float32; float16 needs ~5e-5 (the values of psmlab accuracy --suite techniques).", 1e-8, 0.1),
     Setting("moments.overestimation", "float", 0.25, "psm.mode=moments: 0 takes the Hamburger lower bound of the optical depth in front (leaks light), 1 the upper bound (too dark); MBOIT uses 0.25.", 0.0, 1.0),
     Setting("moments.resolution", "choice", 256, "psm.mode=moments: map width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
     # SSAO

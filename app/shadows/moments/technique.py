@@ -14,9 +14,9 @@ moments.overestimation interpolates between the lower bound, 0, which leaks ligh
 upper bound, 1), T = exp(-b_0 F(z)). Beyond the volume T = exp(-b_0) exactly; in front, 1.
 
 moments.precision: float32 (RGBA32F + R32F) or float16 (RGBA16F + R16F, half the memory;
-plain power moments, summed by the blend unit in half precision; MBOIT's 16-bit path needs a
-larger bias, ~5e-5 against float32's ~5e-7, and this one does too; its optimized quantization
-transform of the moments is not implemented).
+plain power moments, summed by the blend unit in half precision; it needs a larger bias: 5e-5
+against float32's 5e-7 in this project's accuracy runs, values of the order MBOIT tabulates;
+MBOIT's optimized quantization transform of the moments is not implemented).
 
 GLSL: shaders/shadows/moments/ (contribution.glsl for the splat, sample.glsl the entry).
 Blocks: MomentsSample (binding 13); binding 14 is the moments' and unused. Frame output:
