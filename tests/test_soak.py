@@ -13,7 +13,8 @@ from app.scene import load_scene, scene_settings
 from app.settings import SCHEMA, SCHEMA_BY_KEY
 
 # Caps that keep llvmpipe fast; every other value of the schema is fair game.
-CAPS = {"render.size": 96, "psm.resolution": 128, "psm.depth": 128, "particles.count": 3000,
+CAPS = {"render.size": 96, "psm.resolution": 128, "psm.depth": 128, "fom.resolution": 128, "moments.resolution": 128,
+        "particles.count": 3000,
         "render.shadow_map_size": 1024, "ssao.radius_px": 512, "render.frames": 1}
 SKIP = {"render.frames", "psm.memory_budget_mb"}
 
