@@ -8,6 +8,10 @@ neutral state. A pass whose ``needed(frame)`` is False (psm.mode=off, ssao.enabl
 particles) is not run; what it would have written keeps the renderer's neutral default (no
 particle shadow, AO = 1) so readers need no special case. With ``debug`` a pass that writes a
 resource it did not declare fails at once, as does a GL error.
+
+Before the passes the renderer simulates the particles on the GPU (app/particles/simulate.py,
+timed as ``simulate``) into ``particles.buffer``; ``frame.particles``, their numpy reference,
+is evaluated only if a pass reads its arrays (app/particles/lazy.py).
 """
 from __future__ import annotations
 
@@ -30,8 +34,11 @@ from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
 from app.shadows.off.technique import OFF_BINDING
 from app.passes.particles import ParticlesPass
+from app.particles.bounds import ParticleBoundsPass
 from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
+from app.particles.lazy import LazyParticles
+from app.particles.simulate import ParticleSimulation
 from app.ssao.passes import SsaoPass
 from app.scene import EMITTER_SETTINGS, ParticleSystem, Scene, effective_emitters, light_direction
 from app.settings import Settings
@@ -44,7 +51,7 @@ RENDERER_WRITES = ("scene.mesh", "particles.buffer", "particles.count", "particl
 
 def default_pipeline() -> list[type]:
     """Pass classes in execution order."""
-    return [ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
+    return [ParticleBoundsPass, ShadowMapPass, GeometryPass, ParticleShadowPass, SsaoPass, CompositePass, ParticlesPass, OutputPass]
 
 
 def describe_pipeline(passes) -> str:
@@ -126,7 +133,7 @@ class Renderer:
         self.frame_index = 0
         self.light_basis = math3d.LightBasis()  # turns with the light from frame to frame
         self.last_frame: Frame | None = None
-        self.cpu_upload_ms = 0.0
+        self.cpu_inputs_ms = 0.0  # the frame's setup before the passes (no per-particle work)
         self._white = ctx.texture((1, 1), 1, data=b"\xff")
         self._fb0 = None
         self._mesh = None
@@ -134,8 +141,8 @@ class Renderer:
         self._particle_system = None
         self._particle_key = None
         self._particle_inputs = None  # (scene, particles.* settings) the emitters were made from
-        self._particle_buffer = None
         self.passes = []
+        self.simulation = ParticleSimulation(ctx, self.shaders)
         try:
             classes = pipeline or default_pipeline()
             check_resource_flow(classes)
@@ -177,36 +184,28 @@ class Renderer:
             self._particle_inputs = (self.scene, inputs)
         return self._particle_system
 
-    def _upload_particles(self, particles):
-        data = particles.gpu_records()
-        nbytes = max(data.nbytes, 32)
-        if self._particle_buffer is None or self._particle_buffer.size < nbytes or self._particle_buffer.size > 4 * nbytes:
-            if self._particle_buffer is not None:
-                self._particle_buffer.release()
-            self._particle_buffer = self.ctx.buffer(reserve=nbytes, dynamic=True)
-        if data.nbytes:
-            self._particle_buffer.write(data)  # buffer protocol: no extra bytes copy
-        return self._particle_buffer
-
     # -- the frame --------------------------------------------------------------------------
     def render(self, time: float | None = None) -> Frame:
-        """One frame. Its particles' arrays are the particle system's own: valid until the next
-        render (copy them to keep them)."""
+        """One frame. Its simulate step writes the particles on the GPU; ``frame.particles`` is
+        their numpy reference, evaluated only if a consumer asks (app/particles/lazy.py), into
+        the particle system's own arrays: valid until the next render (copy them to keep them)."""
         s = self.settings
         t = s["render.time"] if time is None else float(time)
         size = tuple(s["render.size"])
         self.timers.begin_frame()
         t0 = _time.perf_counter()
-        particles = self.particle_system().at(t, reuse=True)
+        system = self.particle_system()
+        particles = LazyParticles(system, t)
         light = light_direction(self.scene, s)
         frame = Frame(self.ctx, s, self.scene, t, size, self.camera.state(size), light, particles, self.timers,
                       self.frame_index, light_basis=self.light_basis.update(light))
         frame["scene.mesh"] = self._scene_mesh()
-        frame["particles.buffer"] = self._upload_particles(particles)
-        frame["particles.count"] = particles.count
+        frame["particles.count"] = system.count
         frame["particle_shadow"] = OFF_BINDING
         frame["ao"] = self._white
-        self.cpu_upload_ms = (_time.perf_counter() - t0) * 1e3
+        self.cpu_inputs_ms = (_time.perf_counter() - t0) * 1e3
+        with self.timers.scope("simulate"):  # the particles of this frame, on the GPU
+            frame["particles.buffer"] = self.simulation.run(system, t)
         if self.debug:
             self._check_gl("before the frame")
         ran = []
@@ -228,6 +227,7 @@ class Renderer:
                     raise PipelineError(f"pass '{p.name}' wrote {', '.join(sorted(undeclared))}, "
                                         f"which it does not declare in its writes")
         frame.stats["passes_run"] = ran
+        frame.stats["particles.cpu_evaluated"] = particles.evaluated  # did a pass ask for numpy particles
         NEUTRAL.apply(self.ctx)
         self._park_framebuffer()
         self.timers.end_frame()
@@ -270,9 +270,10 @@ class Renderer:
         for p in self.passes:
             p.release()
         self.passes = []
+        self.simulation.release()
         self.shaders.release()
         self.timers.release()
-        for obj in (self._mesh, self._particle_buffer, self._white):
+        for obj in (self._mesh, self._white):
             if obj is not None:
                 obj.release()
-        self._mesh = self._particle_buffer = None
+        self._mesh = None

@@ -7,9 +7,10 @@ import datetime as _dt
 import sys
 import time
 
-from app.bench.accuracy import PsmAccuracy, SsaoAccuracy
+from app.bench.accuracy import ParticleFitAccuracy, PsmAccuracy, SsaoAccuracy
+from app.bench.calibration import calibrate
 from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
-                               psm_configs, ssao_configs)
+                               particle_configs, psm_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
 from app.bench.probes import bandwidth_probe, texture_rate_probe
@@ -17,23 +18,23 @@ from app.bench.progress import Progress
 from app.bench.targets import check_targets
 from app.gpu.context import describe
 
-try:
-    from app.ssao.cache_model import modeled_hit_rates
-except ImportError as exc:
-    modeled_hit_rates, _NO_CACHE_MODEL = None, f"no modeled hit rates: app/ssao/cache_model.py is missing ({exc})"
-else:
-    _NO_CACHE_MODEL = None
+from app.ssao.cache_fit import PREDICTS_R2, CacheFit
+from app.ssao.cache_model import modeled_hit_rates
 
 
-def modeled_cache(sizes) -> list[dict]:
+def modeled_cache(sizes, fit: dict) -> list[dict]:
     """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
-    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel."""
-    if modeled_hit_rates is None:
-        return [{"note": _NO_CACHE_MODEL}]
+    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel, with
+    the cache this run's times were fitted to; none where the fit does not predict."""
+    if not fit.get("predicts"):
+        why = fit.get("note") or f"R² {fit['r2']:.3f} < the {PREDICTS_R2:g} a prediction needs"
+        return [{"note": f"no modeled texture-cache hit rates: the cache model does not predict this GPU's AO-step "
+                         f"times ({why})"}]
+    cfg = CacheFit.from_dict(fit).config()
     radius, samples = SSAO_COMPARED["ssao.radius_px"], SSAO_COMPARED["ssao.samples"]
-    return [{"size": list(size), "radius_px": radius, "samples": samples,
+    return [{"size": list(size), "radius_px": radius, "samples": samples, "fitted": fit["label"],
              "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
-                           modeled_hit_rates(size, radius_px=radius, samples=samples).items()]}
+                           modeled_hit_rates(size, radius_px=radius, samples=samples, cfg=cfg).items()]}
             for size in sizes]
 
 
@@ -64,10 +65,25 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
                                               reps=max(frames, 3), warmup=max(warmup, 1))
         progress.advance("texture-rate probe")
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
+    if "particles" in suites:
+        run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleFitAccuracy())
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
         run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,
                       profile_frames=1 if quick else 3, rows=run.cpu)
+
+
+def _cache_fit(ctx, run: BenchRun, stream) -> tuple[dict, list[dict]]:
+    """The cache model fitted to this run's AO-step times, and its hit rates where it predicts;
+    a time limit (SIGTERM) here keeps the measurements and drops only the fit."""
+    stream.write("psmlab bench: fitting the texture-cache model to the AO-step times (app/bench/calibration.py)\n")
+    try:
+        fit = calibrate(run.configs, describe(ctx)["renderer"])
+        return fit, modeled_cache(TALK_SIZES if not run.quick else ((128, 80),), fit)
+    except KeyboardInterrupt:
+        fit = {"note": "cache model not fitted: interrupted"}
+        run.notes.append(fit["note"])
+        return fit, []
 
 
 def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=None) -> dict:
@@ -89,7 +105,10 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         run.notes.append(interrupted)
     finally:
         progress.close()
-    cache = modeled_cache(TALK_SIZES if not quick else ((128, 80),)) if "ssao" in suites else []
+    if "ssao" in suites and not interrupted:
+        fit, cache = _cache_fit(ctx, run, stream)
+    else:  # interrupted (a time limit): write what was measured now, without minutes of fitting
+        fit, cache = ({"note": "cache model not fitted: the run was interrupted"}, []) if "ssao" in suites else ({}, [])
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {
@@ -107,6 +126,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "bandwidth": run.bandwidth,
         "texture_rate": run.texture_rate,
         "cpu": run.cpu,
+        "cache_fit": fit,
         "cache_model": cache,
         "notes": run.notes,
     }

@@ -24,6 +24,8 @@ import numpy as np
 from app.errors import GpuError
 from app.frame import Resources
 from app.gpu.interface import BlockBuffer, GlslConstants
+from app.particles.fit import volume_values
+from app.shadows.psm.constants import VOLUME
 from app.gpu.uniforms import write_uniform
 from app.shadows.psm.volume import fit_particles
 from app.shadows.raster_splat import RasterSplat
@@ -79,6 +81,7 @@ class DepthMap:
         self.prefix = setting_prefix  # "fom" or "moments", for messages
         self.res = Resources()
         self.splat = RasterSplat(ctx, shaders)
+        self.volume_block = BlockBuffer(ctx, VOLUME)  # the splat's PsmVolume block, from the CPU fit
         self.textures: list = []
         self.key = None
 
@@ -117,7 +120,8 @@ class DepthMap:
         with frame.step(step):
             self.fbo.use()
             self.fbo.clear(0.0, 0.0, 0.0, 0.0)
-            self.splat.draw(frame, volume, flat=True, optical_depth=True, fragment="shadows/depth_map/splat.frag",
+            self.volume_block.write(volume_values(volume))
+            self.splat.draw(frame, self.volume_block, flat=True, optical_depth=True, fragment="shadows/depth_map/splat.frag",
                             defines={"MAP_TARGETS": len(self.textures), "MAP_CHANNELS": self.key[1], **defines},
                             includes={"shadows/depth_map/contribution.glsl": self.contribution})
         return volume
@@ -135,6 +139,7 @@ class DepthMap:
         self.key = None
         self.textures = []
         self.splat.release()
+        self.volume_block.release()
 
 
 

@@ -22,6 +22,9 @@ from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
+# Groups drawn inside another's header: the particle-shadow techniques' own settings sit under
+# PSM (psm.mode picks the technique), labelled with their whole key.
+PANEL_GROUP = {"fom": "psm", "moments": "psm"}
 
 ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 OK_COLOR = imgui.ImVec4(0.55, 0.9, 0.55, 1.0)
@@ -67,16 +70,16 @@ class SettingsPanel:
         """``highlight``: keys drawn in the highlight colour (compare mode: where B differs from A)."""
         changed_to = None
         self.drawn_keys = set()
-        for group in GROUPS:
+        for group in (g for g in GROUPS if g not in PANEL_GROUP):
             if open_all:
                 imgui.set_next_item_open(True)
             if not imgui.collapsing_header(GROUP_TITLES.get(group, group)):
                 continue
             for s in SCHEMA:
-                if s.group != group:
+                if PANEL_GROUP.get(s.group, s.group) != group:
                     continue
                 widget = self.widgets[s.key]
-                label = s.key.split(".", 1)[1]
+                label = s.key.split(".", 1)[1] if s.group == group else s.key
                 current = (changed_to or settings)[s.key]
                 if s.key in highlight:
                     imgui.push_style_color(imgui.Col_.text, HIGHLIGHT_COLOR)

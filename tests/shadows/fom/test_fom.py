@@ -127,7 +127,7 @@ def max_rise_along_rays(frame, p, light, uvs=((0.5, 0.5), (0.4, 0.6), (0.6, 0.45
 def test_ringing_on_the_sheets_scene(runner):
     """The known failure, measured on assets/scenes/sheets.toml (64² map, 3 rays of 96 points):
     the unwindowed series has negative density lobes, so T rises along the ray behind a sheet
-    (measured: 0.016 at K = 2, 0.045 at K = 8); the Hanning window removes it (0.002 at K = 8)
+    (measured: 0.014 at K = 2, 0.032 at K = 8); the Hanning window removes it (0.001 at K = 8)
     and the PSM never does it."""
     scene = load_scene(SCENE_DIR / "sheets.toml")
     s = scene_settings(scene)
@@ -139,5 +139,5 @@ def test_ringing_on_the_sheets_scene(runner):
         rise[k, window] = max_rise_along_rays(frame, p, light)
     frame = runner.run(p, light_dir=light, psm__mode="psm", psm__format="optical_depth")
     rise["psm"] = max_rise_along_rays(frame, p, light)
-    assert rise[2, "none"] > 0.01 and rise[8, "none"] > 0.03, rise
+    assert rise[2, "none"] > 0.01 and rise[8, "none"] > 0.02, rise
     assert rise[8, "hanning"] < 0.005 and rise["psm"] < 1e-6, rise

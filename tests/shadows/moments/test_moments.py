@@ -132,8 +132,8 @@ def test_float16_halves_the_memory(runner):
 def test_light_leaks_on_the_layers_scene(runner):
     """The known failure, measured on assets/scenes/layers.toml (64² maps, 3 light rays of 96
     points): behind the first of four far-apart layers the bound cannot tell where the optical
-    depth sits and lets through too much light: max(T - T_ref) 0.43 at MBOIT's overestimation
-    0.25 and 0.87 with the lower bound, against 0.10 for a 64³ optical-depth PSM."""
+    depth sits and lets through too much light: max(T - T_ref) 0.44 at MBOIT's overestimation
+    0.25 and 0.94 with the lower bound, against 0.04 for a 64³ optical-depth PSM."""
     scene = load_scene(SCENE_DIR / "layers.toml")
     s = scene_settings(scene)
     p = particles_at(scene, s)
