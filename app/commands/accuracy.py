@@ -1,8 +1,12 @@
-"""Print the accuracy tables: PSM error vs resolution and format, SSAO error vs radius, the
-off-screen particle paths against the full-res draw (Markdown)."""
+"""Print the accuracy tables: PSM error vs resolution and format, every particle-shadow
+technique's error and memory on four scenes (--suite techniques, with --plots DIR: the error
+against memory Pareto plot and transmittance along one light ray per scene), SSAO error vs
+radius, the off-screen particle paths against the full-res draw (Markdown)."""
 from __future__ import annotations
 
-from app.commands.common import add_common_arguments, common_settings
+from pathlib import Path
+
+from app.commands.common import add_common_arguments, common_settings, user_layer
 
 PSM_SIZES = (64, 128, 256)
 PSM_FORMATS = ("rgba8", "optical_depth")
@@ -12,7 +16,9 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "ssao", "fetch", "particles", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "particles", "all"), default="all")
+    p.add_argument("--plots", metavar="DIR", help="--suite techniques: write techniques_memory.png (error against "
+                   "memory) and techniques_ray.png (T along a light ray against the exact reference) there")
     p.add_argument("--faint", action="store_true",
                    help="PSM table also at particles.alpha=0.002, where 8-bit blending loses faint particles")
 
@@ -23,6 +29,8 @@ def run(args) -> int:
         # a --set psm.voxelize=... names the one voxelization to tabulate
         named = any(str(a).split("=", 1)[0].strip() == "psm.voxelize" for a in getattr(args, "assignments", None) or ())
         print(psm_table(scene, settings, args.faint, (settings["psm.voxelize"],) if named else PSM_VOXELIZE))
+    if args.suite in ("techniques", "all"):
+        print(techniques_table(args, settings))
     if args.suite in ("fetch", "all"):
         print(fetch_table(scene, settings))
     if args.suite in ("ssao", "all"):
@@ -88,6 +96,27 @@ def psm_table(scene, settings, faint: bool, voxelizations=PSM_VOXELIZE) -> str:
                               "psm.voxelize": voxelize, "particles.alpha": alpha})
                     runs.append(s)
     return "PSM: |T_psm - T_ref| (exact float64 reference)\n\n" + format_error_table(error_table(scene, runs)) + "\n"
+
+
+def techniques_table(args, settings) -> str:
+    from app import SCENE_DIR
+    from app.bench.plots import write_technique_plots
+    from app.scene import load_scene
+    from app.settings import layered_settings
+    from app.shadows.accuracy import TECHNIQUE_SCENES, format_technique_table, technique_table
+
+    scenes, base = {}, {}
+    for name in TECHNIQUE_SCENES:
+        scene = load_scene(args.scene if name == "dense" else SCENE_DIR / f"{name}.toml")
+        scenes[name] = scene
+        base[name] = settings if name == "dense" else layered_settings(scene.settings, **user_layer(args))
+    rows = technique_table(scenes, base)
+    out = ("Every technique: |T - T_ref| (exact float64 reference) and GPU memory; dense = "
+           f"{Path(args.scene).name}\n\n" + format_technique_table(rows) + "\n")
+    if args.plots:
+        paths, note = write_technique_plots(rows, scenes, base, args.plots)
+        out += "".join(f"wrote {p}\n" for p in paths) + (note + "\n" if note else "")
+    return out
 
 
 def ssao_table(scene, settings) -> str:

@@ -157,6 +157,8 @@ def test_every_debug_view_draws_its_resource(ctx, rendered_frame):
     renderer, frame = rendered_frame
     images = {}
     for spec in VIEWS:
+        if dict(spec.requires).get("psm.mode", "psm") != "psm":
+            continue  # another technique's map: tests/shadows/test_depth_map.py renders those views
         view = DebugView(ctx, renderer.shaders, spec)
         try:
             img = view.render(frame)
