@@ -373,6 +373,17 @@ class ParticleSystem:
         self._own = None  # at(reuse=True)'s buffers: (records, axes, scratch)
 
     @cached_property
+    def conservative_bounds(self):
+        """World (min, max) that holds every particle's sphere at every time, from the emitters
+        alone (closed_form.emitters_bounds); None without particles. Made once per system."""
+        return closed_form.emitters_bounds(self.emitters)
+
+    @cached_property
+    def max_alpha(self) -> float:
+        """The emitters' largest alpha: a plume's particles fade below theirs, never above."""
+        return max((e.alpha for e in self.emitters if e.count), default=0.0)
+
+    @cached_property
     def _constants(self):
         """(runs, radius, alpha, color, base (3,N), freq, phase, amp, plumes): drift particles
         have base = p0; a plume's base is written by at() (its (slice, emitter, spawn, birth))."""

@@ -156,15 +156,14 @@ def emitter_bounds(e) -> tuple[np.ndarray, np.ndarray] | None:
     emitter's circle of path_radius. None for an emitter without particles."""
     if e.count == 0:
         return None
-    wobble = e.motion * np.array([1.0, 0.5, 1.0]) + e.radius
+    plume = e.kind == "plume"
+    rise, spread, path = (e.rise_speed, e.spread, e.path_radius) if plume else (0.0, 0.0, 0.0)
+    wobble = e.motion * np.array([1.0, 0.5, 1.0]) + e.radius + np.array([path, 0.0, path])
     center, extent = np.asarray(e.center, np.float64), np.asarray(e.extent, np.float64)
-    ages = (0.0, e.lifetime) if e.kind == "plume" else (0.0,)
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    for age in ages:  # position and puff size are linear in age: the extremes are at its ends
-        grow = e.spread * age if e.kind == "plume" else 0.0
-        path = e.path_radius if e.kind == "plume" else 0.0
-        mid = center + np.array([0.0, e.rise_speed * age if e.kind == "plume" else 0.0, 0.0])
-        reach = extent + grow + wobble + np.array([path, 0.0, path])
+    for age in (0.0, e.lifetime) if plume else (0.0,):  # linear in age: extremes at its ends
+        mid = center + np.array([0.0, rise * age, 0.0])
+        reach = extent + spread * age + wobble
         lo, hi = np.minimum(lo, mid - reach), np.maximum(hi, mid + reach)
     slack = BOUND_SLACK * (1.0 + np.maximum(np.abs(lo), np.abs(hi)).max())
     return lo - slack, hi + slack

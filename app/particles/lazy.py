@@ -7,7 +7,6 @@ reference code). ``count`` comes from the emitters and never evaluates anything.
 """
 from __future__ import annotations
 
-from app.particles.closed_form import emitters_bounds
 from app.scene import Particles
 
 _OWN = ("_system", "_time", "evaluated")
@@ -26,12 +25,11 @@ class LazyParticles(Particles):
         return self._system.count
 
     def conservative_bounds(self):
-        """The emitters' analytic bound (closed_form.emitters_bounds): no particle is evaluated."""
-        return emitters_bounds(self._system.emitters)
+        """The emitters' analytic bound (ParticleSystem.conservative_bounds): no particle is evaluated."""
+        return self._system.conservative_bounds
 
     def max_alpha(self) -> float:
-        """The emitters' largest alpha: a plume's particles fade below theirs, never above."""
-        return max((e.alpha for e in self._system.emitters if e.count), default=0.0)
+        return self._system.max_alpha
 
     def _evaluate(self) -> None:
         if not self.evaluated:
