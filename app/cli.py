@@ -1,6 +1,6 @@
 """The front door. ``psmlab`` opens the window; subcommands run headless:
 
-  psmlab [--scene F] [--set K=V ...] [--preset P] [--frames N [--screenshot FILE] [--frame-log F.json]] [--debug-view NAME]
+  psmlab [--scene F] [--set K=V ...] [--preset P] [--frames N [--screenshot FILE] [--frame-log F.json]] [--window pyglet|headless] [--debug-view NAME]
   psmlab capture [...] --out FILE.png [--view NAME] [--json]
   psmlab export-particles [...] --out P.npz
   psmlab transmittance [...] --points X.npy --out T.npy
@@ -53,6 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--screenshot", default=None, help="PNG path for the window image after --frames")
     p.add_argument("--frame-log", default=None, metavar="FILE",
                    help="with --frames: write the frame intervals (the window's frame rate, vsync off) and GPU times as JSON")
+    p.add_argument("--window", dest="window_backend", default="pyglet", choices=("pyglet", "headless"),
+                   help="pyglet: a desktop window (default); headless: the same viewer and UI in an offscreen "
+                        "EGL framebuffer, for --frames runs where no display reaches the GPU")
     p.add_argument("--debug-view", default=None, help="open with this debug view shown")
     p.add_argument("--compare-set", dest="compare_assignments", action="append", default=None, metavar="KEY=VALUE",
                    help="open in compare mode, B = the settings above with this override (repeatable; "
@@ -90,6 +93,8 @@ def _window(args) -> int:
         raise PsmlabError("--frame-log needs --frames N (how many frames to time)")
     if args.frames is not None and args.frames < 1:
         raise PsmlabError(f"--frames {args.frames}: expected a positive number of frames")
+    if args.window_backend == "headless" and not args.frames:
+        raise PsmlabError("--window headless needs --frames N: it has no display to close it from")
     scene, settings = common_settings(args)  # refuse bad input before a window opens
     compare_b = None
     if args.compare_assignments is not None or args.compare_view is not None:
@@ -101,4 +106,4 @@ def _window(args) -> int:
 
     return run_window(args.scene, settings, frames=args.frames, screenshot=args.screenshot,
                       debug_view=args.debug_view, preset=args.preset, compare_b=compare_b,
-                      compare_view=args.compare_view, frame_log=args.frame_log)
+                      compare_view=args.compare_view, frame_log=args.frame_log, backend=args.window_backend)

@@ -8,6 +8,13 @@ then draw the Dear ImGui panel on top. Scripted runs (``frames=N``) render N fra
 ``frame_log`` they also write the frame intervals (the window's frame rate) as JSON. With
 ``compare_b`` it opens in compare mode (app/ui/compare_mode.py) with those settings as side B.
 
+``backend="headless"`` runs the same viewer, UI drawn, in moderngl-window's headless window: an
+EGL context on the GPU and an offscreen framebuffer in place of the window's, for a scripted run
+where no display reaches the GPU (a GLX window under Xvfb renders on Mesa, whatever the GPU: Xvfb
+has no hardware GLX). Its ``swap_buffers`` keeps at most SWAP_FRAMES_IN_FLIGHT frames queued,
+as a double-buffered swap chain does, instead of the headless window's ``finish`` per frame, so
+the frame log measures the same pipelined max(CPU, GPU) a real window shows, less the present.
+
 User errors never end the session: a setting the GPU refuses, a bad preset or a shader that
 fails to hot-reload shows its message in the panel and the last good state keeps running.
 Only this module and app/ui/* import imgui or a window toolkit; app.cli imports this one only
@@ -23,9 +30,13 @@ from app.ui.debug_views import view_spec
 from app.ui.viewer import Viewer
 
 
+WINDOW_BACKENDS = ("pyglet", "headless")
+SWAP_FRAMES_IN_FLIGHT = 2
+
+
 def run_window(scene_path, settings: Settings, frames: int | None = None, screenshot=None,
                debug_view: str | None = None, preset: str | None = None, compare_b: Settings | None = None,
-               compare_view: str | None = None, frame_log=None) -> int:
+               compare_view: str | None = None, frame_log=None, backend: str = "pyglet") -> int:
     """Open the window; returns the exit code (0). Bad input raises PsmlabError before it opens.
     With ``frame_log`` (a path; needs ``frames``) the run's frame intervals are written there as
     JSON (app/bench/window_log.py)."""
@@ -37,8 +48,13 @@ def run_window(scene_path, settings: Settings, frames: int | None = None, screen
         raise PsmlabError("a frame log needs frames=N (how many frames to time)")
     if frames is not None and frames < 1:
         raise PsmlabError(f"frames={frames}: expected a positive number of frames")
+    if backend not in WINDOW_BACKENDS:
+        raise PsmlabError(f"window backend {backend!r}: expected one of {', '.join(WINDOW_BACKENDS)}")
+    if backend == "headless" and frames is None:
+        raise PsmlabError("the headless window needs frames=N: it has no display to close it from")
     scene = load_scene(scene_path)
-    wnd = _open_window(tuple(settings["render.size"]), vsync=frames is None)
+    size = tuple(settings["render.size"])
+    wnd = _open_headless(size) if backend == "headless" else _open_window(size, vsync=frames is None)
     viewer = None
     try:
         viewer = Viewer(wnd, scene, settings, debug_view=debug_view, preset=preset, scripted=frames is not None)
@@ -47,7 +63,7 @@ def run_window(scene_path, settings: Settings, frames: int | None = None, screen
         log = FrameLog(frames) if frame_log is not None else None
         code = viewer.run(frames, screenshot, log)
         if log is not None:
-            log.write(frame_log, viewer.renderer, wnd.buffer_size)
+            log.write(frame_log, viewer.renderer, wnd.buffer_size, window_backend=backend)
         return code
     finally:
         if viewer is not None:
@@ -65,5 +81,53 @@ def _open_window(size, vsync: bool):
     except Exception as exc:  # pyglet raises its own (display, config) exceptions; all mean "no window"
         raise PsmlabError(f"cannot open an OpenGL 4.5 window ({type(exc).__name__}: {exc}); without a display, "
                           "use `psmlab capture` (headless) or run under xvfb-run") from None
+    moderngl_window.activate_context(window=wnd)
+    return wnd
+
+
+class SwapThrottle:
+    """At most ``depth`` frames queued on the GPU, as a swap chain of that many images keeps them:
+    at each frame's end a one-word GPU copy into the ring slot of that frame; before it, reading the
+    slot back waits for the frame ``depth`` frames earlier (the copy is ordered after all of that
+    frame's commands). The GPU does 4 bytes of copying a frame; the CPU waits only when ahead."""
+
+    def __init__(self, ctx, depth: int = SWAP_FRAMES_IN_FLIGHT):
+        self.ctx = ctx
+        self.source = ctx.buffer(reserve=4)
+        self.slots = [ctx.buffer(reserve=4) for _ in range(depth)]
+        self.frame = 0
+        self.waits = 0
+
+    def end_frame(self):
+        slot = self.slots[self.frame % len(self.slots)]
+        if self.frame >= len(self.slots):
+            slot.read()  # blocks until the copy of ``depth`` frames ago has run
+            self.waits += 1
+        self.ctx.copy_buffer(slot, self.source)
+        self.frame += 1
+
+    def release(self):
+        for b in (self.source, *self.slots):
+            b.release()
+
+
+def _open_headless(size):
+    try:
+        import moderngl_window
+        from moderngl_window.context.headless import Window
+
+        class HeadlessWindow(Window):
+            def swap_buffers(self):
+                self._frames += 1
+                self.throttle.end_frame()
+
+            def destroy(self):
+                self.throttle.release()
+                super().destroy()
+
+        wnd = HeadlessWindow(title="psmlab", gl_version=(4, 5), size=size, backend="egl")
+        wnd.throttle = SwapThrottle(wnd.ctx)
+    except Exception as exc:  # moderngl's and EGL's errors: no GL 4.5 context here
+        raise PsmlabError(f"cannot open a headless OpenGL 4.5 window through EGL ({type(exc).__name__}: {exc})") from None
     moderngl_window.activate_context(window=wnd)
     return wnd

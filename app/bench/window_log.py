@@ -42,7 +42,7 @@ class FrameLog:
         s = self.stamps_s
         return [(b - a) * 1e3 for a, b in zip(s, s[1:])]
 
-    def document(self, renderer, window_size) -> dict:
+    def document(self, renderer, window_size, window_backend: str = "pyglet") -> dict:
         iv = self.intervals_ms()
         kept = iv[self.warmup:]
         stats = percentiles(kept)
@@ -54,6 +54,7 @@ class FrameLog:
             "device": info.get("GL_RENDERER"),
             "gl_version": info.get("GL_VERSION"),
             "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "window_backend": window_backend,
             "window_size": list(window_size),
             "render_size": list(settings["render.size"]),
             "particles": int(renderer.last_frame["particles.count"]) if renderer.last_frame else None,
@@ -67,5 +68,6 @@ class FrameLog:
             "gpu_ms": {r["pass"]: r.get("mean") for r in renderer.timings()},
         }
 
-    def write(self, path, renderer, window_size):
-        return atomic_write_text(path, json.dumps(self.document(renderer, window_size), indent=1) + "\n")
+    def write(self, path, renderer, window_size, window_backend: str = "pyglet"):
+        doc = self.document(renderer, window_size, window_backend)
+        return atomic_write_text(path, json.dumps(doc, indent=1) + "\n")

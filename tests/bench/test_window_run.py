@@ -17,10 +17,23 @@ def test_window_run_logs_each_count_and_keeps_going_after_a_refused_one(tmp_path
                             "--frames", "4", "--set", "psm.resolution=32", "--set", "psm.depth=32",
                             "--set", "render.shadow_map_size=512", "--set", "ssao.samples=8"])
     assert code == 1  # one run failed
-    log = json.loads((tmp_path / "window-64.json").read_text())
+    log = json.loads((tmp_path / "window-pyglet-64.json").read_text())
     assert log["particles"] == 64 and log["window_size"] == [160, 100] and len(log["frame_ms"]) == 3
-    assert not (tmp_path / f"window-{too_many}.json").exists()
+    assert not (tmp_path / f"window-pyglet-{too_many}.json").exists()
     rows = [line for line in (tmp_path / "window.md").read_text().splitlines() if line.startswith("| ") and "---" not in line][1:]
     assert len(rows) == 2
-    assert rows[0].startswith("| 64 | ") and "failed" not in rows[0]
-    assert rows[1].startswith(f"| {too_many} | failed (exit 2)") and "particles.count" in rows[1]
+    assert rows[0].startswith("| 64 | pyglet | ") and "failed" not in rows[0]
+    assert rows[1].startswith(f"| {too_many} | pyglet | failed (exit 2)") and "particles.count" in rows[1]
+
+
+def test_window_run_headless_needs_no_x_server(tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    code = window_run.main(["--out", str(tmp_path), "--counts", "64", "--size", "160x100", "--frames", "4",
+                            "--window", "headless", "--xvfb", "/nonexistent/Xvfb",
+                            "--set", "psm.resolution=32", "--set", "psm.depth=32",
+                            "--set", "render.shadow_map_size=512", "--set", "ssao.samples=8"])
+    assert code == 0
+    log = json.loads((tmp_path / "window-headless-64.json").read_text())
+    assert log["window_backend"] == "headless" and log["particles"] == 64 and len(log["frame_ms"]) == 3
+    rows = [line for line in (tmp_path / "window.md").read_text().splitlines() if line.startswith("| 64 ")]
+    assert len(rows) == 1 and rows[0].startswith("| 64 | headless | ")

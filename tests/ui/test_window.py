@@ -60,7 +60,11 @@ def display():
 
 
 def run_app(display, out: Path, *args, frames=FRAMES):
-    env = {**os.environ, "DISPLAY": display, "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    if display is None:  # --window headless: no X server at all
+        env.pop("DISPLAY", None)
+    else:
+        env["DISPLAY"] = display
     cmd = [sys.executable, "-m", "app", "--frames", str(frames), "--screenshot", str(out), "--size", f"{W}x{H}"]
     for s in SETTINGS:
         cmd += ["--set", s]
@@ -120,6 +124,41 @@ def test_window_shows_panel_over_the_scene(display, tmp_path, ctx, default_scene
     # The panel has text: bright glyphs on the dark window.
     panel = img[40:H - 20, 10:right - 10].mean(axis=2)
     assert (panel > 180).mean() > 0.005
+
+
+def test_headless_window_draws_the_x_window_s_frame_without_a_display(display, tmp_path):
+    """``--window headless`` (offscreen EGL, two frames in flight): the same pixels, UI included,
+    as the window under Xvfb, and the same frame log, with no DISPLAY."""
+    x_png, h_png = tmp_path / "x.png", tmp_path / "h.png"
+    x = run_app(display, x_png, frames=6)
+    h = run_app(None, h_png, "--window", "headless", "--frame-log", str(tmp_path / "h.json"), frames=6)
+    assert x.returncode == 0 and h.returncode == 0, (x.stderr, h.stderr)
+    assert "Traceback" not in h.stderr
+    log = json.loads((tmp_path / "h.json").read_text())
+    check_frame_log(log, frames=6)
+    assert log["window_backend"] == "headless"
+    a, b = load(x_png), load(h_png)
+    assert a.shape == b.shape == (H, W, 3)
+    diff = np.abs(a - b)
+    assert diff.mean() < 1.0 and (diff.max(axis=2) > 8).mean() < 0.01, (diff.mean(), (diff.max(axis=2) > 8).mean())
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env["PYTHONPATH"] = str(ROOT)
+    proc = subprocess.run([sys.executable, "-m", "app", "--window", "headless"], env=env, cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "--window headless needs --frames" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_swap_throttle_waits_for_the_frame_depth_frames_back(ctx):
+    from app.window import SwapThrottle
+
+    t = SwapThrottle(ctx, depth=2)
+    try:
+        for frame in range(5):
+            t.end_frame()
+            assert t.waits == max(0, frame + 1 - 2)
+        assert ctx.error == "GL_NO_ERROR"
+    finally:
+        t.release()
 
 
 def check_frame_log(log: dict, frames: int):
