@@ -8,8 +8,8 @@
 # same call on the same card, so the two can be set side by side.
 set -u
 BUDGET_S=${BUDGET_S:-540}
-SUITES=${SUITES:-"psm:90 particles:70 ssao:110 cpu:40 screen:50"}
-BASE_SUITES=${BASE_SUITES:-"psm:60 ssao:60"}
+SUITES=${SUITES:-"psm:90 particles:60 ssao:100 frame:60 screen:40 cpu:40"}
+BASE_SUITES=${BASE_SUITES:-"psm:50 ssao:50"}
 BASELINE=${BASELINE:-.bench-before}
 BENCH_ARGS=${BENCH_ARGS:-"--frames 30 --warmup 5"}
 W=${W:-/tmp/w}
@@ -36,12 +36,12 @@ run_suites() {  # $1 = label, $2 = tree (PYTHONPATH root), $3 = suites with shar
 if [[ -z "${WINDOW_ONLY:-}" ]]; then
   run_suites after "$PWD" "$SUITES"
   # the window's frame rate: the viewer and UI in an offscreen EGL framebuffer (Xvfb has no hardware GLX)
-  t=$(share ${WINDOW_S:-70}); (( t >= 20 )) && { timeout "$t" bash -c "python3 -m app.bench.window_run --window headless \
+  t=$(share ${WINDOW_S:-50}); (( t >= 20 )) && { timeout "$t" bash -c "python3 -m app.bench.window_run --window headless \
       --out $W/window-8k --counts 8192 --frames 300 && python3 -m app.bench.window_run --window headless \
       --out $W/window-1m --counts 1048576 --frames 200 --set particles.radius=0.05" > "$W/window.log" 2>&1
       echo "window rc=$?" >> "$W/rc.txt"; }
   # the 16M refusal: a clear message and exit code 2 before any allocation
-  t=$(share 30); (( t >= 10 )) && { timeout "$t" python3 -m app capture --size 320x180 \
+  t=$(share 20); (( t >= 10 )) && { timeout "$t" python3 -m app capture --size 320x180 \
       --set particles.count=16000000 --out "$W/cap16m.png" > "$W/cap16m.log" 2>&1; echo "cap16m rc=$?" >> "$W/rc.txt"; }
   [[ -d "$BASELINE" ]] && run_suites before "$PWD/$BASELINE" "$BASE_SUITES"
 fi

@@ -22,7 +22,7 @@ from app.shadows.moments.reconstruction import variant_label
 
 TALK = talk_figures()
 
-SUITES = ("psm", "ssao", "particles", "screen", "cpu")
+SUITES = ("psm", "ssao", "particles", "screen", "frame", "cpu")
 SPARSE_SCENE = SCENE_DIR / "sparse.toml"
 # Scenes made to break the 2D depth-function maps (issue 15): FOM rings on sheets, moments leak on layers.
 BREAK_SCENES = {"sheets": SCENE_DIR / "sheets.toml", "layers": SCENE_DIR / "layers.toml"}
@@ -71,6 +71,10 @@ PARTICLES_FIXED = {**PSM_FIXED, **TALK_PSM, "psm.voxelize": "compute", "psm.cove
 # small ones), the full-res raster draw beside them. The tiled blend's steps are particles.bin
 # and particles.blend (in place of particles.draw).
 OFFSCREEN_SIZES = ((1920, 1080), (1920, 1200))
+# The steps that draw the particles into the image, on every path: their per-frame sum is a row's
+# "particles.path" total (issue 16's particle cost; the sort and the fit are issue 12's steps).
+PATH_STEPS = ("particles.draw", "particles.bin", "particles.blend", "particles.downsample_depth", "particles.upsample",
+              "particles.edge_refine")
 OFFSCREEN_LOADS = (DENSE_PARTICLES, {"particles.count": 1_000_000, "particles.radius": 0.05})
 OFFSCREEN_PATHS = tuple({"particles.resolution": r, "particles.edge_refine": e, "particles.blend": b}
                         for r, e, b in (("full", False, "raster"), ("full", False, "tiled"),
@@ -84,6 +88,15 @@ SCREEN_SIZES = ((1920, 1080), (2560, 1600))
 SCREEN_GROUP_SHAPES = SCHEMA_BY_KEY["render.screen_group_shape"].choices
 SCREEN_FIXED = {"ssao.path": "compute", "ssao.interleave": 4}
 SCREEN_PATH_KEYS = ("render.composite_path", "render.output_path")
+
+# Frame suite (issues 12 and 16, their whole-frame targets): the default scene's whole frame at
+# 1920x1080 with the talk's PSM and SSAO 4x4 on the compute path, at the talk's 8K large particles
+# and 1M small ones, on the particle paths of FRAME_PATHS; each row also times its passes alone
+# (serialized: the GPU idle before each scope) beside the pipelined frame.
+FRAME_SIZE = (1920, 1080)
+FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.path": "compute"}
+FRAME_PATHS = tuple(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6))  # full raster / tiled, half and quarter refined, half tiled
+SERIALIZED_FRAMES = 10
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
@@ -261,6 +274,16 @@ def screen_configs(quick: bool) -> list[Config]:
             for size in (((97, 61),) if quick else SCREEN_SIZES) for path, group in paths]
 
 
+def frame_configs(quick: bool) -> list[Config]:
+    """The whole default frame per particle load and path; the quick sweep at an odd size."""
+    if quick:
+        fixed, size, loads = {**FRAME_FIXED, "psm.resolution": 64, "psm.depth": 32}, (97, 61), ({**DENSE_PARTICLES, "particles.count": 1024},)
+    else:
+        fixed, size, loads = FRAME_FIXED, FRAME_SIZE, OFFSCREEN_LOADS
+    return [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
+            for load in loads for path in (FRAME_PATHS[:2] if quick else FRAME_PATHS)]
+
+
 def cpu_counts(quick: bool) -> tuple:
     return (2048,) if quick else (8192, 100_000, 1_000_000)
 
@@ -268,7 +291,7 @@ def cpu_counts(quick: bool) -> tuple:
 def expected_work(suites, quick: bool) -> dict:
     """{suite: how many configurations it measures}."""
     sweeps = {"psm": psm_configs, "ssao": ssao_configs, "particles": particle_configs, "screen": screen_configs,
-              "cpu": cpu_counts}
+              "frame": frame_configs, "cpu": cpu_counts}
     return {suite: len(sweeps[suite](quick)) for suite in sweeps if suite in suites}
 
 

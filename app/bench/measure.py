@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import moderngl
 
-from app.bench.configs import PARTICLE_STEPS, Config, BenchScenes, label_of, plain_settings, swept_values
+from app.bench.configs import PARTICLE_STEPS, PATH_STEPS, Config, BenchScenes, label_of, plain_settings, swept_values
 from app.bench.stats import frame_sums, percentiles
 from app.errors import PsmlabError
 from app.renderer import Renderer
@@ -48,6 +48,26 @@ def timed_frames(renderer, frames: int, warmup: int):
     ctx.finish()
     timers.drain()
     return {name: list(timers.stats[name].samples) for name in timers.order}, frame
+
+
+def serialized_scopes(renderer, frames: int) -> dict:
+    """{scope: percentiles} of ``frames`` frames with the GPU idle before each scope
+    (GpuTimers.serialize): what each pass costs alone, beside the pipelined frame's times."""
+    ctx, timers = renderer.ctx, renderer.timers
+    ctx.finish()
+    timers.drain()
+    timers.forget()
+    timers.serialize = True
+    try:
+        for _ in range(frames):
+            renderer.render()
+    finally:
+        timers.serialize = False
+    ctx.finish()
+    timers.drain()
+    out = {name: percentiles(timers.stats[name].samples) for name in timers.order}
+    timers.forget()
+    return out
 
 
 def scope_rows(samples: dict, suite: str) -> tuple[dict, dict]:
@@ -91,8 +111,11 @@ def add_timings(row: dict, samples: dict) -> None:
     row["scopes"], row["totals"] = scope_rows(samples, suite)
     if suite == "psm" and values["psm.mode"] == "psm":
         row["psm_bytes"] = psm_bytes(values)  # the write-once floor's bytes (app/bench/report.py)
-    if suite == "particles":
+    if suite in ("particles", "frame"):
         row["totals"]["particles.steps"] = percentiles(frame_sums(samples, PARTICLE_STEPS))
+        row["totals"]["particles.path"] = percentiles(frame_sums(samples, PATH_STEPS))
+    if suite == "frame":
+        row["totals"]["frame.without_draw"] = percentiles(frame_sums(samples, [n for n in samples if n not in PATH_STEPS]))
     if suite == "psm" and values["psm.mode"] == "psm" and not values["psm.coverage"] and values["psm.voxelize"] != "binned":
         med = row["scopes"].get("psm.propagate", {}).get("median_ms")
         nbytes = propagate_bytes(values)
@@ -101,8 +124,9 @@ def add_timings(row: dict, samples: dict) -> None:
 
 
 def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: BenchRun, progress,
-                  accuracy) -> None:
-    """Measure ``configs`` in order into ``run.configs``; ``progress`` is told of each."""
+                  accuracy, serialized_frames: int = 0) -> None:
+    """Measure ``configs`` in order into ``run.configs``; ``progress`` is told of each. With
+    ``serialized_frames``, each row also gets ``scopes_serialized`` (serialized_scopes)."""
     renderer = None
     seen = set()
     try:
@@ -131,6 +155,8 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                 row["particles_memory_bytes"] = {k: v for k, v in frame.stats.items()
                                                  if k.startswith("particles.") and k.endswith("_bytes")}
                 row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
+                if serialized_frames:  # after the accuracy, which reads the timed frame's results
+                    row["scopes_serialized"] = serialized_scopes(renderer, serialized_frames)
             except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on
                 row.update(scopes={}, totals={}, note=f"not measured: {exc}",
                            accuracy={"metric": accuracy.metric, "value": None, "note": ""})

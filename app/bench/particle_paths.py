@@ -3,10 +3,8 @@
 the same load and size, with its steps, the tiled blend's bins and the error of app/bench/accuracy.py."""
 from __future__ import annotations
 
+from app.bench.configs import PATH_STEPS
 from app.bench.lookup import cell, fmt, pct, row, section
-
-PATH_STEPS = ("particles.draw", "particles.bin", "particles.blend", "particles.downsample_depth", "particles.upsample",
-              "particles.edge_refine")
 
 
 def _finite(x) -> str:

@@ -1,5 +1,5 @@
 """One bench run: the suites in order (the bandwidth probe and the PSM sweep, the SSAO sweep, the
-particles and screen sweeps, the CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
+particles, screen and whole-frame sweeps, the CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
 SIGTERM keeps what was measured."""
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import time
 
 from app.bench.accuracy import ParticleResolutionAccuracy, PsmAccuracy, SsaoAccuracy
 from app.bench.calibration import calibrate
-from app.bench.configs import (QUICK_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts, expected_work,
-                               particle_configs, psm_configs, screen_configs, ssao_configs)
+from app.bench.configs import (QUICK_FRAMES, SERIALIZED_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts,
+                               expected_work, frame_configs, particle_configs, psm_configs, screen_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
 from app.bench.probes import bandwidth_probe, texture_rate_probe
@@ -70,6 +70,9 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleResolutionAccuracy())
     if "screen" in suites:
         run_gpu_suite(ctx, "screen", screen_configs(quick), scenes, run, progress, ScreenPathAccuracy())
+    if "frame" in suites:
+        run_gpu_suite(ctx, "frame", frame_configs(quick), scenes, run, progress, ParticleResolutionAccuracy(),
+                      serialized_frames=QUICK_FRAMES if quick else SERIALIZED_FRAMES)
     if "cpu" in suites:
         cpu_frames = QUICK_FRAMES if quick else 30
         run_cpu_suite(ctx, scenes, cpu_counts(quick), cpu_frames, 1 if quick else 3, progress,

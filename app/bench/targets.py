@@ -3,6 +3,7 @@ the talk's figure beside it for comparison (app/bench/talk_figures.toml)."""
 from __future__ import annotations
 
 from app.bench.configs import TALK
+from app.bench.frame_suite import frame_targets
 from app.bench.lookup import (TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, psm_size_text, ratio, scope_ms, talk_psm,
                               talk_ssao)
 from app.settings import SCHEMA_BY_KEY
@@ -158,4 +159,5 @@ def particle_target(doc: dict) -> dict:
 
 def check_targets(doc: dict) -> list[dict]:
     """The issue's performance targets, each from figures of this run (medians), in order."""
-    return psm_targets(doc) + bandwidth_targets(doc) + ssao_targets(doc) + [particle_target(doc), *cpu_targets(doc)]
+    return (psm_targets(doc) + bandwidth_targets(doc) + ssao_targets(doc) + [particle_target(doc), *cpu_targets(doc)]
+            + frame_targets(doc))

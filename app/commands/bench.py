@@ -15,7 +15,8 @@ def add_arguments(p):
     p.add_argument("--suite", default="all", choices=(*SUITES, "all"),
                    help="psm: PSM sweep + bandwidth probe; ssao: SSAO sweep; particles: GPU bounds, fit and sort "
                         "at 8K/100K/1M particles; screen: the composite and output passes by path (fragment, compute) "
-                        "at 1920x1080 and 2560x1600; cpu: CPU time per frame; all (default)")
+                        "at 1920x1080 and 2560x1600; frame: the whole default frame at 1920x1080 per particle path, pipelined and "
+                        "each pass alone; cpu: CPU time per frame; all (default)")
     p.add_argument("--quick", action="store_true", help="a tiny sweep with few frames (a smoke test; numbers mean nothing)")
     p.add_argument("--frames", type=int, default=None, help=f"timed frames per configuration (default {DEFAULT_FRAMES})")
     p.add_argument("--warmup", type=int, default=None, help=f"warm-up frames per configuration (default {DEFAULT_WARMUP})")

@@ -6,6 +6,13 @@ frame f - RING) is read just before the slot is reused, when the GPU has long fi
 
 GL timer queries cannot nest, so scopes are flat: a pass with steps times its steps
 ("psm.clear", "psm.voxelize", ...) and its total is the sum of its steps.
+
+Pipelined, a scope's time is where the GPU's timestamps fall, not what its commands cost alone:
+work queued before the scope that is still running when it begins (a compute dispatch the next
+draw overlaps, a barrier's drain) is counted in it, and the sum of the scopes is the frame's.
+``serialize = True`` (the bench's "alone" times, as a GPU profiler's serialized mode) makes each
+scope wait for the GPU to go idle (``ctx.finish()``) before it begins: each then times its own
+commands, at the cost of the overlap between passes that a real frame has.
 """
 from __future__ import annotations
 
@@ -98,6 +105,7 @@ class GpuTimers:
     def __init__(self, ctx: moderngl.Context, enabled: bool = True):
         self.ctx = ctx
         self.enabled = enabled
+        self.serialize = False  # finish() before each scope: its own commands alone (see above)
         self.frame = 0
         self._rings: dict[str, _Ring] = {}
         self.stats: dict[str, ScopeStats] = {}
@@ -130,6 +138,8 @@ class GpuTimers:
         slot = self.frame % RING
         self._collect(name, ring, slot)
         q = ring.queries[slot]
+        if self.serialize:
+            self.ctx.finish()
         self._open = name
         try:
             q.__enter__()

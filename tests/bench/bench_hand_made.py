@@ -8,10 +8,32 @@ from argparse import Namespace
 import numpy as np
 
 from app import DEFAULT_SCENE
-from app.bench.configs import BenchScenes, particle_configs, psm_configs, ssao_configs
+from app.bench.configs import BenchScenes, frame_configs, particle_configs, psm_configs, ssao_configs
 from app.bench.measure import add_timings, new_row
 from app.bench.stats import percentiles
 from app.bench.targets import check_targets
+
+
+# The frame suite's rows: the passes other than the particle draw (2.0 ms) and each path's
+# drawing steps and error (1/255); quarter-res is the fastest but over the 2/255 the targets allow.
+FRAME_REST = {"geometry": [0.2] * 5, "psm.voxelize": [0.05] * 5, "psm.propagate": [0.05] * 5, "ssao.ao": [0.1] * 5,
+              "composite": [0.3] * 5, "output": [0.1] * 5, "particles.sort": [0.2] * 5, "particles.fit": [0.01] * 5,
+              "simulate": [0.04] * 5, "particles.bounds": [0.05] * 5}
+PATH_MS = {("full", "raster"): {"particles.draw": [2.0] * 5},
+           ("full", "tiled"): {"particles.bin": [0.2] * 5, "particles.blend": [0.8] * 5},
+           ("half", "raster"): {"particles.downsample_depth": [0.05] * 5, "particles.draw": [0.6] * 5,
+                                "particles.upsample": [0.1] * 5, "particles.edge_refine": [0.1] * 5},
+           ("quarter", "raster"): {"particles.downsample_depth": [0.05] * 5, "particles.draw": [0.2] * 5,
+                                   "particles.upsample": [0.05] * 5, "particles.edge_refine": [0.1] * 5},
+           ("half", "tiled"): {"particles.downsample_depth": [0.05] * 5, "particles.bin": [0.1] * 5,
+                               "particles.blend": [0.4] * 5, "particles.upsample": [0.1] * 5,
+                               "particles.edge_refine": [0.1] * 5}}
+PATH_ERROR = {("full", "raster"): 0.0, ("full", "tiled"): 0.3, ("half", "raster"): 1.5, ("quarter", "raster"): 3.0,
+              ("half", "tiled"): 1.6}
+
+
+def path_of(values: dict) -> tuple:
+    return values["particles.resolution"], values["particles.blend"]
 
 
 def hand_made_run() -> dict:
@@ -29,7 +51,7 @@ def hand_made_run() -> dict:
            "bandwidth": [{"id": "bench.copy_256MiB", "scope": "bench.copy_256MiB", "bytes_copied": 256 << 20,
                           "bytes_moved": 512 << 20, "median_ms": 0.2, "p10_ms": 0.2, "p90_ms": 0.2, "n": 5,
                           "gb_per_s": (512 << 20) / 0.2e-3 / 1e9}]}
-    for i, cfg in enumerate(psm_configs(False) + ssao_configs(False) + particle_configs(False)):
+    for i, cfg in enumerate(psm_configs(False) + ssao_configs(False) + particle_configs(False) + frame_configs(False)):
         s = scenes.settings(cfg)
         row = new_row(cfg, s, scenes.scenes[cfg.scene], i)
         v = s.as_dict()
@@ -43,6 +65,12 @@ def hand_made_run() -> dict:
                 samples["psm.clear"] = [0.01] * 5
             if v["psm.voxelize"] == "binned":  # binning, then the fused step (app/shadows/psm/binned.py)
                 samples = {"psm.bin": [0.01 * scale] * 5, "psm.voxelize_propagate": [prop] * 5, "particles": [0.3] * 5}
+        elif cfg.suite == "frame":  # FRAME_REST plus the path's drawing steps (PATH_MS)
+            samples = {**FRAME_REST, **PATH_MS[path_of(v)]}
+            add_timings(row, samples)
+            row["accuracy"] = {"metric": "particles_mean_abs_255", "value": PATH_ERROR[path_of(v)], "note": ""}
+            doc["configs"].append(row)
+            continue
         elif cfg.suite == "particles":  # bounds + fit + sort = 0.25 ms at 1M, growing with the count
             scale = v["particles.count"] / 1_000_000
             samples = {"particles.bounds": [0.04 * scale] * 5, "particles.fit": [0.01] * 5,

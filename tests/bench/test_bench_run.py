@@ -32,7 +32,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     doc = json.loads(proc.stdout)
     assert doc == json.loads((out / "results.json").read_text())
     assert doc["quick"] and doc["device"]["renderer"] and doc["date"]
-    assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao", "particles", "screen"}
+    assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao", "particles", "screen", "frame"}
     assert doc["cpu"] and doc["bandwidth"]
     assert {(tuple(r["size"]), r["pattern"]) for r in doc["texture_rate"]} == {((128, 80), "coherent"), ((128, 80), "scattered")}
     assert "configurations" in proc.stderr and "bench [" in proc.stderr  # the count and the progress bar
@@ -40,7 +40,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
-    assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "screen", "cpu", "bandwidth", "texture_rate"}
+    assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "screen", "frame", "cpu", "bandwidth", "texture_rate"}
     timed = [r for r in rows if r["median_ms"]]
     assert timed
     for r in timed:
@@ -56,6 +56,8 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     tiled = [line for line in paths.splitlines() if line.startswith("| ") and " tiled |" in line]
     assert len(tiled) == 3 and all(float(line.split("|")[9]) > 0 for line in tiled), paths
     assert "Full-screen passes by path" in tables and "fastest at equal output" in tables
+    frame = tables.split("## Whole frame by particle path (frame suite)")[1].split("\n## ")[0]
+    assert "pipelined ms" in frame and "alone ms" in frame and "| geometry |" in frame, frame
 
 
 def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
@@ -92,6 +94,14 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
                 assert steps | ({"particles.edge_refine"} if s["particles.edge_refine"] else set()) <= set(c["scopes"])
         elif c["suite"] == "screen":  # issue 16 item 4: both full-screen passes timed on each path
             assert {"composite", "output"} <= set(c["scopes"])
+        elif c["suite"] == "frame":  # the whole frame, each pass also timed alone
+            assert {"geometry", "psm.voxelize", "ssao.ao", "composite", "output", "particles.sort"} <= set(c["scopes"])
+            assert set(c["scopes_serialized"]) == set(c["scopes"])
+            # (a scope of no sample in either, e.g. the shadow map: drawn once, when the light moves)
+            assert {k for k, v in c["scopes_serialized"].items() if v["n"]} == {k for k, v in c["scopes"].items() if v["n"]}
+            for total in ("gpu.total", "frame.without_draw", "particles.path"):
+                assert c["totals"][total]["n"], total
+            assert c["totals"]["frame.without_draw"]["median_ms"] < c["totals"]["gpu.total"]["median_ms"]
         else:
             assert s["psm.mode"] == "off" and s["particles.count"] == 0
             assert not any(k.startswith("psm.") for k in c["scopes"])
@@ -110,14 +120,14 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
     for c in doc["configs"]:
         acc = c["accuracy"]
-        if c["suite"] == "particles" and (c["settings"]["particles.resolution"], c["settings"]["particles.blend"]) \
+        if c["suite"] in ("particles", "frame") and (c["settings"]["particles.resolution"], c["settings"]["particles.blend"]) \
                 != ("full", "raster"):
             # off-screen or tiled particles against the full-res raster draw of the same frame (1/255)
             assert acc["metric"] == "particles_mean_abs_255" and 0 <= acc["value"] < 12 and acc["pixels"] > 0, acc  # 97x61: 25x16 at quarter
             if c["settings"]["particles.resolution"] == "full":  # the tiled blend: rounding only
                 assert acc["value"] < 0.6 and acc["p99"] <= 2, acc
             continue
-        if c["suite"] == "particles":  # the GPU fit within a texel of the CPU's; the order numpy's
+        if c["suite"] in ("particles", "frame"):  # the GPU fit within a texel of the CPU's; the order numpy's
             assert abs(acc["value"]) < 1 and abs(acc["min"]) < 1 and acc["order_match"] > 0.99, acc
             continue
         if c["suite"] == "screen":  # a compute row against the fragment path: the same image

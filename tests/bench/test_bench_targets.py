@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from bench_hand_made import hand_made_run
+from bench_hand_made import FRAME_REST, PATH_MS, hand_made_run
 
 
 def test_targets_from_the_full_sweep_configurations():
@@ -47,3 +47,30 @@ def test_target_baselines_quote_the_talk():
     raster = [b for t, b in by_name.items() if t.startswith("SSAO raster")]
     assert raster[0].startswith("talk: 2.0x;") and raster[1].startswith("talk: 2.9x;")
     assert "prototype" not in " ".join(by_name.values())  # no figure without a source in the repo
+
+
+def test_whole_frame_targets_take_the_fastest_path_within_the_error_limit():
+    """Issue 16: the quarter-res path is fastest but at 3/255 over the 2/255 limit, so each
+    whole-frame target is judged on half-res tiled (0.75 ms of drawing, 1.6/255); issue 12's
+    frame without the draw is the full-res row's frame less its draw."""
+    by_name = {r["target"]: r for r in hand_made_run()["targets"]}
+    rest = sum(v[0] for v in FRAME_REST.values())
+    half_tiled = sum(v[0] for v in PATH_MS[("half", "tiled")].values())
+    for load in ("8K particles r=0.6", "1M particles r=0.05"):
+        r = by_name[f"Whole frame, {load} at 1920x1080: fastest path at mean error <= 2/255"]
+        assert r["measured"] == pytest.approx(rest + half_tiled) and r["met"], r
+        assert "half-res edge-refine tiled" in r["config"]
+        assert f"full-res raster draw here: {rest + 2.0:.3f} ms" in r["baseline"]
+    r = by_name["Whole frame without the particle draw, 1M particles r=0.05 at 1920x1080 (PSM 256³, SSAO 4x4 compute)"]
+    assert r["measured"] == pytest.approx(rest) and r["met"] is (rest <= 1.5)
+    assert "full-res" in r["config"] and "tiled" not in r["config"]
+
+
+def test_particle_path_targets_skip_rows_without_a_measured_error():
+    """The particles suite's hand-made rows carry no particle error (an rmse metric): only the
+    full-res raster draw (the reference, error 0) can be judged, at its 1.0 ms."""
+    by_name = {r["target"]: r for r in hand_made_run()["targets"]}
+    r = by_name["Particles, 8K particles r=0.6 at 1920x1200: fastest path at mean error <= 2/255 (its drawing steps)"]
+    assert r["measured"] == pytest.approx(1.0) and r["met"] and "full-res" in r["config"]
+    r = by_name["Particles, 1M particles r=0.05 at 1920x1080: fastest path at mean error <= 2/255 (its drawing steps)"]
+    assert r["measured"] == pytest.approx(1.0) and r["met"]

@@ -29,3 +29,37 @@ def test_scopes_cannot_nest(ctx):
         with t.scope("outer"):
             with t.scope("inner"):
                 pass
+
+
+class _CountingCtx:
+    """The context with its finish() calls counted (moderngl's Context takes no new attributes
+    on its methods, so the timers get this wrapper)."""
+
+    def __init__(self, ctx):
+        self._ctx, self.finishes = ctx, 0
+
+    def finish(self):
+        self.finishes += 1
+        self._ctx.finish()
+
+    def __getattr__(self, name):
+        return getattr(self._ctx, name)
+
+
+def test_serialized_scopes_start_on_an_idle_gpu(ctx):
+    """serialize: the GPU is drained (finish) before each scope begins, and only then."""
+    counting = _CountingCtx(ctx)
+    t = GpuTimers(counting)
+    fbo = ctx.simple_framebuffer((8, 8))
+    fbo.use()
+    try:
+        for serialize, want in ((False, 0), (True, 3)):
+            counting.finishes = 0
+            t.serialize = serialize
+            for name in ("a", "b", "c"):
+                with t.scope(name):
+                    fbo.clear(0.0, 0.0, 0.0)
+            assert counting.finishes == want
+        assert ctx.error == "GL_NO_ERROR"
+    finally:
+        fbo.release()
