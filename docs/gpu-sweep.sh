@@ -5,7 +5,9 @@
 # back even when the machine's per-command limit cuts the sweep short; the results documents
 # (results.json, the .md tables, the logs) are tarred into $OUT/bench.tgz. With a baseline tree in
 # BASELINE (a `git archive` of an earlier commit), its psm and ssao suites run after main's, in the
-# same call on the same card, so the two can be set side by side.
+# same call on the same card, so the two can be set side by side. Split over two calls on a warm
+# machine: SUITES="psm:150 particles:90 ssao:150 frame:90" EXTRAS=0 BASE_SUITES="" first, then
+# SUITES="screen:60 cpu:60" W=/tmp/w2 (its window run, the 16M check and the baseline).
 set -u
 BUDGET_S=${BUDGET_S:-540}
 SUITES=${SUITES:-"psm:90 particles:60 ssao:100 frame:60 screen:40 cpu:40"}
@@ -35,6 +37,7 @@ run_suites() {  # $1 = label, $2 = tree (PYTHONPATH root), $3 = suites with shar
 
 if [[ -z "${WINDOW_ONLY:-}" ]]; then
   run_suites after "$PWD" "$SUITES"
+  if [[ "${EXTRAS:-1}" == 1 ]]; then  # EXTRAS=0: the bench suites only (a sweep split over two calls)
   # the window's frame rate: the viewer and UI in an offscreen EGL framebuffer (Xvfb has no hardware GLX)
   t=$(share ${WINDOW_S:-50}); (( t >= 20 )) && { timeout "$t" bash -c "python3 -m app.bench.window_run --window headless \
       --out $W/window-8k --counts 8192 --frames 300 && python3 -m app.bench.window_run --window headless \
@@ -43,6 +46,7 @@ if [[ -z "${WINDOW_ONLY:-}" ]]; then
   # the 16M refusal: a clear message and exit code 2 before any allocation
   t=$(share 20); (( t >= 10 )) && { timeout "$t" python3 -m app capture --size 320x180 \
       --set particles.count=16000000 --out "$W/cap16m.png" > "$W/cap16m.log" 2>&1; echo "cap16m rc=$?" >> "$W/rc.txt"; }
+  fi
   [[ -d "$BASELINE" ]] && run_suites before "$PWD/$BASELINE" "$BASE_SUITES"
 fi
 find "$W" -name '*.csv' -delete
