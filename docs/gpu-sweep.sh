@@ -7,7 +7,9 @@
 # BASELINE (a `git archive` of an earlier commit), its psm and ssao suites run after main's, in the
 # same call on the same card, so the two can be set side by side. Split over two calls on a warm
 # machine: SUITES="psm:150 particles:90 ssao:150 frame:90" EXTRAS=0 BASE_SUITES="" first, then
-# SUITES="screen:60 cpu:60" W=/tmp/w2 (its window run, the 16M check and the baseline).
+# SUITES="screen:60 cpu:60" W=/tmp/w2 (its window run, the 16M check and the baseline). Then, on
+# any machine, `psmlab bench --merge W/after-*/results.json --out DIR` makes one document of the
+# "after" suites, its targets judged over all of them.
 set -u
 BUDGET_S=${BUDGET_S:-540}
 SUITES=${SUITES:-"psm:90 particles:60 ssao:100 frame:60 screen:40 cpu:40"}

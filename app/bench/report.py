@@ -49,6 +49,7 @@ def _header(doc: dict) -> list[str]:
             f"- date: {doc['date']}", f"- command: `{doc['command']}`",
             f"- GPU times: median of {doc['frames']} frames after {doc['warmup']} warm-up frames, GL timer queries "
             f"(non-blocking ring), [p10–p90] in brackets" + (" — **quick sweep: not representative**" if doc["quick"] else ""),
+            *(f"- merged: {m['file']} ({', '.join(m['suites'])}; {m['date']})" for m in doc.get("merged_from", ())),
             ""]
 
 

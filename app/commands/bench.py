@@ -24,6 +24,9 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print the results document (results.json) on stdout")
     p.add_argument("--plots-dir", default=None, help="folder for the PNG plots (default OUT/plots; e.g. docs/plots)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (made when matplotlib is installed)")
+    p.add_argument("--merge", nargs="+", default=None, metavar="RESULTS_JSON",
+                   help="measure nothing: merge the results.json of runs of different suites on one GPU into --out, "
+                        "the targets and tables recomputed over all of them")
 
 
 def _raise_interrupt(signum, frame):
@@ -31,8 +34,9 @@ def _raise_interrupt(signum, frame):
 
 
 def run(args) -> int:
+    if args.merge is not None:
+        return _merge(args)
     # The GPU side (moderngl, the renderer) loads only when the command runs, not for --help.
-    from app.bench.report import write_results
     from app.bench.run import run_bench
     from app.gpu.context import create_headless_context
     from app.gpu.timers import HISTORY
@@ -53,6 +57,19 @@ def run(args) -> int:
         doc = run_bench(ctx, args, suites, quick, frames, warmup)
     finally:
         ctx.release()
+    return _report(doc, args)
+
+
+def _merge(args) -> int:
+    from app.bench.merge import merge_results
+
+    _report(merge_results(args.merge), args)
+    return 0  # the merge is whole even where a run it merged was interrupted (its notes say so)
+
+
+def _report(doc, args) -> int:
+    from app.bench.report import write_results
+
     written = write_results(doc, args.out, plots=not args.no_plots, plots_dir=args.plots_dir)
     if args.json:
         print(json.dumps(doc, indent=1))

@@ -1,0 +1,78 @@
+"""``psmlab bench --merge A/results.json B/results.json ... --out DIR``: one results document from
+runs of different suites on the same GPU (a sweep split over several calls of a machine with a
+time limit per command, as docs/gpu-sweep.sh does), with the targets and tables recomputed over
+all of them, so that a target whose figures come from two suites (issue 16's particle paths from
+the particles suite, its whole frames from the frame suite) is judged.
+
+Refused, with the file named: a file that is not a bench results document, runs on different GPUs
+(renderer strings differ), different frame or warm-up counts, or a suite measured in two of the
+runs (which of the two would a target take?). Figures of merged runs are still comparable only
+where they come from the same run: each configuration keeps its run in ``merged_from``.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from app.bench.targets import check_targets
+from app.errors import PsmlabError
+
+_LISTS = ("configs", "bandwidth", "texture_rate", "cpu")
+_REQUIRED = ("tool", "date", "device", "suites", "frames", "warmup", *_LISTS)
+
+
+def load_results(path) -> dict:
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except OSError as exc:
+        raise PsmlabError(f"--merge {path}: cannot read it ({exc.strerror or exc})") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise PsmlabError(f"--merge {path}: not JSON ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("tool") != "psmlab bench":
+        raise PsmlabError(f"--merge {path}: not a psmlab bench results document (no \"tool\": \"psmlab bench\")")
+    missing = [k for k in _REQUIRED if k not in doc]
+    if missing:
+        raise PsmlabError(f"--merge {path}: a results document without {', '.join(missing)}")
+    return doc
+
+
+def _same(docs, paths, key, what: str):
+    values = {json.dumps(d[key], sort_keys=True) for d in docs}
+    if len(values) > 1:
+        seen = ", ".join(f"{p}: {d[key] if key != 'device' else d[key].get('renderer')}" for p, d in zip(paths, docs))
+        raise PsmlabError(f"--merge: the runs differ in {what} ({seen}); only runs of one GPU and one frame count merge")
+
+
+def merge_results(paths) -> dict:
+    """The merged document of the results files ``paths`` (at least two)."""
+    paths = [Path(p) for p in paths]
+    if len(paths) < 2:
+        raise PsmlabError("--merge needs at least two results.json files")
+    docs = [load_results(p) for p in paths]
+    _same(docs, paths, "device", "GPU")
+    _same(docs, paths, "frames", "timed frames")
+    _same(docs, paths, "warmup", "warm-up frames")
+    owner = {}
+    for p, d in zip(paths, docs):
+        for suite in d["suites"]:
+            if suite in owner:
+                raise PsmlabError(f"--merge: suite {suite} is in both {owner[suite]} and {p}; merge runs of different suites")
+            owner[suite] = p
+    merged = {"tool": "psmlab bench", "device": docs[0]["device"], "frames": docs[0]["frames"],
+              "warmup": docs[0]["warmup"], "quick": any(d.get("quick") for d in docs),
+              "date": min(d["date"] for d in docs),
+              "command": "psmlab bench --merge " + " ".join(str(p) for p in paths),
+              "suites": [s for d in docs for s in d["suites"]],
+              "interrupted": "; ".join(f"{p}: {d['interrupted']}" for p, d in zip(paths, docs) if d.get("interrupted")) or None,
+              "wall_s": round(sum(float(d.get("wall_s") or 0) for d in docs), 2),
+              "merged_from": [{"file": str(p), "date": d["date"], "suites": d["suites"], "command": d.get("command")}
+                              for p, d in zip(paths, docs)],
+              "notes": [f"{p}: {n}" for p, d in zip(paths, docs) for n in d.get("notes", [])]}
+    for key in _LISTS:
+        merged[key] = [{**row, "merged_from": str(p)} for p, d in zip(paths, docs) for row in d[key]]
+    ssao = next((d for d in docs if "ssao" in d["suites"]), None)
+    merged["cache_fit"] = ssao.get("cache_fit", {}) if ssao else {}
+    merged["cache_model"] = ssao.get("cache_model", []) if ssao else []
+    merged["targets"] = check_targets(merged)
+    return merged
