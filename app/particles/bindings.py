@@ -14,14 +14,19 @@ MAX_GROUPS_X = 65535  # GL's guaranteed work-group count per dimension
 BOUNDS_GROUP = 256    # bounds.comp: threads per work group (one shared-memory tree)
 BOUNDS_GROUPS = 1024  # at most this many groups; each thread walks the records with a grid stride
 SORT_KEY_BITS = 16    # a view depth quantized over the frame's depth range (app/particles/sort.py)
-SORT_DIGIT_BITS = 4   # radix of one LSD pass: 16 counters per thread stay in registers
+SORT_DIGIT_BITS = 8   # radix of one LSD pass: 16-bit keys in 2 passes, a tile's counts in shared memory
 SORT_DIGITS = 1 << SORT_DIGIT_BITS
 SORT_PASSES = SORT_KEY_BITS // SORT_DIGIT_BITS
-# Consecutive keys one thread counts and scatters, in index order (what makes the pass stable):
-# shorter runs give more threads (31K at 1M keys) for half a histogram word per key. A first
-# guess, to tune on the H100 with `psmlab bench --suite particles`.
-SORT_RUN = 32
-SORT_GROUP = 64       # threads per work group of the histogram and scatter passes
+# The histogram and scatter passes (sort_digits.comp): a work group of SORT_GROUP threads owns a
+# tile of SORT_TILE_KEYS consecutive keys, SORT_ROUNDS rounds of one coalesced key per thread;
+# thread d also owns digit d's shared counters. The scatter ranks a key among the SORT_RANK_GROUP
+# threads of its round's slice (logical groups in shared memory, not hardware warps). First
+# guesses, to tune on the H100 with `psmlab bench --suite particles`.
+SORT_GROUP = 256
+SORT_ROUNDS = 8
+SORT_TILE_KEYS = SORT_GROUP * SORT_ROUNDS
+SORT_RANK_GROUP = 32
+assert SORT_GROUP == SORT_DIGITS and SORT_GROUP % SORT_RANK_GROUP == 0
 SORT_SCAN_GROUP = 256  # threads of sort_tiles.comp's and sort_scan.comp's work groups
 SORT_SCAN_TILE = 1024  # histogram entries per sort_tiles.comp work group (4 per thread)
 assert SORT_SCAN_TILE % SORT_SCAN_GROUP == 0
@@ -43,8 +48,10 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_KEY_BITS": SORT_KEY_BITS,
     "SORT_DIGIT_BITS": SORT_DIGIT_BITS,
     "SORT_DIGITS": SORT_DIGITS,
-    "SORT_RUN": SORT_RUN,
     "SORT_GROUP": SORT_GROUP,
+    "SORT_ROUNDS": SORT_ROUNDS,
+    "SORT_TILE_KEYS": SORT_TILE_KEYS,
+    "SORT_RANK_GROUP": SORT_RANK_GROUP,
     "SORT_SCAN_GROUP": SORT_SCAN_GROUP,
     "SORT_SCAN_TILE": SORT_SCAN_TILE,
     "KEY_GROUP": KEY_GROUP,
@@ -58,7 +65,7 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_INDEX_A": 4,
     "SORT_KEYS_B": 5,        # pair B: odd passes read it
     "SORT_INDEX_B": 6,
-    "SORT_HISTOGRAM": 7,     # digit-major counts, then their exclusive prefix sums
+    "SORT_HISTOGRAM": 7,     # digit-major counts per tile of keys, then their exclusive prefix sums
     "SORT_TILE_SUMS": 8,     # the histogram's sums per SORT_SCAN_TILE entries, then their prefix sums
 }, doc="app/particles/bindings.py")
 

@@ -6,20 +6,31 @@ smaller), quantized to SORT_KEY_BITS = 16 over the frame's depth range that the 
 reduction found (app/particles/bounds.py), as the numpy ``reference_order`` does: 1/65536 of
 the depth range is far below what blending order can show. Ascending keys are back to front.
 
-Then SORT_PASSES = 4 passes of a SORT_DIGIT_BITS = 4 digit, each five dispatches
-(shaders/particles/sort_digits.comp, sort_tiles.comp, sort_scan.comp): per run of SORT_RUN
-consecutive keys a digit histogram; its exclusive prefix sum in three levels (sums per tile of
-SORT_SCAN_TILE entries, one work group's scan of those, each tile's scan from its offset); and
-the scatter. A thread walks its run in index
-order, so every pass is stable and equal keys stay in index order: the order is a pure function
-of the keys (no atomics, no float sums), and two frames of the same particles give byte-identical
-index buffers. Keys and indices ping-pong between two pairs of buffers, bound once per sort
-(a pass's digit and which pair it reads are defines of its program); after an even number of
-passes the result is back in the first pair.
+Then SORT_PASSES = 2 passes of a SORT_DIGIT_BITS = 8 digit, each five dispatches
+(shaders/particles/sort_digits.comp, sort_tiles.comp, sort_scan.comp): per tile of
+SORT_TILE_KEYS = 2048 consecutive keys, one work group of SORT_GROUP = 256 threads, a digit
+histogram (shared-memory counts, written digit-major); its exclusive prefix sum in three levels
+(sums per tile of SORT_SCAN_TILE entries, one work group's scan of those, each tile's scan from
+its offset); and the scatter. A tile is read in SORT_ROUNDS rounds of one key per thread, in
+index order, and a key's place among its round's keys of the same digit is counted in shared
+memory (sort_digits.comp says how), so every pass is stable without global atomics and equal
+keys stay in index order: the order is a pure function of the keys (no float sums; the only
+atomics are shared-memory integer counts, exact in any order), and two frames of the same
+particles give byte-identical index buffers. Keys and indices ping-pong between two pairs of
+buffers, bound once per sort (a pass's digit and which pair it reads are defines of its program);
+after an even number of passes the result is back in the first pair. A frame's sort: the keys and
+2 x 5 passes, 11 dispatches and their barriers.
 
-GPU memory: 16 bytes per particle (two key and two index buffers) + 4 bytes per
-SORT_RUN / SORT_DIGITS particles of histogram (and its tile sums); a count whose buffers exceed the GPU's largest
-storage block, or the allocation, is refused with a message naming the count.
+Why this shape (reasoned, not yet measured on a GPU): against 4 passes of 4-bit digits, each
+thread walking its own run of 32 keys with a dynamically indexed counts[16] (local memory on
+NVIDIA) and stride-32 loads, the passes halve, every key load is coalesced, 1M keys give 489
+work groups of 256 threads instead of 31K lone threads, and the histogram is 125K entries
+instead of 500K. `psmlab bench --suite particles` times it.
+
+GPU memory: 16 bytes per particle (two key and two index buffers) + SORT_DIGITS words of
+histogram per tile of SORT_TILE_KEYS particles (half a byte per particle) and its tile sums; a
+count whose buffers exceed the GPU's largest storage block, or the allocation, is refused with a
+message naming the count.
 """
 from __future__ import annotations
 
@@ -30,13 +41,19 @@ import numpy as np
 from app.errors import GpuError
 from app.gpu.uniforms import write_uniform
 from app.particles.bindings import (CONSTANTS, KEY_GROUP, MAX_GROUPS_X, MIB, SORT_DIGIT_BITS, SORT_DIGITS,
-                                    SORT_GROUP, SORT_KEY_BITS, SORT_PASSES, SORT_RUN, SORT_SCAN_TILE,
+                                    SORT_KEY_BITS, SORT_PASSES, SORT_SCAN_TILE, SORT_TILE_KEYS,
                                     check_storage_block, reserve_buffers)
+from app.settings import MAX_PARTICLES
+
+
+def key_tiles(count: int) -> int:
+    """Work groups of a histogram or scatter pass over ``count`` keys (one per tile of keys)."""
+    return -(-count // SORT_TILE_KEYS)
 
 
 def _entries(count: int) -> tuple[int, int]:
-    """(histogram entries, tiles of them) for ``count`` keys."""
-    entries = SORT_DIGITS * -(-count // SORT_RUN)
+    """(histogram entries, scan tiles of them) for ``count`` keys."""
+    entries = SORT_DIGITS * key_tiles(count)
     return entries, scan_tiles(entries)
 
 
@@ -99,7 +116,7 @@ class GpuSort:
         """Sort ``count`` particle records of the buffer ``records`` back to front along
         ``view_axis`` (float32 view[:3, 2]), over the view-depth range of ``bounds``. Every
         buffer is bound once and no uniform changes unless the count or the view does: a frame's
-        sort is its 21 dispatches and their barriers (issue 12, item 4)."""
+        sort is its 11 dispatches and their barriers (issue 12, item 4)."""
         count = int(count)
         if count > self.capacity or self.capacity > max(4 * count, 4096):  # grow, or shrink a 4x surplus
             self._allocate(count)
@@ -118,17 +135,16 @@ class GpuSort:
         write_uniform(keys, "u_view_axis", view_axis)
         keys.run(min(math.ceil(count / KEY_GROUP), MAX_GROUPS_X), 1, 1)
         ctx.memory_barrier(barrier)
-        runs = -(-count // SORT_RUN)
+        tiles = key_tiles(count)  # <= MAX_GROUPS_X: checked below for the schema's largest count
         entries = _entries(count)[0]
-        groups = math.ceil(runs / SORT_GROUP)
         for p, (histogram, scatter) in enumerate(handles["passes"]):
             for program in (histogram.program, scatter.program):
                 write_uniform(program, "u_count", count)
-                write_uniform(program, "u_runs", runs)
-            histogram.program.run(groups, 1, 1)
+                write_uniform(program, "u_tiles", tiles)
+            histogram.program.run(tiles, 1, 1)
             ctx.memory_barrier(barrier)
             exclusive_scan(ctx, self.shaders, self.histogram, self.tile_sums, entries, handles["scan"], bound=True)
-            scatter.program.run(groups, 1, 1)
+            scatter.program.run(tiles, 1, 1)
             # After the last pass the draw reads the indices as elements (one barrier for both).
             last = p == SORT_PASSES - 1
             ctx.memory_barrier(barrier | (ctx.ELEMENT_ARRAY_BARRIER_BIT | ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT
@@ -164,7 +180,7 @@ def exclusive_scan(ctx, shaders, values, tile_sums, entries: int, programs: tupl
     scan from its offset. ``tile_sums`` holds at least scan_tiles(entries) words. Integer sums:
     exact, and independent of scheduling. ``programs``: scan_programs(shaders), looked up
     here if not given; ``bound``: ``values`` is at SORT_HISTOGRAM and ``tile_sums`` at
-    SORT_TILE_SUMS already (the sort binds its buffers once for its four passes)."""
+    SORT_TILE_SUMS already (the sort binds its buffers once for its passes)."""
     c = CONSTANTS
     tiles = scan_tiles(entries)
     barrier = ctx.SHADER_STORAGE_BARRIER_BIT
@@ -185,6 +201,9 @@ def exclusive_scan(ctx, shaders, values, tile_sums, entries: int, programs: tupl
 
 
 assert SORT_PASSES % 2 == 0 and SORT_PASSES * SORT_DIGIT_BITS == SORT_KEY_BITS  # the result lands in keys[0]
+# One row of work groups holds every dispatch of the schema's largest count (16M: 7813 key tiles,
+# 1954 scan tiles); sort_scan.comp's one work group walks chunks of any length.
+assert max(key_tiles(MAX_PARTICLES), scan_tiles(_entries(MAX_PARTICLES)[0])) <= MAX_GROUPS_X
 
 
 def reference_keys(axes: np.ndarray, view: np.ndarray) -> np.ndarray:

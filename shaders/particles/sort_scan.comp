@@ -1,7 +1,9 @@
 // Exclusive prefix sum, in place, by one work group, of the radix pass's tile sums
 // (sort_tiles.comp; app/particles/sort.py). Thread t sums its contiguous
 // chunk, the group scans the chunk sums in shared memory, then each thread rewrites its chunk
-// with running totals. Integer sums: the result is exact and does not depend on scheduling.
+// with running totals, so one group covers any number of tile sums (the sort's 16M particles:
+// 7813 key tiles x 256 digits = 2,000,128 histogram entries, 1954 tile sums, chunks of 8).
+// Integer sums: the result is exact and does not depend on scheduling.
 #include "gen/particles/bounds_sort.glsl"
 
 layout(local_size_x = SORT_SCAN_GROUP) in;

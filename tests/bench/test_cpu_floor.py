@@ -33,7 +33,9 @@ def test_the_moderngl_calls_of_a_frame_are_flat_in_the_particle_count(ctx, defau
     small = _calls(ctx, default_scene, **{"particles.count": 8192, "psm.voxelize": "binned"})
     large = _calls(ctx, default_scene, **{"particles.count": 1_000_000, "psm.voxelize": "binned"})
     assert small == large
-    assert small["ComputeShader.run"] >= 21  # the sort's dispatches are in it (the count is real)
+    # The sort's 11 dispatches (the keys, then 2 radix passes of a histogram, a 3-dispatch scan and
+    # a scatter; tests/particles/test_particles_sort.py counts them alone) are in it: the count is real.
+    assert small["ComputeShader.run"] >= 11
 
 
 def test_the_default_frame_makes_as_many_calls_past_one_dispatch_row(ctx, default_scene):

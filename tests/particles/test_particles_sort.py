@@ -5,7 +5,7 @@ import pytest
 
 from app.errors import GpuError
 from app.particles.bounds import ParticleBounds
-from app.particles.sort import GpuSort, reference_order
+from app.particles.sort import GpuSort, reference_keys, reference_order
 from particle_records import record_buffer, records
 
 VIEW = np.eye(4, dtype=np.float32)
@@ -30,6 +30,7 @@ def gpu_sort(ctx):
                 "u_view_axis": np.asarray(view_axis, np.float32)}
         bounds.reduce(buf, n, axes)
         sorter.sort(buf, n, bounds, view_axis)
+        run.last = buf, n, bounds, view_axis
         assert ctx.error == "GL_NO_ERROR"
         order = np.frombuffer(sorter.index.read(), np.uint32)[:n].copy()
         keys = np.frombuffer(sorter.sorted_keys.read(), np.uint32)[:n].copy()
@@ -86,12 +87,76 @@ def test_many_equal_keys_keep_index_order_and_match_the_numpy_reference(gpu_sort
     assert np.array_equal(np.unique(keys), [0, 32767, 65535])
 
 
+def _integer_depths(z: np.ndarray, rng) -> np.ndarray:
+    """Positions whose view depth along z is ``z`` (integers in [0, 65535], both ends present):
+    the depth range is 65535 wide, so each key is its depth exactly, on the GPU and in numpy."""
+    z = np.asarray(z, np.float32).copy()
+    z[:2] = [0, 65535]
+    pos = np.zeros((len(z), 3), np.float32)
+    pos[:, 2] = z
+    pos[:, :2] = rng.normal(size=(len(z), 2))  # off the view axis: no effect on the key
+    return pos
+
+
+# Around the histogram and scatter passes' tile of 2048 keys (8 rounds of 256 threads).
+@pytest.mark.parametrize("n", [2047, 2048, 2049, 256 * 8 * 3 + 5])
+def test_counts_around_the_tile_size_match_numpys_stable_argsort(gpu_sort, n):
+    rng = np.random.default_rng(n)
+    pos = _integer_depths(rng.integers(0, 65536, n), rng)
+    view = np.eye(4, dtype=np.float32)
+    order, keys = gpu_sort(pos, view_axis=view[:3, 2])
+    expected_keys = pos[:, 2].astype(np.uint16)
+    assert np.array_equal(reference_keys(np.ascontiguousarray(pos.T), view), expected_keys)
+    expected = np.argsort(expected_keys, kind="stable").astype(np.uint32)
+    assert order.tobytes() == expected.tobytes()
+    assert np.array_equal(keys, expected_keys[expected])
+
+
+@pytest.mark.parametrize("n", [2048 * 5 + 77, 5000])
+def test_keys_equal_in_one_digit_or_both_keep_index_order(gpu_sort, n):
+    """Few distinct keys, sharing their low byte or their high byte, so every round of every tile
+    holds long runs of equal digits; n=5000: all particles at one depth (a zero depth range)."""
+    rng = np.random.default_rng(n)
+    view = np.eye(4, dtype=np.float32)
+    if n == 5000:
+        pos = np.zeros((n, 3), np.float32)
+        pos[:, :2] = rng.normal(size=(n, 2))
+        expected_keys = np.zeros(n, np.uint16)
+    else:
+        pos = _integer_depths(rng.choice([0, 1, 255, 256, 257, 511, 65280, 65281, 65535], n), rng)
+        expected_keys = pos[:, 2].astype(np.uint16)
+    order, keys = gpu_sort(pos, view_axis=view[:3, 2])
+    assert np.array_equal(reference_keys(np.ascontiguousarray(pos.T), view), expected_keys)
+    expected = np.argsort(expected_keys, kind="stable").astype(np.uint32)
+    assert order.tobytes() == expected.tobytes()
+    assert np.array_equal(keys, expected_keys[expected])
+
+
 def test_two_sorts_of_the_same_particles_are_byte_identical(gpu_sort):
     pos = (np.random.default_rng(1).normal(size=(30_000, 3))).astype(np.float32)
     pos[::3] = pos[0]  # ties
     first, _ = gpu_sort(pos)
     second, _ = gpu_sort(pos)
     assert first.tobytes() == second.tobytes()
+
+
+@pytest.mark.parametrize("n", [3000, 100_000])
+def test_a_steady_sort_is_eleven_dispatches_and_barriers_and_writes_no_uniform(gpu_sort, ctx, n):
+    """The keys, then 2 radix passes of 8-bit digits, each a histogram, a 3-dispatch scan and a
+    scatter: 1 + 2 * 5 = 11 dispatches, each followed by a barrier, whatever the count."""
+    from app.bench.cpu_profile import gl_calls, profile_stats
+
+    gpu_sort(np.random.default_rng(n).normal(size=(n, 3)).astype(np.float32))  # compiles, allocates
+    sorter, (buf, count, bounds, view_axis) = gpu_sort.sorter, gpu_sort.last
+
+    class _Frame:
+        def render(self):
+            sorter.sort(buf, count, bounds, view_axis)
+
+    calls = gl_calls(profile_stats(_Frame(), ctx, 1)[0], 1)
+    assert ctx.error == "GL_NO_ERROR"
+    assert calls["ComputeShader.run"] == 11 and calls["Context.memory_barrier"] == 11
+    assert "Uniform.write" not in calls
 
 
 def test_the_reported_memory_is_what_the_sort_holds(gpu_sort):
