@@ -4,6 +4,11 @@ here and reaching the shaders as gen/particles/bounds_sort.glsl (app/gpu/interfa
 Storage-buffer binding points are one table for every shader of the package, so a buffer stays
 at its point from the pass that writes it to the one that reads it (the particle records at 0,
 as the PSM's voxelization has them: app/shadows/psm/constants.py PSM_PARTICLES_BUFFER).
+The vertex-pulled particle draw (particles.expand = vertex, app/passes/particles.py) reads the
+records there too, and the sort's indices at PARTICLES_DRAW_ORDER, a point of its own past every
+storage point of the package and of the tiled blend (app/passes/particles_tiled.py, 9 to 11): it
+depends on no other pass leaving a buffer bound, and its binding disturbs none. Nothing else is
+read from a storage buffer during the draw (the particle shading reads textures and uniform blocks).
 """
 from __future__ import annotations
 
@@ -67,6 +72,8 @@ CONSTANTS = GlslConstants("particles/bounds_sort.glsl", {
     "SORT_INDEX_B": 6,
     "SORT_HISTOGRAM": 7,     # digit-major counts per tile of keys, then their exclusive prefix sums
     "SORT_TILE_SUMS": 8,     # the histogram's sums per SORT_SCAN_TILE entries, then their prefix sums
+    # the vertex-pulled draw's uint32 particle indices back to front (GpuSort.index), bound by the draw
+    "PARTICLES_DRAW_ORDER": 12,
 }, doc="app/particles/bindings.py")
 
 MIB = 1 << 20

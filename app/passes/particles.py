@@ -13,18 +13,35 @@ with particles.edge_refine, particles.edge_refine (the edge pixels re-drawn at f
 particles.blend = tiled replaces the draw (full-res, or the off-screen one) by the compute tiled
 blend of app/passes/particles_tiled.py: steps particles.bin and particles.blend (the edge
 re-draw stays a raster draw). Its bins' GPU memory is frame.stats["particles.tiled_bytes"].
+
+particles.expand says how every raster draw (full-res, off-screen, edge re-draw) makes the quads:
+geometry (the reference) draws one point per particle from the sorted element buffer and
+shaders/scene/particle.geom expands it; vertex draws 6 vertices per particle as triangles from an
+empty vertex array, and shaders/scene/particle.vert (PARTICLES_VERTEX_PULL) reads slot v / 6's
+particle through the sort's indices and the records, bound as storage buffers
+(app/particles/bindings.py: PARTICLES_RECORDS, PARTICLES_DRAW_ORDER). Same triangles, same
+fragment shader: the same image up to the rasterizer's rounding; no uniform or buffer is written for
+it, two buffers are bound.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from app.errors import GpuError
 from app.frame import Frame, Pass
+from app.gpu.glext import get_integer
 from app.gpu.state import ALPHA_BLEND, Drawables, PipelineState
 from app.gpu.uniforms import write_uniform
+from app.particles.bindings import CONSTANTS as BINDINGS
 from app.particles.sort import GpuSort
 from app.passes.particles_offscreen import (LOWRES_DRAW_STATE, RESOLUTION_FACTORS, OffscreenParticles, lowres_size,
                                             lowres_view_proj)
 from app.passes.particles_tiled import TiledBlend, bind_shading
+
+GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS = 0x90D6
+GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS = 0x90DD
+PULLED_BLOCKS = 2  # particles.expand = vertex: the indices and the records, read by the vertex shader
+CORNERS = 6        # vertices per particle of the vertex-pulled draw: two triangles of its quad
 
 
 class ParticlesPass(Pass):
@@ -43,6 +60,7 @@ class ParticlesPass(Pass):
         self.sorter = GpuSort(ctx, shaders)
         self.offscreen = OffscreenParticles(ctx, shaders)
         self.tiled = TiledBlend(ctx, shaders)
+        self._checked_pull = False
 
     def needed(self, frame: Frame) -> bool:
         return frame.particles.count > 0
@@ -103,9 +121,11 @@ class ParticlesPass(Pass):
         ctx = self.ctx
         view = frame.camera.view
         shadow = frame["particle_shadow"]
-        handle = self.shaders.program("scene/particle.vert", "scene/particle.frag", "scene/particle.geom",
+        pull = frame.settings["particles.expand"] == "vertex"
+        handle = self.shaders.program("scene/particle.vert", "scene/particle.frag", None if pull else "scene/particle.geom",
                                       defines={"PSM_FETCH_PER_PARTICLE": int(frame.settings["psm.fetch"] == "particle"),
-                                               "PARTICLES_EDGE_ONLY": int(edge_factor > 0)},
+                                               "PARTICLES_EDGE_ONLY": int(edge_factor > 0),
+                                               "PARTICLES_VERTEX_PULL": int(pull)},
                                       includes=shadow.includes)
         p = handle.program
         state.apply(ctx)
@@ -120,9 +140,31 @@ class ParticlesPass(Pass):
         write_uniform(p, "u_cam_up", tuple(float(x) for x in view[:3, 1]))
         write_uniform(p, "u_view_proj", view_proj)
         write_uniform(p, "u_lit", int(frame.settings["particles.lit"]))
+        if pull:
+            self._check_pull()
+            frame["particles.buffer"].bind_to_storage_buffer(BINDINGS["PARTICLES_RECORDS"])
+            self.sorter.index.bind_to_storage_buffer(BINDINGS["PARTICLES_DRAW_ORDER"])
+            # No vertex attributes: each vertex finds its particle from gl_VertexID.
+            self.drawables.render(handle, ctx.TRIANGLES, vertices=CORNERS * n)
+            return
         self.drawables.render(handle, ctx.POINTS, vertices=n,
                               content=[(frame["particles.buffer"], "4f 4f", "in_position_radius", "in_color_alpha")],
                               index_buffer=self.sorter.index)
+
+    def _check_pull(self) -> None:
+        """Refuse particles.expand = vertex where vertex shaders see too few storage blocks (GL
+        4.5's minimum there is 0) or the binding points stop short of PARTICLES_DRAW_ORDER (its
+        minimum is 8): the draw would fail with a driver message instead."""
+        if self._checked_pull:
+            return
+        blocks = get_integer(self.ctx, GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS)
+        points = get_integer(self.ctx, GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS)
+        if blocks < PULLED_BLOCKS or points <= BINDINGS["PARTICLES_DRAW_ORDER"]:
+            raise GpuError(f"particles.expand=vertex reads {PULLED_BLOCKS} storage buffers in the vertex shader, the "
+                           f"last at binding {BINDINGS['PARTICLES_DRAW_ORDER']}; this GPU allows {blocks} "
+                           f"(GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS) at {points} binding points "
+                           f"(GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS): use particles.expand=geometry")
+        self._checked_pull = True
 
     def release(self):
         self.drawables.release()

@@ -8,7 +8,8 @@ the share of pixels off by more than 2/255, and the same over the covered depth-
 those whose low-res tile (factor x factor full-res pixels, as the GPU tiles them from the
 bottom-left corner) holds opaque view depths spread by more than PARTICLES_EDGE_RELATIVE of
 the nearest (sky counts as the far plane), computed here in numpy from the read-back depth.
-Paths are (particles.resolution, particles.edge_refine, particles.blend).
+Paths are (particles.resolution, particles.edge_refine, particles.blend); the reference's quads
+are the geometry shader's (particles.expand = geometry) whatever the frame's settings say.
 
 ``FullResParticles`` is the reference inside a frame, for the particles.diff debug view: the
 frame's composite and the full-res raster particle draw re-run by pass instances of its own into
@@ -28,9 +29,16 @@ from app.passes.particles import ParticlesPass
 from app.passes.particles_offscreen import PARTICLES_EDGE_RELATIVE, RESOLUTION_FACTORS
 
 OFF_BY = 2.0  # the issue's threshold, in 1/255
-REFERENCE = {"particles.resolution": "full", "particles.blend": "raster"}
+REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "particles.expand": "geometry"}
 PATHS = (("full", False, "raster"), ("full", False, "tiled"), ("half", False, "raster"), ("half", True, "raster"),
          ("quarter", False, "raster"), ("quarter", True, "raster"), ("half", True, "tiled"))
+
+
+def is_reference(values) -> bool:
+    """Whether settings (a Settings, or a results document's dict of them) draw the reference
+    particles; a key a document lacks (written before the key existed) counts as the reference's."""
+    values = values.as_dict() if hasattr(values, "as_dict") else values
+    return all(values.get(k, v) == v for k, v in REFERENCE.items())
 
 
 def depth_edge_mask(linear_depth: np.ndarray, far: float, factor: int) -> np.ndarray:
@@ -86,7 +94,7 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
     rows = []
     for resolution, refine, blend in paths:
         path = {"particles.resolution": resolution, "particles.edge_refine": refine, "particles.blend": blend}
-        img = full if (resolution, blend) == ("full", "raster") else render_image(ctx, scene, settings, path)[0]
+        img = full if is_reference({**settings.as_dict(), **path}) else render_image(ctx, scene, settings, path)[0]
         rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend,
                      **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
     return rows

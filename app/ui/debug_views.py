@@ -104,8 +104,9 @@ VIEWS: tuple[ViewSpec, ...] = (
              value=VALUE_DIFF, lo=-0.1, hi=0.1, range_min=-1.0, colormap="diverging",
              baseline=BASELINE_SSAO_FULL_RES, requires=(("ssao.enabled", True),)),
     ViewSpec("particles.diff", "hdr", "|HDR image of this particles path - the same frame with the full-res raster "
-             "particles| (max over RGB; particles.resolution = full, particles.blend = raster, recomputed while "
-             "this view is shown), amplified by the range: where the off-screen or tiled particles are off.",
+             "particles| (max over RGB; particles.resolution = full, particles.blend = raster, particles.expand = "
+             "geometry, recomputed while this view is shown), amplified by the range: where the off-screen or tiled "
+             "particles (or the vertex-pulled quads) are off.",
              value=VALUE_ABS_DIFF_RGB, lo=0.0, hi=0.02, range_max=1.0, colormap="heat",
              baseline=BASELINE_PARTICLES_FULL_RES),
     ViewSpec("fom.coefficients", "fom.map", "Fourier opacity map (psm.mode=fom): C_1 = sum tau cos(2 pi z), the "
@@ -266,7 +267,8 @@ class DebugView:
         if baseline is not None and spec.baseline == BASELINE_PARTICLES_FULL_RES:
             s = frame.settings
             self.status += (f"; against the full-res raster particles (this path: particles.resolution = "
-                            f"{s['particles.resolution']}, particles.blend = {s['particles.blend']})")
+                            f"{s['particles.resolution']}, particles.blend = {s['particles.blend']}, "
+                            f"particles.expand = {s['particles.expand']})")
         elif baseline is not None:
             self.status += f"; minus the full-res jittered AO (interleave {frame.settings['ssao.interleave']} vs 1)"
         if self.overlay is not None:

@@ -2,6 +2,8 @@
 // The same shader draws into the HDR image (particles.resolution=full), into the off-screen
 // low-res target (the pass's blend state makes that (colour, transmittance)), and, with
 // PARTICLES_EDGE_ONLY, the full-res re-draw of the edge pixels only (particles.edge_refine).
+// Its inputs are the same from both quads of particles.expand: scene/particle.geom's, or the
+// vertex-pulled scene/particle.vert's.
 #include "scene/particle_shade.glsl"
 
 in vec2 f_offset;

@@ -92,6 +92,7 @@ CHANGES = [
     {"ssao.path": "compute", "psm.voxelize": "raster"},
     {"psm.mode": "off", "ssao.enabled": False},
     {"particles.radius": 0.3},  # new particle bounds: the shadow map's cached light matrix is made again
+    {"particles.expand": "vertex"},  # another program and an attribute-less VAO for the particle draw
 ]
 
 
