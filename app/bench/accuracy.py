@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.particles.sort import reference_order
-from app.passes.particles_error import REFERENCE, compare_images, frame_depth
+from app.passes.particles_error import REFERENCE, compare_images, frame_depth, is_reference
 from app.passes.particles_offscreen import RESOLUTION_FACTORS
 from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_points
@@ -120,11 +120,11 @@ class SsaoAccuracy:
 
 
 class ParticleResolutionAccuracy:
-    """A particles-suite row: for particles.resolution = half / quarter or particles.blend =
-    tiled, the mean |difference| (1/255) of its final image against the full-res raster draw of
-    the same frame over the pixels particles cover, with p99, the share off by > 2/255 and the
-    depth-edge pixels' mean; the renderer re-renders that frame full-res raster and without
-    particles after the timed frames. For the full-res raster rows, the fit's accuracy
+    """A particles-suite row: for particles.resolution = half / quarter, particles.blend = tiled
+    or particles.expand = vertex, the mean |difference| (1/255) of its final image against the
+    full-res raster draw of geometry-shader quads of the same frame over the pixels particles
+    cover, with p99, the share off by > 2/255 and the depth-edge pixels' mean; the renderer
+    re-renders that frame so (REFERENCE) and without particles after the timed frames. For the full-res raster rows, the fit's accuracy
     (ParticleFitAccuracy)."""
 
     metric = "particles_mean_abs_255"
@@ -134,12 +134,12 @@ class ParticleResolutionAccuracy:
 
     def __call__(self, renderer, frame) -> dict:
         s = frame.settings
-        if (s["particles.resolution"], s["particles.blend"]) == ("full", "raster") or frame.particles.count == 0:
+        if is_reference(s) or frame.particles.count == 0:
             return self.fit(renderer, frame)
         img = renderer.read_color()[..., :3].astype(np.float64)
         depth, far = frame_depth(frame)
         images = []
-        saved = {k: renderer.settings[k] for k in ("particles.resolution", "particles.blend", "particles.count")}
+        saved = {k: renderer.settings[k] for k in (*REFERENCE, "particles.count")}
         try:
             for change in (REFERENCE, {"particles.count": 0}):
                 renderer.settings.update({**saved, **change})

@@ -80,6 +80,9 @@ OFFSCREEN_PATHS = tuple({"particles.resolution": r, "particles.edge_refine": e, 
                         for r, e, b in (("full", False, "raster"), ("full", False, "tiled"),
                                         *((r, e, "raster") for r in ("half", "quarter") for e in (False, True)),
                                         ("half", True, "tiled"), ("quarter", True, "tiled")))
+# particles.expand = vertex (vertex pulling, no geometry shader: app/passes/particles.py) beside the
+# geometry-shader quads of the full-res raster path, at each load and size: the twin of that path.
+VERTEX_QUADS = {**OFFSCREEN_PATHS[0], "particles.expand": "vertex"}
 
 # Screen suite (issue 16 item 4): the composite and output passes by path (fragment, and compute
 # in every work-group shape) on the default frame (its PSM, its particles, SSAO 4x4 compute), at
@@ -103,7 +106,8 @@ SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm
               "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "fom.coefficients", "fom.window",
               "fom.resolution", "moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.resolution", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
               "ssao.fused_interleave", "ssao.normal_fetch", "ssao.group_shape", "ssao.sample_order", "ssao.radius_px",
-              "ssao.samples", "particles.resolution", "particles.edge_refine", "particles.blend", *SCREEN_PATH_KEYS,
+              "ssao.samples", "particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand",
+              *SCREEN_PATH_KEYS,
               "render.screen_group_shape")
 
 
@@ -261,7 +265,7 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
     sizes = ((97, 61),) if quick else OFFSCREEN_SIZES
     loads = ({**DENSE_PARTICLES, "particles.count": 1024},) if quick else OFFSCREEN_LOADS
     return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
-            for load in loads for size in sizes for path in OFFSCREEN_PATHS]
+            for load in loads for size in sizes for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, *OFFSCREEN_PATHS[1:])]
 
 
 def screen_configs(quick: bool) -> list[Config]:
@@ -333,7 +337,9 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     refine = " edge-refine" if v("particles.edge_refine") and res != "full" else ""
     radius = f" r{v('particles.radius'):g}" if v("particles.radius") is not None else ""
     tiled = " tiled" if v("particles.blend") == "tiled" else ""
-    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}"
+    raster_draw = not tiled or bool(refine)  # the tiled blend's edge re-draw is a raster draw
+    quads = " vertex-quads" if v("particles.expand") == "vertex" and raster_draw else ""
+    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}"
 
 
 class BenchScenes:

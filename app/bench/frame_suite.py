@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, PATH_STEPS
 from app.bench.lookup import cell, fmt, fmt_ms, row, scope_ms, section, table_head
+from app.passes.particles_error import is_reference
 
 FRAME_WITHOUT_DRAW_LIMIT_MS = 1.5  # issue 12, 1M particles of radius 0.05
 FRAME_LIMIT_MS = 3.0  # issue 16, at 8K and at 1M
@@ -31,8 +32,7 @@ def _load_text(load: dict) -> str:
 
 
 def _is_reference(c) -> bool:
-    s = c["settings"]
-    return s["particles.resolution"] == "full" and s["particles.blend"] == "raster"
+    return is_reference(c["settings"])
 
 
 def path_error(c) -> float | None:

@@ -31,4 +31,5 @@ def particle_paths_table(doc: dict) -> list[str]:
                         fmt(None if bins is None else bins / (1 << 20), ".2f"), fmt(a.get("value"), ".2f"),
                         fmt(a.get("p99"), ".1f"), pct(a.get("off_2_255")), _finite(a.get("edge_mean"))))
     return out + ["", "Errors: final image, max over RGB, over the pixels particles cover (app/passes/particles_error.py); "
-                  "the full-res raster rows are the reference (0)."]
+                  "the full-res raster rows of geometry-shader quads are the reference (0), the vertex-quads rows "
+                  "(particles.expand = vertex) are measured against them."]

@@ -15,6 +15,11 @@ import pytest
 
 from app import ROOT
 from app.bench.report import CSV_COLUMNS
+from app.passes.particles_error import is_reference
+
+# particles.expand = vertex against the geometry-shader quads, mean /255 over the covered pixels of
+# the quick 97x61 row: measured 0 (tests/passes/test_particle_expand.py: 1/255 at 1 pixel at most)
+VERTEX_QUADS_MEAN_255 = 0.01
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +60,9 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     paths = tables.split("## Particle paths against the full-res raster draw")[1].split("\n## ")[0]
     tiled = [line for line in paths.splitlines() if line.startswith("| ") and " tiled |" in line]
     assert len(tiled) == 3 and all(float(line.split("|")[9]) > 0 for line in tiled), paths
+    # particles.expand = vertex: the full-res raster row's twin, its error against the geometry-shader quads
+    vertex = [line for line in paths.splitlines() if line.startswith("| ") and " full-res vertex-quads |" in line]
+    assert len(vertex) == 1 and float(vertex[0].split("|")[10]) <= VERTEX_QUADS_MEAN_255, paths
     assert "Full-screen passes by path" in tables and "fastest at equal output" in tables
     frame = tables.split("## Whole frame by particle path (frame suite)")[1].split("\n## ")[0]
     assert "pipelined ms" in frame and "alone ms" in frame and "| geometry |" in frame, frame
@@ -120,12 +128,14 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             "ssao": importlib.util.find_spec("app.ssao.reference") is not None}
     for c in doc["configs"]:
         acc = c["accuracy"]
-        if c["suite"] in ("particles", "frame") and (c["settings"]["particles.resolution"], c["settings"]["particles.blend"]) \
-                != ("full", "raster"):
-            # off-screen or tiled particles against the full-res raster draw of the same frame (1/255)
+        if c["suite"] in ("particles", "frame") and not is_reference(c["settings"]):
+            # off-screen, tiled or vertex-pulled particles against the full-res raster draw of the same frame (1/255)
             assert acc["metric"] == "particles_mean_abs_255" and 0 <= acc["value"] < 12 and acc["pixels"] > 0, acc  # 97x61: 25x16 at quarter
-            if c["settings"]["particles.resolution"] == "full":  # the tiled blend: rounding only
-                assert acc["value"] < 0.6 and acc["p99"] <= 2, acc
+            if c["settings"]["particles.resolution"] == "full" and c["settings"]["particles.blend"] == "tiled":
+                assert acc["value"] < 0.6 and acc["p99"] <= 2, acc  # the tiled blend: rounding only
+            elif c["settings"]["particles.resolution"] == "full":  # the vertex-pulled quads: the same triangles
+                assert c["settings"]["particles.expand"] == "vertex", c["settings"]
+                assert acc["value"] <= VERTEX_QUADS_MEAN_255 and acc["p99"] <= 1, acc
             continue
         if c["suite"] in ("particles", "frame"):  # the GPU fit within a texel of the CPU's; the order numpy's
             assert abs(acc["value"]) < 1 and abs(acc["min"]) < 1 and acc["order_match"] > 0.99, acc
