@@ -203,7 +203,34 @@ def psm_configs(quick: bool) -> list[Config]:
     out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",
                                   "render.size": (1920, 1200)},
                  {"psm.fetch": ("pixel", "particle")})
-    return out
+    return compared_first(out, _psm_tier)
+
+
+def compared_first(configs: list, tier) -> list:
+    """``configs`` stably reordered by ``tier`` (0 first): the configurations the talk's tables and
+    the targets read run before the rest of the sweep, so a run cut short by a time limit (the
+    GPU machine's, per command) still judges the targets."""
+    return sorted(configs, key=tier)
+
+
+def _psm_tier(cfg: Config) -> int:
+    """0: PSM at the talk's size or its extreme one, on the talk's load (8K large particles, dense)
+    or the sparse scene: what the talk's table and the PSM targets read."""
+    v = cfg.values
+    sizes = ((TALK.psm_resolution, TALK.psm_depth), (TALK.extreme_resolution, TALK.extreme_depth))
+    talk_size = (v.get("psm.resolution"), v.get("psm.depth")) in sizes
+    talk_load = cfg.scene == "sparse" or (cfg.scene == "dense" and v.get("particles.radius") == DENSE_PARTICLES["particles.radius"])
+    return 0 if v.get("psm.mode") == "psm" and talk_size and talk_load else 1
+
+
+def _ssao_tier(cfg: Config) -> int:
+    """0: the compared kernel at the talk's sizes (its tables, the SSAO targets); 1: the compared
+    kernel elsewhere (beyond the L2); 2: the rest (kernels, tuning)."""
+    v = cfg.values
+    compared = all(v.get(k) == x for k, x in SSAO_COMPARED.items())
+    if compared and tuple(v["render.size"]) in TALK_SIZES:
+        return 0
+    return 1 if compared else 2
 
 
 def _quick_ssao_configs() -> list[Config]:
@@ -241,6 +268,10 @@ def ssao_configs(quick: bool) -> list[Config]:
     if quick:
         return _quick_ssao_configs()
     kernels = {"ssao.radius_px": (32.0, 128.0), "ssao.samples": (8, 16, 32)}
+    return compared_first(_full_ssao_configs(kernels), _ssao_tier)
+
+
+def _full_ssao_configs(kernels: dict) -> list[Config]:
     return (_grid("ssao", "default", {**SSAO_FIXED, "ssao.layer_fetch": "texture", "ssao.fused_interleave": False},
                   {"render.size": TALK_SIZES, "ssao.interleave": (1, 2, 4), "ssao.path": ("raster", "compute"),
                    **kernels})
