@@ -109,13 +109,28 @@ class SettingsPanel:
 
 
 class TimingsPanel:
-    """Per-pass GPU table (last, mean, min, max over ``window`` frames) and a rolling stacked graph."""
+    """Per-pass GPU table (last, mean, min, max over ``window`` frames) and a rolling stacked graph.
+    ``serialize`` (a checkbox): each pass timed alone, the GPU idle before each scope
+    (app/gpu/timers.py), instead of where the running frame's timestamps fall; the frame then runs
+    slower, so the mode says so beside the table."""
 
     def __init__(self, history: int = 240, window: int = 60):
         self.window = window
         self.history: deque = deque(maxlen=history)  # per frame: {pass: last gpu ms}
         self.cpu_ms: deque = deque(maxlen=history)
         self.order: list[str] = []
+        self.serialize = False
+
+    def apply_mode(self, timers) -> bool:
+        """Put ``timers`` (a GpuTimers) in this panel's mode; on a change, forget the numbers of
+        the other mode (theirs and the graph's), so the two never mix. True if it changed."""
+        if timers.serialize == self.serialize:
+            return False
+        timers.serialize = self.serialize
+        timers.forget()
+        self.history.clear()
+        self.cpu_ms.clear()
+        return True
 
     def record(self, rows: list[dict], cpu_ms: float | None):
         self.history.append({r["pass"]: r["last"] for r in rows if r["last"] is not None})
@@ -126,6 +141,7 @@ class TimingsPanel:
             self.cpu_ms.append(cpu_ms)
 
     def draw(self, rows: list[dict]):
+        _, self.serialize = imgui.checkbox("time each pass alone (GPU idle before each pass)", self.serialize)
         total = {k: sum(r[k] for r in rows if r[k] is not None) for k in ("last", "mean")}
         flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("gpu_timings", 5, flags):
@@ -150,7 +166,10 @@ class TimingsPanel:
         cpu = list(self.cpu_ms)
         if cpu:
             imgui.text(f"frame CPU: {cpu[-1]:.2f} ms (mean {np.mean(cpu[-self.window:]):.2f} ms over {min(len(cpu), self.window)} frames)")
+        mode = ("each pass alone: the frame runs slower than shown pipelined" if self.serialize
+                else "pipelined: a pass counts queued work still running when it starts")
         imgui.text_disabled(f"GPU timer queries, rolling over {self.window} frames; graph: last {self.history.maxlen} frames")
+        imgui.text_disabled(mode)
         self._plot()
 
     def stacked(self) -> tuple[np.ndarray, list[tuple[str, np.ndarray, np.ndarray]], np.ndarray]:

@@ -231,6 +231,7 @@ class Viewer:
         with timers.scope("ui"):
             self._draw_ui(dt, view, view_image)
             self.ui.render(imgui.get_draw_data(), screen)
+        self.layout.timings_panel.apply_mode(timers)  # outside every scope: it may forget them all
         if self.want_screenshot:
             self.want_screenshot = False
             try:

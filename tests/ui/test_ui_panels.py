@@ -224,3 +224,20 @@ def test_scene_panel_switches_scenes_and_keeps_the_current_one_on_error(tmp_path
     assert "fov" in panel.error and "500" in panel.error
     scene = panel._try(tmp_path / "good.toml")
     assert scene is not None and panel.error is None and scene.boxes == current.boxes
+
+
+def test_timings_panel_switches_the_timers_to_each_pass_alone_and_forgets_the_other_mode(ctx):
+    from app.gpu.timers import GpuTimers
+
+    timers = GpuTimers(ctx)
+    panel = TimingsPanel(history=8)
+    with timers.scope("a"):
+        pass
+    panel.record([{"pass": "a", "last": 1.0}], 2.0)
+    assert panel.apply_mode(timers) is False and timers.order == ["a"]  # same mode: nothing forgotten
+    panel.serialize = True
+    assert panel.apply_mode(timers) is True
+    assert timers.serialize and timers.order == [] and not panel.history and not panel.cpu_ms
+    panel.serialize = False
+    assert panel.apply_mode(timers) is True and not timers.serialize
+    assert ctx.error == "GL_NO_ERROR"
