@@ -23,7 +23,10 @@ start=$(date +%s)
 left() { echo $(( BUDGET_S - ($(date +%s) - start) )); }
 share() {  # the smaller of a suite's share and what is left, keeping 20 s for the tar
   local s=$1 l; l=$(( $(left) - 20 )); (( s < l )) && echo "$s" || echo "$l"; }
-{ date -u; nvidia-smi -L 2>&1; nvidia-smi --query-gpu=name,clocks.sm,clocks.mem,power.limit --format=csv 2>&1; } > "$W/machine.txt"
+{ date -u; nvidia-smi -L 2>&1; nvidia-smi --query-gpu=name,clocks.sm,clocks.mem,power.limit --format=csv 2>&1
+  # what a GLX window on the GPU would need: NVIDIA's GLX client library and its X server side
+  echo "NVIDIA GLX/X driver files:"; ls -l /usr/lib/x86_64-linux-gnu/libGLX_nvidia* /usr/lib/xorg/modules/extensions/*nvidia* \
+    /usr/lib/xorg/modules/drivers/nvidia_drv.so /usr/lib/x86_64-linux-gnu/nvidia/xorg 2>&1; } > "$W/machine.txt"
 
 run_suites() {  # $1 = label, $2 = tree (PYTHONPATH root), $3 = suites with shares
   local label=$1 tree=$2 name t
