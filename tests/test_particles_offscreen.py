@@ -27,14 +27,20 @@ MEAN_BOUND = {("half", False): 1.5, ("half", True): 1.2, ("quarter", False): 3.2
 def errors(gl_session, default_scene):
     rows = particle_errors(gl_session, default_scene, small_settings(default_scene), PATHS)
     assert gl_session.error == "GL_NO_ERROR"
-    return {(r["resolution"], r["edge_refine"]) if r["blend"] == "raster" else (r["resolution"], r["edge_refine"], "tiled"): r
-            for r in rows}
+    return {(r["resolution"], r["edge_refine"]) + (("tiled",) if r["blend"] == "tiled" else ())
+            + (("vertex",) if r["expand"] == "vertex" else ()): r for r in rows}
 
 
 def test_full_res_path_is_its_own_reference(errors):
     row = errors[("full", False)]
     assert row["covered"] > 500  # the test scene's plume covers a good part of the image
     assert row["all"]["mean"] == 0.0
+
+
+def test_vertex_pulled_quads_draw_the_geometry_shader_s_image(errors):
+    row = errors[("full", False, "vertex")]
+    assert row["covered"] == errors[("full", False)]["covered"]
+    assert row["all"]["mean"] < 0.01 and row["all"]["p99"] <= 1.0, row["all"]  # rasterization rounding at most
 
 
 @pytest.mark.parametrize("path", sorted(MEAN_BOUND))

@@ -30,8 +30,11 @@ from app.passes.particles_offscreen import PARTICLES_EDGE_RELATIVE, RESOLUTION_F
 
 OFF_BY = 2.0  # the issue's threshold, in 1/255
 REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "particles.expand": "geometry"}
-PATHS = (("full", False, "raster"), ("full", False, "tiled"), ("half", False, "raster"), ("half", True, "raster"),
-         ("quarter", False, "raster"), ("quarter", True, "raster"), ("half", True, "tiled"))
+# (particles.resolution, particles.edge_refine, particles.blend[, particles.expand]); expand is
+# the reference's (geometry) where not given.
+PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"), ("full", False, "tiled"),
+         ("half", False, "raster"), ("half", True, "raster"), ("quarter", False, "raster"), ("quarter", True, "raster"),
+         ("half", True, "tiled"))
 
 
 def is_reference(values) -> bool:
@@ -92,10 +95,12 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
     full, depth, far = render_image(ctx, scene, settings, REFERENCE)
     bare, _, _ = render_image(ctx, scene, settings, {"particles.count": 0})
     rows = []
-    for resolution, refine, blend in paths:
-        path = {"particles.resolution": resolution, "particles.edge_refine": refine, "particles.blend": blend}
+    for resolution, refine, blend, *expand in paths:
+        expand = expand[0] if expand else REFERENCE["particles.expand"]
+        path = {"particles.resolution": resolution, "particles.edge_refine": refine, "particles.blend": blend,
+                "particles.expand": expand}
         img = full if is_reference({**settings.as_dict(), **path}) else render_image(ctx, scene, settings, path)[0]
-        rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend,
+        rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend, "expand": expand,
                      **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
     return rows
 
@@ -103,7 +108,8 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
 def path_name(row) -> str:
     """'half + edge refine, tiled' for a row of particle_errors (or a bench row's settings)."""
     name = row["resolution"] + (" + edge refine" if row["edge_refine"] and row["resolution"] != "full" else "")
-    return name + (", tiled" if row.get("blend", "raster") == "tiled" else "")
+    name += ", tiled" if row.get("blend", "raster") == "tiled" else ""
+    return name + (", vertex quads" if row.get("expand", "geometry") == "vertex" else "")
 
 
 class _Untimed:
