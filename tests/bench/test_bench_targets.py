@@ -74,3 +74,25 @@ def test_particle_path_targets_skip_rows_without_a_measured_error():
     assert r["measured"] == pytest.approx(1.0) and r["met"] and "full-res" in r["config"]
     r = by_name["Particles, 1M particles r=0.05 at 1920x1080: fastest path at mean error <= 2/255 (its drawing steps)"]
     assert r["measured"] == pytest.approx(1.0) and r["met"]
+
+
+def test_a_vertex_quads_row_is_a_candidate_not_the_reference():
+    """particles.expand=vertex draws full-res raster too, but the baseline of a particle-path
+    target is the geometry-shader draw; the vertex row competes with its own measured error."""
+    from app.bench.frame_suite import frame_targets
+
+    for error, want in ((0.5, 0.4), (3.0, 1.0)):  # within 2/255 it wins; over it, the geometry draw does
+        doc = hand_made_run()
+        rows = [c for c in doc["configs"] if c["suite"] == "particles" and c["settings"]["particles.count"] == 8192
+                and c["settings"]["render.size"] == [1920, 1200] and c["settings"]["particles.resolution"] == "full"
+                and c["settings"]["particles.blend"] == "raster"]
+        assert {c["settings"]["particles.expand"] for c in rows} == {"geometry", "vertex"}
+        for c in rows:  # the geometry draw 1.0 ms, the vertex one 0.4 ms
+            vertex = c["settings"]["particles.expand"] == "vertex"
+            c["totals"]["particles.path"] = {"median_ms": 0.4 if vertex else 1.0, "p10_ms": 0, "p90_ms": 0, "n": 5}
+            if vertex:
+                c["accuracy"] = {"metric": "particles_mean_abs_255", "value": error, "note": ""}
+        row = next(t for t in frame_targets(doc) if t["target"].startswith("Particles, 8K"))
+        assert row["measured"] == pytest.approx(want), (error, row)
+        assert ("vertex-quads" in row["config"]) is (want == 0.4)
+        assert "full-res raster draw here: 1.000 ms" in row["baseline"]
