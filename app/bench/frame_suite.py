@@ -15,7 +15,7 @@ scope: app/gpu/timers.py), so that a pass that only looks expensive pipelined is
 from __future__ import annotations
 
 from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, PATH_STEPS
-from app.bench.lookup import cell, fmt, fmt_ms, row, scope_ms, section, table_head
+from app.bench.lookup import cell, count_text, fmt, fmt_ms, limit_row, row, scope_ms, section, table_head
 from app.passes.particles_error import is_reference
 
 FRAME_WITHOUT_DRAW_LIMIT_MS = 1.5  # issue 12, 1M particles of radius 0.05
@@ -27,8 +27,7 @@ PATH_LIMITS = ((DENSE_PARTICLES, (1920, 1200), 1.5), (SMALL, (1920, 1080), 2.0))
 
 
 def _load_text(load: dict) -> str:
-    n = load["particles.count"]
-    return f"{n >> 10}K particles r={load['particles.radius']:g}" if n < 1_000_000 else f"{n // 1_000_000}M particles r={load['particles.radius']:g}"
+    return f"{count_text(load['particles.count'])} particles r={load['particles.radius']:g}"
 
 
 def _is_reference(c) -> bool:
@@ -58,30 +57,23 @@ def fastest_within_error(rows, scope):
     return min(ok, key=lambda c: scope_ms(c, scope), default=None)
 
 
-def _limit(name, cfg, scope, most_ms, baseline) -> dict:
-    ms = scope_ms(cfg, scope)
-    return {"target": name, "goal": f"<= {most_ms:g} ms", "measured": ms, "unit": "ms", "baseline": baseline,
-            "ratio": None if ms is None or not ms else most_ms / ms, "met": None if ms is None else ms <= most_ms,
-            "config": cfg["label"] if cfg else None}
-
-
 def frame_targets(doc: dict) -> list[dict]:
     out = []
     for load, size, most in PATH_LIMITS:
         rows = _rows(doc, "particles", load, size)
         best, ref = fastest_within_error(rows, "particles.path"), next((c for c in rows if _is_reference(c)), None)
-        out.append(_limit(f"Particles, {_load_text(load)} at {size[0]}x{size[1]}: fastest path at mean error "
+        out.append(limit_row(f"Particles, {_load_text(load)} at {size[0]}x{size[1]}: fastest path at mean error "
                           f"<= {PATH_ERROR_LIMIT_255:g}/255 (its drawing steps)", best, "particles.path", most,
                           f"full-res raster draw here: {fmt_ms(scope_ms(ref, 'particles.path'))} ms"))
     small = _rows(doc, "frame", SMALL, FRAME_SIZE)
     ref = next((c for c in small if _is_reference(c)), None)
-    out.append(_limit(f"Whole frame without the particle draw, {_load_text(SMALL)} at {FRAME_SIZE[0]}x{FRAME_SIZE[1]} "
+    out.append(limit_row(f"Whole frame without the particle draw, {_load_text(SMALL)} at {FRAME_SIZE[0]}x{FRAME_SIZE[1]} "
                       "(PSM 256³, SSAO 4x4 compute)", ref, "frame.without_draw", FRAME_WITHOUT_DRAW_LIMIT_MS,
                       "H200 on 93578e1 (2026-12-16): 28 ms for the whole 1M frame at 1080p"))
     for load in (DENSE_PARTICLES, SMALL):
         rows = _rows(doc, "frame", load, FRAME_SIZE)
         best, ref = fastest_within_error(rows, "gpu.total"), next((c for c in rows if _is_reference(c)), None)
-        out.append(_limit(f"Whole frame, {_load_text(load)} at {FRAME_SIZE[0]}x{FRAME_SIZE[1]}: fastest path at mean "
+        out.append(limit_row(f"Whole frame, {_load_text(load)} at {FRAME_SIZE[0]}x{FRAME_SIZE[1]}: fastest path at mean "
                           f"error <= {PATH_ERROR_LIMIT_255:g}/255", best, "gpu.total", FRAME_LIMIT_MS,
                           f"full-res raster draw here: {fmt_ms(scope_ms(ref, 'gpu.total'))} ms"))
     return out

@@ -1,7 +1,7 @@
 """Reading a results document: a measured configuration by its settings (the talk's PSM and
-SSAO configurations among them), a scope's median, and the number formats that the targets and
-the tables share, and the Markdown cells and table heads of tables.md (app/bench/report.py,
-particle_paths.py)."""
+SSAO configurations among them), a scope's median, a target row "at most so many ms", and the
+number formats that the targets and the tables share, and the Markdown cells and table heads of
+tables.md (app/bench/report.py, particle_paths.py, frame_suite.py)."""
 from __future__ import annotations
 
 from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, json_value
@@ -54,6 +54,19 @@ def talk_ssao(doc, size, interleave, path, layer_fetch="texture", fused=False, n
 
 def ratio(a, b):
     return a / b if a is not None and b else None
+
+
+def limit_row(name, cfg, scope, most_ms, baseline_text) -> dict:
+    """A target "``scope`` of ``cfg`` takes at most ``most_ms``"."""
+    ms = scope_ms(cfg, scope)
+    return {"target": name, "goal": f"<= {most_ms:g} ms", "measured": ms, "unit": "ms",
+            "baseline": baseline_text, "ratio": ratio(most_ms, ms),
+            "met": None if ms is None else ms <= most_ms, "config": cfg["label"] if cfg else None}
+
+
+def count_text(n: int) -> str:
+    """A particle count as the targets name it: 8192 -> ``8K``, 1000000 -> ``1M``."""
+    return f"{n >> 10}K" if n < 1_000_000 else f"{n // 1_000_000}M"
 
 
 def fmt(x, spec=".3f") -> str:

@@ -34,14 +34,19 @@ class BenchRun:
     notes: list = field(default_factory=list)
 
 
+def _settle(renderer) -> None:
+    """Wait for the GPU, read every pending timer and forget them: what ran before is not timed."""
+    renderer.ctx.finish()
+    renderer.timers.drain()
+    renderer.timers.forget()
+
+
 def timed_frames(renderer, frames: int, warmup: int):
     """Run warm-up frames, then ``frames`` timed frames; returns ({scope: [ms...]}, last frame)."""
     ctx, timers = renderer.ctx, renderer.timers
     for _ in range(warmup):
         renderer.render()
-    ctx.finish()
-    timers.drain()
-    timers.forget()
+    _settle(renderer)
     frame = None
     for _ in range(frames):
         frame = renderer.render()
@@ -54,9 +59,7 @@ def serialized_scopes(renderer, frames: int) -> dict:
     """{scope: percentiles} of ``frames`` frames with the GPU idle before each scope
     (GpuTimers.serialize): what each pass costs alone, beside the pipelined frame's times."""
     ctx, timers = renderer.ctx, renderer.timers
-    ctx.finish()
-    timers.drain()
-    timers.forget()
+    _settle(renderer)
     timers.serialize = True
     try:
         for _ in range(frames):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from app.bench.configs import TALK
 from app.bench.frame_suite import frame_targets
-from app.bench.lookup import (TALK_PARTICLES, TALK_PSM_SIZE, fmt, fmt_ms, psm_size_text, ratio, scope_ms, talk_psm,
-                              talk_ssao)
+from app.bench.lookup import (TALK_PARTICLES, TALK_PSM_SIZE, count_text, fmt, fmt_ms, limit_row, psm_size_text, ratio, scope_ms,
+                              talk_psm, talk_ssao)
 from app.settings import SCHEMA_BY_KEY
 
 PSM_LIMIT_MS = 0.15  # clear + voxelize + propagate at the talk's configuration
@@ -27,14 +27,6 @@ PARTICLE_STEPS_LIMIT_MS = 0.3
 def schema_default(key: str):
     """A setting's default: the targets are judged on what a user gets without --set."""
     return SCHEMA_BY_KEY[key].default
-
-
-def limit_row(name, cfg, scope, most_ms, baseline_text) -> dict:
-    """A target "``scope`` of ``cfg`` takes at most ``most_ms``"."""
-    ms = scope_ms(cfg, scope)
-    return {"target": name, "goal": f"<= {most_ms:g} ms", "measured": ms, "unit": "ms",
-            "baseline": baseline_text, "ratio": ratio(most_ms, ms),
-            "met": None if ms is None else ms <= most_ms, "config": cfg["label"] if cfg else None}
 
 
 def speedup_row(name, slow_cfg, fast_cfg, scope, least, baseline_text) -> dict:
@@ -140,7 +132,7 @@ def cpu_targets(doc: dict) -> list[dict]:
         cpu = next((c for c in doc.get("cpu", []) if c["particles"] == particles), None)
         frame_ms = cpu["frame"]["median_ms"] if cpu else None
         size = cpu["settings"]["render.size"] if cpu else None
-        count = f"{particles >> 10}K" if particles < 1_000_000 else f"{particles // 1_000_000}M"
+        count = count_text(particles)
         rows.append({"target": f"CPU time per frame at {count} particles (Python + driver)",
                      "goal": f"<= {limit:g} ms", "measured": frame_ms,
                      "unit": "ms", "baseline": "the GPU, not Python, should bound the frame",
@@ -152,7 +144,7 @@ def cpu_targets(doc: dict) -> list[dict]:
 def particle_target(doc: dict) -> dict:
     cfg = next((c for c in doc["configs"] if c["suite"] == "particles"
                 and c["settings"]["particles.count"] == PARTICLE_STEPS_COUNT), None)
-    return limit_row(f"GPU particle bounds + volume fit + sort at {PARTICLE_STEPS_COUNT // 1_000_000}M particles",
+    return limit_row(f"GPU particle bounds + volume fit + sort at {count_text(PARTICLE_STEPS_COUNT)} particles",
                      cfg, "particles.steps", PARTICLE_STEPS_LIMIT_MS,
                      "numpy on the CPU before issue 12: sort 28 ms + volume fit 6 ms at 1M (docs/benchmarks.md)")
 

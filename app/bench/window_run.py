@@ -5,7 +5,7 @@
 
 starts one Xvfb (``-displayfd``: it picks a free display), runs the real window (``psmlab
 --frames N --frame-log``, vsync off, the UI drawn) once per particle count, and writes each
-run's frame log (app/bench/window_log.py) as DIR/window-COUNT.json and a table of them as
+run's frame log (app/bench/window_log.py) as DIR/window-BACKEND-COUNT.json and a table of them as
 DIR/window.md. On the GPU machine the window is a GLX one: the NVIDIA GLX library is picked
 with ``__GLX_VENDOR_LIBRARY_NAME=nvidia`` (docs/benchmarks.md says how the X packages are
 carried there) — but Xvfb has no hardware GLX, so such a window renders on Mesa whatever the
