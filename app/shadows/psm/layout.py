@@ -57,8 +57,9 @@ class PsmLayout:
 
     @property
     def layers(self) -> int:
-        # the raster and compute paths reserve a coverage layer (the raster mask viewport draws there)
-        return self.slice_layers + (1 if self.coverage and not self.binned else 0)
+        # the raster path reserves a coverage layer (its mask viewport draws there); the compute
+        # paths keep their masks in r32ui textures of their own
+        return self.slice_layers + (1 if self.coverage and self.voxelize == "raster" else 0)
 
     @property
     def optical_depth(self) -> bool:

@@ -37,9 +37,9 @@ STEP 4 (sampling) runs in the receivers' and particles' shaders through
 shaders/shadows/psm/sample.glsl, bound by the PsmBinding that build() returns.
 
 Frame outputs: psm.volume (app.shadows.psm.volume.PsmVolume), psm.texture (the propagated
-array; for raster and compute its last layer is reserved for the coverage mask when psm.coverage
-is on, binned has none), psm.local (psm.keep_local
-only), psm.coverage_mask (psm.coverage_tiles^2 R8, 1 = tile has a particle; psm.coverage only).
+array; for raster its last layer is reserved for the coverage mask when psm.coverage is on,
+the mask in its corner and "empty" elsewhere; compute and binned have none), psm.local
+(psm.keep_local only), psm.coverage_mask (psm.coverage_tiles^2 R8, 1 = tile has a particle; psm.coverage only).
 """
 from __future__ import annotations
 
@@ -89,6 +89,11 @@ class PsmTechnique(ParticleShadowTechnique):
         dtype = "f2" if layout.optical_depth else "f1"
         self.psm = self._linear_clamped(self.res.keep(ctx.texture_array((n, n, layout.layers), 4, dtype=dtype)))
         self.fbo = self.res.keep(ctx.framebuffer([self.psm]))
+        if layout.layers > layout.slice_layers:
+            # Each frame writes only the mask's corner of the reserved layer: the rest is set once
+            # to "empty", so that readbacks and debug views never show undefined texels.
+            empty = np.full((n, n, 4), 0 if layout.optical_depth else 255, np.float16 if layout.optical_depth else np.uint8)
+            self.psm.write(empty.tobytes(), viewport=(0, 0, layout.slice_layers, n, n, 1))
         if layout.coverage:
             t = layout.coverage_tiles
             self.coverage_out = self.res.keep(ctx.texture((t, t), 1))

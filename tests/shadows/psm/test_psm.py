@@ -203,8 +203,8 @@ def test_live_switching_and_memory_budget(psm):
             frame = psm.run(p, psm__resolution=res, psm__depth=depth, psm__format=fmt, psm__coverage=cov,
                             psm__voxelize=voxelize)
             tex = frame["psm.texture"]
-            assert tex.size == (res, res, depth // 4 + cov)
-            layers = depth // 4 + cov
+            layers = depth // 4 + (cov if voxelize == "raster" else 0)  # raster's reserved coverage layer
+            assert tex.size == (res, res, layers)
             array = res * res * layers * (8 if fmt == "optical_depth" else 4)
             # compute: + the r32ui accumulator (4 bytes a voxel) and a pair of 8x8 r32ui masks
             # and, with coverage, a pair of occupancy arrays: (res/8)^2 tiles x ceil(depth/32) words
@@ -218,8 +218,9 @@ def test_live_switching_and_memory_budget(psm):
     # 512^2 x 512 RGBA8 needs 129 layers x 1 MiB: refused against a 100 MiB budget, by name.
     with pytest.raises(GpuError, match=r"psm.resolution=512 x psm.depth=512.*needs 129.0 MiB.*psm.memory_budget_mb=100"):
         psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=100, psm__voxelize="raster")
-    # ... and with the compute voxelization's 512 MiB accumulator, against 600 MiB
-    with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 641.5 MiB.*psm.memory_budget_mb=600"):
+    # ... and with the compute voxelization's 512 MiB accumulator beside the 128-layer array (it has
+    # no reserved layer) and 0.5 MiB of masks and occupancy bits, against 600 MiB
+    with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 640.5 MiB.*psm.memory_budget_mb=600"):
         psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600)
     assert psm.pass_.technique.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
     frame = psm.run(p)
@@ -346,8 +347,8 @@ def test_extreme_512x512x256(psm):
     p = cloud(300, alpha=0.3)
     frame = psm.run(p, psm__resolution=512, psm__depth=256)
     tex = frame["psm.texture"]
-    assert tex.size == (512, 512, 65)
-    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 65 * 4 + 32 * 32 * 9 + 512 * 512 * 256 * 4 + 2 * 64 * 64 * 8 * 4
+    assert tex.size == (512, 512, 64)  # the compute path (default) reserves no coverage layer
+    assert frame.stats["psm.memory_bytes"] == 512 * 512 * 64 * 4 + 32 * 32 * 9 + 512 * 512 * 256 * 4 + 2 * 64 * 64 * 8 * 4
     assert_sound(frame, p)
 
 
