@@ -32,9 +32,10 @@ CONSTANTS = GlslConstants("scene/screen.glsl", {
 
 # After a compute path's imageStores, what reads its target: the particles blend into the HDR
 # image through a framebuffer, the output pass, the debug views and the UI fetch it as a
-# texture, captures read it back (glGetTexImage, glReadPixels), other compute passes load it.
+# texture, captures read it back (glGetTexImage: TEXTURE_UPDATE; glReadPixels: FRAMEBUFFER),
+# other compute passes load it. No pixel-buffer object ever reads it: no PIXEL_BUFFER bit.
 BARRIER = (moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.TEXTURE_UPDATE_BARRIER_BIT
-           | moderngl.PIXEL_BUFFER_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
+           | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
 
 
 class ScreenPath:

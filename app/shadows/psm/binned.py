@@ -134,4 +134,4 @@ def voxelize_propagate(technique, frame, defines: dict) -> None:
             t.local.bind_to_image(CONSTANTS["PSM_IMAGE_LOCAL"], read=False, write=True)
         t.shaders.compute("shadows/psm/binned.comp", defines=defines).program.run(plan.tiles, plan.tiles, 1)
         ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
-                           | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+                           | ctx.TEXTURE_UPDATE_BARRIER_BIT)  # no pixel-buffer object reads the PSM

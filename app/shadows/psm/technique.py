@@ -224,8 +224,10 @@ class PsmTechnique(ParticleShadowTechnique):
         if layout.accumulate and layout.keep_local:
             self.local.bind_to_image(c["PSM_IMAGE_LOCAL"], read=False, write=True)
         propagate.run(*layout.ray_groups, 1)
+        # sampled, loaded by the next frame's passes, read back (glGetTexImage); the raster
+        # path's pixel-buffer copy (psm.keep_local) reads this frame's splat, not this
         ctx.memory_barrier(ctx.TEXTURE_FETCH_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
-                           | ctx.TEXTURE_UPDATE_BARRIER_BIT | ctx.PIXEL_BUFFER_BARRIER_BIT)
+                           | ctx.TEXTURE_UPDATE_BARRIER_BIT)
 
     def release(self):
         self.res.release()
