@@ -23,10 +23,8 @@ import numpy as np
 import pytest
 
 from app.gpu import programs
-from app.renderer import Renderer
-from app.ui.debug_views import VIEWS, DebugView
-from conftest import small_settings
-from test_frame_hazards import TINY, VARIANTS
+from frame_bytes import differences, frame_bytes
+from test_frame_hazards import VARIANTS
 
 MIRRORS = {
     "local": ("#define PSMLAB_LOCAL_ID (gl_WorkGroupSize - uvec3(1u) - gl_LocalInvocationID)\n"
@@ -41,8 +39,6 @@ _BUILTIN = re.compile(r"\b(gl_LocalInvocationIndex|gl_LocalInvocationID|gl_Globa
 _RENAMED = {"gl_LocalInvocationIndex": "PSMLAB_LOCAL_INDEX", "gl_LocalInvocationID": "PSMLAB_LOCAL_ID",
             "gl_WorkGroupID": "PSMLAB_GROUP_ID",
             "gl_GlobalInvocationID": "(PSMLAB_GROUP_ID * gl_WorkGroupSize + PSMLAB_LOCAL_ID)"}
-READABLE = (moderngl.Texture, moderngl.TextureArray, moderngl.Texture3D, moderngl.Buffer)
-UNWRITTEN = {("no particles", "particles.buffer")}  # particles.count = 0: no record (test_uninitialized_memory.py)
 
 
 def mirrored(text: str, mirror: str) -> str:
@@ -109,34 +105,11 @@ def test_the_mirror_shows_a_race_llvmpipe_hides(ctx, sync, racy):
         assert np.array_equal(results[None], expected) and np.array_equal(results["local"], expected)
 
 
-def _render(ctx, scene, variant: str) -> dict:
-    renderer = Renderer(ctx, scene, small_settings(scene, **{**TINY, **VARIANTS[variant]}), debug=True)
-    views = [DebugView(ctx, renderer.shaders, spec) for spec in VIEWS]
-    seen = {}
-    try:
-        for n in range(2):
-            frame = renderer.render()
-            seen[f"frame {n}: image"] = renderer.read_color().tobytes()
-            for name, obj in frame.resources.items():
-                if isinstance(obj, READABLE) and (variant, name) not in UNWRITTEN:
-                    seen[f"frame {n}: {name}"] = obj.read()
-            for view in views:
-                image = view.render(frame)
-                if image is not None:
-                    seen[f"frame {n}: debug view {view.spec.name}"] = image.read()
-    finally:
-        for view in views:
-            view.release()
-        renderer.release()
-    return seen
-
-
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_no_frame_depends_on_the_order_invocations_run_in(ctx, default_scene, mirror, variant):
-    plain = _render(ctx, default_scene, variant)
+    plain = frame_bytes(ctx, default_scene, variant)
     for name in MIRRORS:
         mirror.name, before = name, mirror.sources
-        other = _render(ctx, default_scene, variant)
+        other = frame_bytes(ctx, default_scene, variant)
         assert mirror.sources > before  # compute shaders were built mirrored
-        assert other.keys() == plain.keys()
-        assert [k for k in plain if plain[k] != other[k]] == [], f"differs with the {name} IDs mirrored"
+        assert differences(plain, other) == [], f"differs with the {name} IDs mirrored"

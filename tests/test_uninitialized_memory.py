@@ -13,15 +13,10 @@ import moderngl
 import numpy as np
 import pytest
 
-from app.renderer import Renderer
-from app.ui.debug_views import VIEWS, DebugView
-from conftest import small_settings
-from test_frame_hazards import TINY, VARIANTS
+from frame_bytes import differences, frame_bytes
+from test_frame_hazards import VARIANTS
 
 ITEM_BYTES = {"f1": 1, "u1": 1, "i1": 1, "f2": 2, "u2": 2, "i2": 2, "f4": 4, "u4": 4, "i4": 4}
-READABLE = (moderngl.Texture, moderngl.TextureArray, moderngl.Texture3D, moderngl.Buffer)
-# Resources a variant leaves unwritten on purpose, and why nothing reads them there.
-UNWRITTEN = {("no particles", "particles.buffer"): "particles.count = 0: no record is written or read"}
 
 
 @pytest.fixture
@@ -89,34 +84,10 @@ def test_the_poison_shows_a_read_of_memory_nothing_wrote(ctx, poison):
     assert seen[0] != seen[1]  # the unwritten source shows through
 
 
-def _render(ctx, scene, variant: str) -> dict:
-    renderer = Renderer(ctx, scene, small_settings(scene, **{**TINY, **VARIANTS[variant]}), debug=True)
-    views = [DebugView(ctx, renderer.shaders, spec) for spec in VIEWS]
-    seen = {}
-    try:
-        for n in range(2):
-            frame = renderer.render()
-            seen[f"frame {n}: image"] = renderer.read_color().tobytes()
-            for name, obj in frame.resources.items():
-                if isinstance(obj, READABLE) and (variant, name) not in UNWRITTEN:
-                    seen[f"frame {n}: {name}"] = obj.read()
-            for view in views:
-                image = view.render(frame)
-                if image is not None:
-                    seen[f"frame {n}: debug view {view.spec.name}"] = image.read()
-    finally:
-        for view in views:
-            view.release()
-        renderer.release()
-    return seen
-
-
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_no_frame_shows_memory_nothing_wrote(ctx, default_scene, poison, variant):
     runs = []
     for byte in (0x00, 0xFF):
         poison.byte = byte
-        runs.append(_render(ctx, default_scene, variant))
-    assert runs[0].keys() == runs[1].keys()
-    assert len(runs[0]) > 4  # the image, resources and views were read
-    assert [k for k in runs[0] if runs[0][k] != runs[1][k]] == []
+        runs.append(frame_bytes(ctx, default_scene, variant))
+    assert differences(*runs) == []
