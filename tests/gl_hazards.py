@@ -44,7 +44,7 @@ import moderngl
 from app.bench.cpu_profile import patched
 from app.gpu import programs as programs_module
 from app.gpu.timers import GpuTimers
-from gl_hazard_glsl import BOTH, READ, WRITE, declared_access
+from gl_hazard_glsl import BOTH, IMAGE_FORMATS, READ, WRITE, declared_access, declared_image_formats
 from gl_state import IMAGE_TYPES, SAMPLER_TARGETS, BINDING_BUFFER, GlState
 
 BITS = {
@@ -111,6 +111,7 @@ class HazardRecorder:
         self.gl = GlState(ctx)
         self.pending: dict[tuple, dict[int, Writer]] = {}
         self.hazards: list[Hazard] = []
+        self.mismatches: list[str] = []  # image units bound with another format than the shader declares
         self.frame = 0
         self.commands = 0  # dispatches and draws seen (a test that records nothing is caught)
         self.log: list[tuple] = []  # (frame, where, command, accesses) of every recorded command, and barriers
@@ -225,7 +226,8 @@ class HazardRecorder:
             if line not in seen:
                 seen.add(line)
                 lines.append(line)
-        return f"{len(lines)} memory hazard(s):\n" + "\n".join(lines)
+        return (f"{len(lines)} memory hazard(s):\n" + "\n".join(lines)
+                + "".join(f"\nformat mismatch: {m}" for m in self.mismatches))
 
     # -- the model --------------------------------------------------------------------------
     def _record(self, accesses, program: str, run):
@@ -360,9 +362,22 @@ class HazardRecorder:
             tex, can_read, can_write = self.gl.image(unit)
             acc = images.get(base, BOTH)
             if tex:
+                self._check_image_format(glo, base, unit)
                 out.append(Access(("texture", tex), IMAGE, READ in acc and can_read, WRITE in acc and can_write,
                                   f"image {base} (image unit {unit})", incoherent=True))
         return out
+
+    def _check_image_format(self, glo: int, base: str, unit: int) -> None:
+        declared = {f for src in self._sources.get(glo, ()) for f in declared_image_formats(src).get(base, ())}
+        wanted = {IMAGE_FORMATS[f] for f in declared if f}
+        bound = self.gl.image_format(unit)
+        if wanted and bound not in wanted:
+            names = {v: k for k, v in IMAGE_FORMATS.items()}
+            line = (f"{self._where()} [{self._program_names.get(glo, f'program {glo}')}]: image {base} is declared "
+                    f"{' or '.join(sorted(f for f in declared if f))} but image unit {unit} is bound as "
+                    f"{names.get(bound, hex(bound))}")
+            if line not in self.mismatches:
+                self.mismatches.append(line)
 
     def _declared(self, glo: int):
         blocks, images = {}, {}

@@ -29,6 +29,7 @@ GL_SHADER_STORAGE_BUFFER_BINDING = 0x90D3
 GL_UNIFORM_BUFFER_BINDING = 0x8A28
 GL_IMAGE_BINDING_NAME = 0x8F3A
 GL_IMAGE_BINDING_ACCESS = 0x8F3E
+GL_IMAGE_BINDING_FORMAT = 0x906E
 GL_READ_ONLY, GL_WRITE_ONLY = 0x88B8, 0x88B9
 GL_ACTIVE_TEXTURE, GL_TEXTURE0 = 0x84E0, 0x84C0
 GL_VERTEX_ARRAY_BINDING = 0x85B5
@@ -101,6 +102,10 @@ class GlState:
         """(texture, bound for reading, bound for writing) at image unit ``unit``."""
         access = self.indexed(GL_IMAGE_BINDING_ACCESS, unit)
         return self.indexed(GL_IMAGE_BINDING_NAME, unit), access != GL_WRITE_ONLY, access != GL_READ_ONLY
+
+    def image_format(self, unit: int) -> int:
+        """The internal format image unit ``unit`` is bound with (glBindImageTexture's format)."""
+        return self.indexed(GL_IMAGE_BINDING_FORMAT, unit)
 
     def texture(self, unit: int, binding_target: int) -> int:
         before = self.integer(GL_ACTIVE_TEXTURE)

@@ -113,7 +113,7 @@ def test_two_frames_have_no_memory_hazard(ctx, default_scene, variant):
                 view.release()
             renderer.release()
     assert rec.commands > 0
-    assert not rec.hazards, rec.report()
+    assert not rec.hazards and not rec.mismatches, rec.report()
 
 
 # What an artist does in the window: one renderer, a setting switched between frames, so a
@@ -143,4 +143,4 @@ def test_settings_switched_between_frames_leave_no_memory_hazard(ctx, default_sc
     ran = " ".join(str(entry[2]) for entry in rec.log)
     for program in ("binned.comp", "particles_tiled_blend.comp", "composite.comp", "propagate.comp", "depth_map"):
         assert program in ran, program  # each switch took effect
-    assert not rec.hazards, rec.report()
+    assert not rec.hazards and not rec.mismatches, rec.report()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app.gpu import glext
-from gl_hazard_glsl import READ, WRITE, declared_access
+from gl_hazard_glsl import READ, WRITE, declared_access, declared_image_formats
 from gl_hazards import HazardRecorder
 
 HEAD = "#version 450 core\nlayout(local_size_x = 4) in;\n"
@@ -193,7 +193,7 @@ def test_the_moderngl_classes_are_restored(ctx):
     assert (moderngl.ComputeShader.run, moderngl.Buffer.read, moderngl.Context.memory_barrier) == before
 
 
-def test_declared_access_reads_qualifiers_defines_and_both_arms_of_an_if():
+def test_declared_access_reads_qualifiers_defines_and_the_arm_of_an_if_the_variant_compiles():
     src = """#version 450 core
 #define ACCESS writeonly
 layout(std430, binding = 0) readonly buffer A { uint a[]; };
@@ -208,4 +208,35 @@ layout(r32ui, binding = 1) uniform coherent uimage2DArray u_acc;
 """
     blocks, images = declared_access(src)
     assert blocks == {"A": {READ}, "B": {WRITE}, "C": {READ, WRITE}}
-    assert images == {"u_img": {READ, WRITE}, "u_acc": {READ, WRITE}}
+    assert images == {"u_img": {READ}, "u_acc": {READ, WRITE}}  # X is undefined: the #else arm
+    blocks, images = declared_access(src.replace("#if X", "#if !X"))
+    assert images == {"u_img": {WRITE}, "u_acc": {READ, WRITE}}
+
+
+def test_declared_image_formats_follow_the_variant_defines():
+    src = """#version 450 core
+#define FMT_A 1
+#if FMT_A
+#define FORMAT rgba16f
+#else
+#define FORMAT rgba8
+#endif
+layout(FORMAT, binding = 0) uniform restrict image2DArray u_psm;
+layout(binding = 1) writeonly uniform image2D u_out;  // a writeonly image may leave the format out
+"""
+    assert declared_image_formats(src) == {"u_psm": {"rgba16f"}, "u_out": {None}}
+    assert declared_image_formats(src.replace("FMT_A 1", "FMT_A 0")) == {"u_psm": {"rgba8"}, "u_out": {None}}
+
+
+@pytest.mark.parametrize("dtype, components, reported", [("f4", 1, False), ("f1", 4, True), ("u4", 1, True)])
+def test_an_image_unit_bound_in_another_format_than_declared_is_reported(ctx, objects, dtype, components, reported):
+    """STORE_IMAGE declares r32f; GL leaves the store undefined into a unit of another format."""
+    tex = objects(ctx.texture((4, 4), components, dtype=dtype))
+    with HazardRecorder(ctx) as rec:
+        program = objects(ctx.compute_shader(STORE_IMAGE))
+        tex.bind_to_image(0, read=False, write=True)
+        program.run(1, 1)
+        ctx.memory_barrier()
+    assert bool(rec.mismatches) == reported, rec.report()
+    if reported:
+        assert "image u_img is declared r32f" in rec.mismatches[0]
