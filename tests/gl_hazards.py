@@ -45,6 +45,7 @@ from app.bench.cpu_profile import patched
 from app.gpu import programs as programs_module
 from app.gpu.timers import GpuTimers
 from gl_hazard_glsl import BOTH, IMAGE_FORMATS, READ, WRITE, declared_access, declared_image_formats
+from gl_sampling import sampler_mismatch
 from gl_state import IMAGE_TYPES, SAMPLER_TARGETS, BINDING_BUFFER, GlState
 
 BITS = {
@@ -111,7 +112,7 @@ class HazardRecorder:
         self.gl = GlState(ctx)
         self.pending: dict[tuple, dict[int, Writer]] = {}
         self.hazards: list[Hazard] = []
-        self.mismatches: list[str] = []  # image units bound with another format than the shader declares
+        self.mismatches: list[str] = []  # image units and samplers bound to what they may not read (GL 4.5)
         self.frame = 0
         self.commands = 0  # dispatches and draws seen (a test that records nothing is caught)
         self.log: list[tuple] = []  # (frame, where, command, accesses) of every recorded command, and barriers
@@ -357,6 +358,7 @@ class HazardRecorder:
                     raise NotImplementedError(f"sampler {base}: buffer textures are not tracked by this checker")
                 tex = self.gl.texture(unit, target)
                 if tex:
+                    self._check_sampler(glo, base, m.gl_type, unit, tex)
                     out.append(Access(("texture", tex), FETCH, True, False, f"sampler {base} (texture unit {unit})"))
                 continue
             tex, can_read, can_write = self.gl.image(unit)
@@ -366,6 +368,14 @@ class HazardRecorder:
                 out.append(Access(("texture", tex), IMAGE, READ in acc and can_read, WRITE in acc and can_write,
                                   f"image {base} (image unit {unit})", incoherent=True))
         return out
+
+    def _check_sampler(self, glo: int, base: str, sampler_type: int, unit: int, tex: int) -> None:
+        why = sampler_mismatch(sampler_type, *self.gl.sampling(unit, tex))
+        if why:
+            line = (f"{self._where()} [{self._program_names.get(glo, f'program {glo}')}]: sampler {base} "
+                    f"(texture unit {unit}, {self.describe(('texture', tex))}): {why}")
+            if line not in self.mismatches:
+                self.mismatches.append(line)
 
     def _check_image_format(self, glo: int, base: str, unit: int) -> None:
         declared = {f for src in self._sources.get(glo, ()) for f in declared_image_formats(src).get(base, ())}

@@ -23,6 +23,8 @@ _GET_I = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(cty
 _GET = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
 _ONE = ctypes.CFUNCTYPE(None, ctypes.c_uint)
 _GET_UNIFORM = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_int, ctypes.POINTER(ctypes.c_int))
+_GET_OBJECT = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
+_GET_LEVEL = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
 _FB_ATTACHMENT = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
 
 GL_SHADER_STORAGE_BUFFER_BINDING = 0x90D3
@@ -42,6 +44,8 @@ GL_MAX_COLOR_ATTACHMENTS = 0x8CDF
 GL_COLOR_ATTACHMENT0, GL_DEPTH_ATTACHMENT, GL_STENCIL_ATTACHMENT = 0x8CE0, 0x8D00, 0x8D20
 GL_FRAMEBUFFER_ATTACHMENT_OBJECT_TYPE, GL_FRAMEBUFFER_ATTACHMENT_OBJECT_NAME = 0x8CD0, 0x8CD1
 GL_TEXTURE = 0x1702
+GL_SAMPLER_BINDING, GL_TEXTURE_INTERNAL_FORMAT = 0x8919, 0x1003
+GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER, GL_TEXTURE_COMPARE_MODE = 0x2801, 0x2800, 0x884C
 
 # texture binding queries (GL_TEXTURE_BINDING_*) by target
 BINDING_1D, BINDING_2D, BINDING_3D, BINDING_CUBE = 0x8068, 0x8069, 0x806A, 0x8514
@@ -69,6 +73,9 @@ class GlState:
         self._get_attrib = fn("glGetVertexAttribiv", _GET_I)
         self._get_uniform = fn("glGetUniformiv", _GET_UNIFORM)
         self._fb_attachment = fn("glGetNamedFramebufferAttachmentParameteriv", _FB_ATTACHMENT)
+        self._texture_parameter = fn("glGetTextureParameteriv", _GET_OBJECT)
+        self._texture_level_parameter = fn("glGetTextureLevelParameteriv", _GET_LEVEL)
+        self._sampler_parameter = fn("glGetSamplerParameteriv", _GET_OBJECT)
         self.max_attribs = self.integer(GL_MAX_VERTEX_ATTRIBS)
         self.max_colors = self.integer(GL_MAX_COLOR_ATTACHMENTS)
 
@@ -106,6 +113,27 @@ class GlState:
     def image_format(self, unit: int) -> int:
         """The internal format image unit ``unit`` is bound with (glBindImageTexture's format)."""
         return self.indexed(GL_IMAGE_BINDING_FORMAT, unit)
+
+    def sampling(self, unit: int, tex: int) -> tuple[int, int, int, int]:
+        """(internal format of level 0, min filter, mag filter, compare mode) with which texture
+        unit ``unit`` samples ``tex``: the filters and compare mode of the sampler object bound
+        there, if any, else the texture's."""
+        v = ctypes.c_int(0)
+        self._texture_level_parameter(tex, 0, GL_TEXTURE_INTERNAL_FORMAT, ctypes.byref(v))
+        internal = v.value
+        before = self.integer(GL_ACTIVE_TEXTURE)
+        self._active_texture(GL_TEXTURE0 + unit)
+        try:
+            sampler = self.integer(GL_SAMPLER_BINDING)
+        finally:
+            self._active_texture(before)
+        get = (lambda p: self._sampler_parameter(sampler, p, ctypes.byref(v))) if sampler else \
+            (lambda p: self._texture_parameter(tex, p, ctypes.byref(v)))
+        params = []
+        for pname in (GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER, GL_TEXTURE_COMPARE_MODE):
+            get(pname)
+            params.append(v.value)
+        return (internal, *params)
 
     def texture(self, unit: int, binding_target: int) -> int:
         before = self.integer(GL_ACTIVE_TEXTURE)

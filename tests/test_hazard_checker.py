@@ -240,3 +240,50 @@ def test_an_image_unit_bound_in_another_format_than_declared_is_reported(ctx, ob
     assert bool(rec.mismatches) == reported, rec.report()
     if reported:
         assert "image u_img is declared r32f" in rec.mismatches[0]
+
+
+FETCH_UINT = FETCH_TEXTURE.replace("uniform sampler2D u_tex", "uniform usampler2D u_tex").replace(
+    "texelFetch(u_tex, ivec2(gl_GlobalInvocationID.x, 0), 0).r", "float(texelFetch(u_tex, ivec2(gl_GlobalInvocationID.x, 0), 0).r)")
+
+
+def _sample(ctx, objects, source, tex, sampler=None):
+    out = objects(ctx.buffer(reserve=16))
+    with HazardRecorder(ctx) as rec:
+        program = objects(ctx.compute_shader(source))
+        tex.use(0)
+        if sampler is not None:
+            sampler.use(0)
+        program["u_tex"] = 0
+        out.bind_to_storage_buffer(1)
+        program.run(1)
+        ctx.memory_barrier()
+        if sampler is not None:
+            sampler.clear(0)
+    return rec.mismatches
+
+
+def test_a_sampler_of_another_kind_than_its_texture_is_reported(ctx, objects):
+    """GL 4.5 11.1.3.5: float, int and uint samplers read float, int and uint formats only."""
+    floats = objects(ctx.texture((4, 1), 1, dtype="f4"))
+    uints = objects(ctx.texture((4, 1), 1, dtype="u4"))
+    uints.filter = (moderngl.NEAREST, moderngl.NEAREST)
+    assert _sample(ctx, objects, FETCH_TEXTURE, floats) == []
+    assert _sample(ctx, objects, FETCH_UINT, uints) == []
+    assert "a uint sampler reads a texture of float" in _sample(ctx, objects, FETCH_UINT, floats)[0]
+    assert "a float sampler reads a texture of uint" in _sample(ctx, objects, FETCH_TEXTURE, uints)[0]
+
+
+def test_an_integer_texture_with_linear_filtering_is_reported_incomplete(ctx, objects):
+    uints = objects(ctx.texture((4, 1), 1, dtype="u4"))
+    uints.filter = (moderngl.LINEAR, moderngl.LINEAR)
+    assert "is incomplete" in _sample(ctx, objects, FETCH_UINT, uints)[0]
+    nearest = objects(ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST)))
+    assert _sample(ctx, objects, FETCH_UINT, uints, sampler=nearest) == []  # the sampler object's filter counts
+
+
+def test_a_depth_texture_with_its_compare_mode_on_read_by_a_plain_sampler_is_reported(ctx, objects):
+    depth = objects(ctx.depth_texture((4, 1)))
+    depth.compare_func = "<="
+    assert "COMPARE_REF_TO_TEXTURE" in _sample(ctx, objects, FETCH_TEXTURE, depth)[0]
+    values = objects(ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func=""))
+    assert _sample(ctx, objects, FETCH_TEXTURE, depth, sampler=values) == []

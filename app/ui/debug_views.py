@@ -258,9 +258,12 @@ class DebugView:
         try:
             self._set_uniforms(program, value, grid_for(layers), legend=False)
             draw()
+            # The legend samples nothing, but u_source is active: drawn while the sampler still
+            # holds unit U_SOURCE, a depth texture there is never left to a non-shadow sampler
+            # with its compare mode on (undefined in GL, tests/gl_sampling.py).
+            self._render_legend()
         finally:
             self.sampler.clear(U_SOURCE)  # a bound sampler object would override the next pass's texture state
-        self._render_legend()
         bound_before.use()
         shape = f"{tex.size[0]}x{tex.size[1]}" + (f"x{layers} layers" if array else "")
         self.status = f"{spec.resource}: {shape}, {tex.dtype}"
