@@ -62,6 +62,9 @@ VARIANTS = {
     "particles half, vertex pulling": {"particles.resolution": "half", "particles.expand": "vertex"},
     "particles unlit": {"particles.lit": False},
     "no particles": {"particles.count": 0},
+    # Past one sort tile (2048 keys) and one bin's worth: the multi-group paths of the sort, bins and tiles.
+    "many particles": {"particles.count": 10000},
+    "many particles, binned, tiled": {"particles.count": 10000, "psm.voxelize": "binned", "particles.blend": "tiled"},
     "composite and output compute": {"render.composite_path": "compute", "render.output_path": "compute"},
     "output compute": {"render.output_path": "compute"},
 }
