@@ -1,0 +1,71 @@
+"""Checks compiled into psmlab's shaders for a test: a rewrite of each program's final source
+(app/gpu/programs.py) turns some operations into checked ones that set a bit per call site in a
+storage buffer when they go wrong; the test reads back which sites did, as shaders/FILE:LINE.
+Used by test_texel_fetch_bounds.py and test_shared_bounds.py."""
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from app.gpu import programs
+
+CHECK_BINDING = 79  # of the 80 storage-buffer bindings llvmpipe has; psmlab's stay below 16
+MAX_SITES = 4096
+MARK = f"""layout(std430, binding = {CHECK_BINDING}) buffer PsmlabSiteCheck {{ uint psmlab_sites[]; }};
+void psmlab_mark(int site, bool wrong) {{
+    if (wrong) atomicOr(psmlab_sites[site / 32], 1u << uint(site % 32));
+}}
+"""
+
+
+class SiteCheck:
+    """``rewrite(line, site, text)`` returns a line of the final source ``text`` with its checked
+    operations, calling ``site()`` for the number of each (the line's origin); ``helpers`` is the
+    GLSL the rewritten lines call, put after the #version line (and any #extension lines) with
+    MARK; ``applies(text)`` says whether a program is rewritten at all."""
+
+    def __init__(self, ctx, rewrite, helpers: str, applies):
+        self.ctx, self.rewrite, self.helpers, self.applies = ctx, rewrite, helpers, applies
+        self.origins: list[str] = []
+        self.flags = ctx.buffer(reserve=MAX_SITES // 8)
+        self.flags.write(bytes(MAX_SITES // 8))
+
+    def expand(self, src: programs.Source) -> programs.Source:
+        if not self.applies(src.text):
+            return src
+        lines = src.text.split("\n")
+        head = 1 + max((n for n, line in enumerate(lines) if line.lstrip().startswith("#extension")), default=0)
+        out = lines[:head]
+        for n in range(head, len(lines)):
+            def site(n=n):
+                self.origins.append(src.locate(n + 1))
+                assert len(self.origins) < MAX_SITES
+                return len(self.origins) - 1
+            out.append(self.rewrite(lines[n], site, src.text))
+        added = MARK + self.helpers
+        text = "\n".join(out[:head]) + "\n" + added + "\n".join(out[head:])
+        origin = src.origin[:head] + [("<check>", 0)] * added.count("\n") + src.origin[head:]
+        return programs.Source(text, origin, src.files)
+
+    def bind(self) -> None:
+        self.flags.bind_to_storage_buffer(CHECK_BINDING)
+
+    def wrong(self) -> list[str]:
+        """The sites that went wrong since the last call (and clears them)."""
+        self.ctx.memory_barrier(moderngl.BUFFER_UPDATE_BARRIER_BIT)
+        bits = np.unpackbits(np.frombuffer(self.flags.read(), np.uint8), bitorder="little")
+        self.flags.write(bytes(MAX_SITES // 8))
+        return sorted({self.origins[i] for i in np.nonzero(bits)[0]})
+
+    @property
+    def sites(self) -> int:
+        return len(self.origins)
+
+
+def install(monkeypatch, check: SiteCheck) -> SiteCheck:
+    """Programs built from here on (by any ShaderLibrary) carry ``check``; its buffer is bound."""
+    expand = programs.ShaderLibrary.expand
+    monkeypatch.setattr(programs.ShaderLibrary, "expand",
+                        lambda library, rel, defines=None, includes=None: check.expand(expand(library, rel, defines, includes)))
+    check.bind()
+    return check
