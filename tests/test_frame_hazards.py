@@ -15,6 +15,7 @@ from app.ssao.reference import read_ao
 from app.ui.debug_views import VIEWS, DebugView
 from conftest import small_settings
 from gl_hazards import HazardRecorder
+from test_soak import flip_settings
 
 TINY = {"render.size": (64, 36), "render.shadow_map_size": 512, "psm.resolution": 32, "psm.depth": 16,
         "psm.coverage_tiles": 8, "fom.resolution": 32, "moments.resolution": 32, "particles.count": 512}
@@ -146,4 +147,27 @@ def test_settings_switched_between_frames_leave_no_memory_hazard(ctx, default_sc
     ran = " ".join(str(entry[2]) for entry in rec.log)
     for program in ("binned.comp", "particles_tiled_blend.comp", "composite.comp", "propagate.comp", "depth_map"):
         assert program in ran, program  # each switch took effect
+    assert not rec.hazards and not rec.mismatches, rec.report()
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_a_random_walk_through_the_settings_leaves_no_hazard(ctx, default_scene, seed):
+    """Combinations no variant above names: three settings of the whole schema changed at random
+    (test_soak.py's values) before each of 25 frames, every frame recorded."""
+    rng = np.random.default_rng(seed)
+    with HazardRecorder(ctx) as rec:
+        renderer = Renderer(ctx, default_scene, small_settings(default_scene, **TINY), debug=True)
+        try:
+            rec.watch(renderer)
+            for n in range(25):
+                flip_settings(renderer, rng, 3)
+                with rec.label(f"random frame {n}"):
+                    frame = renderer.render()
+                rec.name_resources(frame.resources)
+                with rec.label("readbacks"):
+                    _readbacks(renderer, frame)
+                rec.next_frame()
+        finally:
+            renderer.release()
+    assert rec.commands > 25
     assert not rec.hazards and not rec.mismatches, rec.report()
