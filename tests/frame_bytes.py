@@ -4,11 +4,13 @@ two frames in a row, for tests that render a variant of test_frame_hazards.py un
 from __future__ import annotations
 
 import moderngl
+import numpy as np
 
 from app.renderer import Renderer
 from app.ui.debug_views import VIEWS, DebugView
 from conftest import small_settings
 from test_frame_hazards import TINY, VARIANTS
+from test_soak import flip_settings
 
 READABLE = (moderngl.Texture, moderngl.TextureArray, moderngl.Texture3D, moderngl.Buffer)
 # Resources a variant leaves unwritten on purpose, and why nothing reads them there.
@@ -41,3 +43,33 @@ def differences(a: dict, b: dict) -> list:
     assert a.keys() == b.keys()
     assert len(a) > 4  # the image, resources and views were read
     return [k for k in a if a[k] != b[k]]
+
+
+def random_frames(ctx, scene, seed: int, frames: int = 15):
+    """Frames of a random walk through the whole settings schema (test_soak.py's values, three
+    changed before each frame), yielded as they are rendered, every debug view drawn."""
+    rng = np.random.default_rng(seed)
+    renderer = Renderer(ctx, scene, small_settings(scene, **TINY), debug=True)
+    views = [DebugView(ctx, renderer.shaders, spec) for spec in VIEWS]
+    try:
+        for _ in range(frames):
+            flip_settings(renderer, rng, 3)
+            frame = renderer.render()
+            for view in views:
+                view.render(frame)
+            yield frame
+    finally:
+        for view in views:
+            view.release()
+        renderer.release()
+
+
+def random_walk_bytes(ctx, scene, seed: int, frames: int = 10) -> dict:
+    """frame_bytes for the frames of random_frames: each frame's image and readable resources."""
+    seen = {}
+    for n, frame in enumerate(random_frames(ctx, scene, seed, frames)):
+        seen[f"frame {n}: image"] = frame["color"].read()
+        for name, obj in frame.resources.items():
+            if isinstance(obj, READABLE) and not (name == "particles.buffer" and frame.particles.count == 0):
+                seen[f"frame {n}: {name}"] = obj.read()
+    return seen

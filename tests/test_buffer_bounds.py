@@ -18,7 +18,7 @@ import moderngl
 import numpy as np
 import pytest
 
-from frame_bytes import differences, frame_bytes
+from frame_bytes import differences, frame_bytes, random_walk_bytes
 from test_frame_hazards import VARIANTS
 
 GUARD = 4096
@@ -134,5 +134,14 @@ def test_no_frame_reads_or_writes_past_the_end_of_a_buffer(ctx, default_scene, g
         runs.append(frame_bytes(ctx, default_scene, variant))
         assert guard.made > made  # the frame's buffers were guarded
     assert guard.checked >= guard.made // 2  # the renderer released its buffers, their guards checked
+    assert guard.broken == [], "a store past the end of a buffer"
+    assert differences(*runs) == [], "a load past the end of a buffer"
+
+
+def test_no_frame_of_a_random_walk_through_the_settings_reads_or_writes_past_a_buffer(ctx, default_scene, guard):
+    runs = []
+    for canary in (0xAB, 0x5C):
+        guard.canary = canary
+        runs.append(random_walk_bytes(ctx, default_scene, seed=5))
     assert guard.broken == [], "a store past the end of a buffer"
     assert differences(*runs) == [], "a load past the end of a buffer"

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from app.gpu import programs
-from frame_bytes import differences, frame_bytes
+from frame_bytes import differences, frame_bytes, random_walk_bytes
 from test_frame_hazards import VARIANTS
 
 MIRRORS = {
@@ -113,3 +113,10 @@ def test_no_frame_depends_on_the_order_invocations_run_in(ctx, default_scene, mi
         other = frame_bytes(ctx, default_scene, variant)
         assert mirror.sources > before  # compute shaders were built mirrored
         assert differences(plain, other) == [], f"differs with the {name} IDs mirrored"
+
+
+def test_no_frame_of_a_random_walk_through_the_settings_depends_on_invocation_order(ctx, default_scene, mirror):
+    plain = random_walk_bytes(ctx, default_scene, seed=6)
+    for name in MIRRORS:
+        mirror.name = name
+        assert differences(plain, random_walk_bytes(ctx, default_scene, seed=6)) == [], f"the {name} IDs mirrored"

@@ -17,7 +17,7 @@ import re
 import pytest
 
 from app.gpu import programs
-from frame_bytes import frame_bytes
+from frame_bytes import frame_bytes, random_frames
 from shader_checks import SiteCheck, install
 from test_frame_hazards import VARIANTS
 
@@ -98,3 +98,9 @@ def test_no_shared_array_indexed_outside_it(ctx, default_scene, shared_check, va
     frame_bytes(ctx, default_scene, variant)
     assert shared_check.sites > before  # the frame's shared arrays were checked (the sort, bounds, SSAO ...)
     assert shared_check.wrong() == []
+
+
+@pytest.mark.parametrize("seed", [3])
+def test_no_shared_array_indexed_outside_it_on_a_random_walk_through_the_settings(ctx, default_scene, shared_check, seed):
+    for _ in random_frames(ctx, default_scene, seed):
+        assert shared_check.wrong() == []

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from app.gpu import programs
-from frame_bytes import frame_bytes
+from frame_bytes import frame_bytes, random_frames
 from shader_checks import SiteCheck, install
 from test_frame_hazards import VARIANTS
 
@@ -74,3 +74,9 @@ def test_no_texel_fetch_outside_its_texture(ctx, default_scene, fetch_check, var
     frame_bytes(ctx, default_scene, variant)
     assert fetch_check.sites > before  # the frame's fetches were checked
     assert fetch_check.wrong() == []
+
+
+@pytest.mark.parametrize("seed", [3])
+def test_no_texel_fetch_outside_its_texture_on_a_random_walk_through_the_settings(ctx, default_scene, fetch_check, seed):
+    for _ in random_frames(ctx, default_scene, seed):
+        assert fetch_check.wrong() == []

@@ -13,7 +13,7 @@ import moderngl
 import numpy as np
 import pytest
 
-from frame_bytes import differences, frame_bytes
+from frame_bytes import differences, frame_bytes, random_walk_bytes
 from test_frame_hazards import VARIANTS
 
 ITEM_BYTES = {"f1": 1, "u1": 1, "i1": 1, "f2": 2, "u2": 2, "i2": 2, "f4": 4, "u4": 4, "i4": 4}
@@ -90,4 +90,12 @@ def test_no_frame_shows_memory_nothing_wrote(ctx, default_scene, poison, variant
     for byte in (0x00, 0xFF):
         poison.byte = byte
         runs.append(frame_bytes(ctx, default_scene, variant))
+    assert differences(*runs) == []
+
+
+def test_no_frame_of_a_random_walk_through_the_settings_shows_memory_nothing_wrote(ctx, default_scene, poison):
+    runs = []
+    for byte in (0x00, 0xFF):
+        poison.byte = byte
+        runs.append(random_walk_bytes(ctx, default_scene, seed=4))
     assert differences(*runs) == []
