@@ -8,6 +8,7 @@ import moderngl
 import numpy as np
 
 from app.gpu import programs
+from frame_bytes import frame_bytes
 
 CHECK_BINDING = 79  # of the 80 storage-buffer bindings llvmpipe has; psmlab's stay below 16
 MAX_SITES = 4096
@@ -69,3 +70,28 @@ def install(monkeypatch, check: SiteCheck) -> SiteCheck:
                         lambda library, rel, defines=None, includes=None: check.expand(expand(library, rel, defines, includes)))
     check.bind()
     return check
+
+
+def run_checked(ctx, check: SiteCheck, root, name: str, source: str, groups: tuple, setup=None) -> list[str]:
+    """Compile ``source`` as shaders/``name`` (under ``root``) with ``check`` in it, run ``groups``
+    work groups after ``setup(program)``, and return the sites that went wrong."""
+    (root / name).write_text(source)
+    library = programs.ShaderLibrary(ctx, root=root)
+    try:
+        program = library.compute(name).program
+        if setup is not None:
+            setup(program)
+        check.bind()
+        program.run(*groups)
+        return check.wrong()
+    finally:
+        library.release()
+
+
+def wrong_in_variant(ctx, scene, check: SiteCheck, variant: str) -> list[str]:
+    """The sites that went wrong in two frames (and every debug view) of a frame variant of
+    test_frame_hazards.py; asserts the variant built checked programs."""
+    before = check.sites
+    frame_bytes(ctx, scene, variant)
+    assert check.sites > before
+    return check.wrong()

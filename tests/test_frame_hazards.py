@@ -127,16 +127,15 @@ SWITCHES = ("voxelize raster", "voxelize binned", "voxelize raster, raster clear
             "moments", "default", "particles vertex pulling", "voxelize binned, ssao off", "psm off", "default")
 
 
-def test_settings_switched_between_frames_leave_no_memory_hazard(ctx, default_scene):
-    base = small_settings(default_scene, **TINY)
+def _recorded_frames(ctx, scene, steps) -> HazardRecorder:
+    """One renderer, a frame after each step; ``steps``: (label, change(renderer)) pairs."""
     with HazardRecorder(ctx) as rec:
-        renderer = Renderer(ctx, default_scene, base, debug=True)
+        renderer = Renderer(ctx, scene, small_settings(scene, **TINY), debug=True)
         try:
             rec.watch(renderer)
-            for variant in SWITCHES:
-                fresh = small_settings(default_scene, **{**TINY, **VARIANTS[variant]})
-                renderer.settings.update(fresh.as_dict())
-                with rec.label(f"switched to {variant}"):
+            for label, change in steps:
+                change(renderer)
+                with rec.label(label):
                     frame = renderer.render()
                 rec.name_resources(frame.resources)
                 with rec.label("readbacks"):
@@ -144,6 +143,15 @@ def test_settings_switched_between_frames_leave_no_memory_hazard(ctx, default_sc
                 rec.next_frame()
         finally:
             renderer.release()
+    return rec
+
+
+def _switch(scene, variant):
+    return lambda renderer: renderer.settings.update(small_settings(scene, **{**TINY, **VARIANTS[variant]}).as_dict())
+
+
+def test_settings_switched_between_frames_leave_no_memory_hazard(ctx, default_scene):
+    rec = _recorded_frames(ctx, default_scene, [(f"switched to {v}", _switch(default_scene, v)) for v in SWITCHES])
     ran = " ".join(str(entry[2]) for entry in rec.log)
     for program in ("binned.comp", "particles_tiled_blend.comp", "composite.comp", "propagate.comp", "depth_map"):
         assert program in ran, program  # each switch took effect
@@ -155,19 +163,7 @@ def test_a_random_walk_through_the_settings_leaves_no_hazard(ctx, default_scene,
     """Combinations no variant above names: three settings of the whole schema changed at random
     (test_soak.py's values) before each of 25 frames, every frame recorded."""
     rng = np.random.default_rng(seed)
-    with HazardRecorder(ctx) as rec:
-        renderer = Renderer(ctx, default_scene, small_settings(default_scene, **TINY), debug=True)
-        try:
-            rec.watch(renderer)
-            for n in range(25):
-                flip_settings(renderer, rng, 3)
-                with rec.label(f"random frame {n}"):
-                    frame = renderer.render()
-                rec.name_resources(frame.resources)
-                with rec.label("readbacks"):
-                    _readbacks(renderer, frame)
-                rec.next_frame()
-        finally:
-            renderer.release()
+    rec = _recorded_frames(ctx, default_scene,
+                           [(f"random frame {n}", lambda renderer: flip_settings(renderer, rng, 3)) for n in range(25)])
     assert rec.commands > 25
     assert not rec.hazards and not rec.mismatches, rec.report()

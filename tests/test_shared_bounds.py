@@ -16,9 +16,8 @@ import re
 
 import pytest
 
-from app.gpu import programs
-from frame_bytes import frame_bytes, random_frames
-from shader_checks import SiteCheck, install
+from frame_bytes import random_frames
+from shader_checks import SiteCheck, install, run_checked, wrong_in_variant
 from test_frame_hazards import VARIANTS
 
 _SHARED = re.compile(r"\bshared\s+\w+\s+(\w+)\s*\[")
@@ -72,21 +71,15 @@ def shared_check(ctx, monkeypatch):
 
 
 def test_the_check_catches_an_index_one_past_the_end(ctx, shared_check, tmp_path):
-    library = programs.ShaderLibrary(ctx, root=tmp_path)
     out = ctx.buffer(reserve=64 * 4)
     found = {}
     for name, index in (("past", "t + 1u"), ("inside", "(t + 1u) % 64u")):
-        (tmp_path / f"shared_{name}.comp").write_text(
+        found[name] = run_checked(
+            ctx, shared_check, tmp_path, f"shared_{name}.comp",
             "layout(local_size_x = 64) in;\nshared uint s[64];\nshared uint s_pair[2][64];\n"
             "layout(std430, binding = 1) writeonly buffer Out { uint o[]; };\n"
             "void main() {\n    uint t = gl_LocalInvocationIndex;\n    s[t] = t; s_pair[1][t] = t;\n    barrier();\n"
-            f"    o[t] = s[{index}] + s_pair[t % 2u][{index}];\n}}\n")
-        handle = library.compute(f"shared_{name}.comp")
-        out.bind_to_storage_buffer(1)
-        shared_check.bind()
-        handle.program.run(1)
-        found[name] = shared_check.wrong()
-    library.release()
+            f"    o[t] = s[{index}] + s_pair[t % 2u][{index}];\n}}\n", (1,), lambda program: out.bind_to_storage_buffer(1))
     out.release()
     assert found["past"] == ["shaders/shared_past.comp:9"]
     assert found["inside"] == []
@@ -94,10 +87,7 @@ def test_the_check_catches_an_index_one_past_the_end(ctx, shared_check, tmp_path
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_no_shared_array_indexed_outside_it(ctx, default_scene, shared_check, variant):
-    before = shared_check.sites
-    frame_bytes(ctx, default_scene, variant)
-    assert shared_check.sites > before  # the frame's shared arrays were checked (the sort, bounds, SSAO ...)
-    assert shared_check.wrong() == []
+    assert wrong_in_variant(ctx, default_scene, shared_check, variant) == []
 
 
 @pytest.mark.parametrize("seed", [3])

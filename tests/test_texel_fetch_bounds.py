@@ -15,9 +15,8 @@ import re
 import numpy as np
 import pytest
 
-from app.gpu import programs
-from frame_bytes import frame_bytes, random_frames
-from shader_checks import SiteCheck, install
+from frame_bytes import random_frames
+from shader_checks import SiteCheck, install, run_checked, wrong_in_variant
 from test_frame_hazards import VARIANTS
 
 _FETCH = re.compile(r"\btexelFetch\s*\(")
@@ -44,24 +43,22 @@ def fetch_check(ctx, monkeypatch):
 
 
 def test_the_check_catches_a_fetch_past_the_edge(ctx, fetch_check, tmp_path):
-    library = programs.ShaderLibrary(ctx, root=tmp_path)
     tex = ctx.texture((4, 4), 1, np.arange(16, dtype=np.float32).tobytes(), dtype="f4")
     out = ctx.buffer(reserve=16 * 4)
+
+    def setup(program):
+        tex.use(0)
+        program["u_tex"] = 0
+        out.bind_to_storage_buffer(1)
+
     found = {}
     for name, coord in (("past", "ivec2(gl_LocalInvocationID.xy) + ivec2(1, 0)"),
                         ("clamped", "min(ivec2(gl_LocalInvocationID.xy) + ivec2(1, 0), ivec2(3))")):
-        (tmp_path / f"fetch_{name}.comp").write_text(
-            "layout(local_size_x = 4, local_size_y = 4) in;\nuniform sampler2D u_tex;\n"
-            "layout(std430, binding = 1) writeonly buffer Out { float o[]; };\n"
-            f"void main() {{ o[gl_LocalInvocationIndex] = texelFetch(u_tex, {coord}, 0).r; }}\n")
-        handle = library.compute(f"fetch_{name}.comp")
-        tex.use(0)
-        handle.program["u_tex"] = 0
-        out.bind_to_storage_buffer(1)
-        fetch_check.bind()
-        handle.program.run(1, 1)
-        found[name] = fetch_check.wrong()
-    library.release()
+        found[name] = run_checked(ctx, fetch_check, tmp_path, f"fetch_{name}.comp",
+                                  "layout(local_size_x = 4, local_size_y = 4) in;\nuniform sampler2D u_tex;\n"
+                                  "layout(std430, binding = 1) writeonly buffer Out { float o[]; };\n"
+                                  f"void main() {{ o[gl_LocalInvocationIndex] = texelFetch(u_tex, {coord}, 0).r; }}\n",
+                                  (1, 1), setup)
     tex.release()
     out.release()
     assert found["past"] == ["shaders/fetch_past.comp:4"]
@@ -70,10 +67,7 @@ def test_the_check_catches_a_fetch_past_the_edge(ctx, fetch_check, tmp_path):
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
 def test_no_texel_fetch_outside_its_texture(ctx, default_scene, fetch_check, variant):
-    before = fetch_check.sites
-    frame_bytes(ctx, default_scene, variant)
-    assert fetch_check.sites > before  # the frame's fetches were checked
-    assert fetch_check.wrong() == []
+    assert wrong_in_variant(ctx, default_scene, fetch_check, variant) == []
 
 
 @pytest.mark.parametrize("seed", [3])
