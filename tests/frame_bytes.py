@@ -17,7 +17,7 @@ READABLE = (moderngl.Texture, moderngl.TextureArray, moderngl.Texture3D, moderng
 UNWRITTEN = {("no particles", "particles.buffer"): "particles.count = 0: no record is written or read"}
 
 
-def frame_bytes(ctx, scene, variant: str) -> dict:
+def frame_bytes(ctx, scene, variant: str, inspect=None) -> dict:
     renderer = Renderer(ctx, scene, small_settings(scene, **{**TINY, **VARIANTS[variant]}), debug=True)
     views = [DebugView(ctx, renderer.shaders, spec) for spec in VIEWS]
     seen = {}
@@ -32,6 +32,8 @@ def frame_bytes(ctx, scene, variant: str) -> dict:
                 image = view.render(frame)
                 if image is not None:
                     seen[f"frame {n}: debug view {view.spec.name}"] = image.read()
+        if inspect is not None:
+            inspect(renderer.shaders)  # the ShaderLibrary, every program of the frames built
     finally:
         for view in views:
             view.release()

@@ -24,6 +24,12 @@ from app.ssao.kernel import layer_size
 from app.ssao.params import parse_group_shape
 
 import app.gpu.limits as limits
+from frame_bytes import frame_bytes
+from gl_sampling import SHADOW
+from gl_state import SAMPLER_TARGETS
+from test_frame_hazards import VARIANTS
+
+SAMPLER_TYPES = set(SAMPLER_TARGETS) | SHADOW
 
 
 def _max_size():
@@ -174,3 +180,21 @@ def test_the_running_driver_meets_every_minimum_of_the_table(ctx):
         pairs = zip(have[key], minimum) if isinstance(minimum, tuple) else [(have[key], minimum)]
         assert all(h >= m for h, m in pairs), (key, have[key], minimum)
     assert ctx.error == "GL_NO_ERROR"
+
+
+
+def _samplers(program) -> int:
+    return sum(1 for name in program if getattr(program[name], "gl_type", None) in SAMPLER_TYPES)
+
+
+def test_every_program_samples_at_most_the_texture_units_gl_guarantees(ctx, default_scene):
+    """llvmpipe lets a stage sample 32 texture units; GL 4.5 guarantees 16 per stage. Counted per
+    program (a sampler of two stages counts once: the stricter reading), for every program of
+    every frame variant of test_frame_hazards.py with its debug views."""
+    seen = {}
+    for variant in VARIANTS:
+        frame_bytes(ctx, default_scene, variant, inspect=lambda library: seen.update(
+            {key: _samplers(h.program) for key, h in library.handles.items()}))
+    assert len(seen) > 50 and max(seen.values()) >= 4  # the count sees samplers
+    limit = min(GL_MINIMUM[k] for k in ("GL_MAX_TEXTURE_IMAGE_UNITS", "GL_MAX_COMPUTE_TEXTURE_IMAGE_UNITS"))
+    assert {key[1]: n for key, n in seen.items() if n > limit} == {}
