@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from app.gpu.limits import cover
 from app.shadows.psm.constants import OCCUPANCY_TILE, RAY_GROUP
 from app.shadows.technique import check_budget
@@ -64,6 +66,19 @@ class PsmLayout:
     @property
     def optical_depth(self) -> bool:
         return self.format == "optical_depth"
+
+    @property
+    def empty(self) -> float:
+        """What a voxel of empty space holds (PSM_EMPTY of shaders/shadows/psm/encoding.glsl):
+        optical depth 0, or transmittance 1."""
+        return 0.0 if self.optical_depth else 1.0
+
+    def empty_layer(self) -> bytes:
+        """One layer of the PSM array, every texel empty, in the array's format (RGBA16F or RGBA8)."""
+        shape = (self.resolution, self.resolution, 4)
+        if self.optical_depth:
+            return np.full(shape, self.empty, np.float16).tobytes()
+        return np.full(shape, round(self.empty * 255), np.uint8).tobytes()
 
     @property
     def bytes_per_texel(self) -> int:

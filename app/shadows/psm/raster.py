@@ -10,13 +10,12 @@ from app.shadows.psm.constants import CONSTANTS
 def clear(technique, frame, defines: dict) -> None:
     t, layout, ctx = technique, technique.layout, technique.ctx
     if frame.settings["psm.clear"] == "raster":
-        empty = 0.0 if layout.optical_depth else 1.0
         # The last propagation (the previous frame's, or a compute or binned voxelization's)
         # stored to the PSM as an image: this clear and the blended splat on top of it are
         # framebuffer accesses, ordered after those stores by this bit only.
         ctx.memory_barrier(ctx.FRAMEBUFFER_BARRIER_BIT)
         t.fbo.use()
-        t.fbo.clear(empty, empty, empty, empty)
+        t.fbo.clear(*(layout.empty,) * 4)
         return
     program = t.shaders.compute("shadows/psm/clear.comp", defines=defines).program
     t.psm.bind_to_image(CONSTANTS["PSM_IMAGE_PSM"], read=False, write=True)

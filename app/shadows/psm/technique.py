@@ -92,8 +92,7 @@ class PsmTechnique(ParticleShadowTechnique):
         if layout.layers > layout.slice_layers:
             # Each frame writes only the mask's corner of the reserved layer: the rest is set once
             # to "empty", so that readbacks and debug views never show undefined texels.
-            empty = np.full((n, n, 4), 0 if layout.optical_depth else 255, np.float16 if layout.optical_depth else np.uint8)
-            self.psm.write(empty.tobytes(), viewport=(0, 0, layout.slice_layers, n, n, 1))
+            self.psm.write(layout.empty_layer(), viewport=(0, 0, layout.slice_layers, n, n, 1))
         if layout.coverage:
             t = layout.coverage_tiles
             self.coverage_out = self.res.keep(ctx.texture((t, t), 1))
