@@ -120,6 +120,7 @@ class HazardRecorder:
         self._names: dict[tuple, str] = {}  # frame-resource names given by name_resources
         self._made: dict[tuple, str] = {}  # where the object was made
         self._sources: dict[int, list[str]] = {}  # program GL name -> stage sources
+        self._parsed: dict[int, tuple] = {}  # program GL name -> _declarations of its sources
         self._program_names: dict[int, str] = {}
         self._stack = None
 
@@ -369,37 +370,45 @@ class HazardRecorder:
                                   f"image {base} (image unit {unit})", incoherent=True))
         return out
 
+    def _mismatch(self, glo: int, what: str) -> None:
+        line = f"{self._where()} [{self._program_names.get(glo, f'program {glo}')}]: {what}"
+        if line not in self.mismatches:
+            self.mismatches.append(line)
+
     def _check_sampler(self, glo: int, base: str, sampler_type: int, unit: int, tex: int) -> None:
         why = sampler_mismatch(sampler_type, *self.gl.sampling(unit, tex))
         if why:
-            line = (f"{self._where()} [{self._program_names.get(glo, f'program {glo}')}]: sampler {base} "
-                    f"(texture unit {unit}, {self.describe(('texture', tex))}): {why}")
-            if line not in self.mismatches:
-                self.mismatches.append(line)
+            self._mismatch(glo, f"sampler {base} (texture unit {unit}, {self.describe(('texture', tex))}): {why}")
 
     def _check_image_format(self, glo: int, base: str, unit: int) -> None:
-        declared = {f for src in self._sources.get(glo, ()) for f in declared_image_formats(src).get(base, ())}
+        declared = self._declarations(glo)[2].get(base, set())
         wanted = {IMAGE_FORMATS[f] for f in declared if f}
         bound = self.gl.image_format(unit)
         if wanted and bound not in wanted:
             names = {v: k for k, v in IMAGE_FORMATS.items()}
-            line = (f"{self._where()} [{self._program_names.get(glo, f'program {glo}')}]: image {base} is declared "
-                    f"{' or '.join(sorted(f for f in declared if f))} but image unit {unit} is bound as "
-                    f"{names.get(bound, hex(bound))}")
-            if line not in self.mismatches:
-                self.mismatches.append(line)
+            self._mismatch(glo, f"image {base} is declared {' or '.join(sorted(f for f in declared if f))} "
+                                f"but image unit {unit} is bound as {names.get(bound, hex(bound))}")
 
     def _declared(self, glo: int):
-        blocks, images = {}, {}
-        sources = self._sources.get(glo)
-        if sources is None:
-            return blocks, images  # made before the recorder: every block and image counts as read and write
-        for src in sources:
+        blocks, images, _ = self._declarations(glo)
+        return blocks, images
+
+    def _declarations(self, glo: int) -> tuple[dict, dict, dict]:
+        """(block accesses, image accesses, image formats) over the program's stage sources,
+        parsed once per program (its sources are fixed when it is made)."""
+        found = self._parsed.get(glo)
+        if found is not None:
+            return found
+        blocks, images, formats = {}, {}, {}
+        for src in self._sources.get(glo, ()):  # none: made before the recorder, all read and write
             b, i = declared_access(src)
             for mine, theirs in ((blocks, b), (images, i)):
                 for name, acc in theirs.items():
                     mine[name] = mine.get(name, frozenset()) | acc
-        return blocks, images
+            for name, fmts in declared_image_formats(src).items():
+                formats.setdefault(name, set()).update(fmts)
+        found = self._parsed[glo] = (blocks, images, formats)
+        return found
 
     def program_name(self, program) -> str:
         return self._program_names.get(program.glo, f"program {program.glo}")
@@ -441,6 +450,7 @@ class HazardRecorder:
         def make(ctx, *args, **kwargs):
             prog = fn(ctx, *args, **kwargs)
             self._sources[prog.glo] = [s for s in (*args, *kwargs.values()) if isinstance(s, str)]
+            self._parsed.pop(prog.glo, None)  # a GL name the driver handed out again
             return prog
 
         make.__name__ = fn.__name__

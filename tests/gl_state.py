@@ -121,12 +121,7 @@ class GlState:
         v = ctypes.c_int(0)
         self._texture_level_parameter(tex, 0, GL_TEXTURE_INTERNAL_FORMAT, ctypes.byref(v))
         internal = v.value
-        before = self.integer(GL_ACTIVE_TEXTURE)
-        self._active_texture(GL_TEXTURE0 + unit)
-        try:
-            sampler = self.integer(GL_SAMPLER_BINDING)
-        finally:
-            self._active_texture(before)
+        sampler = self.at_unit(unit, GL_SAMPLER_BINDING)
         get = (lambda p: self._sampler_parameter(sampler, p, ctypes.byref(v))) if sampler else \
             (lambda p: self._texture_parameter(tex, p, ctypes.byref(v)))
         params = []
@@ -136,10 +131,14 @@ class GlState:
         return (internal, *params)
 
     def texture(self, unit: int, binding_target: int) -> int:
+        return self.at_unit(unit, binding_target)
+
+    def at_unit(self, unit: int, pname: int) -> int:
+        """A state of texture unit ``unit`` (a texture or sampler binding), the active unit put back."""
         before = self.integer(GL_ACTIVE_TEXTURE)
         self._active_texture(GL_TEXTURE0 + unit)
         try:
-            return self.integer(binding_target)
+            return self.integer(pname)
         finally:
             self._active_texture(before)
 

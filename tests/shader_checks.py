@@ -4,11 +4,13 @@ storage buffer when they go wrong; the test reads back which sites did, as shade
 Used by test_texel_fetch_bounds.py and test_shared_bounds.py."""
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import moderngl
 import numpy as np
 
 from app.gpu import programs
-from frame_bytes import frame_bytes
+from frame_bytes import frame_bytes, random_frames
 
 CHECK_BINDING = 79  # of the 80 storage-buffer bindings llvmpipe has; psmlab's stay below 16
 MAX_SITES = 4096
@@ -63,13 +65,25 @@ class SiteCheck:
         return len(self.origins)
 
 
-def install(monkeypatch, check: SiteCheck) -> SiteCheck:
-    """Programs built from here on (by any ShaderLibrary) carry ``check``; its buffer is bound."""
+def patch_expand(monkeypatch, transform) -> None:
+    """Programs built from here on (by any ShaderLibrary) compile ``transform(source)`` of each
+    final source (a programs.Source) instead of the source itself."""
     expand = programs.ShaderLibrary.expand
     monkeypatch.setattr(programs.ShaderLibrary, "expand",
-                        lambda library, rel, defines=None, includes=None: check.expand(expand(library, rel, defines, includes)))
+                        lambda library, rel, defines=None, includes=None: transform(expand(library, rel, defines, includes)))
+
+
+@contextmanager
+def installed(ctx, monkeypatch, rewrite, helpers: str, applies):
+    """A SiteCheck (its arguments) that programs built inside the block, by any ShaderLibrary,
+    carry; its buffer bound, and released after."""
+    check = SiteCheck(ctx, rewrite, helpers, applies)
+    patch_expand(monkeypatch, check.expand)
     check.bind()
-    return check
+    try:
+        yield check
+    finally:
+        check.flags.release()
 
 
 def run_checked(ctx, check: SiteCheck, root, name: str, source: str, groups: tuple, setup=None) -> list[str]:
@@ -95,3 +109,10 @@ def wrong_in_variant(ctx, scene, check: SiteCheck, variant: str) -> list[str]:
     frame_bytes(ctx, scene, variant)
     assert check.sites > before
     return check.wrong()
+
+
+def wrong_in_random_walk(ctx, scene, check: SiteCheck, seed: int) -> list[tuple[int, list[str]]]:
+    """(frame, the sites that went wrong in it) for each frame of frame_bytes.random_frames
+    where any did."""
+    found = [(n, check.wrong()) for n, _ in enumerate(random_frames(ctx, scene, seed))]
+    return [(n, wrong) for n, wrong in found if wrong]

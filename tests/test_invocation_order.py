@@ -24,6 +24,7 @@ import pytest
 
 from app.gpu import programs
 from frame_bytes import differences, frame_bytes, random_walk_bytes
+from shader_checks import patch_expand
 from test_frame_hazards import VARIANTS
 
 MIRRORS = {
@@ -52,16 +53,13 @@ def mirrored(text: str, mirror: str) -> str:
 @pytest.fixture
 def mirror(monkeypatch):
     """Set ``mirror.name`` ('local', 'groups' or None); programs built from then on use it."""
-    expand = programs.ShaderLibrary.expand
-
     class Mirror:
         name = None
         sources = 0  # compute sources mirrored
 
     state = Mirror()
 
-    def mirrored_expand(library, rel, defines=None, includes=None):
-        src = expand(library, rel, defines, includes)
+    def mirrored_source(src: programs.Source) -> programs.Source:
         if state.name is None or "local_size_x" not in src.text:
             return src
         state.sources += 1
@@ -69,7 +67,7 @@ def mirror(monkeypatch):
         return programs.Source(mirrored(src.text, state.name), src.origin[:1] + [("<mirror>", 0)] * added + src.origin[1:],
                                src.files)
 
-    monkeypatch.setattr(programs.ShaderLibrary, "expand", mirrored_expand)
+    patch_expand(monkeypatch, mirrored_source)
     return state
 
 

@@ -16,8 +16,7 @@ import re
 
 import pytest
 
-from frame_bytes import random_frames
-from shader_checks import SiteCheck, install, run_checked, wrong_in_variant
+from shader_checks import installed, run_checked, wrong_in_random_walk, wrong_in_variant
 from test_frame_hazards import VARIANTS
 
 _SHARED = re.compile(r"\bshared\s+\w+\s+(\w+)\s*\[")
@@ -64,10 +63,9 @@ def _checked(line: str, site, text: str) -> str:
 
 @pytest.fixture
 def shared_check(ctx, monkeypatch):
-    check = install(monkeypatch, SiteCheck(ctx, _checked, CHECKED_INDEX,
-                                           lambda text: "local_size_x" in text and bool(_SHARED.search(text))))
-    yield check
-    check.flags.release()
+    with installed(ctx, monkeypatch, _checked, CHECKED_INDEX,
+                   lambda text: "local_size_x" in text and bool(_SHARED.search(text))) as check:
+        yield check
 
 
 def test_the_check_catches_an_index_one_past_the_end(ctx, shared_check, tmp_path):
@@ -92,5 +90,4 @@ def test_no_shared_array_indexed_outside_it(ctx, default_scene, shared_check, va
 
 @pytest.mark.parametrize("seed", [3])
 def test_no_shared_array_indexed_outside_it_on_a_random_walk_through_the_settings(ctx, default_scene, shared_check, seed):
-    for _ in random_frames(ctx, default_scene, seed):
-        assert shared_check.wrong() == []
+    assert wrong_in_random_walk(ctx, default_scene, shared_check, seed) == []

@@ -15,8 +15,7 @@ import re
 import numpy as np
 import pytest
 
-from frame_bytes import random_frames
-from shader_checks import SiteCheck, install, run_checked, wrong_in_variant
+from shader_checks import installed, run_checked, wrong_in_random_walk, wrong_in_variant
 from test_frame_hazards import VARIANTS
 
 _FETCH = re.compile(r"\btexelFetch\s*\(")
@@ -37,9 +36,8 @@ def _checked(line: str, site, text: str) -> str:
 
 @pytest.fixture
 def fetch_check(ctx, monkeypatch):
-    check = install(monkeypatch, SiteCheck(ctx, _checked, CHECKED_FETCHES, _FETCH.search))
-    yield check
-    check.flags.release()
+    with installed(ctx, monkeypatch, _checked, CHECKED_FETCHES, _FETCH.search) as check:
+        yield check
 
 
 def test_the_check_catches_a_fetch_past_the_edge(ctx, fetch_check, tmp_path):
@@ -72,5 +70,4 @@ def test_no_texel_fetch_outside_its_texture(ctx, default_scene, fetch_check, var
 
 @pytest.mark.parametrize("seed", [3])
 def test_no_texel_fetch_outside_its_texture_on_a_random_walk_through_the_settings(ctx, default_scene, fetch_check, seed):
-    for _ in random_frames(ctx, default_scene, seed):
-        assert fetch_check.wrong() == []
+    assert wrong_in_random_walk(ctx, default_scene, fetch_check, seed) == []

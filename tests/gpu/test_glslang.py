@@ -19,12 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from app.renderer import Renderer
 from app.gpu.programs import GLSL_VERSION, ShaderLibrary
-from app.ui.debug_views import VIEWS, DebugView
-from conftest import small_settings
+from frame_bytes import frame_bytes
 from test_barrier_flow import VARIANTS as COMPUTE_VARIANTS
-from test_frame_hazards import TINY, VARIANTS as FRAME_VARIANTS
+from test_frame_hazards import VARIANTS as FRAME_VARIANTS
 
 VALIDATOR = shutil.which("glslangValidator")
 if VALIDATOR is None and os.environ.get("CI"):
@@ -86,19 +84,9 @@ def test_the_validator_accepts_a_conforming_program():
 
 @pytest.mark.parametrize("variant", list(FRAME_VARIANTS))
 def test_every_program_a_frame_builds_passes_the_reference_compiler(ctx, default_scene, variant):
-    settings = small_settings(default_scene, **{**TINY, **FRAME_VARIANTS[variant]})
-    renderer = Renderer(ctx, default_scene, settings, debug=True)
-    views = []
-    try:
-        frame = renderer.render()
-        for spec in VIEWS:
-            views.append(DebugView(ctx, renderer.shaders, spec))
-            views[-1].render(frame)
-        programs = [(h.spec, _program_sources(renderer.shaders, h.spec)) for h in renderer.shaders.handles.values()]
-    finally:
-        for view in views:
-            view.release()
-        renderer.release()
+    programs = []
+    frame_bytes(ctx, default_scene, variant, inspect=lambda library: programs.extend(
+        (h.spec, _program_sources(library, h.spec)) for h in library.handles.values()))
     assert programs
     failures = [f"{spec}:\n{log}" for spec, stages in programs if _new(stages) and (log := validate(stages))]
     assert failures == [], "\n\n".join(failures)
