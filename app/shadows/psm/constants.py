@@ -3,6 +3,8 @@ the shaders as generated includes (app/gpu/interface.py):
 
   gen/shadows/psm/constants.glsl  fixed point of the accumulator, work-group sizes, image and
                                   storage binding points (shaders/shadows/psm/*.comp)
+  gen/shadows/psm/encoding_values.glsl  what a voxel of empty space holds, and the optical-depth
+                                  caps, per psm.format (shaders/shadows/psm/encoding.glsl)
   gen/shadows/psm/params.glsl     PsmParams, the per-frame grid parameters of clear, voxelize
                                   (compute) and propagate (uniform-block binding 5)
   gen/shadows/psm/sample_params.glsl  PsmSample, what consumers sample with (binding 6)
@@ -38,6 +40,21 @@ BIN_SHARED_BYTES = BIN_CHUNK * BIN_TILE * BIN_TILE * 4 + BIN_STAGE * (16 + 4 + 4
 GL_GUARANTEED_SHARED_BYTES = 32768  # GL 4.3's minimum GL_MAX_COMPUTE_SHARED_MEMORY_SIZE
 assert BIN_SHARED_BYTES <= GL_GUARANTEED_SHARED_BYTES
 assert BIN_CHUNK % 4 == 0  # a chunk is whole slice layers
+
+# What a PSM voxel holds where nothing absorbs, per psm.format: transmittance 1 (rgba8, the
+# talk's), optical depth 0 (optical_depth). A covered coverage-mask tile moves a whole unit away.
+EMPTY = {"rgba8": 1.0, "optical_depth": 0.0}
+TAU_MAX_LOCAL = 16.0  # optical_depth: one particle's tau cap (T = 1e-7; -ln 0 is undefined in GLSL)
+TAU_MAX = 1.0e4       # optical_depth: a ray's cap, far below half-float's 65504 (no inf survives)
+TAU_MAX_RAY = 1.0e4   # the compute voxelization's running ray sum (T = 0 in float32 long before)
+
+ENCODING = GlslConstants("shadows/psm/encoding_values.glsl", {
+    "PSM_EMPTY_TRANSMITTANCE": EMPTY["rgba8"],
+    "PSM_EMPTY_OPTICAL_DEPTH": EMPTY["optical_depth"],
+    "PSM_TAU_MAX_LOCAL": TAU_MAX_LOCAL,
+    "PSM_TAU_MAX": TAU_MAX,
+    "PSM_TAU_MAX_RAY": TAU_MAX_RAY,
+}, doc="app/shadows/psm/constants.py")
 
 CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_ACCUM_SCALE": ACCUM_SCALE,

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.gpu.limits import cover
-from app.shadows.psm.constants import OCCUPANCY_TILE, RAY_GROUP
+from app.shadows.psm.constants import EMPTY, OCCUPANCY_TILE, RAY_GROUP
 from app.shadows.technique import check_budget
 
 
@@ -69,9 +69,9 @@ class PsmLayout:
 
     @property
     def empty(self) -> float:
-        """What a voxel of empty space holds (PSM_EMPTY of shaders/shadows/psm/encoding.glsl):
-        optical depth 0, or transmittance 1."""
-        return 0.0 if self.optical_depth else 1.0
+        """What a voxel of empty space holds (PSM_EMPTY of shaders/shadows/psm/encoding.glsl,
+        both from app/shadows/psm/constants.py): optical depth 0, or transmittance 1."""
+        return EMPTY[self.format]
 
     def empty_layer(self) -> bytes:
         """One layer of the PSM array, every texel empty, in the array's format (RGBA16F or RGBA8)."""

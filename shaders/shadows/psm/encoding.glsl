@@ -7,6 +7,7 @@
 // tile moves away from PSM_EMPTY by a whole unit.
 // (included whatever the format: #include ignores #if, and a file is included once per program)
 #include "shadows/psm/optical_depth.glsl"
+#include "gen/shadows/psm/encoding_values.glsl"
 
 #ifndef PSM_OPTICAL_DEPTH
 #define PSM_OPTICAL_DEPTH 0
@@ -14,12 +15,10 @@
 
 #if PSM_OPTICAL_DEPTH
 #define PSM_IMAGE_FORMAT rgba16f
-const float PSM_EMPTY = 0.0;
-const float PSM_COVERED = 1.0;
-// One particle's tau is capped at 16 (T = 1e-7; -ln 0 is undefined in GLSL) and a ray's at
-// 1e4, far below half-float's 65504, so blending overflow (inf) never survives propagation.
-const float PSM_TAU_MAX_LOCAL = 16.0;
-const float PSM_TAU_MAX = 1.0e4;
+// (caps from app/shadows/psm/constants.py: one particle's tau and a ray's, so that blending
+// overflow (inf) never survives propagation)
+const float PSM_EMPTY = PSM_EMPTY_OPTICAL_DEPTH;
+const float PSM_COVERED = PSM_EMPTY_OPTICAL_DEPTH + 1.0;
 
 float psm_local_value(float opacity) {
     return min(psm_optical_depth(opacity), PSM_TAU_MAX_LOCAL);
@@ -35,8 +34,8 @@ float psm_encode_tau(float tau) {
 }
 #else
 #define PSM_IMAGE_FORMAT rgba8
-const float PSM_EMPTY = 1.0;
-const float PSM_COVERED = 0.0;
+const float PSM_EMPTY = PSM_EMPTY_TRANSMITTANCE;
+const float PSM_COVERED = PSM_EMPTY_TRANSMITTANCE - 1.0;
 
 float psm_local_value(float opacity) {
     return 1.0 - opacity;
@@ -51,9 +50,8 @@ float psm_encode_tau(float tau) {
 }
 #endif
 
-// The ray's running optical depth in the compute voxelization's propagation (T = 0 in float32
-// long before; keeps sums of saturated voxels finite).
-const float PSM_TAU_MAX_RAY = 1.0e4;
+// PSM_TAU_MAX_RAY (generated): the compute voxelization's running optical depth along a ray,
+// which keeps sums of saturated voxels finite.
 
 bool psm_tile_covered(float mask_value) {
     return abs(mask_value - PSM_EMPTY) > 0.5;
