@@ -261,12 +261,9 @@ class Renderer:
     def timings(self, window: int = 60) -> list[dict]:
         """Per scope: last, rolling mean, min, max GPU ms over ``window`` frames; passes with steps
         also get a total row (the sum of their steps' means)."""
-        rows = []
         recent = self.timers.frame - 8
-        for name, summary in self.timers.table(window):
-            if summary["n"] and self.timers.stats[name].last_frame >= recent:
-                rows.append({"pass": name, **summary})
-        return rows
+        live = (s for s in map(self.timers.stats.get, self.timers.order) if s.samples and s.last_frame >= recent)
+        return [{"pass": s.name, **s.summary(window)} for s in live]
 
     def release(self):
         self._park_framebuffer()

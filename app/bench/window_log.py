@@ -5,7 +5,10 @@ and writes, atomically, a JSON document: the GL renderer's name, the window and 
 the particle count, every frame's interval in ms (from one ``swap_buffers`` return to the next,
 so in steady state max(CPU, GPU) of a frame: the frame rate a user sees) after ``warmup_frames``,
 their median / p10 / p90, the frame rate from the median and from the total, and the GPU ms of
-each timed scope (the renderer's timer table) and the CPU ms of ``Renderer.render``.
+each timed scope (the renderer's timer table), the CPU ms of ``Renderer.render`` and the CPU ms
+of the viewer's whole frame (``cpu_frame_ms``: scene, views, panels and the UI's draw, up to the
+swap, GPU waits inside GL calls included). A frame interval near ``cpu_frame_ms`` says the
+window is bound by the CPU, one well above it by the GPU (or the swap).
 
 The first frames compile shaders and fill caches, so the first quarter of the run (at most
 WARMUP_FRAMES_MAX) is left out of the statistics but kept in the document.
@@ -33,10 +36,14 @@ class FrameLog:
         self.frames = int(frames)
         self.warmup = warmup_frames(self.frames)
         self.stamps_s: list[float] = []
+        self.cpu_frame_ms: list[float] = []
 
-    def presented(self, now_s: float | None = None):
-        """Call right after each frame's swap_buffers (the scripted run's last frame too)."""
+    def presented(self, now_s: float | None = None, cpu_ms: float | None = None):
+        """Call right after each frame's swap_buffers (the scripted run's last frame too), with
+        ``cpu_ms`` the CPU time the viewer spent building and submitting that frame."""
         self.stamps_s.append(time.perf_counter() if now_s is None else float(now_s))
+        if cpu_ms is not None:
+            self.cpu_frame_ms.append(float(cpu_ms))
 
     def intervals_ms(self) -> list[float]:
         s = self.stamps_s
@@ -65,6 +72,8 @@ class FrameLog:
             "fps_from_median": (1e3 / stats["median_ms"]) if stats["median_ms"] else None,
             "fps_mean": (len(kept) / total_s) if total_s > 0 else None,
             "cpu_render_ms": percentiles(cpu),
+            # interval i ends at stamp i + 1: the CPU time of the frames the kept intervals end with
+            "cpu_frame_ms": percentiles(self.cpu_frame_ms[1:][self.warmup:len(iv)]),
             "gpu_ms": {r["pass"]: r.get("mean") for r in renderer.timings()},
         }
 

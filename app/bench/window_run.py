@@ -68,18 +68,19 @@ def run_one(display: str | None, out: Path, count: int, size, frames: int, assig
 
 def table(results, command: str) -> str:
     lines = [f"command: `{command}`", "",
-             "| particles | window | device | size | frame ms median [p10–p90] | fps (median) | fps (mean) | CPU render ms | GPU ms, sum of scopes |",
-             "| ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+             "| particles | window | device | size | frame ms median [p10–p90] | fps (median) | fps (mean) | CPU render ms | CPU frame ms | GPU ms, sum of scopes |",
+             "| ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for r in results:
         if "error" in r:
             last = r["error"].splitlines()[-1] if r["error"] else ""
-            lines.append(f"| {r['count']} | {r['window_backend']} | failed (exit {r['returncode']}): {last} | | | | | | |")
+            lines.append(f"| {r['count']} | {r['window_backend']} | failed (exit {r['returncode']}): {last} | | | | | | | |")
             continue
         st, cpu = r["frame_ms_stats"], r["cpu_render_ms"]
+        whole = r.get("cpu_frame_ms", {}).get("median_ms")  # logs written before it existed: —
         gpu = sum(v for v in r["gpu_ms"].values() if v is not None)
         lines.append(f"| {r['particles']} | {r.get('window_backend', 'pyglet')} | {r['device']} | {r['window_size'][0]}x{r['window_size'][1]} | "
                      f"{st['median_ms']:.2f} [{st['p10_ms']:.2f}–{st['p90_ms']:.2f}] | {r['fps_from_median']:.1f} | "
-                     f"{r['fps_mean']:.1f} | {cpu['median_ms']:.2f} | {gpu:.2f} |")
+                     f"{r['fps_mean']:.1f} | {cpu['median_ms']:.2f} | {'—' if whole is None else f'{whole:.2f}'} | {gpu:.2f} |")
     return "\n".join(lines) + "\n"
 
 

@@ -184,6 +184,7 @@ class Viewer:
             last = now
             n += 1
             drew = self.frame(dt)
+            cpu_ms = (time.perf_counter() - now) * 1e3
             if frames is not None and n >= frames:
                 if screenshot is not None:
                     if not drew:
@@ -191,11 +192,11 @@ class Viewer:
                     self.save_window(Path(screenshot))
                 if frame_log is not None:
                     self.ctx.finish()  # the last frame's GPU work counts in its interval
-                    frame_log.presented()
+                    frame_log.presented(cpu_ms=cpu_ms)
                 return 0
             self.wnd.swap_buffers()
             if frame_log is not None:
-                frame_log.presented()
+                frame_log.presented(cpu_ms=cpu_ms)
             if not drew:
                 time.sleep(0.05)  # minimized: wait for a size instead of spinning
         return 0
