@@ -42,6 +42,11 @@ VARIANTS = {
     "moments": {"psm.mode": "moments"},
     "moments trigonometric float16": {"psm.mode": "moments", "moments.basis": "trigonometric", "moments.count": 8,
                                        "moments.precision": "float16"},
+    "fom binned": {"psm.mode": "fom", "psm.map_accumulate": "binned"},
+    "moments binned trigonometric float16": {"psm.mode": "moments", "psm.map_accumulate": "binned",
+                                              "moments.basis": "trigonometric", "moments.count": 8,
+                                              "moments.precision": "float16"},
+    "many particles, fom binned": {"particles.count": 10000, "psm.mode": "fom", "psm.map_accumulate": "binned"},
     "psm off": {"psm.mode": "off"},
     "ssao raster 4x4": {"ssao.path": "raster"},
     "ssao raster 2x2": {"ssao.path": "raster", "ssao.interleave": 2},
@@ -124,7 +129,7 @@ def test_two_frames_have_no_memory_hazard(ctx, default_scene, variant):
 # frame's first reader meets the last frame's writer of another path.
 SWITCHES = ("voxelize raster", "voxelize binned", "voxelize raster, raster clear, ssao off", "particles tiled",
             "particles half tiled", "composite and output compute", "ssao raster 4x4", "ssao fused", "fom",
-            "moments", "default", "particles vertex pulling", "voxelize binned, ssao off", "psm off", "default")
+            "moments", "fom binned", "fom", "default", "particles vertex pulling", "voxelize binned, ssao off", "psm off", "default")
 
 
 def _recorded_frames(ctx, scene, steps) -> HazardRecorder:

@@ -104,7 +104,7 @@ SERIALIZED_FRAMES = 10
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
               "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "fom.coefficients", "fom.window",
-              "fom.resolution", "moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.resolution", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
+              "fom.resolution", "psm.map_accumulate", "moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.resolution", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
               "ssao.fused_interleave", "ssao.normal_fetch", "ssao.group_shape", "ssao.sample_order", "ssao.radius_px",
               "ssao.samples", "particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand",
               *SCREEN_PATH_KEYS,
@@ -169,6 +169,19 @@ def technique_configs(scene: str, fixed: dict) -> list[Config]:
 
 
 
+def map_path_configs(scene: str, fixed: dict) -> list[Config]:
+    """psm.map_accumulate=binned (the 2D maps summed in compute) beside technique_configs' raster
+    rows at 256²: FOM at K = 2, 4, 8, the moments in both precisions and every variant."""
+    binned = {**fixed, "psm.map_accumulate": "binned"}
+    return (_grid("psm", scene, {**binned, "psm.mode": "fom", "fom.resolution": 256, "fom.window": "none"},
+                  {"fom.coefficients": (2, 4, 8)})
+            + [Config("psm", scene, tuple({**binned, "psm.mode": "moments", "moments.resolution": 256,
+                                           "moments.precision": p, "moments.bias": b}.items()))
+               for p, b in (("float32", 5e-7), ("float16", 5e-5))]
+            + [Config("psm", scene, tuple({**binned, "psm.mode": "moments", "moments.resolution": 256, **v}.items()))
+               for v in MOMENTS_VARIANTS])
+
+
 def psm_configs(quick: bool) -> list[Config]:
     if quick:
         return _quick_psm_configs()
@@ -182,7 +195,7 @@ def psm_configs(quick: bool) -> list[Config]:
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.coverage": True},
                      {"psm.voxelize": ("raster", "compute"), "psm.coverage_tiles": FINER_TILES})
         out += _grid("psm", scene, {**fixed, "psm.mode": "external"}, {"psm.resolution": (128, 256, 512)})
-        out += technique_configs(scene, fixed)
+        out += technique_configs(scene, fixed) + map_path_configs(scene, fixed)
         # A raster clear (a naive implementation's) beside the compute one.
         out += _grid("psm", scene, {**fixed, **TALK_PSM, "psm.voxelize": "raster", "psm.clear": "raster"},
                      {"psm.coverage": (False, True)})
@@ -191,6 +204,9 @@ def psm_configs(quick: bool) -> list[Config]:
     for extreme in PARTICLE_EXTREMES:
         out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, **extreme, "psm.coverage": True},
                      {"psm.voxelize": ("compute", "binned")})
+        out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **extreme, "psm.mode": "fom", "fom.resolution": 256,
+                                      "fom.coefficients": 4, "fom.window": "none"},
+                     {"psm.map_accumulate": ("raster", "binned")})
     # The scenes made to break FOM and the moments: every technique on them.
     for scene in BREAK_SCENES:
         fixed = dict(PSM_FIXED)
@@ -335,17 +351,19 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     if suite == "psm":
         if v("psm.mode") == "external":
             return f"{scene} external {v('psm.resolution')}²"
+        sized = f" {v('particles.count')} particles r={v('particles.radius'):g}" if (
+            scene == "dense" and v("particles.radius") not in (None, DENSE_PARTICLES["particles.radius"])) else ""
+        binned = " binned" if v("psm.map_accumulate") == "binned" else ""
         if v("psm.mode") == "fom":
-            return f"{scene} fom K={v('fom.coefficients')} {v('fom.window')} {v('fom.resolution')}²"
+            return f"{scene} fom K={v('fom.coefficients')} {v('fom.window')} {v('fom.resolution')}²{binned}{sized}"
         if v("psm.mode") == "moments":
             name = variant_label(v("moments.basis") or "power", v("moments.count") or 4, bool(v("moments.quantize")))
-            return f"{scene} {name} {v('moments.precision')} {v('moments.resolution')}²"
+            return f"{scene} {name} {v('moments.precision')} {v('moments.resolution')}²{binned}{sized}"
         extra = " coverage" if v("psm.coverage") else ""
         extra += f"{v('psm.coverage_tiles')}²" if v("psm.coverage") and v("psm.coverage_tiles") != TALK.coverage_tiles else ""
         extra += " raster-clear" if v("psm.clear") == "raster" and v("psm.voxelize") != "compute" else ""
         extra += f" fetch-{v('psm.fetch')}" if v("psm.fetch") else ""
-        if scene == "dense" and v("particles.radius") not in (None, DENSE_PARTICLES["particles.radius"]):
-            extra += f" {v('particles.count')} particles r={v('particles.radius'):g}"  # PARTICLE_EXTREMES
+        extra += sized  # PARTICLE_EXTREMES
         return f"{scene} {v('psm.resolution')}²x{v('psm.depth')} {v('psm.format')} {v('psm.voxelize')}-voxelize{extra}"
     if suite == "ssao":
         w, h = v("render.size")

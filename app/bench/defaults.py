@@ -13,13 +13,16 @@ or within rounding where noted), at one size, by one scope:
   shape gives the same image; a sample order sums the same samples in another order (rounding).
 - The full-screen passes at ``FRAME_SIZE``: each pass's fastest path at equal output
   (app/bench/screen.py), and the group shape of the compute rows fastest over both passes.
+- ``psm.map_accumulate`` (the 2D depth-function maps, raster splat or binned compute sums): FOM
+  K = 4 at 256² on the dense scene (float32: equal within rounding), the technique's steps
+  (psm.total: the binned path's psm.bin included).
 - The particle path of the default frame (the talk's 8K large particles at ``FRAME_SIZE``,
   whole-frame GPU time): the fastest path at mean error <= 2/255 where particles cover (issue 16's
   bar), against the full-res raster draw.
 """
 from __future__ import annotations
 
-from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
+from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, PSM_FIXED, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
 from app.bench.frame_suite import fastest_within_error, load_rows
 from app.bench.lookup import fmt_ms, row, section, talk_ssao
 from app.bench.screen import PASS_OF, equal_output, path_label
@@ -114,16 +117,27 @@ def _particle_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
                              "mean error <= 2/255", _pick(candidates, default))
 
 
+def _map_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
+    want = {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 4, "fom.window": "none"}
+    rows = [c for c in load_rows(doc, "psm", DENSE_PARTICLES, PSM_FIXED["render.size"]) if c["scene"] == "dense"
+            and all(c["settings"].get(k) == v for k, v in want.items())]
+    paths = {c["settings"].get("psm.map_accumulate", "raster"): stats_of(c, "psm.total") for c in rows}
+    return ("psm.map_accumulate", "FOM K=4 at 256², dense scene, psm.total (float32: equal within rounding)",
+            _pick({p: paths.get(p) for p in ("raster", "binned")}, defaults["psm.map_accumulate"]))
+
+
 def current_defaults() -> dict:
     """The defaults the code has now: the schema's and SSAO's tuned tables."""
-    keys = ("ssao.path", "ssao.normal_fetch", "ssao.fused_interleave", *PASS_OF, "render.screen_group_shape", *PARTICLE_KEYS)
+    keys = ("ssao.path", "ssao.normal_fetch", "ssao.fused_interleave", *PASS_OF, "render.screen_group_shape",
+            "psm.map_accumulate", *PARTICLE_KEYS)
     return {**{k: SCHEMA_BY_KEY[k].default for k in keys}, "group_shape": TUNED_GROUP_SHAPE, "sample_order": TUNED_SAMPLE_ORDER}
 
 
 def decisions(doc: dict, defaults: dict | None = None) -> list[tuple[str, str, dict]]:
     """(setting, what decides it, {pick, pick_ms, default, default_ms}) for every decided default."""
     defaults = current_defaults() if defaults is None else defaults
-    return [*_ssao_decisions(doc, defaults), *_screen_decisions(doc, defaults), _particle_decision(doc, defaults)]
+    return [*_ssao_decisions(doc, defaults), *_screen_decisions(doc, defaults), _map_decision(doc, defaults),
+            _particle_decision(doc, defaults)]
 
 
 def verdict(d: dict) -> str:

@@ -93,6 +93,13 @@ TECHNIQUE_RUNS = (
     *({"psm.mode": "moments", "moments.resolution": n, "moments.precision": "float32", "moments.bias": 5e-5,
        "moments.basis": basis, "moments.count": 8} for n in (64, 128) for basis in ("power", "trigonometric")),
 )
+# psm.map_accumulate=binned sums in 64-bit fixed point and rounds to the map's format once, where
+# the raster splat blends in that format at every particle: its float16 maps, and one float32
+# map (the same sums in another arithmetic) beside their raster twins above.
+TECHNIQUE_RUNS += tuple({**run, "psm.map_accumulate": "binned"} for run in TECHNIQUE_RUNS
+                        if run["psm.mode"] == "moments" and (run["moments.precision"] == "float16" or (
+                            run["moments.resolution"] == 256 and run["moments.bias"] == 5e-7
+                            and "moments.overestimation" not in run)))
 TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers")  # dense: the main scene
 
 
@@ -103,13 +110,14 @@ def technique_label(s) -> str:
         return f"psm {s['psm.resolution']}²x{s['psm.depth']} {s['psm.format']}"
     if mode == "external":
         return f"external {s['psm.resolution']}²"
+    binned = " binned" if s.get("psm.map_accumulate") == "binned" else ""  # the 2D maps' compute sum
     if mode == "fom":
-        return f"fom K={s['fom.coefficients']} {s['fom.window']} {s['fom.resolution']}²"
+        return f"fom K={s['fom.coefficients']} {s['fom.window']} {s['fom.resolution']}²{binned}"
     if mode == "moments":
         over = s.get("moments.overestimation")
         bound = "" if over is None or over == 0.25 else f" over={over:g}"
         name = variant_label(s.get("moments.basis") or "power", s.get("moments.count") or 4, bool(s.get("moments.quantize")))
-        return f"{name} {s['moments.precision']}{bound} {s['moments.resolution']}²"
+        return f"{name} {s['moments.precision']}{bound} {s['moments.resolution']}²{binned}"
     return mode
 
 

@@ -9,9 +9,10 @@ tau = -ln(1 - alpha * falloff) at the texel and asks the technique's GLSL (``con
 included as shadows/depth_map/contribution.glsl) for its ``channels`` values; those go to up to
 MAP_MAX_TARGETS float colour targets (4 channels each, the last with 1, 2 or 4) with additive
 blending. A sum is order-independent up to float rounding (float blending is not associative),
-so reversing the particle order changes a texel by a few ulps, never more. Raster, not compute:
-GL 4.5 has no float atomics, and fixed-point integer atomics would need a scale per channel for
-values (depth^k, cos, sin) of very different sizes.
+so reversing the particle order changes a texel by a few ulps, never more. That is
+psm.map_accumulate=raster (the default). psm.map_accumulate=binned sums the same values in
+compute without atomics (app/shadows/depth_map_binned.py: the PSM's bins, then one work group
+per tile adding in 64-bit fixed point in registers), bit-identical whatever the particle order.
 
 Placement: the volume the GPU fits from particles.bounds (step particles.fit, app/particles/fit.py,
 the PsmVolume block, as the PSM's): no numpy particles and no readback in a frame; frame
@@ -30,6 +31,7 @@ from app.frame import Resources
 from app.gpu.interface import BlockBuffer, GlslConstants
 from app.gpu.uniforms import write_uniform
 from app.particles.fit import FittedVolume, GpuVolumeFit
+from app.shadows.depth_map_binned import BinnedAccumulation
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import MIB, ParticleShadowBinding, ParticleShadowTechnique
 
@@ -93,6 +95,7 @@ class DepthMap:
         self.prefix = setting_prefix  # "fom" or "moments", for messages
         self.res = Resources()
         self.splat = RasterSplat(ctx, shaders)
+        self.binned = BinnedAccumulation(ctx, shaders)  # psm.map_accumulate=binned
         self.volume = GpuVolumeFit(ctx, shaders)  # the PsmVolume block, fitted on the GPU from particles.bounds
         self.textures: list = []
         self.key = None
@@ -124,19 +127,29 @@ class DepthMap:
         self.fbo = self.res.keep(self.ctx.framebuffer(self.textures))
 
     def memory_bytes(self) -> int:
-        return 0 if self.key is None else map_bytes(*self.key)
+        """The map's targets, and the bins of the binned path while it holds them."""
+        return (0 if self.key is None else map_bytes(*self.key)) + self.binned.memory_bytes()
 
     def build(self, frame, step: str, defines: dict, includes: dict | None = None) -> FittedVolume:
-        """Fit the volume on the GPU (as the PSM does: no numpy particles, no readback), clear the
-        targets to 0 and splat the particles; returns the volume (read back only when asked)."""
+        """Fit the volume on the GPU (as the PSM does: no numpy particles, no readback), then sum
+        the particles into the targets: clear and splat (raster), or bin and sum (binned);
+        returns the volume (read back only when asked)."""
         with frame.step("particles.fit"):
             self.volume.fit(frame["particles.bounds"], frame.light_basis)
+        includes = {"shadows/depth_map/contribution.glsl": self.contribution, **(includes or {})}
+        resolution, channels, _ = self.key
+        if frame.settings["psm.map_accumulate"] == "binned":
+            self.volume.bind()
+            self.binned.accumulate(frame, self.textures, resolution, channels, map_bytes(*self.key), step,
+                                   defines, includes)
+            return FittedVolume(self.volume, frame.light_basis)
+        self.binned.release_bins()
         with frame.step(step):
             self.fbo.use()
             self.fbo.clear(0.0, 0.0, 0.0, 0.0)
             self.splat.draw(frame, self.volume, flat=True, optical_depth=True, fragment="shadows/depth_map/splat.frag",
-                            defines={"MAP_TARGETS": len(self.textures), "MAP_CHANNELS": self.key[1], **defines},
-                            includes={"shadows/depth_map/contribution.glsl": self.contribution, **(includes or {})})
+                            defines={"MAP_TARGETS": len(self.textures), "MAP_CHANNELS": channels, **defines},
+                            includes=includes)
         return FittedVolume(self.volume, frame.light_basis)
 
     def read_channels(self):
@@ -152,6 +165,7 @@ class DepthMap:
         self.key = None
         self.textures = []
         self.splat.release()
+        self.binned.release()
         self.volume.release()
 
 

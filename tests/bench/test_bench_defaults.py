@@ -90,3 +90,18 @@ def test_nothing_measured_gives_no_table():
     empty = {"configs": [], "notes": []}
     assert defaults_table(empty) == []
     assert all(d["pick"] is None for *_, d in decisions(empty))
+
+
+def test_map_accumulate_follows_the_faster_fom_total_on_the_dense_scene(run):
+    doc = copy.deepcopy(run)
+    rows = {c["settings"].get("psm.map_accumulate"): c for c in doc["configs"]
+            if c["suite"] == "psm" and c["scene"] == "dense" and c["settings"]["psm.mode"] == "fom"
+            and c["settings"]["fom.resolution"] == 256 and c["settings"]["fom.coefficients"] == 4
+            and c["settings"]["fom.window"] == "none" and c["settings"]["particles.radius"] == 0.6}
+    assert set(rows) == {"raster", "binned"}  # the sweep has both (app/bench/configs.py map_path_configs)
+    rows["raster"]["totals"]["psm.total"] = percentiles([2.0, 2.1, 2.2])
+    rows["binned"]["totals"]["psm.total"] = percentiles([0.3, 0.3, 0.31])
+    d = _by_key(doc)["psm.map_accumulate"]
+    assert (d["default"], d["pick"]) == ("raster", "binned") and d["pick_ms"] == pytest.approx(0.3)
+    rows["binned"]["totals"]["psm.total"] = percentiles([2.05] * 3)  # not below the raster p10 (2.02)
+    assert _by_key(doc)["psm.map_accumulate"]["pick"] == "raster"

@@ -29,7 +29,8 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
     assert Path(written["tables"]).read_text() == md
     if importlib.util.find_spec("matplotlib") is not None:
         assert sorted(Path(p).name for p in written["plots"]) == [
-            "psm_pareto.png", "psm_talk_bars.png", "ssao_pareto.png", "ssao_talk_bars.png"]
+            "psm_pareto.png", "psm_talk_bars.png", "ssao_pareto.png", "ssao_talk_bars.png",
+            "techniques_pareto_ms.png"]  # hand-made rows have no memory: no techniques_pareto_memory.png
 
 
 def test_tables_hold_every_figure_of_the_talks_tables():

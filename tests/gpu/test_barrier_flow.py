@@ -10,6 +10,7 @@ import app.bench.probes  # noqa: F401 (each of these declares the gen/ includes 
 import app.particles.fit  # noqa: F401
 import app.shadows.external.technique  # noqa: F401
 import app.shadows.fom.technique  # noqa: F401
+from app.shadows.moments.technique import VARIANT_INCLUDE, VARIANTS as MOMENTS_VARIANTS
 import app.renderer  # noqa: F401
 import app.shadows.sampling  # noqa: F401
 from app.gpu.programs import ShaderLibrary
@@ -54,6 +55,13 @@ def test_the_preprocessor_keeps_the_branch_the_defines_pick():
 
 _PSM = [dict(zip(("PSM_OPTICAL_DEPTH", "PSM_COVERAGE", "PSM_FROM_ACCUM", "PSM_KEEP_LOCAL"), bits))
         for bits in itertools.product((0, 1), repeat=4)]
+def _map_defines(channels: int, image_format: str, **more) -> dict:
+    """shadows/depth_map/binned.comp's defines for a map of ``channels`` values (app/shadows/depth_map_binned.py)."""
+    targets = -(-channels // 4)
+    return {"MAP_TARGETS": targets, "MAP_CHANNELS": channels, "PSM_COVERAGE": 0,
+            **{f"MAP_FORMAT_{t}": image_format for t in range(targets)}, **more}
+
+
 _TECHNIQUES = ("shadows/psm/sample.glsl", "shadows/fom/sample.glsl", "shadows/external/sample.glsl",
                "shadows/off/sample.glsl")
 VARIANTS = [
@@ -64,6 +72,11 @@ VARIANTS = [
     *((f"shadows/psm/{f}", d, None) for f in ("clear.comp", "voxelize.comp", "propagate.comp", "bin_scan.comp",
                                               "binned.comp") for d in _PSM),
     *(("shadows/psm/bin.comp", {**d, "BIN_SCATTER": s}, None) for d in _PSM for s in (0, 1)),
+    *(("shadows/depth_map/binned.comp", _map_defines(2 * k + 1, "rgba32f", FOM_TERMS=k),
+       {"shadows/depth_map/contribution.glsl": "shadows/fom/contribution.glsl"}) for k in (1, 8)),
+    *(("shadows/depth_map/binned.comp", _map_defines(count + 1, "rgba16f"),
+       {"shadows/depth_map/contribution.glsl": "shadows/moments/contribution.glsl", VARIANT_INCLUDE: f"gen/{v.path}"})
+      for (_, count, _), v in MOMENTS_VARIANTS.items()),
     *(("scene/particles_tiled_bin.comp", {"TILED_BIN_STEP": s}, None) for s in (0, 1, 2)),
     *(("scene/particles_tiled_blend.comp", {"TILED_TRANSMITTANCE": t, "PSM_FETCH_PER_PARTICLE": f},
        {"shadows/technique.glsl": g}) for t in (0, 1) for f in (0, 1) for g in _TECHNIQUES),

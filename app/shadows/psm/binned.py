@@ -52,15 +52,21 @@ class BinPlan:
 
 
 def plan_bins(layout, particles) -> BinPlan:
-    """The bins of this frame's particles, from their count alone (no volume: the GPU fits it,
+    """The bins of this frame's particles for the PSM of ``layout``."""
+    n = layout.resolution
+    return plan_grid(n, layout.depth_slices, n * n * layout.slice_layers * layout.bytes_per_texel,
+                     int(particles.count), BIN_BUDGET_FRACTION)
+
+
+def plan_grid(resolution: int, depth_slices: int, target_bytes: int, count: int, fraction: float) -> BinPlan:
+    """Bins of ``count`` particles over a resolution^2 grid of depth_slices slices (1: a 2D map,
+    app/shadows/depth_map.py), from the count alone (no volume: the GPU fits it,
     app/particles/fit.py, and a readback would stall the frame). A particle takes at most
-    ``split`` entries, so count x split bounds them whatever the particles' sizes."""
-    n, d = layout.resolution, layout.depth_slices
-    tiles, chunks = -(-n // BIN_TILE), -(-d // BIN_CHUNK)
-    count = int(particles.count)
-    psm_bytes = n * n * layout.slice_layers * layout.bytes_per_texel
+    ``split`` entries, so count x split bounds them whatever the particles' sizes; the split
+    keeps the bins within ``fraction`` of ``target_bytes`` where BIN_SPLIT_MIN allows."""
+    tiles, chunks = -(-resolution // BIN_TILE), -(-depth_slices // BIN_CHUNK)
     counters = BinPlan(tiles, chunks, 1, 0).counter_bytes()
-    budget_entries = max(int(BIN_BUDGET_FRACTION * psm_bytes - counters) // 4, 0)
+    budget_entries = max(int(fraction * target_bytes - counters) // 4, 0)
     split = min(max(budget_entries // max(count, 1), BIN_SPLIT_MIN), tiles * tiles)
     need = max(count * split, 1)
     return BinPlan(tiles, chunks, split, -(-need // ENTRY_GRANULE) * ENTRY_GRANULE)
@@ -103,28 +109,35 @@ class Bins:
             b.release()
 
 
+def bin_particles(ctx, shaders, frame, bin_params, bins: Bins, plan: BinPlan, defines: dict) -> None:
+    """Step psm.bin: count, prefix sum, scatter (shaders/shadows/psm/bin.comp, bin_scan.comp) of
+    frame.particles into ``bins`` with ``plan``'s split (its entries fit the buffers, Bins.fits),
+    over the grid of the PsmParams block bound now (the PSM's, or a 2D map's: one slice)."""
+    count = int(frame.particles.count)
+    bin_params.write({"u_bin_tiles": plan.tiles, "u_bin_chunks": plan.chunks, "u_bin_split": plan.split,
+                      "u_bin_capacity": bins.plan.capacity, "u_bin_count": count})
+    bin_params.bind()
+    bins.bind()
+    frame["particles.buffer"].bind_to_storage_buffer(CONSTANTS["PSM_PARTICLES_BUFFER"])
+    groups = grid(-(-count // BIN_STAGE))  # one thread per particle
+    barrier = ctx.SHADER_STORAGE_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
+    with frame.step("psm.bin"):
+        shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 0}).program.run(*groups, 1)
+        ctx.memory_barrier(barrier)
+        shaders.compute("shadows/psm/bin_scan.comp", defines=defines).program.run(1, 1, 1)
+        ctx.memory_barrier(barrier)
+        shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 1}).program.run(*groups, 1)
+        ctx.memory_barrier(barrier)
+
+
 def voxelize_propagate(technique, frame, defines: dict) -> None:
     """Bin the particles, then voxelize and propagate every tile (technique: PsmTechnique,
     whose bins, PSM and masks are allocated for this frame's layout and bin_plan)."""
     t, ctx = technique, technique.ctx
-    # this frame's split (its entries fit the buffers, Bins.fits), the buffers' capacity
-    plan, count = t.bin_plan, int(frame.particles.count)
-    t.bin_params.write({"u_bin_tiles": plan.tiles, "u_bin_chunks": plan.chunks, "u_bin_split": plan.split,
-                        "u_bin_capacity": t.bins.plan.capacity, "u_bin_count": count})
-    t.bin_params.bind()
-    t.bins.bind()
-    frame["particles.buffer"].bind_to_storage_buffer(CONSTANTS["PSM_PARTICLES_BUFFER"])
+    plan = t.bin_plan
     if t.layout.coverage:
         t.masks[0].bind_to_image(CONSTANTS["PSM_IMAGE_MASK"], read=True, write=True)
-    groups = grid(-(-count // BIN_STAGE))  # one thread per particle
-    barrier = ctx.SHADER_STORAGE_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
-    with frame.step("psm.bin"):
-        t.shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 0}).program.run(*groups, 1)
-        ctx.memory_barrier(barrier)
-        t.shaders.compute("shadows/psm/bin_scan.comp", defines=defines).program.run(1, 1, 1)
-        ctx.memory_barrier(barrier)
-        t.shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 1}).program.run(*groups, 1)
-        ctx.memory_barrier(barrier)
+    bin_particles(ctx, t.shaders, frame, t.bin_params, t.bins, plan, defines)
     with frame.step("psm.voxelize_propagate"):
         t.psm.bind_to_image(CONSTANTS["PSM_IMAGE_PSM"], read=False, write=True)
         if t.layout.coverage:

@@ -1,0 +1,145 @@
+// psm.map_accumulate=binned (app/shadows/depth_map.py): a depth-function map (FOM, moments)
+// summed in compute instead of by the raster units' blending. shaders/shadows/psm/bin.comp
+// bins the particles by PSM_BIN_TILE^2-texel tile of the map (one slice chunk: the map has no
+// slices); here one work group per tile, one thread per texel. The group stages its particles
+// (the tile's bin, then the shared list of particles too large to bin tile by tile) in shared
+// memory: footprint, and the technique's values at tau = 1 (map_contribution is linear in tau
+// for every technique: shadows/fom/contribution.glsl, shadows/moments/contribution.glsl). Each
+// thread adds tau x those values to its texel's channels in 64-bit fixed point, 2^-32 units in
+// two 32-bit words with a carry, in registers: integer sums, so the order of a bin's entries
+// (bin.comp's atomics) does not matter and two runs are bit-identical; then it writes every
+// channel once, rounded to the map's float format. No blending, no clear: an empty tile writes
+// zeros without reading anything.
+//
+// The texels and values are the raster splat's (shadows/depth_map/splat.frag): texel centres
+// inside the disc (shadows/psm/footprint.glsl), tau = -ln(1 - alpha falloff) capped at
+// MAP_TAU_MAX_LOCAL, the centre's depth clamped to [0, 1].
+#include "common/particle.glsl"
+#include "shadows/psm/optical_depth.glsl"
+#include "gen/shadows/psm/constants.glsl"
+#include "gen/shadows/psm/params.glsl"
+#include "gen/shadows/psm/bins.glsl"
+#include "gen/shadows/depth_map/constants.glsl"
+#include "shadows/psm/footprint.glsl"
+#include "shadows/depth_map/contribution.glsl"
+
+layout(local_size_x = PSM_BIN_TILE, local_size_y = PSM_BIN_TILE, local_size_z = 1) in;
+
+layout(std430, binding = PSM_PARTICLES_BUFFER) readonly buffer Particles { ParticleRecord particles[]; };
+layout(std430, binding = PSM_BIN_OFFSETS_BUFFER) restrict readonly buffer Offsets { uint bin_offsets[]; };
+layout(std430, binding = PSM_BIN_ENTRIES_BUFFER) restrict readonly buffer Entries { uint bin_entries[]; };
+
+// The map's targets (MAP_TARGETS of them, formats MAP_FORMAT_<t> from app/shadows/depth_map.py).
+layout(MAP_FORMAT_0, binding = 0) uniform restrict writeonly image2D u_target0;
+#if MAP_TARGETS > 1
+layout(MAP_FORMAT_1, binding = 1) uniform restrict writeonly image2D u_target1;
+#endif
+#if MAP_TARGETS > 2
+layout(MAP_FORMAT_2, binding = 2) uniform restrict writeonly image2D u_target2;
+#endif
+#if MAP_TARGETS > 3
+layout(MAP_FORMAT_3, binding = 3) uniform restrict writeonly image2D u_target3;
+#endif
+#if MAP_TARGETS > 4
+layout(MAP_FORMAT_4, binding = 4) uniform restrict writeonly image2D u_target4;
+#endif
+
+shared vec4 s_disc[PSM_BIN_STAGE];                   // centre (texels), 1 / radius (texels)
+shared float s_alpha[PSM_BIN_STAGE];
+shared float s_values[MAP_CHANNELS * PSM_BIN_STAGE];  // [channel][slot]: the values at tau = 1
+
+// Entry j of the tile's particles: its bin [a, b), then the shared list from g.
+uint entry(uint j, uint a, uint b, uint g) {
+    return bin_entries[j < b - a ? a + j : g + (j - (b - a))];
+}
+
+void stage(uint slot, uint index) {
+    ParticleRecord p = particles[index];
+    PsmFootprint f;
+    // bin.comp binned it with the same test; should a driver's compile of it differ from this
+    // one (an FMA in one and not the other) the particle adds nothing: no texel is inside.
+    bool binned = psm_footprint(p, f);
+    s_disc[slot] = binned ? vec4(f.centre_texels, f.inv_radius_texels) : vec4(-1e30, -1e30, 1.0, 1.0);
+    s_alpha[slot] = binned ? f.alpha : 0.0;
+    float depth = clamp((u_world_to_volume * vec4(p.position_radius.xyz, 1.0)).z, 0.0, 1.0);
+    float v[MAP_TARGETS * 4];
+    for (int c = 0; c < MAP_TARGETS * 4; ++c) v[c] = 0.0;
+    map_contribution(depth, 1.0, v);
+    for (int c = 0; c < MAP_CHANNELS; ++c) s_values[c * PSM_BIN_STAGE + int(slot)] = v[c];
+}
+
+// (hi, lo) += x in 2^-32 units: hi the integer part (two's complement), lo the fraction.
+// |x| is split exactly (a float's fraction is a float; 2^32 times it an integer below 2^32)
+// but for bits below 2^-32, which are dropped (|x| < 2^-8 only).
+void fixed_add(inout int hi, inout uint lo, float x) {
+    float a = abs(x), whole = floor(a);
+    int h = int(whole);
+    uint l = uint((a - whole) * 4294967296.0);
+    if (x < 0.0) {  // -(h + l 2^-32) in 64-bit two's complement
+        h = ~h + (l == 0u ? 1 : 0);
+        l = ~l + 1u;
+    }
+    uint carry;
+    lo = uaddCarry(lo, l, carry);
+    int sum = hi + h + int(carry);  // GLSL integer addition wraps; saturate instead
+    bool over = h >= 0 ? sum < hi : sum > hi;
+    hi = over ? (h >= 0 ? 0x7fffffff : int(0x80000000u)) : sum;
+    lo = over ? (h >= 0 ? 0xffffffffu : 0u) : lo;
+}
+
+float fixed_value(int hi, uint lo) {
+    if (hi < 0) {  // the magnitude, so that its fraction keeps a float's precision
+        uint m = ~lo + 1u;
+        return -(float(~hi + (lo == 0u ? 1 : 0)) + float(m) * (1.0 / 4294967296.0));
+    }
+    return float(hi) + float(lo) * (1.0 / 4294967296.0);
+}
+
+void main() {
+    ivec2 texel = ivec2(gl_GlobalInvocationID.xy);
+    bool inside = all(lessThan(texel, ivec2(u_resolution)));
+    uint me = gl_LocalInvocationIndex;
+    int tile = int(gl_WorkGroupID.y) * u_bin_tiles + int(gl_WorkGroupID.x);
+    int shared_list = u_bin_tiles * u_bin_tiles;  // one chunk: bins [0, tiles^2), then the list
+    uint capacity = uint(u_bin_capacity);
+    uint a = min(bin_offsets[tile], capacity), b = min(bin_offsets[tile + 1], capacity);
+    uint g = min(bin_offsets[shared_list], capacity), h = min(bin_offsets[shared_list + 1], capacity);
+    uint count = (b - a) + (h - g);  // the same for the whole group: uniform branches below
+
+    int hi[MAP_CHANNELS];
+    uint lo[MAP_CHANNELS];
+    for (int c = 0; c < MAP_CHANNELS; ++c) { hi[c] = 0; lo[c] = 0u; }
+    vec2 centre = vec2(texel) + 0.5;
+    for (uint base = 0u; base < count; base += uint(PSM_BIN_STAGE)) {
+        barrier();  // the previous batch is used up
+        if (base + me < count) stage(me, entry(base + me, a, b, g));
+        barrier();
+        // Texels past the map skip the sums, not the loop: every invocation reaches every barrier().
+        uint batch = inside ? min(uint(PSM_BIN_STAGE), count - base) : 0u;
+        for (uint k = 0u; k < batch; ++k) {
+            vec4 disc = s_disc[k];
+            vec2 offset = (centre - disc.xy) * disc.zw;
+            float q = dot(offset, offset);
+            if (q >= 1.0) continue;
+            float tau = min(psm_optical_depth(s_alpha[k] * particle_falloff(q)), MAP_TAU_MAX_LOCAL);
+            for (int c = 0; c < MAP_CHANNELS; ++c)
+                fixed_add(hi[c], lo[c], tau * s_values[c * PSM_BIN_STAGE + int(k)]);
+        }
+    }
+    if (!inside) return;
+    float v[MAP_TARGETS * 4];
+    for (int c = 0; c < MAP_TARGETS * 4; ++c) v[c] = c < MAP_CHANNELS ? fixed_value(hi[c], lo[c]) : 0.0;
+    imageStore(u_target0, texel, vec4(v[0], v[1], v[2], v[3]));
+#if MAP_TARGETS > 1
+    imageStore(u_target1, texel, vec4(v[4], v[5], v[6], v[7]));
+#endif
+#if MAP_TARGETS > 2
+    imageStore(u_target2, texel, vec4(v[8], v[9], v[10], v[11]));
+#endif
+#if MAP_TARGETS > 3
+    imageStore(u_target3, texel, vec4(v[12], v[13], v[14], v[15]));
+#endif
+#if MAP_TARGETS > 4
+    imageStore(u_target4, texel, vec4(v[16], v[17], v[18], v[19]));
+#endif
+}
