@@ -16,17 +16,21 @@ from shadow_frames import PsmRunner
 TAU_MAX_LOCAL = 16.0  # one particle's cap (app/shadows/depth_map.py)
 
 
-@pytest.fixture
-def runner(ctx, shaders):
-    """(Imported by the test modules that use it.) The particle-shadow pass on hand-made particles."""
+@pytest.fixture(params=("raster", "binned"))
+def runner(ctx, shaders, request):
+    """(Imported by the test modules that use it.) The particle-shadow pass on hand-made particles,
+    once per psm.map_accumulate path: every test of the maps holds for the raster splat and for
+    the binned compute sums (run_map sets the path unless a test names one)."""
     r = PsmRunner(ctx, shaders)
+    r.map_accumulate = request.param
     yield r
     r.release()
 
 
 def run_map(runner, mode, particles, light, **kw):
     """One frame of psm.mode=``mode`` at a 32² map (unless ``kw`` says), and its channels read back."""
-    kw = {"psm__mode": mode, f"{mode}__resolution": 32, **kw}
+    kw = {"psm__mode": mode, f"{mode}__resolution": 32,
+          "psm__map_accumulate": getattr(runner, "map_accumulate", "raster"), **kw}
     frame = runner.run(particles, light_dir=light, **kw)
     return frame, runner.pass_.technique.map.read_channels()
 

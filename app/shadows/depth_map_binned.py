@@ -5,7 +5,7 @@ raster units' float blending: one light-facing quad per particle, every covered 
 fragment that blends into 2-5 float targets. Here the PSM's binning (app/shadows/psm/binned.py:
 bin.comp, bin_scan.comp) puts the particles into the bins of BIN_TILE^2-texel tiles of the map,
 with one slice chunk, and shaders/shadows/depth_map/binned.comp runs one work group per tile:
-its particles' values summed per texel in 64-bit fixed point in registers, each texel written
+its particles' values summed per texel in 64-bit fixed point (2^-40 units) in registers, each texel written
 once through image stores. Per frame: step psm.bin (three dispatches), then the technique's
 step (one dispatch). Integer sums make the map independent of the order the GPU runs
 particles in (the raster path's float blending is ordered by primitive, so both are

@@ -46,7 +46,7 @@ def test_binned_map_matches_the_float64_model_and_the_raster_splat(runner, name)
     assert binned.shape == raster.shape and np.abs(binned - raster).max() < 2e-5 * scale, name
     if model is not None:
         want = model(tau, depth)
-        # 2^-32 fixed point and float32 values at tau = 1: as close to float64 as the raster splat
+        # 2^-40 fixed point and float32 values at tau = 1: as close to float64 as the raster splat
         assert np.abs(binned - want).max() < 1e-5 * max(1.0, np.abs(want).max()), name
 
 
@@ -83,7 +83,7 @@ def test_sound_for_every_alpha(runner, alpha):
     want = fom_channels(tau, depth, 8, DEPTH_MARGIN)
     if alpha == 0.0:
         assert not ch.any() and (t == 1.0).all()
-    else:  # 1e-6: tau ~ 1e-6 a particle, far below float16 but 4,000 units of 2^-32; 1: capped at 16
+    else:  # 1e-6: tau ~ 1e-6 a particle, 1.1M units of 2^-40; 1: capped at 16
         assert np.abs(ch - want).max() < 1e-5 * max(np.abs(want).max(), 1e-3), alpha
 
 

@@ -5,7 +5,7 @@
 // (the tile's bin, then the shared list of particles too large to bin tile by tile) in shared
 // memory: footprint, and the technique's values at tau = 1 (map_contribution is linear in tau
 // for every technique: shadows/fom/contribution.glsl, shadows/moments/contribution.glsl). Each
-// thread adds tau x those values to its texel's channels in 64-bit fixed point, 2^-32 units in
+// thread adds tau x those values to its texel's channels in 64-bit fixed point, 2^-40 units in
 // two 32-bit words with a carry, in registers: integer sums, so the order of a bin's entries
 // (bin.comp's atomics) does not matter and two runs are bit-identical; then it writes every
 // channel once, rounded to the map's float format. No blending, no clear: an empty tile writes
@@ -68,11 +68,16 @@ void stage(uint slot, uint index) {
     for (int c = 0; c < MAP_CHANNELS; ++c) s_values[c * PSM_BIN_STAGE + int(slot)] = v[c];
 }
 
-// (hi, lo) += x in 2^-32 units: hi the integer part (two's complement), lo the fraction.
-// |x| is split exactly (a float's fraction is a float; 2^32 times it an integer below 2^32)
-// but for bits below 2^-32, which are dropped (|x| < 2^-8 only).
+// The fixed point: (hi, lo) holds 2^FIXED_SHIFT x as hi + lo 2^-32 (hi two's complement), so a
+// unit is 2^-40 and |sum| < 2^23 (saturated beyond: T = exp(-8e6) is 0 long before). A value
+// keeps float32's relative precision down to |x| ~ 2^-16 (tau z^8 of a thin particle), where
+// 2^-32 units would round it to 1e-5 and bend the moments' Hankel matrices.
+const float FIXED_SCALE = 256.0;  // 2^FIXED_SHIFT, FIXED_SHIFT = 8
+
+// (hi, lo) += x. 2^8 |x| is split exactly (a float's fraction is a float; 2^32 times it an
+// integer below 2^32) but for bits below 2^-40, which are dropped.
 void fixed_add(inout int hi, inout uint lo, float x) {
-    float a = abs(x), whole = floor(a);
+    float a = abs(x) * FIXED_SCALE, whole = floor(a);
     int h = int(whole);
     uint l = uint((a - whole) * 4294967296.0);
     if (x < 0.0) {  // -(h + l 2^-32) in 64-bit two's complement
@@ -90,9 +95,9 @@ void fixed_add(inout int hi, inout uint lo, float x) {
 float fixed_value(int hi, uint lo) {
     if (hi < 0) {  // the magnitude, so that its fraction keeps a float's precision
         uint m = ~lo + 1u;
-        return -(float(~hi + (lo == 0u ? 1 : 0)) + float(m) * (1.0 / 4294967296.0));
+        return -(float(~hi + (lo == 0u ? 1 : 0)) + float(m) * (1.0 / 4294967296.0)) * (1.0 / FIXED_SCALE);
     }
-    return float(hi) + float(lo) * (1.0 / 4294967296.0);
+    return (float(hi) + float(lo) * (1.0 / 4294967296.0)) * (1.0 / FIXED_SCALE);
 }
 
 void main() {

@@ -120,11 +120,13 @@ def test_reversed_particle_order_gives_the_same_map(runner):
 
 
 def test_float16_halves_the_memory(runner):
+    """The map's memory (the binned path's bins, sized by the particles, come on top)."""
     p = cloud(100)
+    map_memory = lambda: runner.pass_.technique.memory_bytes() - runner.pass_.technique.map.binned.memory_bytes()
     run(runner, p, moments__resolution=64)
-    full = runner.pass_.technique.memory_bytes()
+    full = map_memory()
     run(runner, p, moments__resolution=64, moments__precision="float16", moments__bias=5e-5)
-    assert full == 64 * 64 * (4 + 1) * 4 and runner.pass_.technique.memory_bytes() == full // 2
+    assert full == 64 * 64 * (4 + 1) * 4 and map_memory() == full // 2
 
 
 def test_light_leaks_on_the_layers_scene(runner):

@@ -59,7 +59,10 @@ def test_the_4_power_reference_agrees_with_the_closed_form_model():
 @pytest.mark.parametrize("basis", ["power", "trigonometric"])
 def test_8_moments_resolve_four_layers_exactly(runner, basis):
     """All the optical depth at 4 depths on a ray: 8 moments (5 support points) determine it, so
-    both bounds give the exact T between the layers, on the GPU as in float64."""
+    both bounds give the exact T between the layers, on the GPU as in float64, up to what float32
+    rounding of the sums does to the near-singular 5x5 Hankel matrix: the odd moments are 0 here
+    and hold ~1e-7 of rounding, which moves T by up to 0.009 (raster splat) or 0.018 (binned
+    sums, whose channels differ from the splat's by that rounding alone)."""
     p = make_particles([[0, y, 0] for y in (1.0, 2.0, 3.0, 4.0)], radius=3.0, alpha=0.4)
     light = (0, -1, 0)
     frame, _ = run(runner, p, basis, 8, light=light, moments__overestimation=0.0)
@@ -71,7 +74,7 @@ def test_8_moments_resolve_four_layers_exactly(runner, basis):
     for o in (0.0, 1.0):
         frame, _ = run(runner, p, basis, 8, light=light, moments__overestimation=o)
         t = sample_points(frame, pts)
-        assert np.abs(t - exact).max() < 0.01, (o, t, exact)
+        assert np.abs(t - exact).max() < 0.02, (o, t, exact)
 
 
 @pytest.mark.parametrize("basis,count", VARIANTS)
