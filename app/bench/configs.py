@@ -169,6 +169,10 @@ def technique_configs(scene: str, fixed: dict) -> list[Config]:
 
 
 
+# The FOM rows whose psm.map_accumulate pair decides that default (app/bench/defaults.py).
+MAP_DECISION = {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 4, "fom.window": "none"}
+
+
 def map_path_configs(scene: str, fixed: dict) -> list[Config]:
     """psm.map_accumulate=binned (the 2D maps summed in compute) beside technique_configs' raster
     rows at 256²: FOM at K = 2, 4, 8, the moments in both precisions and every variant."""
@@ -231,12 +235,15 @@ def compared_first(configs: list, tier) -> list:
 
 def _psm_tier(cfg: Config) -> int:
     """0: PSM at the talk's size or its extreme one, on the talk's load (8K large particles, dense)
-    or the sparse scene: what the talk's table and the PSM targets read."""
+    or the sparse scene: what the talk's table and the PSM targets read; and the FOM pair that
+    decides psm.map_accumulate (app/bench/defaults.py)."""
     v = cfg.values
     sizes = ((TALK.psm_resolution, TALK.psm_depth), (TALK.extreme_resolution, TALK.extreme_depth))
     talk_size = (v.get("psm.resolution"), v.get("psm.depth")) in sizes
     talk_load = cfg.scene == "sparse" or (cfg.scene == "dense" and v.get("particles.radius") == DENSE_PARTICLES["particles.radius"])
-    return 0 if v.get("psm.mode") == "psm" and talk_size and talk_load else 1
+    map_pair = (cfg.scene == "dense" and v.get("particles.radius") == DENSE_PARTICLES["particles.radius"]
+                and all(v.get(k) == x for k, x in MAP_DECISION.items()))
+    return 0 if (v.get("psm.mode") == "psm" and talk_size and talk_load) or map_pair else 1
 
 
 def _ssao_tier(cfg: Config) -> int:

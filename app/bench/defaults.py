@@ -22,7 +22,7 @@ or within rounding where noted), at one size, by one scope:
 """
 from __future__ import annotations
 
-from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, PSM_FIXED, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
+from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, MAP_DECISION, PSM_FIXED, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
 from app.bench.frame_suite import fastest_within_error, load_rows
 from app.bench.lookup import fmt_ms, row, section, talk_ssao
 from app.bench.screen import PASS_OF, equal_output, path_label
@@ -118,9 +118,8 @@ def _particle_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
 
 
 def _map_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
-    want = {"psm.mode": "fom", "fom.resolution": 256, "fom.coefficients": 4, "fom.window": "none"}
     rows = [c for c in load_rows(doc, "psm", DENSE_PARTICLES, PSM_FIXED["render.size"]) if c["scene"] == "dense"
-            and all(c["settings"].get(k) == v for k, v in want.items())]
+            and all(c["settings"].get(k) == v for k, v in MAP_DECISION.items())]
     paths = {c["settings"].get("psm.map_accumulate", "raster"): stats_of(c, "psm.total") for c in rows}
     return ("psm.map_accumulate", "FOM K=4 at 256², dense scene, psm.total (float32: equal within rounding)",
             _pick({p: paths.get(p) for p in ("raster", "binned")}, defaults["psm.map_accumulate"]))
