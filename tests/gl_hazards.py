@@ -123,6 +123,14 @@ class HazardRecorder:
         self._parsed: dict[int, tuple] = {}  # program GL name -> _declarations of its sources
         self._program_names: dict[int, str] = {}
         self._stack = None
+        # Which glMemoryBarrier call sites order something (barrier_use): a site is used when it
+        # cleared a pending bit that a later access went through, or when it stands between an
+        # access of a resource and a later incoherent write of it (write after read: an
+        # execution dependency, which only a barrier gives between two dispatches).
+        self.barrier_sites: dict[str, int] = {}  # file:line -> calls
+        self.used_sites: set[str] = set()
+        self._cleared: dict[tuple, set[str]] = {}  # (resource, bit) -> sites that cleared it since its write
+        self._since_access: dict[tuple, set[str]] = {}  # resource -> sites called since its last access
 
     # -- installing -----------------------------------------------------------------------
     def __enter__(self):
@@ -241,22 +249,35 @@ class HazardRecorder:
             writer = self.pending.get(a.key, {}).get(a.bit)
             if writer is not None:
                 self.hazards.append(Hazard(self.frame, where, program, a.key, a, writer))
+            self.used_sites |= self._cleared.get((a.key, a.bit), set())
+            if a.incoherent and a.write:
+                self.used_sites |= self._since_access.get(a.key, set())
         result = run()
         for a in accesses:
+            self._since_access[a.key] = set()
             if a.incoherent and a.write:
                 w = Writer(where, program, a.via, self.frame)
                 self.pending[a.key] = {bit: w for bit in BITS.values()}
+                for bit in BITS.values():
+                    self._cleared.pop((a.key, bit), None)
         return result
 
     def _wrap_barrier(self, fn):
         def memory_barrier(ctx, barriers=moderngl.ALL_BARRIER_BITS, by_region=False):
             self.log.append((self.frame, self._where(), "memory_barrier", barriers))
+            site = _caller()
+            self.barrier_sites[site] = self.barrier_sites.get(site, 0) + 1
             for key in list(self.pending):
+                for b in self.pending[key]:
+                    if b & barriers:
+                        self._cleared.setdefault((key, b), set()).add(site)
                 left = {b: w for b, w in self.pending[key].items() if not b & barriers}
                 if left:
                     self.pending[key] = left
                 else:
                     del self.pending[key]
+            for sites in self._since_access.values():
+                sites.add(site)
             return fn(ctx, barriers, by_region)
 
         return memory_barrier

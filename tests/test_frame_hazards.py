@@ -4,7 +4,8 @@ technique variant the settings schema offers, two frames in a row (a buffer writ
 of frame N and read at the start of N + 1), each followed by what the window and the tools do
 with a frame: every debug view that applies (ssao.diff dispatches its own SSAO, particles.diff
 re-draws the particles) and the CPU readbacks (the image, the AO, the particles, the bounds, the
-fitted volume, the technique's map, transmittance at points)."""
+fitted volume, the technique's map, transmittance at points). And no barrier is called that
+orders nothing in the frame."""
 import numpy as np
 import pytest
 
@@ -123,6 +124,10 @@ def test_two_frames_have_no_memory_hazard(ctx, default_scene, variant):
             renderer.release()
     assert rec.commands > 0
     assert not rec.hazards and not rec.mismatches, rec.report()
+    # Every glMemoryBarrier the frame calls orders something in it: on an NVIDIA GPU each one
+    # drains the pipeline between dispatches, so one that orders nothing costs time for nothing.
+    idle = sorted(set(rec.barrier_sites) - rec.used_sites)
+    assert not idle, f"barriers that order no later access in this variant: {idle}"
 
 
 # What an artist does in the window: one renderer, a setting switched between frames, so a

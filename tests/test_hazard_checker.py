@@ -2,6 +2,8 @@
 missing is reported with the right bit and writer, with the right barrier it is not, and with a
 barrier of another bit it still is. What each pair needs is the GL 4.5 spec's table of barrier
 bits (7.13.2), not anything the checker computes."""
+import inspect
+
 import moderngl
 import numpy as np
 import pytest
@@ -287,3 +289,44 @@ def test_a_depth_texture_with_its_compare_mode_on_read_by_a_plain_sampler_is_rep
     assert "COMPARE_REF_TO_TEXTURE" in _sample(ctx, objects, FETCH_TEXTURE, depth)[0]
     values = objects(ctx.sampler(filter=(moderngl.NEAREST, moderngl.NEAREST), compare_func=""))
     assert _sample(ctx, objects, FETCH_TEXTURE, depth, sampler=values) == []
+
+
+def _site_of_next_line() -> str:
+    """The caller's next line: where the barrier under test is called."""
+    frame = inspect.currentframe().f_back
+    return f"tests/test_hazard_checker.py:{frame.f_lineno + 1}"
+
+
+def test_a_barrier_that_orders_nothing_is_told_apart_from_one_that_orders_a_read(ctx, objects):
+    with HazardRecorder(ctx) as rec:
+        buf, writer = _ssbo_writer(ctx, objects)
+        out = objects(ctx.buffer(reserve=64))
+        reader = objects(ctx.compute_shader(READ_SSBO))
+        buf.bind_to_storage_buffer(0)
+        idle = _site_of_next_line()
+        ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT)  # nothing written yet: orders nothing
+        writer.run(4)
+        wrong = _site_of_next_line()
+        ctx.memory_barrier(moderngl.UNIFORM_BARRIER_BIT)  # a bit no later access goes through
+        needed = _site_of_next_line()
+        ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT)
+        out.bind_to_storage_buffer(1)
+        reader.run(4)
+    assert {idle, wrong, needed} <= set(rec.barrier_sites)
+    assert needed in rec.used_sites and idle not in rec.used_sites and wrong not in rec.used_sites
+
+
+def test_a_barrier_between_a_read_and_a_later_store_is_used(ctx, objects):
+    """Write after read: the store must not overtake the earlier dispatch's loads, which only a
+    barrier between the two dispatches orders."""
+    with HazardRecorder(ctx) as rec:
+        buf, writer = _ssbo_writer(ctx, objects)
+        out = objects(ctx.buffer(reserve=64))
+        reader = objects(ctx.compute_shader(READ_SSBO))
+        buf.bind_to_storage_buffer(0)
+        out.bind_to_storage_buffer(1)
+        reader.run(4)  # reads buf (never written: no pending bit)
+        between = _site_of_next_line()
+        ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT)
+        writer.run(4)  # stores into buf
+    assert between in rec.used_sites and not rec.hazards
