@@ -149,10 +149,10 @@ class GpuSort:
             ctx.memory_barrier(barrier)
             exclusive_scan(ctx, self.shaders, self.histogram, self.tile_sums, entries, handles["scan"], bound=True)
             scatter.program.run(tiles, 1, 1)
-            # After the last pass the draw reads the indices as elements (one barrier for both).
+            # After the last pass the draw reads the indices as elements (one barrier for both;
+            # the vertex-pulled draw reads them as a storage block, which `barrier` covers).
             last = p == SORT_PASSES - 1
-            ctx.memory_barrier(barrier | (ctx.ELEMENT_ARRAY_BARRIER_BIT | ctx.VERTEX_ATTRIB_ARRAY_BARRIER_BIT
-                                          if last else 0))
+            ctx.memory_barrier(barrier | (ctx.ELEMENT_ARRAY_BARRIER_BIT if last else 0))
 
     def release(self) -> None:
         for buf in (*self.keys, *self.indices, self.histogram, self.tile_sums):

@@ -51,7 +51,7 @@ def sample_points(source, points) -> np.ndarray:
         out_buf.bind_to_storage_buffer(CONSTANTS["SAMPLE_RESULT_BUFFER"])
         group = CONSTANTS["SAMPLE_POINTS_GROUP"]
         program.run((m + group - 1) // group)
-        ctx.memory_barrier(ctx.SHADER_STORAGE_BARRIER_BIT | ctx.BUFFER_UPDATE_BARRIER_BIT)
+        ctx.memory_barrier(ctx.BUFFER_UPDATE_BARRIER_BIT)  # read back, then released: no shader reads it
         return np.frombuffer(out_buf.read(), np.float32).astype(np.float64)
     finally:
         point_buf.release()

@@ -120,14 +120,14 @@ def bin_particles(ctx, shaders, frame, bin_params, bins: Bins, plan: BinPlan, de
     bins.bind()
     frame["particles.buffer"].bind_to_storage_buffer(CONSTANTS["PSM_PARTICLES_BUFFER"])
     groups = grid(-(-count // BIN_STAGE))  # one thread per particle
-    barrier = ctx.SHADER_STORAGE_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT
     with frame.step("psm.bin"):
         shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 0}).program.run(*groups, 1)
-        ctx.memory_barrier(barrier)
+        # the counts, and the coverage mask the counting marks (read by binned.comp)
+        ctx.memory_barrier(ctx.SHADER_STORAGE_BARRIER_BIT | ctx.SHADER_IMAGE_ACCESS_BARRIER_BIT)
         shaders.compute("shadows/psm/bin_scan.comp", defines=defines).program.run(1, 1, 1)
-        ctx.memory_barrier(barrier)
+        ctx.memory_barrier(ctx.SHADER_STORAGE_BARRIER_BIT)
         shaders.compute("shadows/psm/bin.comp", defines={**defines, "BIN_SCATTER": 1}).program.run(*groups, 1)
-        ctx.memory_barrier(barrier)
+        ctx.memory_barrier(ctx.SHADER_STORAGE_BARRIER_BIT)
 
 
 def voxelize_propagate(technique, frame, defines: dict) -> None:
