@@ -20,7 +20,7 @@ from __future__ import annotations
 from app.gpu.interface import BlockBuffer
 from app.particles.bindings import check_storage_block
 from app.shadows.psm.binned import Bins, BinPlan, bin_particles, plan_grid
-from app.shadows.psm.constants import BIN_TILE, BINS, PARAMS
+from app.shadows.psm.constants import BINS, PARAMS
 from app.shadows.technique import check_budget
 
 BIN_BUDGET_FRACTION = 1.0  # bins per byte of map, where the split allows
@@ -47,7 +47,7 @@ class BinnedAccumulation:
         if self.bins is not None and self.bins.fits(plan):
             return self.bins
         where = f"psm.map_accumulate=binned with {plan.capacity} bin entries for {count} particles"
-        check_budget(self.ctx, map_bytes + plan.memory_bytes(), where, budget_mb, plan.tiles * BIN_TILE)
+        check_budget(self.ctx, map_bytes + plan.memory_bytes(), where, budget_mb, 0)  # 0: DepthMap.allocate checked the size
         check_storage_block(self.ctx, 4 * plan.capacity, count, "the depth map's bin entries")
         self.release_bins()
         self.bins = Bins(self.ctx, plan)
