@@ -27,6 +27,14 @@ def runner(ctx, shaders, request):
     r.release()
 
 
+@pytest.fixture
+def path_runner(ctx, shaders):
+    """The same pass once, for tests that name psm.map_accumulate themselves."""
+    r = PsmRunner(ctx, shaders)
+    yield r
+    r.release()
+
+
 def run_map(runner, mode, particles, light, **kw):
     """One frame of psm.mode=``mode`` at a 32² map (unless ``kw`` says), and its channels read back."""
     kw = {"psm__mode": mode, f"{mode}__resolution": 32,

@@ -13,7 +13,7 @@ from app.shadows.moments import reconstruction as rec
 from app.shadows.psm.constants import BIN_TILE
 from app.shadows.sampling import sample_points
 
-from depth_map_model import assert_sound, fom_channels, ray_points, texel_taus, run_map, runner  # noqa: F401 (runner: a fixture)
+from depth_map_model import assert_sound, fom_channels, ray_points, texel_taus, run_map, path_runner  # noqa: F401 (a fixture)
 from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 BINNED = {"psm__map_accumulate": "binned"}
@@ -30,18 +30,18 @@ VARIANTS = {
 }
 
 
-def channels(runner, particles, mode, kw, path):
-    return run_map(runner, mode, particles, LIGHT, **kw, psm__map_accumulate=path)
+def channels(path_runner, particles, mode, kw, path):
+    return run_map(path_runner, mode, particles, LIGHT, **kw, psm__map_accumulate=path)
 
 
 @pytest.mark.parametrize("name", list(VARIANTS))
-def test_binned_map_matches_the_float64_model_and_the_raster_splat(runner, name):
+def test_binned_map_matches_the_float64_model_and_the_raster_splat(path_runner, name):
     mode, kw, model = VARIANTS[name]
     p = cloud(40, seed=4, alpha=0.35, radius=0.9, spread=(1.2, 0.8, 1.2))
-    frame, binned = channels(runner, p, mode, kw, "binned")
-    assert runner.ctx.error == "GL_NO_ERROR"
+    frame, binned = channels(path_runner, p, mode, kw, "binned")
+    assert path_runner.ctx.error == "GL_NO_ERROR"
     tau, depth = texel_taus(p, frame["psm.volume"], 32)  # before the next frame's fit
-    _, raster = channels(runner, p, mode, kw, "raster")
+    _, raster = channels(path_runner, p, mode, kw, "raster")
     scale = max(1.0, np.abs(raster).max())
     assert binned.shape == raster.shape and np.abs(binned - raster).max() < 2e-5 * scale, name
     if model is not None:
@@ -50,21 +50,21 @@ def test_binned_map_matches_the_float64_model_and_the_raster_splat(runner, name)
         assert np.abs(binned - want).max() < 1e-5 * max(1.0, np.abs(want).max()), name
 
 
-def test_reversed_particle_order_gives_a_bit_identical_map(runner):
+def test_reversed_particle_order_gives_a_bit_identical_map(path_runner):
     """Integer sums: unlike float blending (a few ulps apart, tests/shadows/fom/), not one bit moves."""
     p = cloud(3000, seed=7, alpha=0.3)
-    _, a = channels(runner, p, "fom", {"fom__coefficients": 8}, "binned")
+    _, a = channels(path_runner, p, "fom", {"fom__coefficients": 8}, "binned")
     rev = make_particles(p.position[::-1].copy(), p.radius[::-1].copy(), p.alpha[::-1].copy())
-    _, b = channels(runner, rev, "fom", {"fom__coefficients": 8}, "binned")
+    _, b = channels(path_runner, rev, "fom", {"fom__coefficients": 8}, "binned")
     assert np.array_equal(a, b) and np.abs(a).max() > 1.0
 
 
-def test_large_particles_through_the_shared_list(runner):
+def test_large_particles_through_the_shared_list(path_runner):
     """8,000 particles over a 32² map: 4 bin entries a particle (BIN_SPLIT_MIN), so the large
     ones go to the shared list every tile reads; the sums stay the model's."""
     p = cloud(8000, seed=3, alpha=0.02, radius=1.5, spread=(1.5, 1.0, 1.5))
-    frame, binned = channels(runner, p, "moments", {}, "binned")
-    plan = runner.pass_.technique.map.binned.bins.plan
+    frame, binned = channels(path_runner, p, "moments", {}, "binned")
+    plan = path_runner.pass_.technique.map.binned.bins.plan
     tiles = -(-32 // BIN_TILE)
     assert plan.tiles == tiles and plan.split < tiles * tiles  # some particles cannot be binned tile by tile
     tau, depth = texel_taus(p, frame["psm.volume"], 32)
@@ -73,9 +73,9 @@ def test_large_particles_through_the_shared_list(runner):
 
 
 @pytest.mark.parametrize("alpha", [0.0, 1e-6, 1.0])
-def test_sound_for_every_alpha(runner, alpha):
+def test_sound_for_every_alpha(path_runner, alpha):
     p = cloud(300, seed=5, alpha=alpha, radius=0.5)
-    frame, ch = channels(runner, p, "fom", {"fom__coefficients": 8, "fom__window": "none"}, "binned")
+    frame, ch = channels(path_runner, p, "fom", {"fom__coefficients": 8, "fom__window": "none"}, "binned")
     pts, _ = ray_points(frame["psm.volume"], (0.5, 0.5))
     t = sample_points(frame, np.concatenate([pts, p.position.astype(np.float64)]))
     assert_sound(ch, t)
@@ -87,45 +87,45 @@ def test_sound_for_every_alpha(runner, alpha):
         assert np.abs(ch - want).max() < 1e-5 * max(np.abs(want).max(), 1e-3), alpha
 
 
-def test_a_single_particle(runner):
+def test_a_single_particle(path_runner):
     """Its disc's texels and optical depth are the model's; its depth is the volume's middle,
     where the GPU fit puts it (the read-back volume places it 1e-3 off in float64, so the
     moments are held to the raster splat's, which reads the same fit)."""
     p = make_particles([[0.0, 3.0, 0.0]], radius=0.8, alpha=0.5)
-    frame, ch = channels(runner, p, "moments", {"moments__count": 8}, "binned")
+    frame, ch = channels(path_runner, p, "moments", {"moments__count": 8}, "binned")
     tau, _ = texel_taus(p, frame["psm.volume"], 32)
-    _, raster = channels(runner, p, "moments", {"moments__count": 8}, "raster")
+    _, raster = channels(path_runner, p, "moments", {"moments__count": 8}, "raster")
     assert np.count_nonzero(ch[0]) == np.count_nonzero(tau[..., 0]) > 0
     assert np.abs(ch[0] - tau[..., 0]).max() < 1e-6 and np.abs(ch - raster).max() < 1e-6
 
 
-def test_float16_is_rounded_once(runner):
+def test_float16_is_rounded_once(path_runner):
     """The raster splat blends in float16 at every particle; the binned path converts its exact
     sum once, so each texel is within one float16 step of the float32 map (an image store's
     conversion may round towards zero: llvmpipe's does)."""
     p = cloud(2000, seed=9, alpha=0.2, radius=0.6)
     kw = {"moments__precision": "float16", "moments__bias": 5e-5}
-    _, exact = channels(runner, p, "moments", {**kw, "moments__precision": "float32"}, "binned")
-    _, binned = channels(runner, p, "moments", kw, "binned")
-    _, raster = channels(runner, p, "moments", kw, "raster")
+    _, exact = channels(path_runner, p, "moments", {**kw, "moments__precision": "float32"}, "binned")
+    _, binned = channels(path_runner, p, "moments", kw, "binned")
+    _, raster = channels(path_runner, p, "moments", kw, "raster")
     step = np.spacing(np.abs(exact).astype(np.float16)).astype(np.float64)  # one float16 step at each value
     assert (np.abs(binned - exact) <= step + 1e-6 * np.abs(exact).max()).all()
     assert (np.abs(raster - exact) > 10 * step).any()  # what blending in float16 costs
 
 
-def test_memory_counts_the_bins_and_the_raster_path_frees_them(runner):
+def test_memory_counts_the_bins_and_the_raster_path_frees_them(path_runner):
     p = cloud(500, seed=2)
-    channels(runner, p, "fom", {"fom__coefficients": 4}, "binned")
-    technique = runner.pass_.technique
+    channels(path_runner, p, "fom", {"fom__coefficients": 4}, "binned")
+    technique = path_runner.pass_.technique
     plan = technique.map.binned.bins.plan
     # counts, cursors (a number per bin), offsets (bins + 1) and the entries, 4 bytes each
     bins = 4 * (3 * (plan.tiles ** 2 + 1) + 1 + plan.capacity)
     assert technique.memory_bytes() == map_bytes(32, 9, "f4") + bins
-    channels(runner, p, "fom", {"fom__coefficients": 4}, "raster")
+    channels(path_runner, p, "fom", {"fom__coefficients": 4}, "raster")
     assert technique.memory_bytes() == map_bytes(32, 9, "f4") and technique.map.binned.bins is None
 
 
-def test_bins_over_the_memory_budget_are_refused_by_name(runner):
+def test_bins_over_the_memory_budget_are_refused_by_name(path_runner):
     p = cloud(200_000, seed=1, radius=0.05)
     with pytest.raises(GpuError, match=r"psm.map_accumulate=binned .* bin entries for 200000 particles.*psm.memory_budget_mb=1"):
-        channels(runner, p, "fom", {"fom__coefficients": 1, "psm__memory_budget_mb": 1}, "binned")
+        channels(path_runner, p, "fom", {"fom__coefficients": 1, "psm__memory_budget_mb": 1}, "binned")
