@@ -3,6 +3,9 @@ the 2D depth-function maps (FOM, moments) summed in compute against the float64 
 their channels (tests/depth_map_model.py, app/shadows/moments/reconstruction.py) and against
 the raster splat; bit-identical under any particle order; the shared list of large particles;
 the extremes; float16 rounded once; the bins' memory and their refusal."""
+from fractions import Fraction
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -129,3 +132,68 @@ def test_bins_over_the_memory_budget_are_refused_by_name(path_runner):
     p = cloud(200_000, seed=1, radius=0.05)
     with pytest.raises(GpuError, match=r"psm.map_accumulate=binned .* bin entries for 200000 particles.*psm.memory_budget_mb=1"):
         channels(path_runner, p, "fom", {"fom__coefficients": 1, "psm__memory_budget_mb": 1}, "binned")
+
+
+FIXED_SOURCE = (Path(__file__).resolve().parents[2] / "shaders/shadows/depth_map/fixed.glsl").read_text()
+FIXED_PROBE = """#version 450 core
+layout(local_size_x = 1) in;
+layout(std430, binding = 0) readonly buffer In { float x[]; };
+layout(std430, binding = 1) writeonly buffer Out { uvec4 r[]; };
+uniform int u_n;
+""" + FIXED_SOURCE + """
+void main() {
+    int hi = 0; uint lo = 0u;
+    uint row = gl_GlobalInvocationID.x;
+    for (int k = 0; k < u_n; ++k) fixed_add(hi, lo, x[row * uint(u_n) + uint(k)]);
+    r[row] = uvec4(uint(hi), lo, floatBitsToUint(fixed_value(hi, lo)), 0u);
+}
+"""
+
+
+def _fixed_sums(rows: np.ndarray) -> tuple[list[int], list[float]]:
+    """Each row summed as the probe must: every x as sign(x) floor(|x| 2^40) (exact rationals), a
+    64-bit signed sum saturating at its ends; and its value in units of 1."""
+    low, high = -(1 << 63), (1 << 63) - 1
+    sums = []
+    for row in rows:
+        s = 0
+        for x in row.astype(np.float64):
+            q = Fraction(abs(float(x))) * (1 << 40)
+            s += (1 if x >= 0 else -1) * (q.numerator // q.denominator)
+            s = min(max(s, low), high)
+        sums.append(s)
+    return sums, [s / float(1 << 40) for s in sums]
+
+
+def test_fixed_point_sums_are_numpys_int64_sums_and_saturate(ctx):
+    rng = np.random.default_rng(5)
+    n = 64
+    rows = np.stack([
+        rng.normal(0, 1, n),                          # signs mixed: borrows and carries across the words
+        rng.normal(0, 1e-3, n),                       # small values (|x| 2^40 still millions of units)
+        np.full(n, 1e-13),                            # below one unit each: every one dropped
+        np.full(n, -(2.0 ** -40) * 3.5),              # 3 units each, negative
+        np.concatenate([np.full(n // 2, 8e6), np.full(n // 2, -1.0)]),  # saturates at 2^63 - 1, then down
+        np.concatenate([np.full(n // 2, -8e6), np.full(n // 2, 0.0)]),  # saturates at -2^63
+        rng.uniform(0, 16, n) * rng.choice([-1, 1], n),  # one particle's tau times a bounded value
+    ]).astype(np.float32)
+    prog = ctx.compute_shader(FIXED_PROBE)
+    src = ctx.buffer(rows.tobytes())
+    out = ctx.buffer(reserve=16 * len(rows))
+    try:
+        prog["u_n"].value = n
+        src.bind_to_storage_buffer(0)
+        out.bind_to_storage_buffer(1)
+        prog.run(len(rows))
+        ctx.memory_barrier(ctx.BUFFER_UPDATE_BARRIER_BIT)
+        got = np.frombuffer(out.read(), np.uint32).reshape(-1, 4)
+        assert ctx.error == "GL_NO_ERROR"
+    finally:
+        for o in (prog, src, out):
+            o.release()
+    sums, values = _fixed_sums(rows)
+    words = [(int(np.int32(np.uint32(h))) << 32) | int(l) for h, l in got[:, :2]]
+    assert words == sums
+    assert sums[2] == 0 and sums[4] < (1 << 63) - 1 and sums[5] == -(1 << 63)
+    value = got[:, 2].view(np.float32).astype(np.float64)
+    assert np.allclose(value, values, rtol=1e-6, atol=1e-9), (value, values)

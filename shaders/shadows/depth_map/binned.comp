@@ -22,6 +22,7 @@
 #include "gen/shadows/depth_map/constants.glsl"
 #include "shadows/psm/footprint.glsl"
 #include "shadows/depth_map/contribution.glsl"
+#include "shadows/depth_map/fixed.glsl"
 
 layout(local_size_x = PSM_BIN_TILE, local_size_y = PSM_BIN_TILE, local_size_z = 1) in;
 
@@ -66,38 +67,6 @@ void stage(uint slot, uint index) {
     for (int c = 0; c < MAP_TARGETS * 4; ++c) v[c] = 0.0;
     map_contribution(depth, 1.0, v);
     for (int c = 0; c < MAP_CHANNELS; ++c) s_values[c * PSM_BIN_STAGE + int(slot)] = v[c];
-}
-
-// The fixed point: (hi, lo) holds 2^FIXED_SHIFT x as hi + lo 2^-32 (hi two's complement), so a
-// unit is 2^-40 and |sum| < 2^23 (saturated beyond: T = exp(-8e6) is 0 long before). A value
-// keeps float32's relative precision down to |x| ~ 2^-16 (tau z^8 of a thin particle), where
-// 2^-32 units would round it to 1e-5 and bend the moments' Hankel matrices.
-const float FIXED_SCALE = 256.0;  // 2^FIXED_SHIFT, FIXED_SHIFT = 8
-
-// (hi, lo) += x. 2^8 |x| is split exactly (a float's fraction is a float; 2^32 times it an
-// integer below 2^32) but for bits below 2^-40, which are dropped.
-void fixed_add(inout int hi, inout uint lo, float x) {
-    float a = abs(x) * FIXED_SCALE, whole = floor(a);
-    int h = int(whole);
-    uint l = uint((a - whole) * 4294967296.0);
-    if (x < 0.0) {  // -(h + l 2^-32) in 64-bit two's complement
-        h = ~h + (l == 0u ? 1 : 0);
-        l = ~l + 1u;
-    }
-    uint carry;
-    lo = uaddCarry(lo, l, carry);
-    int sum = hi + h + int(carry);  // GLSL integer addition wraps; saturate instead
-    bool over = h >= 0 ? sum < hi : sum > hi;
-    hi = over ? (h >= 0 ? 0x7fffffff : int(0x80000000u)) : sum;
-    lo = over ? (h >= 0 ? 0xffffffffu : 0u) : lo;
-}
-
-float fixed_value(int hi, uint lo) {
-    if (hi < 0) {  // the magnitude, so that its fraction keeps a float's precision
-        uint m = ~lo + 1u;
-        return -(float(~hi + (lo == 0u ? 1 : 0)) + float(m) * (1.0 / 4294967296.0)) * (1.0 / FIXED_SCALE);
-    }
-    return (float(hi) + float(lo) * (1.0 / 4294967296.0)) * (1.0 / FIXED_SCALE);
 }
 
 void main() {
