@@ -58,6 +58,12 @@ def _ssbo_writer(ctx, keep, size=64):
     return buf, writer
 
 
+def _writer_and_reader(ctx, keep, source=READ_SSBO):
+    """(buffer, its writer, an output buffer, a reader program of ``source``)."""
+    buf, writer = _ssbo_writer(ctx, keep)
+    return buf, writer, keep(ctx.buffer(reserve=64)), keep(ctx.compute_shader(source))
+
+
 # reader -> (its source, how the written buffer is bound for it, the bit it needs, another bit)
 SSBO_READERS = {
     "storage block": (READ_SSBO, lambda buf: buf.bind_to_storage_buffer(0), "SHADER_STORAGE_BARRIER_BIT",
@@ -72,9 +78,7 @@ SSBO_READERS = {
 def test_ssbo_write_then_storage_or_uniform_block_read(ctx, objects, reader, barrier):
     source, bind, needed, other = SSBO_READERS[reader]
     with HazardRecorder(ctx) as rec:
-        buf, writer = _ssbo_writer(ctx, objects)
-        out = objects(ctx.buffer(reserve=64))
-        program = objects(ctx.compute_shader(source))
+        buf, writer, out, program = _writer_and_reader(ctx, objects, source)
         buf.bind_to_storage_buffer(0)
         writer.run(4)
         if barrier is not None:
@@ -299,9 +303,7 @@ def _site_of_next_line() -> str:
 
 def test_a_barrier_that_orders_nothing_is_told_apart_from_one_that_orders_a_read(ctx, objects):
     with HazardRecorder(ctx) as rec:
-        buf, writer = _ssbo_writer(ctx, objects)
-        out = objects(ctx.buffer(reserve=64))
-        reader = objects(ctx.compute_shader(READ_SSBO))
+        buf, writer, out, reader = _writer_and_reader(ctx, objects)
         buf.bind_to_storage_buffer(0)
         idle = _site_of_next_line()
         ctx.memory_barrier(moderngl.SHADER_STORAGE_BARRIER_BIT)  # nothing written yet: orders nothing
@@ -320,9 +322,7 @@ def test_a_barrier_between_a_read_and_a_later_store_is_used(ctx, objects):
     """Write after read: the store must not overtake the earlier dispatch's loads, which only a
     barrier between the two dispatches orders."""
     with HazardRecorder(ctx) as rec:
-        buf, writer = _ssbo_writer(ctx, objects)
-        out = objects(ctx.buffer(reserve=64))
-        reader = objects(ctx.compute_shader(READ_SSBO))
+        buf, writer, out, reader = _writer_and_reader(ctx, objects)
         buf.bind_to_storage_buffer(0)
         out.bind_to_storage_buffer(1)
         reader.run(4)  # reads buf (never written: no pending bit)
