@@ -20,15 +20,13 @@
 #include "gen/shadows/psm/params.glsl"
 #include "gen/shadows/psm/bins.glsl"
 #include "gen/shadows/depth_map/constants.glsl"
-#include "shadows/psm/footprint.glsl"
+#include "shadows/psm/bin_list.glsl"
 #include "shadows/depth_map/contribution.glsl"
 #include "shadows/depth_map/fixed.glsl"
 
 layout(local_size_x = PSM_BIN_TILE, local_size_y = PSM_BIN_TILE, local_size_z = 1) in;
 
 layout(std430, binding = PSM_PARTICLES_BUFFER) readonly buffer Particles { ParticleRecord particles[]; };
-layout(std430, binding = PSM_BIN_OFFSETS_BUFFER) restrict readonly buffer Offsets { uint bin_offsets[]; };
-layout(std430, binding = PSM_BIN_ENTRIES_BUFFER) restrict readonly buffer Entries { uint bin_entries[]; };
 
 // The map's targets (MAP_TARGETS of them, formats MAP_FORMAT_<t> from app/shadows/depth_map.py).
 layout(MAP_FORMAT_0, binding = 0) uniform restrict writeonly image2D u_target0;
@@ -49,19 +47,10 @@ shared vec4 s_disc[PSM_BIN_STAGE];                   // centre (texels), 1 / rad
 shared float s_alpha[PSM_BIN_STAGE];
 shared float s_values[MAP_CHANNELS * PSM_BIN_STAGE];  // [channel][slot]: the values at tau = 1
 
-// Entry j of the tile's particles: its bin [a, b), then the shared list from g.
-uint entry(uint j, uint a, uint b, uint g) {
-    return bin_entries[j < b - a ? a + j : g + (j - (b - a))];
-}
-
 void stage(uint slot, uint index) {
     ParticleRecord p = particles[index];
     PsmFootprint f;
-    // bin.comp binned it with the same test; should a driver's compile of it differ from this
-    // one (an FMA in one and not the other) the particle adds nothing: no texel is inside.
-    bool binned = psm_footprint(p, f);
-    s_disc[slot] = binned ? vec4(f.centre_texels, f.inv_radius_texels) : vec4(-1e30, -1e30, 1.0, 1.0);
-    s_alpha[slot] = binned ? f.alpha : 0.0;
+    bin_staged_disc(psm_footprint(p, f), f, s_disc[slot], s_alpha[slot]);  // not binned: adds nothing
     float depth = clamp((u_world_to_volume * vec4(p.position_radius.xyz, 1.0)).z, 0.0, 1.0);
     float v[MAP_TARGETS * 4];
     for (int c = 0; c < MAP_TARGETS * 4; ++c) v[c] = 0.0;
@@ -74,11 +63,8 @@ void main() {
     bool inside = all(lessThan(texel, ivec2(u_resolution)));
     uint me = gl_LocalInvocationIndex;
     int tile = int(gl_WorkGroupID.y) * u_bin_tiles + int(gl_WorkGroupID.x);
-    int shared_list = u_bin_tiles * u_bin_tiles;  // one chunk: bins [0, tiles^2), then the list
-    uint capacity = uint(u_bin_capacity);
-    uint a = min(bin_offsets[tile], capacity), b = min(bin_offsets[tile + 1], capacity);
-    uint g = min(bin_offsets[shared_list], capacity), h = min(bin_offsets[shared_list + 1], capacity);
-    uint count = (b - a) + (h - g);  // the same for the whole group: uniform branches below
+    BinList list = bin_list(tile, 0);  // one slice chunk
+    uint count = list.count;  // the same for the whole group: uniform branches below
 
     int hi[MAP_CHANNELS];
     uint lo[MAP_CHANNELS];
@@ -86,7 +72,7 @@ void main() {
     vec2 centre = vec2(texel) + 0.5;
     for (uint base = 0u; base < count; base += uint(PSM_BIN_STAGE)) {
         barrier();  // the previous batch is used up
-        if (base + me < count) stage(me, entry(base + me, a, b, g));
+        if (base + me < count) stage(me, bin_entry(list, base + me));
         barrier();
         // Texels past the map skip the sums, not the loop: every invocation reaches every barrier().
         uint batch = inside ? min(uint(PSM_BIN_STAGE), count - base) : 0u;

@@ -11,15 +11,13 @@
 #include "gen/shadows/psm/constants.glsl"
 #include "gen/shadows/psm/params.glsl"
 #include "gen/shadows/psm/bins.glsl"
-#include "shadows/psm/footprint.glsl"
+#include "shadows/psm/bin_list.glsl"
 #include "shadows/psm/encoding.glsl"
 
 layout(local_size_x = PSM_BIN_TILE, local_size_y = PSM_BIN_TILE, local_size_z = 1) in;
 
 layout(PSM_IMAGE_FORMAT, binding = PSM_IMAGE_PSM) uniform restrict writeonly image2DArray u_psm_image;
 layout(std430, binding = PSM_PARTICLES_BUFFER) readonly buffer Particles { ParticleRecord particles[]; };
-layout(std430, binding = PSM_BIN_OFFSETS_BUFFER) restrict readonly buffer Offsets { uint bin_offsets[]; };
-layout(std430, binding = PSM_BIN_ENTRIES_BUFFER) restrict readonly buffer Entries { uint bin_entries[]; };
 #if PSM_KEEP_LOCAL
 layout(PSM_IMAGE_FORMAT, binding = PSM_IMAGE_LOCAL) uniform writeonly image2DArray u_local;
 #endif
@@ -37,21 +35,12 @@ shared vec4 s_disc[PSM_BIN_STAGE];          // centre (texels), 1 / radius (texe
 shared float s_alpha[PSM_BIN_STAGE];
 shared int s_slice[PSM_BIN_STAGE];          // slice within the chunk
 
-// Entry j of the chunk's particles: the tile's bin [a, b), then the shared list from g.
-uint entry(uint j, uint a, uint b, uint g) {
-    return bin_entries[j < b - a ? a + j : g + (j - (b - a))];
-}
-
 void stage(uint slot, uint index, int first_slice) {
     PsmFootprint f;
-    // bin.comp binned it with the same test, so this is true and the slice is in the chunk. Both
-    // are float arithmetic in another program, though, which a driver may compile differently
-    // (an FMA in one and not the other): should they disagree, the particle adds nothing, or
-    // lands on the chunk's edge slice, and s_units is never indexed out of range.
-    bool binned = psm_footprint(particles[index], f);
-    // Not binned: a disc no texel is inside (q = inf), whatever f holds after an early return.
-    s_disc[slot] = binned ? vec4(f.centre_texels, f.inv_radius_texels) : vec4(-1e30, -1e30, 1.0, 1.0);
-    s_alpha[slot] = binned ? f.alpha : 0.0;
+    // bin.comp binned it with the same test, so this is true and the slice is in the chunk;
+    // should the two programs disagree (bin_staged_disc), the particle adds nothing, or lands on
+    // the chunk's edge slice, and s_units is never indexed out of range.
+    bin_staged_disc(psm_footprint(particles[index], f), f, s_disc[slot], s_alpha[slot]);
     s_slice[slot] = clamp(f.slice - first_slice, 0, PSM_BIN_CHUNK - 1);
 }
 
@@ -74,17 +63,12 @@ void main() {
         imageStore(u_mask_next, cover, uvec4(0u));
     }
 #endif
-    int shared_list = u_bin_tiles * u_bin_tiles * u_bin_chunks;
-    uint capacity = uint(u_bin_capacity);
     float tau = 0.0;
     for (int chunk = 0; chunk < u_bin_chunks; ++chunk) {
         int first_slice = chunk * PSM_BIN_CHUNK;
         int slices = min(PSM_BIN_CHUNK, u_depth_slices - first_slice);
-        uint a = min(bin_offsets[tile * u_bin_chunks + chunk], capacity);
-        uint b = min(bin_offsets[tile * u_bin_chunks + chunk + 1], capacity);
-        uint g = min(bin_offsets[shared_list + chunk], capacity);
-        uint h = min(bin_offsets[shared_list + chunk + 1], capacity);
-        uint count = (b - a) + (h - g);  // the same for the whole group: uniform branches below
+        BinList list = bin_list(tile, chunk);
+        uint count = list.count;  // the same for the whole group: uniform branches below
         if (count == 0u) {
             // No particle in this chunk of the tile: the ray's value carries through it.
             if (inside)
@@ -95,7 +79,7 @@ void main() {
         for (int s = 0; s < slices; ++s) s_units[s * RAYS + int(me)] = 0u;
         for (uint base = 0u; base < count; base += uint(PSM_BIN_STAGE)) {
             barrier();  // the previous batch is used up
-            if (base + me < count) stage(me, entry(base + me, a, b, g), first_slice);
+            if (base + me < count) stage(me, bin_entry(list, base + me), first_slice);
             barrier();
             // Rays past the grid skip the sums, but not the loop: every invocation reaches
             // every barrier() (a `continue` here would leave the loop's barriers in
