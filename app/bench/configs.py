@@ -208,8 +208,7 @@ def psm_configs(quick: bool) -> list[Config]:
     for extreme in PARTICLE_EXTREMES:
         out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, **extreme, "psm.coverage": True},
                      {"psm.voxelize": ("compute", "binned")})
-        out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **extreme, "psm.mode": "fom", "fom.resolution": 256,
-                                      "fom.coefficients": 4, "fom.window": "none"},
+        out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **extreme, **MAP_DECISION},
                      {"psm.map_accumulate": ("raster", "binned")})
     # The scenes made to break FOM and the moments: every technique on them.
     for scene in BREAK_SCENES:

@@ -96,10 +96,9 @@ TECHNIQUE_RUNS = (
 # psm.map_accumulate=binned sums in 64-bit fixed point and rounds to the map's format once, where
 # the raster splat blends in that format at every particle: its float16 maps, and one float32
 # map (the same sums in another arithmetic) beside their raster twins above.
+BINNED_FLOAT32 = {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7}
 TECHNIQUE_RUNS += tuple({**run, "psm.map_accumulate": "binned"} for run in TECHNIQUE_RUNS
-                        if run["psm.mode"] == "moments" and (run["moments.precision"] == "float16" or (
-                            run["moments.resolution"] == 256 and run["moments.bias"] == 5e-7
-                            and "moments.overestimation" not in run)))
+                        if run == BINNED_FLOAT32 or run.get("moments.precision") == "float16")
 TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers")  # dense: the main scene
 
 

@@ -32,13 +32,14 @@ from app.gpu.interface import BlockBuffer, GlslConstants
 from app.gpu.uniforms import write_uniform
 from app.particles.fit import FittedVolume, GpuVolumeFit
 from app.shadows.depth_map_binned import BinnedAccumulation
+from app.shadows.psm.constants import TAU_MAX_LOCAL
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import MIB, ParticleShadowBinding, ParticleShadowTechnique
 
 MAX_TARGETS = 5  # 2 * 8 + 1 Fourier channels in 4-channel targets
 CONSTANTS = GlslConstants("shadows/depth_map/constants.glsl", {
     "MAP_MAX_TARGETS": MAX_TARGETS,  # size of the sampler array u_map
-    "MAP_TAU_MAX_LOCAL": 16.0,       # one particle's optical depth cap (T = 1e-7; -ln 0 is undefined)
+    "MAP_TAU_MAX_LOCAL": TAU_MAX_LOCAL,  # one particle's optical depth cap, the PSM's (optical_depth format)
 }, doc="app/shadows/depth_map.py")
 BYTES = {"f4": 4, "f2": 2}
 
