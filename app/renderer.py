@@ -261,9 +261,7 @@ class Renderer:
     def timings(self, window: int = 60) -> list[dict]:
         """Per scope: last, rolling mean, min, max GPU ms over ``window`` frames; passes with steps
         also get a total row (the sum of their steps' means)."""
-        recent = self.timers.frame - 8
-        live = (s for s in map(self.timers.stats.get, self.timers.order) if s.samples and s.last_frame >= recent)
-        return [{"pass": s.name, **s.summary(window)} for s in live]
+        return [{"pass": name, **summary} for name, summary in self.timers.table(window, since=self.timers.frame - 8)]
 
     def release(self):
         self._park_framebuffer()

@@ -19,10 +19,10 @@ from __future__ import annotations
 import time
 import weakref
 from collections import deque
-from itertools import islice
-from math import fsum
 from contextlib import nullcontext
 from dataclasses import dataclass, field
+from itertools import islice
+from math import fsum
 
 import moderngl
 
@@ -172,8 +172,11 @@ class GpuTimers:
         """{scope: ms} of the newest frame each scope has a result for, in first-seen order."""
         return {n: self.stats[n].last for n in self.order if self.stats[n].samples}
 
-    def table(self, window: int = 60) -> list[tuple[str, dict]]:
-        return [(n, self.stats[n].summary(window)) for n in self.order]
+    def table(self, window: int = 60, since: int | None = None) -> list[tuple[str, dict]]:
+        """(scope, summary) in first-seen order; with ``since``, only the scopes timed in frame
+        ``since`` or later (the others' summaries are not computed)."""
+        live = lambda s: since is None or (s.samples and s.last_frame >= since)
+        return [(n, self.stats[n].summary(window)) for n in self.order if live(self.stats[n])]
 
     def rolling_ms(self, name: str, window: int = 60) -> float | None:
         return self.stats[name].summary(window)["mean"] if name in self.stats else None
