@@ -123,7 +123,7 @@ class HazardRecorder:
         self._parsed: dict[int, tuple] = {}  # program GL name -> _declarations of its sources
         self._program_names: dict[int, str] = {}
         self._stack = None
-        # Which glMemoryBarrier call sites order something (barrier_use): a site is used when it
+        # Which glMemoryBarrier call sites order something: a site is used when it
         # cleared a pending bit that a later access went through, or when it stands between an
         # access of a resource and a later incoherent write of it (write after read: an
         # execution dependency, which only a barrier gives between two dispatches).
