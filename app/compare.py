@@ -25,7 +25,7 @@ from app.errors import GpuError
 from app.renderer import Renderer
 from app.scene import ParticleSystem, effective_emitters
 from app.settings import Settings
-from app.shadows.technique import MIB
+from app.shadows.technique import MIB, technique_class
 
 VIEWS = ("split", "diff", "a", "b")
 DEFAULT_DIFF_SCALE = 32.0  # 8-bit units at the ends of the colour scale
@@ -36,28 +36,18 @@ class BudgetError(GpuError):
     """B's particle shadow does not fit the memory budget beside A's."""
 
 
-def planned_memory_bytes(settings: Settings, scene) -> int | None:
+def planned_memory_bytes(settings: Settings, scene) -> int:
     """GPU memory the particle shadow of ``settings`` will hold on ``scene``, before anything is
-    allocated: the PSM layout's, and with psm.voxelize=binned its bins, sized by the function
-    the binned path sizes its buffers with (app/shadows/psm/binned.py ``plan_bins``) from the
-    particle count the settings give the scene's emitters. None where the technique only knows
-    it once built (then the rendered frame's stats tell)."""
-    if settings["psm.mode"] != "psm":
-        return None
-    from app.shadows.psm.binned import plan_bins
-    from app.shadows.psm.layout import PsmLayout
-
-    layout = PsmLayout.from_settings(settings)
-    if not layout.binned:
-        return layout.memory_bytes()
-    particles = ParticleSystem(effective_emitters(scene, settings))  # the count only: nothing is evaluated
-    return layout.memory_bytes() + plan_bins(layout, particles).memory_bytes()
+    allocated: its technique's ``planned_memory_bytes`` (app/shadows/technique.py; the bins of
+    the binned paths included) for the particle count the settings give the scene's emitters."""
+    count = ParticleSystem(effective_emitters(scene, settings)).count  # the count only: nothing is evaluated
+    return technique_class(settings["psm.mode"]).planned_memory_bytes(settings, int(count))
 
 
 def check_fits_beside(a_bytes: int, b_settings: Settings, budget_mb: int, scene) -> None:
     """Refuse B when its planned particle-shadow memory and A's exceed ``budget_mb`` together."""
     need = planned_memory_bytes(b_settings, scene)
-    if need is not None and a_bytes + need > budget_mb * MIB:
+    if a_bytes + need > budget_mb * MIB:
         raise BudgetError(f"compare: B does not fit the memory budget beside A: A's particle shadow holds "
                           f"{a_bytes / MIB:.1f} MiB and B's needs {need / MIB:.1f} MiB, together over "
                           f"A's psm.memory_budget_mb={budget_mb}; lower B's psm.resolution or psm.depth, "
@@ -169,7 +159,7 @@ class Compare:
         frame = self.a.last_frame
         if frame is not None and "psm.memory_bytes" in frame.stats:
             return int(frame.stats["psm.memory_bytes"])
-        return planned_memory_bytes(self.a.settings, self.scene) or 0
+        return planned_memory_bytes(self.a.settings, self.scene)
 
     def set_a(self, settings: Settings):
         self.a.settings = settings.copy()

@@ -38,3 +38,16 @@ def test_binned_bins_count_against_the_compare_budget(default_scene):
     with pytest.raises(BudgetError, match=rf"B's needs {need / MIB:.1f} MiB"):
         check_fits_beside(0, b, budget_mb, default_scene)
     check_fits_beside(0, b, -(-need // MIB), default_scene)  # room for the bins: taken
+
+
+@pytest.mark.parametrize("mode, key", (("fom", "fom.resolution"), ("moments", "moments.resolution"),
+                                       ("external", "psm.resolution")))
+def test_every_technique_counts_against_the_compare_budget(default_scene, mode, key):
+    """B's 2D map (1024^2: 4 to 68 MiB) is refused beside an A that leaves no room for it, and
+    taken where it fits: the budget check knows every technique's memory, not only the PSM's."""
+    b = small_settings(default_scene, **{"psm.mode": mode, key: 1024})
+    need = planned_memory_bytes(b, default_scene)
+    assert need >= 1024 * 1024
+    with pytest.raises(BudgetError, match=rf"B's needs {need / MIB:.1f} MiB"):
+        check_fits_beside(64 * MIB, b, 64, default_scene)
+    check_fits_beside(0, b, -(-need // MIB), default_scene)

@@ -31,7 +31,7 @@ from app.frame import Resources
 from app.gpu.interface import BlockBuffer, GlslConstants
 from app.gpu.uniforms import write_uniform
 from app.particles.fit import FittedVolume, GpuVolumeFit
-from app.shadows.depth_map_binned import BinnedAccumulation
+from app.shadows.depth_map_binned import BinnedAccumulation, plan_map_bins
 from app.shadows.psm.constants import TAU_MAX_LOCAL
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import MIB, ParticleShadowBinding, ParticleShadowTechnique
@@ -183,18 +183,31 @@ class DepthMapTechnique(ParticleShadowTechnique):
         self.map = DepthMap(ctx, shaders, self.contribution, self.mode)
         self.sample_params = BlockBuffer(ctx, self.sample_block)
 
+    @classmethod
+    def map_shape(cls, settings) -> tuple[int, int, str]:
+        """(resolution, values a texel, texture dtype) of the map ``settings`` ask for."""
+        raise NotImplementedError
+
     def memory_bytes(self) -> int:
         return self.map.memory_bytes()
 
-    def splat(self, frame, resolution: int, channels: int, dtype: str, defines: dict, params: dict,
+    @classmethod
+    def planned_memory_bytes(cls, settings, count: int) -> int:
+        resolution, channels, dtype = cls.map_shape(settings)
+        need = map_bytes(resolution, channels, dtype)
+        if settings["psm.map_accumulate"] == "binned":
+            need += plan_map_bins(resolution, need, count).memory_bytes()
+        return need
+
+    def splat(self, frame, defines: dict, params: dict,
               includes: dict | None = None, blocks=()) -> DepthMapBinding:
-        """Allocate (if the size changed), splat the frame's particles, write the sample block
+        """Allocate (if ``map_shape`` changed), splat the frame's particles, write the sample block
         (``params`` besides the target count) and return the binding; ``includes`` rename the
         technique's variant includes for the splat and the consumers alike, ``blocks`` (bound
         before the splat) are more parameter blocks both read."""
         for block in blocks:
             block.bind()
-        self.map.allocate(resolution, channels, dtype, frame.settings["psm.memory_budget_mb"])
+        self.map.allocate(*self.map_shape(frame.settings), frame.settings["psm.memory_budget_mb"])
         volume = self.map.build(frame, f"psm.{self.mode}", defines, includes)
         frame["psm.volume"] = volume
         frame[f"{self.mode}.map"] = self.map.textures[0]

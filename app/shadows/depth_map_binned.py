@@ -29,6 +29,11 @@ IMAGE_FORMATS = {("f4", 1): "r32f", ("f4", 2): "rg32f", ("f4", 4): "rgba32f",
 BIN_DEFINES = {"PSM_COVERAGE": 0}  # bin.comp without the PSM's coverage mask
 
 
+def plan_map_bins(resolution: int, map_bytes: int, count: int) -> BinPlan:
+    """The bins of ``count`` particles over a resolution^2 map of ``map_bytes``."""
+    return plan_grid(resolution, 1, map_bytes, count, BIN_BUDGET_FRACTION)
+
+
 class BinnedAccumulation:
     """The bins and parameter blocks of the binned path of one DepthMap."""
 
@@ -37,9 +42,6 @@ class BinnedAccumulation:
         self.grid_params = BlockBuffer(ctx, PARAMS)  # the map's grid as bin.comp reads it: one slice
         self.bin_params = BlockBuffer(ctx, BINS)
         self.bins: Bins | None = None
-
-    def plan(self, resolution: int, map_bytes: int, count: int) -> BinPlan:
-        return plan_grid(resolution, 1, map_bytes, count, BIN_BUDGET_FRACTION)
 
     def _reserve(self, plan: BinPlan, map_bytes: int, count: int, budget_mb: int) -> Bins:
         """Bins for ``plan``: kept while they fit, else refused (before anything is allocated)
@@ -58,7 +60,7 @@ class BinnedAccumulation:
         """Bin frame.particles and sum them into ``textures`` (the map's targets, written whole)."""
         ctx = self.ctx
         count = int(frame.particles.count)
-        plan = self.plan(resolution, map_bytes, count)
+        plan = plan_map_bins(resolution, map_bytes, count)
         bins = self._reserve(plan, map_bytes, count, frame.settings["psm.memory_budget_mb"])
         self.grid_params.write({"u_resolution": resolution, "u_depth_slices": 1, "u_layers": 1, "u_mask_layer": 0,
                                 "u_mask_tiles": 1, "u_tile_texels": resolution})

@@ -7,6 +7,9 @@ A technique, made by the pass (app/shadows/passes.py) with ``cls(ctx, shaders)``
                         ``frame.step(...)`` scope), writes its own resources to the frame and
                         returns a ParticleShadowBinding;
   ``memory_bytes()``    the GPU memory of what it holds now (textures and buffers), in bytes;
+  ``planned_memory_bytes(settings, count)``  (a classmethod) what ``memory_bytes()`` will be
+                        once it has built a frame of ``count`` particles with ``settings``,
+                        known before anything is allocated (the compare mode's budget check);
   ``release()``         frees all of it.
 Class attributes: ``mode`` (its psm.mode value), ``settings_group`` and ``settings_keys`` (the
 settings that change what it builds), ``writes`` (frame resources besides particle_shadow),
@@ -99,6 +102,12 @@ class ParticleShadowTechnique:
         raise NotImplementedError
 
     def memory_bytes(self) -> int:
+        raise NotImplementedError
+
+    @classmethod
+    def planned_memory_bytes(cls, settings, count: int) -> int:
+        """``memory_bytes()`` after building a frame of ``count`` (> 0) particles with ``settings``,
+        from the sizes the build allocates by (tests/shadows/test_planned_memory.py holds them equal)."""
         raise NotImplementedError
 
     def release(self) -> None:

@@ -102,7 +102,7 @@ class SettingsPanel:
                     except PsmlabError as exc:
                         self.error = str(exc)
             if group == "psm" and "psm.memory_bytes" in self.stats:  # every allocation of the technique, bins included
-                imgui.text_disabled(f"PSM GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
+                imgui.text_disabled(f"{settings['psm.mode']} GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
         if self.error:
             error_text(self.error)
         return changed_to

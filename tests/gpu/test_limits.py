@@ -7,7 +7,6 @@ runs what it is given, so neither shows in a rendering test.
 The group counts are computed by the planning functions the passes dispatch with; the expected
 bound is the GL table, not the code."""
 import ctypes
-from types import SimpleNamespace
 
 import pytest
 
@@ -57,7 +56,7 @@ def dispatches_at_maxima():
         out += [(f"psm clear ({voxelize})", (*layout.ray_groups, layout.layers)),
                 (f"psm propagate ({voxelize})", (*layout.ray_groups, 1))]
     out.append(("psm voxelize (compute)", (*limits.grid(n), 1)))
-    bins = plan_bins(PsmLayout(1024, 512, "rgba8", True, False, "binned", 64), SimpleNamespace(count=n))
+    bins = plan_bins(PsmLayout(1024, 512, "rgba8", True, False, "binned", 64), n)
     out += [("psm bin", (*limits.grid(-(-n // BIN_STAGE)), 1)), ("psm binned", (bins.tiles, bins.tiles, 1))]
     for interleave in _choices("ssao.interleave"):
         grid = layer_size(size, interleave)

@@ -56,6 +56,10 @@ class ExternalTechnique(ParticleShadowTechnique):
     def memory_bytes(self) -> int:
         return self.resolution * self.resolution  # one R8 texture
 
+    @classmethod
+    def planned_memory_bytes(cls, settings, count: int) -> int:
+        return settings["psm.resolution"] ** 2
+
     def build(self, frame: Frame) -> ExternalBinding:
         n = frame.settings["psm.resolution"]
         if self.res.stale(n):

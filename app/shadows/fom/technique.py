@@ -76,9 +76,13 @@ class FomTechnique(DepthMapTechnique):
     glsl = "shadows/fom/sample.glsl"
     sample_block = SAMPLE
 
+    @classmethod
+    def map_shape(cls, settings) -> tuple[int, int, str]:
+        return settings["fom.resolution"], 2 * settings["fom.coefficients"] + 1, "f4"
+
     def build(self, frame: Frame) -> DepthMapBinding:
         s = frame.settings
         terms = s["fom.coefficients"]
         sigma = window_factors(s["fom.window"], terms) + [0.0] * (MAX_TERMS - terms)
-        return self.splat(frame, s["fom.resolution"], 2 * terms + 1, "f4", {"FOM_TERMS": terms},
+        return self.splat(frame, {"FOM_TERMS": terms},
                           {"u_sigma": np.reshape(sigma, (2, 4)), "u_terms": terms})

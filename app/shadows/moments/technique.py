@@ -105,12 +105,17 @@ class MomentsTechnique(DepthMapTechnique):
         self.quantization = BlockBuffer(ctx, QUANTIZATION)
         self.quantization.write(quantization_values())
 
+    @classmethod
+    def map_shape(cls, settings) -> tuple[int, int, str]:
+        return (settings["moments.resolution"], channel_count(settings["moments.count"]),
+                DTYPES[settings["moments.precision"]])
+
     def build(self, frame: Frame) -> DepthMapBinding:
         s = frame.settings
         key = variant(s)
         basis, count, _ = key
         bias_vector = list(POWER_BIAS[count]) + [0.0] * (8 - count) if basis == "power" else [0.0] * 8
-        return self.splat(frame, s["moments.resolution"], channel_count(count), DTYPES[s["moments.precision"]], {},
+        return self.splat(frame, {},
                           {"u_bias_vector": np.reshape(bias_vector, (2, 4)), "u_bias": float(s["moments.bias"]),
                            "u_overestimation": float(s["moments.overestimation"])},
                           includes={VARIANT_INCLUDE: f"gen/{VARIANTS[key].path}"}, blocks=(self.quantization,))

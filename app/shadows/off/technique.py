@@ -30,3 +30,7 @@ class OffTechnique(ParticleShadowTechnique):
 
     def memory_bytes(self) -> int:
         return 0
+
+    @classmethod
+    def planned_memory_bytes(cls, settings, count: int) -> int:
+        return 0

@@ -51,11 +51,11 @@ class BinPlan:
         return self.counter_bytes() + self.capacity * 4
 
 
-def plan_bins(layout, particles) -> BinPlan:
-    """The bins of this frame's particles for the PSM of ``layout``."""
+def plan_bins(layout, count: int) -> BinPlan:
+    """The bins of a frame of ``count`` particles for the PSM of ``layout``."""
     n = layout.resolution
     return plan_grid(n, layout.depth_slices, n * n * layout.slice_layers * layout.bytes_per_texel,
-                     int(particles.count), BIN_BUDGET_FRACTION)
+                     count, BIN_BUDGET_FRACTION)
 
 
 def plan_grid(resolution: int, depth_slices: int, target_bytes: int, count: int, fraction: float) -> BinPlan:

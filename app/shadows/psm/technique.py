@@ -131,7 +131,7 @@ class PsmTechnique(ParticleShadowTechnique):
     def _plan_bins(self, layout: PsmLayout, frame: Frame) -> None:
         """Bins for this frame's particles: kept while they fit, else refused over the budget
         (before anything is allocated) or replaced."""
-        plan = self.bin_plan = binned.plan_bins(layout, frame.particles)
+        plan = self.bin_plan = binned.plan_bins(layout, int(frame.particles.count))
         if self.bins is not None and self.bins.fits(plan):
             return
         binned.check_shared_memory(self.ctx)
@@ -158,6 +158,11 @@ class PsmTechnique(ParticleShadowTechnique):
             return 0
         bins = self.bins.plan.memory_bytes() if self.bins is not None and self.layout.binned else 0
         return self.layout.memory_bytes() + bins
+
+    @classmethod
+    def planned_memory_bytes(cls, settings, count: int) -> int:
+        layout = PsmLayout.from_settings(settings)
+        return layout.memory_bytes() + (binned.plan_bins(layout, count).memory_bytes() if layout.binned else 0)
 
     # -- the frame ------------------------------------------------------------------------
     def build(self, frame: Frame) -> PsmBinding:
