@@ -178,9 +178,6 @@ class GpuTimers:
         live = lambda s: since is None or (s.samples and s.last_frame >= since)
         return [(n, self.stats[n].summary(window)) for n in self.order if live(self.stats[n])]
 
-    def rolling_ms(self, name: str, window: int = 60) -> float | None:
-        return self.stats[name].summary(window)["mean"] if name in self.stats else None
-
     def forget(self, prefix: str = ""):
         """Drop scopes (e.g. after a pass is reconfigured) so stale numbers are not shown."""
         for n in [n for n in self.order if n.startswith(prefix)]:
