@@ -7,7 +7,7 @@ Data flows one way, each module importing only those above it:
   stats.py, progress.py          percentiles and Pareto fronts; the progress bar
   accuracy.py                    errors against the exact PSM and SSAO references
   measure.py                     timed frames of each configuration on the GPU
-  probes.py                      the copy bandwidth probe (shaders/bench/copy.comp)
+  probes.py                      the probes: copy bandwidth, texture rate, blend rate (shaders/bench/)
   cpu_profile.py                 the CPU side of a frame
   lookup.py, targets.py          reading a results document; the issue's targets
   run.py                         run_bench: the suites, into the results document

@@ -8,7 +8,8 @@ timer-query ring (the talk's "non-blocking timestamp queries"); ``ctx.finish()``
 frames; so does the suite total (``psm.total``: per frame, the sum of that frame's ``psm.*``
 scopes; ``ssao.total`` likewise; ``gpu.total``: every scope; for the particles suite also
 ``particles.steps``, the sum of the bounds, fit and sort steps). Accuracy (app/bench/accuracy.py)
-is measured on the last timed frame.
+is measured on the last timed frame. One more frame counts each raster step's samples passed
+(``counted_samples``: the fragments it wrote or blended), for the fill-rate table.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ import moderngl
 from app.bench.configs import PARTICLE_STEPS, PATH_STEPS, Config, BenchScenes, label_of, plain_settings, swept_values
 from app.bench.stats import frame_sums, percentiles
 from app.errors import PsmlabError
+from app.gpu.timers import GpuTimers
 from app.renderer import Renderer
 
 
@@ -30,6 +32,7 @@ class BenchRun:
     configs: list = field(default_factory=list)  # result dicts
     bandwidth: list = field(default_factory=list)
     texture_rate: list = field(default_factory=list)
+    blend_rate: list = field(default_factory=list)
     cpu: list = field(default_factory=list)
     notes: list = field(default_factory=list)
 
@@ -71,6 +74,23 @@ def serialized_scopes(renderer, frames: int) -> dict:
     out = {name: percentiles(timers.stats[name].samples) for name in timers.order}
     timers.forget()
     return out
+
+
+def counted_samples(renderer) -> dict:
+    """{scope: samples passed} of one more frame timed by a counting GpuTimers (count_samples:
+    GL_SAMPLES_PASSED beside each timer), the scopes that wrote any: each raster step's
+    fragments written or blended, for its fill rate (app/bench/report.py). A frame of its own,
+    so the timed frames carry no extra query."""
+    plain = renderer.timers
+    counting = renderer.timers = GpuTimers(renderer.ctx, count_samples=True)
+    try:
+        renderer.render()
+        renderer.ctx.finish()
+        counting.drain()
+        return {name: n for name, n in counting.latest_counts().items() if n > 0}
+    finally:
+        renderer.timers = plain
+        counting.release()
 
 
 def scope_rows(samples: dict, suite: str) -> tuple[dict, dict]:
@@ -158,7 +178,8 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                 row["particles_memory_bytes"] = {k: v for k, v in frame.stats.items()
                                                  if k.startswith("particles.") and k.endswith("_bytes")}
                 row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
-                if serialized_frames:  # after the accuracy, which reads the timed frame's results
+                row["samples"] = counted_samples(renderer)  # after the accuracy, which reads the timed frame's results
+                if serialized_frames:
                     row["scopes_serialized"] = serialized_scopes(renderer, serialized_frames)
             except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on
                 row.update(scopes={}, totals={}, note=f"not measured: {exc}",

@@ -18,6 +18,7 @@ from app.bench.targets import check_targets
 from app.errors import PsmlabError
 
 _LISTS = ("configs", "bandwidth", "texture_rate", "cpu")
+_OPTIONAL_LISTS = ("blend_rate",)  # absent from documents written before the blend-rate probe
 _REQUIRED = ("tool", "date", "device", "suites", "frames", "warmup", *_LISTS)
 
 
@@ -69,8 +70,8 @@ def merge_results(paths) -> dict:
               "merged_from": [{"file": str(p), "date": d["date"], "suites": d["suites"], "command": d.get("command")}
                               for p, d in zip(paths, docs)],
               "notes": [f"{p}: {n}" for p, d in zip(paths, docs) for n in d.get("notes", [])]}
-    for key in _LISTS:
-        merged[key] = [{**row, "merged_from": str(p)} for p, d in zip(paths, docs) for row in d[key]]
+    for key in (*_LISTS, *_OPTIONAL_LISTS):
+        merged[key] = [{**row, "merged_from": str(p)} for p, d in zip(paths, docs) for row in d.get(key, [])]
     ssao = next((d for d in docs if "ssao" in d["suites"]), None)
     merged["cache_fit"] = ssao.get("cache_fit", {}) if ssao else {}
     merged["cache_model"] = ssao.get("cache_model", []) if ssao else []

@@ -1,7 +1,9 @@
 """The probes of the hardware's limits, timed with the same GL timer queries as the passes:
 the bandwidth probe (shaders/bench/copy.comp, a plain storage-buffer copy, beside PSM
-propagation) and the texture-rate probe (shaders/bench/fetch.comp, point fetches of an R32F
-texture, coherent and scattered, beside the SSAO AO step)."""
+propagation), the texture-rate probe (shaders/bench/fetch.comp, point fetches of an R32F
+texture, coherent and scattered, beside the SSAO AO step) and the blend-rate probe
+(shaders/bench/blend.frag, one colour blended "over" into an RGBA16F target, full-screen
+triangles or small quads, beside the particles' raster draw)."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,6 +11,7 @@ import numpy as np
 from app.bench.stats import percentiles
 from app.gpu.interface import GlslConstants
 from app.gpu.programs import ShaderLibrary
+from app.gpu.state import ALPHA_BLEND, NEUTRAL, PipelineState
 from app.gpu.timers import GpuTimers
 
 LOCAL_SIZE = 256  # copy.comp's work-group size (its COPY_LOCAL_SIZE define)
@@ -18,6 +21,14 @@ FETCH = GlslConstants("bench/fetch.glsl", {
     "FETCH_TEXTURE_UNIT": 0,
     "FETCH_SUM_BUFFER": 0,
 }, doc="app/bench/probes.py")
+
+BLEND = GlslConstants("bench/blend.glsl", {
+    "BLEND_LAYERS": 16,   # times every pixel is blended per draw
+    "BLEND_QUAD_PX": 8,   # the "quads" pattern's squares, in pixels a side
+}, doc="app/bench/probes.py")
+BLEND_PATTERNS = ("fullscreen", "quads")
+BLEND_COLOR = (0.8, 0.5, 0.2, 0.25)  # the probe's colour and alpha
+BLEND_STATE = PipelineState(blend=ALPHA_BLEND)  # the particles' blend, no depth test
 
 
 def _scope_name(nbytes: int) -> str:
@@ -38,6 +49,8 @@ def _time_dispatch(ctx, timers, name: str, dispatch, reps: int, warmup: int) -> 
     ctx.finish()
     timers.drain()
     stats = percentiles(timers.stats[name].samples)
+    if timers.count_samples:
+        stats["samples_passed"] = timers.stats[name].counts[-1]
     timers.forget()
     return stats
 
@@ -138,3 +151,68 @@ def texture_rate_probe(ctx, sizes, reps: int, warmup: int, texels=None) -> list[
         timers.release()
         shaders.release()
     return out
+
+
+def blend_vertices(size, pattern: str) -> int:
+    """Vertices of one probe draw: BLEND_LAYERS full-screen triangles, or BLEND_LAYERS times the
+    BLEND_QUAD_PX squares (two triangles each) that tile ``size``."""
+    layers, side = BLEND["BLEND_LAYERS"], BLEND["BLEND_QUAD_PX"]
+    if pattern == "fullscreen":
+        return 3 * layers
+    return 6 * layers * (-(-size[0] // side)) * (-(-size[1] // side))
+
+
+def blend_rate_probe(ctx, sizes, reps: int, warmup: int, readback: bool = False, color=BLEND_COLOR) -> list[dict]:
+    """G pixels blended per second into an RGBA16F target of each size, per pattern of
+    BLEND_PATTERNS: every pixel BLEND_LAYERS times a draw, so ``pixels`` = W x H x BLEND_LAYERS,
+    checked against the samples the draw passed (GL_SAMPLES_PASSED, ``samples_passed``), of
+    ``color`` (RGBA, alpha the blend's). The target starts cleared to 0; with ``readback`` each row carries its image after the warm-up
+    and timed draws (``image``, (H, W, 4) float32, for tests)."""
+    shaders = ShaderLibrary(ctx)
+    timers = GpuTimers(ctx, count_samples=True)
+    programs = {"fullscreen": shaders.program("common/fullscreen.vert", "bench/blend.frag"),
+                "quads": shaders.program("bench/blend_quads.vert", "bench/blend.frag")}
+    out = []
+    try:
+        for w, h in sizes:
+            target = ctx.texture((w, h), 4, dtype="f2")
+            fbo = ctx.framebuffer([target])
+            try:
+                for pattern in BLEND_PATTERNS:
+                    out.append(_time_blend(ctx, timers, programs[pattern].program, fbo, target, pattern,
+                                           reps, warmup, readback, color))
+            finally:
+                # framebuffer 0 first: moderngl binds the last framebuffer it used again when it
+                # makes a new one, a released one included (GL_INVALID_OPERATION)
+                ctx.detect_framebuffer(0).use()
+                fbo.release()
+                target.release()
+    finally:
+        NEUTRAL.apply(ctx)
+        timers.release()
+        shaders.release()
+    return out
+
+
+def _time_blend(ctx, timers, program, fbo, target, pattern: str, reps: int, warmup: int, readback: bool,
+                color) -> dict:
+    (w, h), layers = target.size, BLEND["BLEND_LAYERS"]
+    vao = ctx.vertex_array(program, [])
+    try:
+        program["u_color"].value = tuple(color)
+        if program.get("u_size", None) is not None:
+            program["u_size"].value = (w, h)
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 0.0)
+        BLEND_STATE.apply(ctx)
+        name = f"bench.blend_{w}x{h}_{pattern}"
+        vertices = blend_vertices((w, h), pattern)
+        stats = _time_dispatch(ctx, timers, name, lambda: vao.render(ctx.TRIANGLES, vertices=vertices), reps, warmup)
+    finally:
+        vao.release()
+    pixels, med = w * h * layers, stats["median_ms"]
+    row = {"id": name, "scope": name, "size": [w, h], "pattern": pattern, "layers": layers, "pixels": pixels, **stats,
+           "g_pixels_per_s": pixels / (med * 1e-3) / 1e9 if med else None}
+    if readback:
+        row["image"] = np.frombuffer(target.read(), np.float16).reshape(h, w, 4).astype(np.float32)
+    return row

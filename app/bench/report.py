@@ -16,6 +16,7 @@ from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SI
                               talk_psm, talk_ssao)
 from app.bench.lookup import cell as _cell, row as _row, section as _section, spread as _spread, table_head as _table_head
 from app.bench.defaults import defaults_table
+from app.bench.fill_rate import fill_rate_tables
 from app.bench.frame_suite import frame_table
 from app.bench.particle_paths import particle_paths_table
 from app.bench.plots import write_plots
@@ -384,7 +385,8 @@ def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
     out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _beyond_l2_table(doc)
            + _normals_table(doc) + _tuning_tables(doc) + _cache_table(doc)
-           + _technique_table(doc) + _targets_table(doc) + defaults_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + _particles_table(doc)
+           + _technique_table(doc) + _targets_table(doc) + defaults_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + fill_rate_tables(doc)
+           + _particles_table(doc)
            + particle_paths_table(doc) + _screen_table(doc) + frame_table(doc) + _cpu_tables(doc))
     if doc["notes"]:
         out += ["", "## Notes", ""] + [f"- {n}" for n in doc["notes"]]
@@ -428,6 +430,12 @@ def csv_rows(doc: dict) -> list[dict]:
                      **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
                      **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
                      "gb_per_s": "", "error_metric": "", "error": "", "note": "G fetches/s: " + _csv_value(r["g_fetches_per_s"])})
+    for r in doc.get("blend_rate") or []:
+        rows.append({"config": r["id"], "suite": "blend_rate", "scene": "",
+                     "label": f"blend {r['size'][0]}x{r['size'][1]} {r['pattern']}",
+                     **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
+                     **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
+                     "gb_per_s": "", "error_metric": "", "error": "", "note": "G pixels/s: " + _csv_value(r["g_pixels_per_s"])})
     for c in doc["cpu"]:
         base = {"config": c["id"], "suite": "cpu", "scene": c["scene"], "label": f"{c['particles']} particles",
                 **{k: _csv_value(c["swept"].get(k)) for k in SWEPT_KEYS}, "gb_per_s": "", "error_metric": "",

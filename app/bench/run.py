@@ -1,5 +1,6 @@
-"""One bench run: the suites in order (the bandwidth probe and the PSM sweep, the SSAO sweep, the
-particles, screen and whole-frame sweeps, the CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
+"""One bench run: the suites in order (the bandwidth probe and the PSM sweep, the texture-rate
+probe and the SSAO sweep, the blend-rate probe and the particles sweep, the screen and
+whole-frame sweeps, the CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
 SIGTERM keeps what was measured."""
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from app.bench.configs import (QUICK_FRAMES, SERIALIZED_FRAMES, SSAO_COMPARED, T
                                expected_work, frame_configs, particle_configs, psm_configs, screen_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
-from app.bench.probes import bandwidth_probe, texture_rate_probe
+from app.bench.probes import bandwidth_probe, blend_rate_probe, texture_rate_probe
 from app.bench.screen import ScreenPathAccuracy
 from app.bench.progress import Progress
 from app.bench.targets import check_targets
@@ -42,13 +43,17 @@ def modeled_cache(sizes, fit: dict) -> list[dict]:
 # The texture-rate probe's sizes: the talk's 2560x1600 full-res and one of its 4x4 layers.
 FETCH_SIZES = ((2560, 1600), (640, 400))
 FETCH_SIZES_QUICK = ((128, 80),)
+# The blend-rate probe's: the particle targets of issue 16 (1920x1200 at 8K, 1920x1080 at 1M).
+BLEND_SIZES = ((1920, 1200), (1920, 1080))
+BLEND_SIZES_QUICK = ((97, 61),)
 
 
 def _announce(stream, ctx, counts: dict, probe_sizes, suites, frames: int, warmup: int) -> None:
     stream.write(f"psmlab bench: {sum(counts.values())} configurations ("
                  + ", ".join(f"{k} {v}" for k, v in counts.items())
                  + (f") + bandwidth probe ({len(probe_sizes)} sizes" if "psm" in suites else "")
-                 + (" + texture-rate probe" if "ssao" in suites else "") + ")"
+                 + (" + texture-rate probe" if "ssao" in suites else "")
+                 + (" + blend-rate probe" if "particles" in suites else "") + ")"
                  + f"; {warmup} warm-up + {frames} timed frames each on {describe(ctx)['renderer']}\n")
     stream.flush()
 
@@ -67,6 +72,10 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         progress.advance("texture-rate probe")
         run_gpu_suite(ctx, "ssao", ssao_configs(quick), scenes, run, progress, SsaoAccuracy())
     if "particles" in suites:
+        progress.show("blend-rate probe")
+        run.blend_rate = blend_rate_probe(ctx, BLEND_SIZES_QUICK if quick else BLEND_SIZES,
+                                          reps=max(frames, 3), warmup=max(warmup, 1))
+        progress.advance("blend-rate probe")
         run_gpu_suite(ctx, "particles", particle_configs(quick), scenes, run, progress, ParticleResolutionAccuracy())
     if "screen" in suites:
         run_gpu_suite(ctx, "screen", screen_configs(quick), scenes, run, progress, ScreenPathAccuracy())
@@ -99,7 +108,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
     run = BenchRun(frames, warmup, quick)
     counts = expected_work(suites, quick)
     probe_sizes = (4 << 20,) if quick else (256 << 20, 16 << 20)
-    total = sum(counts.values()) + (1 if "psm" in suites else 0) + (1 if "ssao" in suites else 0)
+    total = sum(counts.values()) + sum(1 for s in ("psm", "ssao", "particles") if s in suites)  # + each probe
     _announce(stream, ctx, counts, probe_sizes, suites, frames, warmup)
     progress = Progress(total, stream)
     t0 = time.perf_counter()
@@ -131,6 +140,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "configs": run.configs,
         "bandwidth": run.bandwidth,
         "texture_rate": run.texture_rate,
+        "blend_rate": run.blend_rate,
         "cpu": run.cpu,
         "cache_fit": fit,
         "cache_model": cache,

@@ -13,6 +13,11 @@ draw overlaps, a barrier's drain) is counted in it, and the sum of the scopes is
 ``serialize = True`` (the bench's "alone" times, as a GPU profiler's serialized mode) makes each
 scope wait for the GPU to go idle (``ctx.finish()``) before it begins: each then times its own
 commands, at the cost of the overlap between passes that a real frame has.
+
+``GpuTimers(ctx, count_samples=True)`` (the bench's fill-rate frames) also counts, per scope,
+the samples that passed the depth test and reached the framebuffer (GL_SAMPLES_PASSED in the
+same query object as the timer): a raster step's fragments written or blended, 0 for compute.
+Its rings come from a pool of their own, so the plain timers never carry the extra query.
 """
 from __future__ import annotations
 
@@ -36,6 +41,7 @@ class ScopeStats:
     samples: deque = field(default_factory=lambda: deque(maxlen=HISTORY))
     last_frame: int = -1
     results_read: int = 0  # including invalid ones (llvmpipe reports 2^32-1 ns at times)
+    counts: deque = field(default_factory=lambda: deque(maxlen=HISTORY))  # samples passed (count_samples)
 
     def add(self, ms: float, frame: int):
         self.samples.append(ms)
@@ -57,8 +63,8 @@ class ScopeStats:
 
 
 class _Ring:
-    def __init__(self, ctx):
-        self.queries = [ctx.query(time=True) for _ in range(RING)]
+    def __init__(self, ctx, samples: bool = False):
+        self.queries = [ctx.query(time=True, samples=samples) for _ in range(RING)]
         self.pending = [None] * RING  # frame index each slot holds a result for
 
     # moderngl 5.13 queries have no release(): rings are pooled per context and reused by
@@ -91,25 +97,27 @@ class _Scope:
 _NO_SCOPE = nullcontext()
 
 
-_POOLS: "weakref.WeakKeyDictionary[moderngl.Context, list[_Ring]]" = weakref.WeakKeyDictionary()
+# per context: (timer rings, timer + samples-passed rings)
+_POOLS: "weakref.WeakKeyDictionary[moderngl.Context, tuple[list[_Ring], list[_Ring]]]" = weakref.WeakKeyDictionary()
 
 
-def _context_pool(ctx) -> list:
-    pool = _POOLS.get(ctx)
-    if pool is None:
-        pool = _POOLS[ctx] = []
+def _context_pool(ctx, samples: bool = False) -> list:
+    pools = _POOLS.get(ctx)
+    if pools is None:
+        pools = _POOLS[ctx] = ([], [])
         # llvmpipe's first query of a context reads 2^32-1 ns; warm that up here, ignored.
         q = ctx.query(time=True)
         with q:
             pass
         _ = q.elapsed
-    return pool
+    return pools[samples]
 
 
 class GpuTimers:
-    def __init__(self, ctx: moderngl.Context, enabled: bool = True):
+    def __init__(self, ctx: moderngl.Context, enabled: bool = True, count_samples: bool = False):
         self.ctx = ctx
         self.enabled = enabled
+        self.count_samples = count_samples  # also GL_SAMPLES_PASSED per scope (ScopeStats.counts)
         self.serialize = False  # finish() before each scope: its own commands alone (see above)
         self.frame = 0
         self._rings: dict[str, _Ring] = {}
@@ -118,7 +126,7 @@ class GpuTimers:
         self._open: str | None = None
         self.cpu_ms: deque = deque(maxlen=HISTORY)
         self._cpu_t0 = 0.0
-        self._pool: list[_Ring] = _context_pool(ctx) if enabled else []
+        self._pool: list[_Ring] = _context_pool(ctx, count_samples) if enabled else []
 
     def begin_frame(self):
         self._cpu_t0 = time.perf_counter()
@@ -136,7 +144,7 @@ class GpuTimers:
             raise RuntimeError(f"GPU timer scope '{name}' opened inside '{self._open}': GL timer queries cannot nest")
         ring = self._rings.get(name)
         if ring is None:
-            ring = self._rings[name] = self._pool.pop() if self._pool else _Ring(self.ctx)
+            ring = self._rings[name] = self._pool.pop() if self._pool else _Ring(self.ctx, self.count_samples)
             ring.pending = [None] * RING
             self.stats[name] = ScopeStats(name)
             self.order.append(name)
@@ -156,11 +164,15 @@ class GpuTimers:
     def _collect(self, name, ring, slot):
         f = ring.pending[slot]
         if f is not None:
-            ns = ring.queries[slot].elapsed
+            q = ring.queries[slot]
+            ns = q.elapsed
             ring.pending[slot] = None
-            self.stats[name].results_read += 1
+            stats = self.stats[name]
+            stats.results_read += 1
             if 0 <= ns < 4294967295:
-                self.stats[name].add(ns / 1e6, f)
+                stats.add(ns / 1e6, f)
+            if self.count_samples:  # a count stands even where llvmpipe's time does not
+                stats.counts.append(q.samples)
 
     def drain(self):
         """Read every pending query (call after ctx.finish(); this may wait for the GPU)."""
@@ -171,6 +183,10 @@ class GpuTimers:
     def latest(self) -> dict[str, float]:
         """{scope: ms} of the newest frame each scope has a result for, in first-seen order."""
         return {n: self.stats[n].last for n in self.order if self.stats[n].samples}
+
+    def latest_counts(self) -> dict[str, int]:
+        """{scope: samples passed} of the newest frame each scope counted (count_samples)."""
+        return {n: self.stats[n].counts[-1] for n in self.order if self.stats[n].counts}
 
     def table(self, window: int = 60, since: int | None = None) -> list[tuple[str, dict]]:
         """(scope, summary) in first-seen order; with ``since``, only the scopes timed in frame

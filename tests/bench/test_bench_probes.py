@@ -1,8 +1,11 @@
 """The probes of the hardware's limits (app/bench/probes.py): the texture-rate probe fetches the
-texels its addresses say (checked against numpy), so its rate counts real fetches."""
+texels its addresses say (checked against numpy), so its rate counts real fetches; the
+blend-rate probe blends every pixel the times it says (samples passed, and the image against
+numpy's float16 repetition of the blend), so its rate counts real blends."""
 import numpy as np
 
-from app.bench.probes import FETCH, fetch_hash, fetch_texels, texture_rate_probe
+from app.bench.probes import (BLEND, BLEND_PATTERNS, FETCH, blend_rate_probe, blend_vertices, fetch_hash,
+                              fetch_texels, texture_rate_probe)
 
 
 def test_fetch_hash_is_lowbias32():
@@ -33,3 +36,45 @@ def test_the_probe_fetches_what_its_addresses_say(ctx):
     coherent, scattered = rows
     x, _ = fetch_texels(size, True)
     assert len(np.unique(x)) > size[0] // 2  # scattered really spreads over the row
+
+
+def _over_float16(color, blends: int, toward_zero: bool) -> np.ndarray:
+    """RGBA after ``blends`` "over" blends of ``color`` onto 0, each stored as float16 rounded
+    to nearest (NVIDIA) or toward zero (llvmpipe's store)."""
+    c, a = np.float32(color[:3]), np.float32(color[3])
+    v = np.zeros(4, np.float32)
+    for _ in range(blends):
+        x = np.append(c * a + v[:3] * (1 - a), a * a + v[3] * (1 - a)).astype(np.float32)
+        h = x.astype(np.float16).astype(np.float32)
+        if toward_zero:
+            h = np.where(np.abs(h) > np.abs(x), np.nextafter(x.astype(np.float16), np.float16(0)).astype(np.float32), h)
+        v = h
+    return v
+
+
+def test_the_blend_probe_blends_every_pixel_its_layers_times(ctx):
+    size = (45, 19)  # not a multiple of the quads: the last column and row of squares are clipped
+    reps, warmup = 2, 1
+    color = (0.8, 0.5, 0.2, 0.02)  # faint: 48 blends leave 0.98^48 = 38% of the way to go
+    rows = blend_rate_probe(ctx, [size], reps=reps, warmup=warmup, readback=True, color=color)
+    assert ctx.error == "GL_NO_ERROR"
+    ctx.framebuffer([ctx.texture((4, 4), 4)]).release()  # nothing released is left bound for the next one
+    assert ctx.error == "GL_NO_ERROR"
+    assert [r["pattern"] for r in rows] == list(BLEND_PATTERNS)
+    blends = (warmup + reps) * BLEND["BLEND_LAYERS"]
+    for r in rows:
+        assert r["pixels"] == size[0] * size[1] * BLEND["BLEND_LAYERS"]
+        assert r["samples_passed"] == r["pixels"]  # each pixel once per layer, no more, no less
+        img = r["image"]
+        assert img.shape == (size[1], size[0], 4) and np.all(img == img[0, 0])  # every pixel alike
+        # the image is that of ``blends`` blends under one of the two roundings, and one blend
+        # more or less would be told apart under either
+        off = {n: min(np.abs(img[0, 0] - _over_float16(color, n, tz)).max() for tz in (False, True))
+               for n in (blends - 1, blends, blends + 1)}
+        assert off[blends] <= 5e-4 and off[blends - 1] > 2e-3 and off[blends + 1] > 2e-3, off
+
+
+def test_blend_vertices_in_closed_form():
+    layers, side = BLEND["BLEND_LAYERS"], BLEND["BLEND_QUAD_PX"]
+    assert blend_vertices((1920, 1080), "fullscreen") == 3 * layers
+    assert blend_vertices((1920, 1080), "quads") == 6 * layers * (1920 // side) * -(-1080 // side)

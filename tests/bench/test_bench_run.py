@@ -40,12 +40,21 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert {c["suite"] for c in doc["configs"]} == {"psm", "ssao", "particles", "screen", "frame"}
     assert doc["cpu"] and doc["bandwidth"]
     assert {(tuple(r["size"]), r["pattern"]) for r in doc["texture_rate"]} == {((128, 80), "coherent"), ((128, 80), "scattered")}
+    assert {(tuple(r["size"]), r["pattern"]) for r in doc["blend_rate"]} == {((97, 61), "fullscreen"), ((97, 61), "quads")}
+    assert all(r["samples_passed"] == r["pixels"] for r in doc["blend_rate"])
+    # one counted frame per configuration: the raster particle draws blended fragments, the
+    # compute tiled blend none (it has no raster step of that name)
+    drawn = [c for c in doc["configs"] if c["suite"] == "particles" and c.get("scopes")]
+    for c in drawn:
+        raster = c["settings"]["particles.blend"] == "raster"
+        assert (c["samples"].get("particles.draw", 0) > 0) == raster, c["label"]
     assert "configurations" in proc.stderr and "bench [" in proc.stderr  # the count and the progress bar
     with open(out / "results.csv", newline="") as f:
         reader = csv.DictReader(f)
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
-    assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "screen", "frame", "cpu", "bandwidth", "texture_rate"}
+    assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "screen", "frame", "cpu", "bandwidth", "texture_rate",
+                                          "blend_rate"}
     timed = [r for r in rows if r["median_ms"]]
     assert timed
     for r in timed:
@@ -55,6 +64,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert "cache model not fitted" in tables and "model 4x4" not in tables  # the quick sweep: too few AO steps
     assert "cpu.frame" in {r["scope"] for r in rows}
     assert "Texture-rate probe" in tables and "% of probe" in tables
+    assert "Blend-rate probe" in tables and "Raster steps by samples passed" in tables
     assert "Particles on the GPU" in tables
     # issue 16: every particle path beside the full-res raster draw, the tiled ones with their bins' memory
     paths = tables.split("## Particle paths against the full-res raster draw")[1].split("\n## ")[0]
