@@ -166,8 +166,8 @@ def blend_rate_probe(ctx, sizes, reps: int, warmup: int, readback: bool = False,
     """G pixels blended per second into an RGBA16F target of each size, per pattern of
     BLEND_PATTERNS: every pixel BLEND_LAYERS times a draw, so ``pixels`` = W x H x BLEND_LAYERS,
     checked against the samples the draw passed (GL_SAMPLES_PASSED, ``samples_passed``), of
-    ``color`` (RGBA, alpha the blend's). The target starts cleared to 0; with ``readback`` each row carries its image after the warm-up
-    and timed draws (``image``, (H, W, 4) float32, for tests)."""
+    ``color`` (RGBA, alpha the blend's). The target starts cleared to 0; with ``readback`` each
+    row carries its image after the warm-up and timed draws (``image``, (H, W, 4) float32)."""
     shaders = ShaderLibrary(ctx)
     timers = GpuTimers(ctx, count_samples=True)
     programs = {"fullscreen": shaders.program("common/fullscreen.vert", "bench/blend.frag"),

@@ -424,18 +424,14 @@ def csv_rows(doc: dict) -> list[dict]:
                      **{k: "" for k in SWEPT_KEYS}, "scope": b["scope"],
                      **_stats_cells({k: b[k] for k in ("median_ms", "p10_ms", "p90_ms", "n", "gb_per_s")}),
                      "error_metric": "", "error": "", "note": ""})
-    for r in doc.get("texture_rate") or []:
-        rows.append({"config": r["id"], "suite": "texture_rate", "scene": "",
-                     "label": f"fetch {r['size'][0]}x{r['size'][1]} {r['pattern']}",
-                     **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
-                     **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
-                     "gb_per_s": "", "error_metric": "", "error": "", "note": "G fetches/s: " + _csv_value(r["g_fetches_per_s"])})
-    for r in doc.get("blend_rate") or []:
-        rows.append({"config": r["id"], "suite": "blend_rate", "scene": "",
-                     "label": f"blend {r['size'][0]}x{r['size'][1]} {r['pattern']}",
-                     **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
-                     **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
-                     "gb_per_s": "", "error_metric": "", "error": "", "note": "G pixels/s: " + _csv_value(r["g_pixels_per_s"])})
+    for suite, verb, rate, unit in (("texture_rate", "fetch", "g_fetches_per_s", "G fetches/s"),
+                                    ("blend_rate", "blend", "g_pixels_per_s", "G pixels/s")):
+        for r in doc.get(suite) or []:
+            rows.append({"config": r["id"], "suite": suite, "scene": "",
+                         "label": f"{verb} {r['size'][0]}x{r['size'][1]} {r['pattern']}",
+                         **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
+                         **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
+                         "gb_per_s": "", "error_metric": "", "error": "", "note": f"{unit}: {_csv_value(r[rate])}"})
     for c in doc["cpu"]:
         base = {"config": c["id"], "suite": "cpu", "scene": c["scene"], "label": f"{c['particles']} particles",
                 **{k: _csv_value(c["swept"].get(k)) for k in SWEPT_KEYS}, "gb_per_s": "", "error_metric": "",
