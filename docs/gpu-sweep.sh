@@ -29,20 +29,22 @@ share() {  # the smaller of a suite's share and what is left, keeping 20 s for t
     /usr/lib/xorg/modules/drivers/nvidia_drv.so /usr/lib/x86_64-linux-gnu/nvidia/xorg 2>&1
   echo "GL limits (app/gpu/limits.py):"; timeout 30 python3 -m app.gpu.limits 2>&1; } > "$W/machine.txt"
 
-run_suites() {  # $1 = label, $2 = tree (PYTHONPATH root), $3 = suites with shares
+run_suites() {  # $1 = label, $2 = tree (PYTHONPATH root), $3 = suites with shares, $4 = more bench arguments
   local label=$1 tree=$2 name t
   for s in $3; do
     name=${s%%:*}; t=$(share "${s##*:}")
     if (( t < 15 )); then echo "skipped: $label $name (no time left)" >> "$W/skipped.txt"; continue; fi
     ( cd "$tree" && PYTHONPATH="$PWD:/tmp/site" timeout "$t" python3 -m app bench --suite "$name" \
-        $BENCH_ARGS --no-plots --out "$W/$label-$name" ) \
+        $BENCH_ARGS ${4:-} --no-plots --out "$W/$label-$name" ) \
         > "$W/$label-$name.log" 2>&1
     echo "$label $name: rc=$? in ${t}s share" >> "$W/rc.txt"
   done
 }
 
 if [[ -z "${WINDOW_ONLY:-}" ]]; then
-  run_suites after "$PWD" "$SUITES"
+  # --no-fit: the texture-cache model is fitted by `psmlab bench --merge` on the machine that
+  # digests the results, not in the ssao suite's share of GPU time (the baseline tree predates it)
+  run_suites after "$PWD" "$SUITES" --no-fit
   if [[ "${EXTRAS:-1}" == 1 ]]; then  # EXTRAS=0: the bench suites only (a sweep split over two calls)
   # the window's frame rate: the viewer and UI in an offscreen EGL framebuffer (Xvfb has no hardware GLX)
   t=$(share ${WINDOW_S:-50}); (( t >= 20 )) && { timeout "$t" bash -c "python3 -m app.bench.window_run --window headless \

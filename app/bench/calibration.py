@@ -22,8 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.ssao.cache_fit import CacheFit
-from app.ssao.cache_model import MODEL_REGION_PX, CacheConfig, centre_region, interleaved_trace, stats_of_trace
+from app.bench.configs import SSAO_COMPARED, TALK_SIZES
+from app.ssao.cache_fit import PREDICTS_R2, CacheFit
+from app.ssao.cache_model import (MODEL_REGION_PX, CacheConfig, centre_region, interleaved_trace, modeled_hit_rates,
+                                  stats_of_trace)
 from app.ssao.params import SsaoParams
 
 MIN_OBSERVATIONS = 6  # three coefficients and a cache: fewer rows cannot say anything
@@ -150,3 +152,27 @@ def calibrate(configs: list[dict], gpu: str) -> dict:
                         f"{MIN_OBSERVATIONS} (the full SSAO sweep, without --quick, measures enough)"}
     fit = fit_cache_model(obs, gpu)
     return {**json.loads(fit.to_json()), "predicts": fit.predicts, "label": fit.label()}
+
+
+def modeled_cache(sizes, fit: dict) -> list[dict]:
+    """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
+    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel, with
+    the cache this run's times were fitted to; none where the fit does not predict."""
+    if not fit.get("predicts"):
+        why = fit.get("note") or f"R² {fit['r2']:.3f} < the {PREDICTS_R2:g} a prediction needs"
+        return [{"note": f"no modeled texture-cache hit rates: the cache model does not predict this GPU's AO-step "
+                         f"times ({why})"}]
+    cfg = CacheFit.from_dict(fit).config()
+    radius, samples = SSAO_COMPARED["ssao.radius_px"], SSAO_COMPARED["ssao.samples"]
+    return [{"size": list(size), "radius_px": radius, "samples": samples, "fitted": fit["label"],
+             "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
+                           modeled_hit_rates(size, radius_px=radius, samples=samples, cfg=cfg).items()]}
+            for size in sizes]
+
+
+def fit_document(configs: list[dict], gpu: str, quick: bool) -> tuple[dict, list[dict]]:
+    """A results document's ``cache_fit`` and ``cache_model`` from its configurations: what a
+    bench run with the SSAO suite ends with, and what ``--merge`` computes where the run did not
+    fit (``--no-fit``, or interrupted), on whatever machine merges."""
+    fit = calibrate(configs, gpu)
+    return fit, modeled_cache(TALK_SIZES if not quick else ((128, 80),), fit)

@@ -7,13 +7,16 @@ the particles suite, its whole frames from the frame suite) is judged.
 Refused, with the file named: a file that is not a bench results document, runs on different GPUs
 (renderer strings differ), different frame or warm-up counts, or a suite measured in two of the
 runs (which of the two would a target take?). Figures of merged runs are still comparable only
-where they come from the same run: each configuration keeps its run in ``merged_from``.
+where they come from the same run: each configuration keeps its run in ``merged_from``. Where
+the SSAO run did not fit the texture-cache model (``--no-fit``, as the GPU sweep runs it, or a
+time limit), the merge fits it from the merged rows, on the machine that merges.
 """
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+from app.bench.calibration import fit_document
 from app.bench.targets import check_targets
 from app.errors import PsmlabError
 
@@ -75,5 +78,9 @@ def merge_results(paths) -> dict:
     ssao = next((d for d in docs if "ssao" in d["suites"]), None)
     merged["cache_fit"] = ssao.get("cache_fit", {}) if ssao else {}
     merged["cache_model"] = ssao.get("cache_model", []) if ssao else []
+    if ssao is not None and "r2" not in merged["cache_fit"]:  # not fitted where it ran (--no-fit, a time limit)
+        merged["cache_fit"], merged["cache_model"] = fit_document(merged["configs"], docs[0]["device"].get("renderer", ""),
+                                                                  merged["quick"])
+        merged["notes"].append("cache model fitted by --merge from the merged SSAO rows (app/bench/calibration.py)")
     merged["targets"] = check_targets(merged)
     return merged

@@ -9,8 +9,8 @@ import sys
 import time
 
 from app.bench.accuracy import ParticleResolutionAccuracy, PsmAccuracy, SsaoAccuracy
-from app.bench.calibration import calibrate
-from app.bench.configs import (QUICK_FRAMES, SERIALIZED_FRAMES, SSAO_COMPARED, TALK_SIZES, BenchScenes, cpu_counts,
+from app.bench.calibration import fit_document
+from app.bench.configs import (QUICK_FRAMES, SERIALIZED_FRAMES, BenchScenes, cpu_counts,
                                expected_work, frame_configs, particle_configs, psm_configs, screen_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
@@ -20,24 +20,6 @@ from app.bench.progress import Progress
 from app.bench.targets import check_targets
 from app.gpu.context import describe
 
-from app.ssao.cache_fit import PREDICTS_R2, CacheFit
-from app.ssao.cache_model import modeled_hit_rates
-
-
-def modeled_cache(sizes, fit: dict) -> list[dict]:
-    """Modeled texture-cache hit rates of the SSAO depth fetches (app/ssao/cache_model.py:
-    a model, not a measurement; OpenGL exposes no cache counters) at the compared kernel, with
-    the cache this run's times were fitted to; none where the fit does not predict."""
-    if not fit.get("predicts"):
-        why = fit.get("note") or f"R² {fit['r2']:.3f} < the {PREDICTS_R2:g} a prediction needs"
-        return [{"note": f"no modeled texture-cache hit rates: the cache model does not predict this GPU's AO-step "
-                         f"times ({why})"}]
-    cfg = CacheFit.from_dict(fit).config()
-    radius, samples = SSAO_COMPARED["ssao.radius_px"], SSAO_COMPARED["ssao.samples"]
-    return [{"size": list(size), "radius_px": radius, "samples": samples, "fitted": fit["label"],
-             "hit_rates": [{"interleave": n, "hit_rate": float(h)} for n, h in
-                           modeled_hit_rates(size, radius_px=radius, samples=samples, cfg=cfg).items()]}
-            for size in sizes]
 
 
 # The texture-rate probe's sizes: the talk's 2560x1600 full-res and one of its 4x4 layers.
@@ -93,8 +75,7 @@ def _cache_fit(ctx, run: BenchRun, stream) -> tuple[dict, list[dict]]:
     a time limit (SIGTERM) here keeps the measurements and drops only the fit."""
     stream.write("psmlab bench: fitting the texture-cache model to the AO-step times (app/bench/calibration.py)\n")
     try:
-        fit = calibrate(run.configs, describe(ctx)["renderer"])
-        return fit, modeled_cache(TALK_SIZES if not run.quick else ((128, 80),), fit)
+        return fit_document(run.configs, describe(ctx)["renderer"], run.quick)
     except KeyboardInterrupt:
         fit = {"note": "cache model not fitted: interrupted"}
         run.notes.append(fit["note"])
@@ -120,10 +101,13 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         run.notes.append(interrupted)
     finally:
         progress.close()
-    if "ssao" in suites and not interrupted:
+    if "ssao" in suites and not interrupted and not getattr(args, "no_fit", False):
         fit, cache = _cache_fit(ctx, run, stream)
-    else:  # interrupted (a time limit): write what was measured now, without minutes of fitting
-        fit, cache = ({"note": "cache model not fitted: the run was interrupted"}, []) if "ssao" in suites else ({}, [])
+    elif "ssao" in suites:  # interrupted (a time limit) or --no-fit: what was measured now, without minutes of fitting
+        why = "the run was interrupted" if interrupted else "--no-fit"
+        fit, cache = {"note": f"cache model not fitted: {why} (`psmlab bench --merge` fits it from these results)"}, []
+    else:
+        fit, cache = {}, []
     for missing in {c["accuracy"]["note"] for c in run.configs if c["accuracy"]["value"] is None and c["accuracy"]["note"]}:
         run.notes.append(missing)
     doc = {

@@ -24,6 +24,9 @@ def add_arguments(p):
     p.add_argument("--json", action="store_true", help="print the results document (results.json) on stdout")
     p.add_argument("--plots-dir", default=None, help="folder for the PNG plots (default OUT/plots; e.g. docs/plots)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (made when matplotlib is installed)")
+    p.add_argument("--no-fit", action="store_true",
+                   help="after the SSAO sweep, skip fitting the texture-cache model (minutes of CPU on the measuring "
+                        "machine); --merge fits it from the results on any machine")
     p.add_argument("--merge", nargs="+", default=None, metavar="RESULTS_JSON",
                    help="measure nothing: merge the results.json of runs of different suites on one GPU into --out, "
                         "the targets and tables recomputed over all of them")

@@ -125,11 +125,29 @@ def test_a_time_limit_keeps_the_run_and_drops_only_the_fit(ctx, monkeypatch, sto
     monkeypatch.setattr(run, "texture_rate_probe", lambda *a, **kw: [])
     if stop_in == "sweep":
         monkeypatch.setattr(run, "run_gpu_suite", stop)
-        monkeypatch.setattr(run, "calibrate", lambda *a: pytest.fail("fitted after an interrupt"))
+        monkeypatch.setattr(run, "fit_document", lambda *a: pytest.fail("fitted after an interrupt"))
     else:
         monkeypatch.setattr(run, "run_gpu_suite", lambda *a, **kw: None)
-        monkeypatch.setattr(run, "calibrate", stop)
+        monkeypatch.setattr(run, "fit_document", stop)
     args = argparse.Namespace(scene=str(DEFAULT_SCENE), preset=None, assignments=[], time=None, size=None, quick=True)
     doc = run.run_bench(ctx, args, ("ssao",), quick=True, frames=1, warmup=0, stream=io.StringIO())
     assert "interrupted" in doc["cache_fit"]["note"] and doc["cache_model"] == []
     assert "interrupted" in tables_markdown(doc)
+
+
+def test_no_fit_leaves_the_fit_to_merge(ctx, monkeypatch):
+    """--no-fit: the SSAO sweep is measured, no fit is started, and the note says who fits it."""
+    import argparse
+    import io
+
+    from app import DEFAULT_SCENE
+    from app.bench import run
+
+    monkeypatch.setattr(run, "texture_rate_probe", lambda *a, **kw: [])
+    monkeypatch.setattr(run, "run_gpu_suite", lambda *a, **kw: None)
+    monkeypatch.setattr(run, "fit_document", lambda *a: pytest.fail("fitted despite --no-fit"))
+    args = argparse.Namespace(scene=str(DEFAULT_SCENE), preset=None, assignments=[], time=None, size=None, quick=True,
+                              no_fit=True)
+    doc = run.run_bench(ctx, args, ("ssao",), quick=True, frames=1, warmup=0, stream=io.StringIO())
+    assert doc["interrupted"] is None and doc["cache_model"] == []
+    assert "--no-fit" in doc["cache_fit"]["note"] and "--merge" in doc["cache_fit"]["note"]

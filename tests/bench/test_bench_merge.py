@@ -12,6 +12,7 @@ import pytest
 from bench_hand_made import hand_made_run
 
 from app import ROOT
+from app.bench import merge
 from app.bench.merge import merge_results
 
 SUITE_OF = {"psm": ("psm",), "ssao": ("ssao",), "particles": ("particles", "frame")}
@@ -84,3 +85,29 @@ def test_merge_names_a_file_that_is_not_json_or_missing(tmp_path):
     assert proc.returncode == 2 and "at least two" in proc.stderr
     proc = _cli("--merge", str(paths[1]), str(tmp_path / "nope.json"), "--out", str(tmp_path / "out"))
     assert proc.returncode == 2 and "nope.json: cannot read it" in proc.stderr
+
+
+@pytest.mark.parametrize("fitted", (True, False))
+def test_merge_fits_the_cache_model_where_the_ssao_run_did_not(tmp_path, monkeypatch, fitted):
+    """An SSAO run with --no-fit (as docs/gpu-sweep.sh runs it) leaves the fit to --merge: the
+    merged SSAO rows go to the same fit_document the bench calls; a run that fitted keeps its fit."""
+    _, paths = _split(tmp_path)
+    if not fitted:
+        doc = json.loads(paths[1].read_text())
+        doc["cache_fit"], doc["cache_model"] = {"note": "cache model not fitted: --no-fit"}, []
+        paths[1].write_text(json.dumps(doc))
+    calls = []
+
+    def fake_fit(configs, gpu, quick):
+        calls.append(([c["id"] for c in configs if c["suite"] == "ssao"], gpu, quick))
+        return {"r2": 0.5, "note": "fitted here"}, [{"note": "model"}]
+
+    monkeypatch.setattr(merge, "fit_document", fake_fit)
+    merged = merge_results(paths)
+    ssao_ids = [c["id"] for c in json.loads(paths[1].read_text())["configs"]]
+    if fitted:
+        assert calls == [] and merged["cache_fit"]["r2"] == 0.95
+    else:
+        assert calls == [(ssao_ids, merged["device"]["renderer"], merged["quick"])]
+        assert merged["cache_fit"] == {"r2": 0.5, "note": "fitted here"} and merged["cache_model"] == [{"note": "model"}]
+        assert any("fitted by --merge" in n for n in merged["notes"])
