@@ -21,6 +21,7 @@ from tests.conftest import small_settings
 
 # (resolution, edge_refine) -> bound on the mean |difference| (1/255) over the covered pixels
 MEAN_BOUND = {("half", False): 1.5, ("half", True): 1.2, ("quarter", False): 3.2, ("quarter", True): 2.0}
+PER_PARTICLE_MEAN_BOUND = 1.6  # psm.fetch=particle: measured 1.07 at small_settings on llvmpipe
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +29,8 @@ def errors(gl_session, default_scene):
     rows = particle_errors(gl_session, default_scene, small_settings(default_scene), PATHS)
     assert gl_session.error == "GL_NO_ERROR"
     return {(r["resolution"], r["edge_refine"]) + (("tiled",) if r["blend"] == "tiled" else ())
-            + (("vertex",) if r["expand"] == "vertex" else ()): r for r in rows}
+            + (("vertex",) if r["expand"] == "vertex" else ()) + (("particle",) if r["fetch"] == "particle" else ()): r
+            for r in rows}
 
 
 def test_full_res_path_is_its_own_reference(errors):
@@ -41,6 +43,23 @@ def test_vertex_pulled_quads_draw_the_geometry_shader_s_image(errors):
     row = errors[("full", False, "vertex")]
     assert row["covered"] == errors[("full", False)]["covered"]
     assert row["all"]["mean"] < 0.01 and row["all"]["p99"] <= 1.0, row["all"]  # rasterization rounding at most
+
+
+def test_shadow_per_particle_is_a_path_measured_against_the_per_pixel_fetch(errors):
+    """psm.fetch=particle (one particle-shadow fetch a particle, at its centre) covers the same
+    pixels as the per-pixel reference and differs from it only by the shadow's variation across
+    each particle: some error, within a few 1/255 on the test scene."""
+    row = errors[("full", False, "particle")]
+    assert row["covered"] == errors[("full", False)]["covered"]
+    assert 0.0 < row["all"]["mean"] <= PER_PARTICLE_MEAN_BOUND, row["all"]
+
+
+def test_without_a_particle_shadow_the_two_fetches_draw_one_image(gl_session, default_scene):
+    """With psm.mode=off the particle transmittance is 1 everywhere: where it is fetched cannot
+    matter, so the per-particle path's image is the reference's exactly."""
+    rows = particle_errors(gl_session, default_scene, small_settings(default_scene, **{"psm.mode": "off"}),
+                           [("full", False, "raster", "geometry", "particle")])
+    assert rows[0]["covered"] > 500 and rows[0]["all"]["mean"] == 0.0 and rows[0]["all"]["p99"] == 0.0
 
 
 @pytest.mark.parametrize("path", sorted(MEAN_BOUND))

@@ -83,6 +83,9 @@ OFFSCREEN_PATHS = tuple({"particles.resolution": r, "particles.edge_refine": e, 
 # particles.expand = vertex (vertex pulling, no geometry shader: app/passes/particles.py) beside the
 # geometry-shader quads of the full-res raster path, at each load and size: the twin of that path.
 VERTEX_QUADS = {**OFFSCREEN_PATHS[0], "particles.expand": "vertex"}
+# psm.fetch = particle (the particle shadow fetched once a particle, at its centre, as the talk
+# saves work) beside the per-pixel fetch of the full-res raster path: its twin, with its error.
+SHADOW_PER_PARTICLE = {**OFFSCREEN_PATHS[0], "psm.fetch": "particle"}
 
 # Screen suite (issue 16 item 4): the composite and output passes by path (fragment, and compute
 # in every work-group shape) on the default frame (its PSM, its particles, SSAO 4x4 compute), at
@@ -98,7 +101,8 @@ SCREEN_PATH_KEYS = ("render.composite_path", "render.output_path")
 # (serialized: the GPU idle before each scope) beside the pipelined frame.
 FRAME_SIZE = (1920, 1080)
 FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.path": "compute"}
-FRAME_PATHS = tuple(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6))  # full raster / tiled, half and quarter refined, half tiled
+# full raster / tiled, half and quarter refined, half tiled; full raster with the shadow per particle
+FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_PARTICLE)
 SERIALIZED_FRAMES = 10
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
@@ -318,7 +322,8 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
     sizes = ((97, 61),) if quick else OFFSCREEN_SIZES
     loads = ({**DENSE_PARTICLES, "particles.count": 1024},) if quick else OFFSCREEN_LOADS
     return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
-            for load in loads for size in sizes for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, *OFFSCREEN_PATHS[1:])]
+            for load in loads for size in sizes
+            for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_PARTICLE, *OFFSCREEN_PATHS[1:])]
 
 
 def screen_configs(quick: bool) -> list[Config]:
@@ -394,7 +399,8 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     tiled = " tiled" if v("particles.blend") == "tiled" else ""
     raster_draw = not tiled or bool(refine)  # the tiled blend's edge re-draw is a raster draw
     quads = " vertex-quads" if v("particles.expand") == "vertex" and raster_draw else ""
-    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}"
+    shadow = " shadow-per-particle" if v("psm.fetch") == "particle" else ""
+    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}"
 
 
 class BenchScenes:

@@ -30,7 +30,7 @@ from app.settings import SCHEMA_BY_KEY
 from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
 SSAO_SIZE = TALK_SIZES[0]  # 1920x1200, the talk's size nearest the frame's 1920x1080
-PARTICLE_KEYS = ("particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand")
+PARTICLE_KEYS = ("particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand", "psm.fetch")
 
 
 def stats_of(cfg: dict | None, *scopes: str) -> dict | None:

@@ -9,7 +9,9 @@ those whose low-res tile (factor x factor full-res pixels, as the GPU tiles them
 bottom-left corner) holds opaque view depths spread by more than PARTICLES_EDGE_RELATIVE of
 the nearest (sky counts as the far plane), computed here in numpy from the read-back depth.
 Paths are (particles.resolution, particles.edge_refine, particles.blend); the reference's quads
-are the geometry shader's (particles.expand = geometry) whatever the frame's settings say.
+are the geometry shader's (particles.expand = geometry) and its self-shadow is fetched per pixel
+(psm.fetch = pixel) whatever the frame's settings say, so the vertex-pulled quads and the
+per-particle fetch (the talk's saving: one fetch a particle) are paths measured against it.
 
 ``FullResParticles`` is the reference inside a frame, for the particles.diff debug view: the
 frame's composite and the full-res raster particle draw re-run by pass instances of its own into
@@ -29,10 +31,12 @@ from app.passes.particles import ParticlesPass
 from app.passes.particles_offscreen import PARTICLES_EDGE_RELATIVE, RESOLUTION_FACTORS
 
 OFF_BY = 2.0  # the issue's threshold, in 1/255
-REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "particles.expand": "geometry"}
-# (particles.resolution, particles.edge_refine, particles.blend[, particles.expand]); expand is
-# the reference's (geometry) where not given.
-PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"), ("full", False, "tiled"),
+REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "particles.expand": "geometry",
+             "psm.fetch": "pixel"}
+# (particles.resolution, particles.edge_refine, particles.blend[, particles.expand[, psm.fetch]]);
+# expand and fetch are the reference's (geometry, pixel) where not given.
+PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"), ("full", False, "raster", "geometry", "particle"),
+         ("full", False, "tiled"),
          ("half", False, "raster"), ("half", True, "raster"), ("quarter", False, "raster"), ("quarter", True, "raster"),
          ("half", True, "tiled"))
 
@@ -95,12 +99,13 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
     full, depth, far = render_image(ctx, scene, settings, REFERENCE)
     bare, _, _ = render_image(ctx, scene, settings, {"particles.count": 0})
     rows = []
-    for resolution, refine, blend, *expand in paths:
-        expand = expand[0] if expand else REFERENCE["particles.expand"]
+    for resolution, refine, blend, *rest in paths:
+        expand = rest[0] if rest else REFERENCE["particles.expand"]
+        fetch = rest[1] if len(rest) > 1 else REFERENCE["psm.fetch"]
         path = {"particles.resolution": resolution, "particles.edge_refine": refine, "particles.blend": blend,
-                "particles.expand": expand}
+                "particles.expand": expand, "psm.fetch": fetch}
         img = full if is_reference({**settings.as_dict(), **path}) else render_image(ctx, scene, settings, path)[0]
-        rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend, "expand": expand,
+        rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend, "expand": expand, "fetch": fetch,
                      **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
     return rows
 
@@ -109,7 +114,8 @@ def path_name(row) -> str:
     """'half + edge refine, tiled' for a row of particle_errors (or a bench row's settings)."""
     name = row["resolution"] + (" + edge refine" if row["edge_refine"] and row["resolution"] != "full" else "")
     name += ", tiled" if row.get("blend", "raster") == "tiled" else ""
-    return name + (", vertex quads" if row.get("expand", "geometry") == "vertex" else "")
+    name += ", vertex quads" if row.get("expand", "geometry") == "vertex" else ""
+    return name + (", shadow per particle" if row.get("fetch", "pixel") == "particle" else "")
 
 
 class _Untimed:

@@ -34,9 +34,9 @@ def test_particle_path_is_the_fastest_frame_within_2_over_255(run):
     fastest = min(allowed, key=allowed.get)
     assert fastest == ("half", "tiled") and frame[("quarter", "raster")] < frame[fastest]  # quarter: too far off
     d = _by_key(run)["particle path"]
-    assert d["pick"] == "resolution=half edge_refine=True blend=tiled expand=geometry", d
+    assert d["pick"] == "resolution=half edge_refine=True blend=tiled expand=geometry fetch=pixel", d
     assert d["pick_ms"] == pytest.approx(frame[fastest]) and d["default_ms"] == pytest.approx(frame[("full", "raster")])
-    assert d["default"] == "resolution=full blend=raster expand=geometry"  # edge_refine: half/quarter only
+    assert d["default"] == "resolution=full blend=raster expand=geometry fetch=pixel"  # edge_refine: half/quarter only
     assert "**change to resolution=half" in "\n".join(defaults_table(run))
 
 
