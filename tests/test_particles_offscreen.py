@@ -22,6 +22,7 @@ from tests.conftest import small_settings
 # (resolution, edge_refine) -> bound on the mean |difference| (1/255) over the covered pixels
 MEAN_BOUND = {("half", False): 1.5, ("half", True): 1.2, ("quarter", False): 3.2, ("quarter", True): 2.0}
 PER_PARTICLE_MEAN_BOUND = 1.6  # psm.fetch=particle: measured 1.07 at small_settings on llvmpipe
+PER_VERTEX_4_MEAN_BOUND = 0.5  # psm.fetch=vertex, 4x4 cells: measured 0.34 at small_settings on llvmpipe
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,8 @@ def errors(gl_session, default_scene):
     rows = particle_errors(gl_session, default_scene, small_settings(default_scene), PATHS)
     assert gl_session.error == "GL_NO_ERROR"
     return {(r["resolution"], r["edge_refine"]) + (("tiled",) if r["blend"] == "tiled" else ())
-            + (("vertex",) if r["expand"] == "vertex" else ()) + (("particle",) if r["fetch"] == "particle" else ()): r
+            + (("vertex",) if r["expand"] == "vertex" else ()) + (("particle",) if r["fetch"] == "particle" else ())
+            + ((f"grid {r['fetch_grid']}",) if r["fetch"] == "vertex" else ()): r
             for r in rows}
 
 
@@ -54,11 +56,28 @@ def test_shadow_per_particle_is_a_path_measured_against_the_per_pixel_fetch(erro
     assert 0.0 < row["all"]["mean"] <= PER_PARTICLE_MEAN_BOUND, row["all"]
 
 
-def test_without_a_particle_shadow_the_two_fetches_draw_one_image(gl_session, default_scene):
+def test_shadow_per_vertex_converges_to_the_per_pixel_fetch(errors):
+    """psm.fetch=vertex: the finer the tessellation, the closer to the per-pixel reference, and
+    every grid closer than the one fetch at the centre; the same pixels covered (the cells tile
+    the quad exactly), on both ways of making the quad (8x8 only by vertex pulling)."""
+    covered = errors[("full", False)]["covered"]
+    means = [errors[key]["all"]["mean"] for key in
+             (("full", False, "particle"), ("full", False, "grid 2"), ("full", False, "grid 4"), ("full", False, "vertex", "grid 8"))]
+    assert all(a > b > 0.0 for a, b in zip(means, means[1:])), means
+    assert means[2] <= PER_VERTEX_4_MEAN_BOUND, means
+    for key in (("full", False, "grid 2"), ("full", False, "grid 4"), ("full", False, "vertex", "grid 8")):
+        assert errors[key]["covered"] == covered, key
+
+
+@pytest.mark.parametrize("fetch, grid, expand", [("particle", 4, "geometry"), ("vertex", 2, "geometry"),
+                                                 ("vertex", 4, "geometry"), ("vertex", 4, "vertex"),
+                                                 ("vertex", 8, "vertex")])
+def test_without_a_particle_shadow_every_fetch_draws_one_image(gl_session, default_scene, fetch, grid, expand):
     """With psm.mode=off the particle transmittance is 1 everywhere: where it is fetched cannot
-    matter, so the per-particle path's image is the reference's exactly."""
+    matter, so each fetch's image is the reference's exactly (the tessellated quads too: their
+    cells cover the pixels the quad covers, each once)."""
     rows = particle_errors(gl_session, default_scene, small_settings(default_scene, **{"psm.mode": "off"}),
-                           [("full", False, "raster", "geometry", "particle")])
+                           [("full", False, "raster", expand, fetch, grid)])
     assert rows[0]["covered"] > 500 and rows[0]["all"]["mean"] == 0.0 and rows[0]["all"]["p99"] == 0.0
 
 

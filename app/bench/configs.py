@@ -83,8 +83,10 @@ OFFSCREEN_PATHS = tuple({"particles.resolution": r, "particles.edge_refine": e, 
 # particles.expand = vertex (vertex pulling, no geometry shader: app/passes/particles.py) beside the
 # geometry-shader quads of the full-res raster path, at each load and size: the twin of that path.
 VERTEX_QUADS = {**OFFSCREEN_PATHS[0], "particles.expand": "vertex"}
-# psm.fetch = particle (the particle shadow fetched once a particle, at its centre, as the talk
-# saves work) beside the per-pixel fetch of the full-res raster path: its twin, with its error.
+# psm.fetch = vertex (the particle shadow fetched at the vertices of the quad tessellated into
+# psm.fetch_grid^2 cells, as the talk does in the domain shader) and = particle (once, at the
+# centre) beside the per-pixel fetch of the full-res raster path: its twins, with their error.
+SHADOW_PER_VERTEX = {**OFFSCREEN_PATHS[0], "psm.fetch": "vertex"}
 SHADOW_PER_PARTICLE = {**OFFSCREEN_PATHS[0], "psm.fetch": "particle"}
 
 # Screen suite (issue 16 item 4): the composite and output passes by path (fragment, and compute
@@ -101,13 +103,14 @@ SCREEN_PATH_KEYS = ("render.composite_path", "render.output_path")
 # (serialized: the GPU idle before each scope) beside the pipelined frame.
 FRAME_SIZE = (1920, 1080)
 FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.path": "compute"}
-# full raster / tiled, half and quarter refined, half tiled; full raster with the shadow per particle
-FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_PARTICLE)
+# full raster / tiled, half and quarter refined, half tiled; full raster with the shadow per vertex
+# and per particle
+FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE)
 SERIALIZED_FRAMES = 10
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",
-              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "fom.coefficients", "fom.window",
+              "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.clear", "psm.fetch", "psm.fetch_grid", "fom.coefficients", "fom.window",
               "fom.resolution", "psm.map_accumulate", "moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.resolution", "ssao.interleave", "ssao.path", "ssao.layer_fetch",
               "ssao.fused_interleave", "ssao.normal_fetch", "ssao.group_shape", "ssao.sample_order", "ssao.radius_px",
               "ssao.samples", "particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand",
@@ -225,7 +228,7 @@ def psm_configs(quick: bool) -> list[Config]:
     # cost shows in the particles pass, at a screen size where particle fill matters.
     out += _grid("psm", "dense", {**PSM_FIXED, **DENSE_PARTICLES, **TALK_PSM, "psm.voxelize": "compute",
                                   "render.size": (1920, 1200)},
-                 {"psm.fetch": ("pixel", "particle")})
+                 {"psm.fetch": ("pixel", "vertex", "particle")})
     return compared_first(out, _psm_tier)
 
 
@@ -323,7 +326,7 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
     loads = ({**DENSE_PARTICLES, "particles.count": 1024},) if quick else OFFSCREEN_LOADS
     return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
             for load in loads for size in sizes
-            for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_PARTICLE, *OFFSCREEN_PATHS[1:])]
+            for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE, *OFFSCREEN_PATHS[1:])]
 
 
 def screen_configs(quick: bool) -> list[Config]:
@@ -399,7 +402,8 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     tiled = " tiled" if v("particles.blend") == "tiled" else ""
     raster_draw = not tiled or bool(refine)  # the tiled blend's edge re-draw is a raster draw
     quads = " vertex-quads" if v("particles.expand") == "vertex" and raster_draw else ""
-    shadow = " shadow-per-particle" if v("psm.fetch") == "particle" else ""
+    shadow = {"particle": " shadow-per-particle",
+              "vertex": f" shadow-per-vertex-{v('psm.fetch_grid')}x{v('psm.fetch_grid')}"}.get(v("psm.fetch"), "")
     return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}"
 
 

@@ -30,7 +30,8 @@ from app.settings import SCHEMA_BY_KEY
 from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
 SSAO_SIZE = TALK_SIZES[0]  # 1920x1200, the talk's size nearest the frame's 1920x1080
-PARTICLE_KEYS = ("particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand", "psm.fetch")
+PARTICLE_KEYS = ("particles.resolution", "particles.edge_refine", "particles.blend", "particles.expand", "psm.fetch",
+                 "psm.fetch_grid")
 
 
 def stats_of(cfg: dict | None, *scopes: str) -> dict | None:
@@ -102,9 +103,11 @@ def _screen_decisions(doc: dict, defaults: dict) -> list[tuple[str, str, dict]]:
 
 def path_text(values: dict, defaults: dict) -> str:
     """A particle path as its settings, ``edge_refine`` left out at full resolution (it applies
-    to half and quarter only); a key a row lacks is the default's."""
+    to half and quarter only) and ``fetch_grid`` but with psm.fetch=vertex; a key a row lacks is
+    the default's."""
     get = lambda k: values.get(k, defaults[k])
-    keys = [k for k in PARTICLE_KEYS if k != "particles.edge_refine" or get("particles.resolution") != "full"]
+    unused = {"particles.edge_refine": get("particles.resolution") == "full", "psm.fetch_grid": get("psm.fetch") != "vertex"}
+    keys = [k for k in PARTICLE_KEYS if not unused.get(k, False)]
     return " ".join(f"{k.split('.')[1]}={get(k)}" for k in keys)
 
 

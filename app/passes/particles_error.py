@@ -29,14 +29,17 @@ from app.gpu.state import NEUTRAL
 from app.passes.composite import CompositePass
 from app.passes.particles import ParticlesPass
 from app.passes.particles_offscreen import PARTICLES_EDGE_RELATIVE, RESOLUTION_FACTORS
+from app.settings import SCHEMA_BY_KEY
 
 OFF_BY = 2.0  # the threshold, in 1/255
 REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "particles.expand": "geometry",
              "psm.fetch": "pixel"}
-# (particles.resolution, particles.edge_refine, particles.blend[, particles.expand[, psm.fetch]]);
-# expand and fetch are the reference's (geometry, pixel) where not given.
-PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"), ("full", False, "raster", "geometry", "particle"),
-         ("full", False, "tiled"),
+# (particles.resolution, particles.edge_refine, particles.blend[, particles.expand[, psm.fetch[,
+# psm.fetch_grid]]]); the rest are the reference's (geometry, pixel) and the default grid where not given.
+REST_DEFAULTS = (REFERENCE["particles.expand"], REFERENCE["psm.fetch"], SCHEMA_BY_KEY["psm.fetch_grid"].default)
+PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"),
+         *(("full", False, "raster", "geometry", "vertex", g) for g in (2, 4)), ("full", False, "raster", "vertex", "vertex", 8),
+         ("full", False, "raster", "geometry", "particle"), ("full", False, "tiled"),
          ("half", False, "raster"), ("half", True, "raster"), ("quarter", False, "raster"), ("quarter", True, "raster"),
          ("half", True, "tiled"))
 
@@ -100,13 +103,12 @@ def particle_errors(ctx, scene, settings, paths=PATHS) -> list[dict]:
     bare, _, _ = render_image(ctx, scene, settings, {"particles.count": 0})
     rows = []
     for resolution, refine, blend, *rest in paths:
-        expand = rest[0] if rest else REFERENCE["particles.expand"]
-        fetch = rest[1] if len(rest) > 1 else REFERENCE["psm.fetch"]
+        expand, fetch, grid = (*rest, *REST_DEFAULTS[len(rest):])
         path = {"particles.resolution": resolution, "particles.edge_refine": refine, "particles.blend": blend,
-                "particles.expand": expand, "psm.fetch": fetch}
+                "particles.expand": expand, "psm.fetch": fetch, "psm.fetch_grid": grid}
         img = full if is_reference({**settings.as_dict(), **path}) else render_image(ctx, scene, settings, path)[0]
         rows.append({"resolution": resolution, "edge_refine": refine, "blend": blend, "expand": expand, "fetch": fetch,
-                     **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
+                     "fetch_grid": grid, **compare_images(img, full, bare, depth, far, RESOLUTION_FACTORS[resolution])})
     return rows
 
 
@@ -115,7 +117,11 @@ def path_name(row) -> str:
     name = row["resolution"] + (" + edge refine" if row["edge_refine"] and row["resolution"] != "full" else "")
     name += ", tiled" if row.get("blend", "raster") == "tiled" else ""
     name += ", vertex quads" if row.get("expand", "geometry") == "vertex" else ""
-    return name + (", shadow per particle" if row.get("fetch", "pixel") == "particle" else "")
+    fetch = row.get("fetch", "pixel")
+    if fetch == "vertex":
+        grid = row.get("fetch_grid", SCHEMA_BY_KEY["psm.fetch_grid"].default)
+        return name + f", shadow per vertex ({grid}x{grid})"
+    return name + (", shadow per particle" if fetch == "particle" else "")
 
 
 class _Untimed:

@@ -1,8 +1,22 @@
 // Expands a particle into a quad facing the viewer (particles.expand = geometry, the reference).
+// With PSM_FETCH_PER_VERTEX the quad is tessellated into PARTICLE_FETCH_GRID^2 cells, one strip
+// per row of cells, and every vertex fetches the particle shadow (scene/particle_shade.glsl).
 #include "scene/particle_quad.glsl"
+#include "scene/particle_shade.glsl"
+
+#if defined(PSM_FETCH_PER_VERTEX) && PSM_FETCH_PER_VERTEX
+#define GRID PARTICLE_FETCH_GRID
+#else
+#define GRID 1
+#endif
+#if GRID == 1
+#define MAX_VERTICES 4
+#else
+#define MAX_VERTICES (2 * (GRID + 1) * GRID)  // a strip of 2 (GRID + 1) vertices per row of cells
+#endif
 
 layout(points) in;
-layout(triangle_strip, max_vertices = 4) out;
+layout(triangle_strip, max_vertices = MAX_VERTICES) out;
 
 in vec4 g_position_radius[];
 in vec4 g_color_alpha[];
@@ -13,16 +27,27 @@ out vec3 f_world;
 out vec4 f_color_alpha;
 out float f_shadow;
 
+void emit(vec2 o) {
+    vec3 w = particle_corner_world(g_position_radius[0], o);
+    f_offset = o;
+    f_world = w;
+    f_color_alpha = g_color_alpha[0];
+    f_shadow = particle_vertex_shadow(g_shadow[0], w);
+    gl_Position = u_view_proj * vec4(w, 1.0);
+    EmitVertex();
+}
+
 void main() {
-    for (int i = 0; i < 4; ++i) {
-        vec2 o = particle_corner(i);
-        vec3 w = particle_corner_world(g_position_radius[0], o);
-        f_offset = o;
-        f_world = w;
-        f_color_alpha = g_color_alpha[0];
-        f_shadow = g_shadow[0];
-        gl_Position = u_view_proj * vec4(w, 1.0);
-        EmitVertex();
-    }
+#if GRID == 1
+    for (int i = 0; i < 4; ++i) emit(particle_corner(i));
     EndPrimitive();
+#else
+    for (int j = 0; j < GRID; ++j) {  // row j: a = (i, j), b = (i, j + 1) for i = 0..GRID
+        for (int i = 0; i <= GRID; ++i) {
+            emit(particle_grid_point(ivec2(i, j), GRID));
+            emit(particle_grid_point(ivec2(i, j + 1), GRID));
+        }
+        EndPrimitive();
+    }
+#endif
 }

@@ -5,6 +5,8 @@
 // PARTICLES_VERTEX_PULL (vertex): no geometry shader, which NVIDIA serializes where it amplifies.
 // Six vertices per particle, no vertex attributes: vertex v is corner v % 6 of the quad of the
 // particle at sorted slot v / 6, read from the sort's indices and the records as storage buffers.
+// With PSM_FETCH_PER_VERTEX, six per cell of the quad tessellated into PARTICLE_FETCH_GRID^2
+// cells (the geometry shader's strips, a triangle at a time), each fetching the particle shadow.
 // Vertices are submitted in slot order, so the triangles keep the back-to-front blending order.
 #include "scene/particle_shade.glsl"
 
@@ -24,16 +26,28 @@ out vec3 f_world;
 out vec4 f_color_alpha;
 out float f_shadow;    // opaque visibility x (per-particle) particle transmittance
 
+#if defined(PSM_FETCH_PER_VERTEX) && PSM_FETCH_PER_VERTEX
+const int CELLS = PARTICLE_FETCH_GRID * PARTICLE_FETCH_GRID;
+#else
+const int CELLS = 1;
+#endif
+
 void main() {
-    ParticleRecord p = particles[draw_order[gl_VertexID / 6]];
+    ParticleRecord p = particles[draw_order[gl_VertexID / (6 * CELLS)]];
+#if defined(PSM_FETCH_PER_VERTEX) && PSM_FETCH_PER_VERTEX
+    int cell = (gl_VertexID / 6) % CELLS;
+    ivec2 point = ivec2(cell % PARTICLE_FETCH_GRID, cell / PARTICLE_FETCH_GRID) + PARTICLE_CELL_CORNERS[gl_VertexID % 6];
+    vec2 o = particle_grid_point(point, PARTICLE_FETCH_GRID);
+#else
     vec2 o = particle_corner(QUAD_CORNERS[gl_VertexID % 6]);
+#endif
     vec3 w = particle_corner_world(p.position_radius, o);
     f_offset = o;
     f_world = w;
     f_color_alpha = p.color_alpha;
-    // Per vertex: the per-particle shading runs 6 times per particle on this path (the same
-    // value at each of the quad's vertices), once on the geometry path.
-    f_shadow = particle_centre_shadow(p.position_radius.xyz);
+    // Per vertex: the per-particle shading runs 6 times per cell on this path (the same value at
+    // each vertex), once per particle on the geometry path.
+    f_shadow = particle_vertex_shadow(particle_centre_shadow(p.position_radius.xyz), w);
     gl_Position = u_view_proj * vec4(w, 1.0);
 }
 #else

@@ -28,11 +28,16 @@ FINAL_MAX_255 = 1      # the final image: at most 1/255 a channel ...
 FINAL_MAX_PIXELS = 2   # ... at no more than this many pixels (measured: 0, or 1 at half + edge refine)
 HDR_MAX_ULPS = 1       # the HDR image: float16 values at most 1 ulp apart ...
 HDR_MAX_PIXELS = 16    # ... at no more than this many pixels (measured: at most 11)
+# psm.fetch=vertex, 4x4 cells: 16 times the triangles, each vertex interpolating a shadow of its
+# own, measured 2 ulps at 4 pixels (the final image within the bounds above)
+HDR_ULPS_OF = {"fetch_vertex_4": 2}
 
 CASES = {
     "full": {},
     "half+edge_refine": {"particles.resolution": "half", "particles.edge_refine": True},
     "fetch_particle": {"psm.fetch": "particle"},
+    "fetch_vertex_2": {"psm.fetch": "vertex", "psm.fetch_grid": 2},
+    "fetch_vertex_4": {"psm.fetch": "vertex", "psm.fetch_grid": 4},  # HDR: 2 ulps at 4 pixels (HDR_ULPS_OF)
     "one_particle": {"particles.count": 1},
 }
 
@@ -67,7 +72,8 @@ def test_vertex_pulling_gives_the_geometry_shaders_image(ctx, default_scene, cas
     off = np.abs(color[..., :3].astype(np.int16) - color_ref[..., :3]).max(axis=2)
     assert off.max() <= FINAL_MAX_255 and (off > 0).sum() <= FINAL_MAX_PIXELS, (case, off.max(), (off > 0).sum())
     ulps = _ulps(hdr, hdr_ref).max(axis=2)
-    assert ulps.max() <= HDR_MAX_ULPS and (ulps > 0).sum() <= HDR_MAX_PIXELS, (case, ulps.max(), (ulps > 0).sum())
+    most = HDR_ULPS_OF.get(case, HDR_MAX_ULPS)
+    assert ulps.max() <= most and (ulps > 0).sum() <= HDR_MAX_PIXELS, (case, ulps.max(), (ulps > 0).sum())
 
 
 def test_one_particle_is_drawn_by_both(ctx, default_scene):
@@ -100,20 +106,27 @@ def test_the_tiled_blend_ignores_the_setting(ctx, default_scene, resolution):
         assert ulps.max() <= HDR_MAX_ULPS and (ulps > 0).sum() <= HDR_MAX_PIXELS
 
 
-def _captured_vertices(ctx, renderer, frame, pull: bool) -> np.ndarray:
+def _captured_vertices(ctx, renderer, frame, pull: bool, grid: int = 1) -> np.ndarray:
     """What the particle draw's vertex stages emit (one row per triangle vertex: clip position,
-    offset, world point, colour and alpha), captured by transform feedback, triangle after triangle."""
+    offset, world point, colour and alpha, shadow), captured by transform feedback, triangle after
+    triangle; ``grid`` > 1: psm.fetch=vertex's tessellated quads."""
     particles, n = renderer.pass_named("particles"), frame.particles.count
-    varyings = ("gl_Position", "f_offset", "f_world", "f_color_alpha")
+    varyings = ("gl_Position", "f_offset", "f_world", "f_color_alpha", "f_shadow")
+    fetch = {"PSM_FETCH_PER_PARTICLE": 0, "PSM_FETCH_PER_VERTEX": int(grid > 1), "PARTICLE_FETCH_GRID": grid}
     handle = renderer.shaders.program("scene/particle.vert", None, None if pull else "scene/particle.geom",
-                                      defines={"PSM_FETCH_PER_PARTICLE": 0, "PARTICLES_EDGE_ONLY": 0,
-                                               "PARTICLES_VERTEX_PULL": int(pull)},
+                                      defines={**fetch, "PARTICLES_EDGE_ONLY": 0, "PARTICLES_VERTEX_PULL": int(pull)},
                                       varyings=varyings, includes=frame["particle_shadow"].includes)
     p, view = handle.program, frame.camera.view
     p["u_view_proj"].write(np.asarray(frame.camera.view_proj, np.float32).tobytes())
     p["u_cam_right"].value = tuple(float(x) for x in view[:3, 0])
     p["u_cam_up"].value = tuple(float(x) for x in view[:3, 1])
-    out = ctx.buffer(reserve=6 * n * 13 * 4)
+    shading = renderer.pass_named("particles")
+    frame["shadow.depth"].use(0)
+    p["u_shadow_map"].value = 0
+    frame["particle_shadow"].bind(p, 1)
+    frame["scene.light"].bind()
+    vertices = 6 * grid * grid * n
+    out = ctx.buffer(reserve=vertices * 14 * 4)
     records = frame["particles.buffer"]
     if pull:
         records.bind_to_storage_buffer(BINDINGS["PARTICLES_RECORDS"])
@@ -124,34 +137,51 @@ def _captured_vertices(ctx, renderer, frame, pull: bool) -> np.ndarray:
                                index_buffer=particles.sorter.index)
     try:
         frame["hdr.fbo"].use()
-        vao.transform(out, ctx.TRIANGLES if pull else ctx.POINTS, vertices=6 * n if pull else n)
+        vao.transform(out, ctx.TRIANGLES if pull else ctx.POINTS, vertices=vertices if pull else n)
         assert ctx.error == "GL_NO_ERROR"
-        return np.frombuffer(out.read(), np.float32).reshape(6 * n, 13).copy()
+        return np.frombuffer(out.read(), np.float32).reshape(vertices, 14).copy()
     finally:
         vao.release()
         out.release()
 
 
-def test_both_paths_emit_the_same_vertices_in_the_same_order(ctx, make_renderer, default_scene):
-    """The geometry shader's strips, as transform feedback writes them (two triangles per quad),
-    against the pulled triangles: bit for bit, so the two draws rasterize the same triangles in
-    the same (back-to-front) order. The corners are also checked against numpy."""
+def _grid_corners(grid: int) -> np.ndarray:
+    """(6 grid^2, 2) offsets of the tessellated quad's triangles in draw order, in numpy: cell
+    (i, j) row by row, its triangles (a, b, c) and (c, b, d), a = (i, j), b = (i, j + 1),
+    c = (i + 1, j), d = (i + 1, j + 1); grid 1: the quad's strip (0 1 2), (2 1 3)."""
+    if grid == 1:
+        return np.array([(-1, -1), (1, -1), (-1, 1), (-1, 1), (1, -1), (1, 1)], np.float64)
+    cell = [(0, 0), (0, 1), (1, 0), (1, 0), (0, 1), (1, 1)]
+    pts = [(i + di, j + dj) for j in range(grid) for i in range(grid) for di, dj in cell]
+    return np.array(pts, np.float64) / grid * 2.0 - 1.0
+
+
+@pytest.mark.parametrize("grid", (1, 2, 4))
+def test_both_paths_emit_the_same_vertices_in_the_same_order(ctx, make_renderer, default_scene, grid):
+    """The geometry shader's strips, as transform feedback writes them (two triangles per quad,
+    or per cell of psm.fetch=vertex's grid), against the pulled triangles: bit for bit, the
+    shadow fetched at each vertex included, so the two draws rasterize the same triangles in the
+    same (back-to-front) order. The corners are also checked against numpy."""
     r = make_renderer(default_scene, small_settings(default_scene))
     frame = r.render()
-    strips, pulled = (_captured_vertices(ctx, r, frame, pull) for pull in (False, True))
+    strips, pulled = (_captured_vertices(ctx, r, frame, pull, grid) for pull in (False, True))
     differ = (strips.view(np.uint32) != pulled.view(np.uint32)).any(axis=1)
     assert strips.shape == pulled.shape and not differ.any(), f"{differ.sum()} of {len(differ)} vertices differ"
     n = frame.particles.count
     order = np.frombuffer(r.pass_named("particles").sorter.index.read(), np.uint32)[:n]
     rec = np.frombuffer(frame["particles.buffer"].read(), np.float32).reshape(-1, 8)[:n].astype(np.float64)
-    corners = np.array([(-1, -1), (1, -1), (-1, 1), (-1, 1), (1, -1), (1, 1)], np.float64)  # (0 1 2), (2 1 3)
+    corners = _grid_corners(grid)
+    k = len(corners)
     view = np.asarray(frame.camera.view, np.float64)
     centre, radius = rec[order, None, :3], rec[order, None, 3:4]
     world = centre + radius * (corners[None, :, :1] * view[:3, 0] + corners[None, :, 1:] * view[:3, 1])
-    got = pulled.reshape(n, 6, 13)
-    assert np.array_equal(got[..., 4:6], np.broadcast_to(corners, (n, 6, 2)))
+    got = pulled.reshape(n, k, 14)
+    assert np.allclose(got[..., 4:6], np.broadcast_to(corners, (n, k, 2)), rtol=0, atol=1e-6)
     assert np.allclose(got[..., 6:9], world, rtol=0, atol=1e-5 * (1 + np.abs(world).max()))
-    assert np.array_equal(got[..., 9:13], np.broadcast_to(rec[order, None, 4:8].astype(np.float32), (n, 6, 4)))
+    assert np.array_equal(got[..., 9:13], np.broadcast_to(rec[order, None, 4:8].astype(np.float32), (n, k, 4)))
+    assert np.all((got[..., 13] >= 0) & (got[..., 13] <= 1))  # a shadow factor
+    if grid > 1:  # the shadow varies across the quad, which is what the grid is for
+        assert (got[..., 13].max(axis=1) > got[..., 13].min(axis=1)).any()
     assert ctx.error == "GL_NO_ERROR"
 
 
@@ -198,3 +228,28 @@ def test_a_gpu_short_of_vertex_storage_blocks_is_refused_by_name(ctx, default_sc
     renderer, _ = render_headless(ctx, default_scene, small_settings(default_scene, **{"particles.expand": "vertex",
                                                                                          "particles.count": 16}))
     renderer.release()
+
+
+def test_a_fetch_grid_the_geometry_shader_cannot_emit_is_refused_by_name(ctx, default_scene):
+    """psm.fetch_grid=8 makes 144 vertices of 14 components a particle: over llvmpipe's (and
+    NVIDIA's) 1024 output components of a geometry shader, so the geometry path refuses it with
+    the limit named, and vertex pulling, which has no such limit, draws it."""
+    s = {"psm.fetch": "vertex", "psm.fetch_grid": 8, "particles.count": 64}
+    assert particles_pass.geometry_vertices(8) * particles_pass.GEOMETRY_VERTEX_COMPONENTS == 2016
+    with pytest.raises(GpuError, match=r"psm.fetch_grid=8.*2016.*GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS.*particles.expand=vertex"):
+        render_headless(ctx, default_scene, small_settings(default_scene, **s, **{"particles.expand": "geometry"}))
+    assert ctx.error == "GL_NO_ERROR"
+    renderer, _ = render_headless(ctx, default_scene, small_settings(default_scene, **s, **{"particles.expand": "vertex"}))
+    renderer.release()
+    assert ctx.error == "GL_NO_ERROR"
+
+
+@pytest.mark.parametrize("resolution", ("full", "half"))
+def test_the_tiled_blend_refuses_the_per_vertex_fetch(ctx, default_scene, resolution):
+    """The tiled blend draws no tessellated quads, so psm.fetch=vertex cannot mean anything
+    there: refused by name, with what to use instead."""
+    s = small_settings(default_scene, **{"psm.fetch": "vertex", "particles.blend": "tiled",
+                                         "particles.resolution": resolution})
+    with pytest.raises(GpuError, match="particles.blend=tiled with psm.fetch=vertex.*psm.fetch=pixel or particle"):
+        render_headless(ctx, default_scene, s)
+    assert ctx.error == "GL_NO_ERROR"
