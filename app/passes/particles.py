@@ -22,6 +22,13 @@ particle through the sort's indices and the records, bound as storage buffers
 (app/particles/bindings.py: PARTICLES_RECORDS, PARTICLES_DRAW_ORDER). Same triangles, same
 fragment shader: the same image up to the rasterizer's rounding; no uniform or buffer is written for
 it, two buffers are bound.
+
+psm.fetch says where the particle shadow is fetched (``fetch_defines``): per pixel (the
+reference), once per particle, or (vertex) at the vertices of the quad tessellated into
+psm.fetch_grid^2 cells, interpolated across them: the geometry shader then emits a strip per row
+of cells, the vertex-pulled draw 6 vertices per cell. The tiled blend draws no quads and refuses
+vertex; a grid whose strips exceed GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS is refused on the
+geometry path.
 """
 from __future__ import annotations
 

@@ -7,7 +7,9 @@ paths hand the rasterizer, captured by transform feedback, are bit-identical; th
 differ by at most 1 float16 ulp at a handful of pixels (5 full-res, 11 half-res with edge refine,
 6 with psm.fetch=particle, 0 with one particle), which llvmpipe's rasterization of the two
 pipelines makes from the same vertices; on the final 8-bit image that is 0 pixels off except 1
-pixel off by 1/255 at half-res with edge refine. The bounds below sit just above that.
+pixel off by 1/255 at half-res with edge refine. The bounds below sit just above that. With
+psm.fetch=vertex the same holds of the tessellated quads (their vertices bit-identical, the
+shadow fetched at each included), up to 2 ulps at 4 pixels at 4x4 cells.
 """
 from __future__ import annotations
 
