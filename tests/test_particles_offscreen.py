@@ -59,19 +59,18 @@ def test_shadow_per_particle_is_a_path_measured_against_the_per_pixel_fetch(erro
 def test_shadow_per_vertex_converges_to_the_per_pixel_fetch(errors):
     """psm.fetch=vertex: the finer the tessellation, the closer to the per-pixel reference, and
     every grid closer than the one fetch at the centre; the same pixels covered (the cells tile
-    the quad exactly), on both ways of making the quad (8x8 only by vertex pulling)."""
+    the quad exactly)."""
     covered = errors[("full", False)]["covered"]
     means = [errors[key]["all"]["mean"] for key in
-             (("full", False, "particle"), ("full", False, "grid 2"), ("full", False, "grid 4"), ("full", False, "vertex", "grid 8"))]
+             (("full", False, "particle"), ("full", False, "grid 2"), ("full", False, "grid 4"))]
     assert all(a > b > 0.0 for a, b in zip(means, means[1:])), means
     assert means[2] <= PER_VERTEX_4_MEAN_BOUND, means
-    for key in (("full", False, "grid 2"), ("full", False, "grid 4"), ("full", False, "vertex", "grid 8")):
+    for key in (("full", False, "grid 2"), ("full", False, "grid 4")):
         assert errors[key]["covered"] == covered, key
 
 
 @pytest.mark.parametrize("fetch, grid, expand", [("particle", 4, "geometry"), ("vertex", 2, "geometry"),
-                                                 ("vertex", 4, "geometry"), ("vertex", 4, "vertex"),
-                                                 ("vertex", 8, "vertex")])
+                                                 ("vertex", 4, "geometry"), ("vertex", 4, "vertex")])
 def test_without_a_particle_shadow_every_fetch_draws_one_image(gl_session, default_scene, fetch, grid, expand):
     """With psm.mode=off the particle transmittance is 1 everywhere: where it is fetched cannot
     matter, so each fetch's image is the reference's exactly (the tessellated quads too: their

@@ -26,9 +26,8 @@ it, two buffers are bound.
 psm.fetch says where the particle shadow is fetched (``fetch_defines``): per pixel (the
 reference), once per particle, or (vertex) at the vertices of the quad tessellated into
 psm.fetch_grid^2 cells, interpolated across them: the geometry shader then emits a strip per row
-of cells, the vertex-pulled draw 6 vertices per cell. The tiled blend draws no quads and refuses
-vertex; a grid whose strips exceed GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS is refused on the
-geometry path.
+of cells, the vertex-pulled draw 6 vertices per cell. The tiled blend draws no quads: it fetches
+per pixel under vertex (as it ignores particles.expand).
 """
 from __future__ import annotations
 
@@ -47,16 +46,21 @@ from app.passes.particles_tiled import TiledBlend, bind_shading
 
 GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS = 0x90D6
 GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS = 0x90DD
-GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS = 0x8DE1
-GEOMETRY_VERTEX_COMPONENTS = 14  # scene/particle.geom's outputs: gl_Position 4, f_offset 2, f_world 3, f_color_alpha 4, f_shadow 1
+# scene/particle.geom's outputs a vertex: gl_Position 4, f_offset 2, f_world 3, f_color_alpha 4, f_shadow 1;
+# its strips at the largest psm.fetch_grid stay within GL's least GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS
+# (1024, NVIDIA's too: tests/passes/test_particle_expand.py)
+GEOMETRY_VERTEX_COMPONENTS = 14
 PULLED_BLOCKS = 2  # particles.expand = vertex: the indices and the records, read by the vertex shader
 CORNERS = 6        # vertices per particle of the vertex-pulled draw: two triangles of its quad
 
 
-def fetch_defines(settings) -> dict:
+def fetch_defines(settings, quads: bool = True) -> dict:
     """The defines of psm.fetch for scene/particle_shade.glsl and its users (the raster draw, the
-    tiled blend): where the particle shadow is fetched, and psm.fetch=vertex's grid."""
+    tiled blend): where the particle shadow is fetched, and psm.fetch=vertex's grid. Without
+    ``quads`` (the tiled blend, which draws none to interpolate across) vertex fetches per pixel."""
     fetch = settings["psm.fetch"]
+    if fetch == "vertex" and not quads:
+        fetch = "pixel"
     return {"PSM_FETCH_PER_PARTICLE": int(fetch == "particle"), "PSM_FETCH_PER_VERTEX": int(fetch == "vertex"),
             "PARTICLE_FETCH_GRID": int(settings["psm.fetch_grid"]) if fetch == "vertex" else 1}
 
@@ -84,7 +88,6 @@ class ParticlesPass(Pass):
         self.offscreen = OffscreenParticles(ctx, shaders)
         self.tiled = TiledBlend(ctx, shaders)
         self._checked_pull = False
-        self._geometry_limit = None
 
     def needed(self, frame: Frame) -> bool:
         return frame.particles.count > 0
@@ -129,9 +132,6 @@ class ParticlesPass(Pass):
     def _tiled(self, frame: Frame, n: int, size, view_proj, depth, target, transmittance: bool):
         """The compute tiled blend of the sorted particles into ``target`` (size ``size``),
         tested against ``depth``; ``transmittance``: the off-screen (colour, transmittance) target."""
-        if frame.settings["psm.fetch"] == "vertex":
-            raise GpuError("particles.blend=tiled with psm.fetch=vertex: the tiled blend draws no tessellated quad to "
-                           "interpolate the shadow across; use psm.fetch=pixel or particle, or particles.blend=raster")
         tiled = self.tiled
         tiled.write_params(frame, n, size, view_proj)
         frame.stats["particles.tiled_bytes"] = tiled.memory_bytes()
@@ -139,7 +139,7 @@ class ParticlesPass(Pass):
             tiled.bin(frame, self.sorter.index, n)
         with frame.step("particles.blend"):
             tiled.blend(frame, self.sorter.index, depth, target,
-                        {**fetch_defines(frame.settings), "TILED_TRANSMITTANCE": int(transmittance)})
+                        {**fetch_defines(frame.settings, quads=False), "TILED_TRANSMITTANCE": int(transmittance)})
 
     def _draw(self, frame: Frame, n: int, state: PipelineState, fbo, view_proj, edge_factor: int = 0):
         """The sorted particles into ``fbo``; with ``edge_factor`` only into the full-res pixels
@@ -150,8 +150,6 @@ class ParticlesPass(Pass):
         pull = frame.settings["particles.expand"] == "vertex"
         fetch = fetch_defines(frame.settings)
         grid = fetch["PARTICLE_FETCH_GRID"]
-        if not pull:
-            self._check_geometry_output(grid)
         handle = self.shaders.program("scene/particle.vert", "scene/particle.frag", None if pull else "scene/particle.geom",
                                       defines={**fetch, "PARTICLES_EDGE_ONLY": int(edge_factor > 0),
                                                "PARTICLES_VERTEX_PULL": int(pull)},
@@ -179,19 +177,6 @@ class ParticlesPass(Pass):
         self.drawables.render(handle, ctx.POINTS, vertices=n,
                               content=[(frame["particles.buffer"], "4f 4f", "in_position_radius", "in_color_alpha")],
                               index_buffer=self.sorter.index)
-
-    def _check_geometry_output(self, grid: int) -> None:
-        """Refuse a psm.fetch_grid whose strips the geometry shader cannot emit on this GPU (a link
-        error on NVIDIA, which enforces the limit; 1024 components is GL's minimum and common)."""
-        need = geometry_vertices(grid) * GEOMETRY_VERTEX_COMPONENTS
-        if self._geometry_limit is None:  # asked once: no GL query per frame
-            self._geometry_limit = get_integer(self.ctx, GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS)
-        limit = self._geometry_limit
-        if need > limit:
-            raise GpuError(f"psm.fetch=vertex with psm.fetch_grid={grid}: the geometry shader would emit "
-                           f"{geometry_vertices(grid)} vertices of {GEOMETRY_VERTEX_COMPONENTS} components ({need}), over "
-                           f"this GPU's {limit} (GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS); use particles.expand=vertex "
-                           f"or a smaller psm.fetch_grid")
 
     def _check_pull(self) -> None:
         """Refuse particles.expand = vertex where vertex shaders see too few storage blocks (GL

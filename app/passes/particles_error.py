@@ -38,7 +38,7 @@ REFERENCE = {"particles.resolution": "full", "particles.blend": "raster", "parti
 # psm.fetch_grid]]]); the rest are the reference's (geometry, pixel) and the default grid where not given.
 REST_DEFAULTS = (REFERENCE["particles.expand"], REFERENCE["psm.fetch"], SCHEMA_BY_KEY["psm.fetch_grid"].default)
 PATHS = (("full", False, "raster"), ("full", False, "raster", "vertex"),
-         *(("full", False, "raster", "geometry", "vertex", g) for g in (2, 4)), ("full", False, "raster", "vertex", "vertex", 8),
+         *(("full", False, "raster", "geometry", "vertex", g) for g in SCHEMA_BY_KEY["psm.fetch_grid"].choices),
          ("full", False, "raster", "geometry", "particle"), ("full", False, "tiled"),
          ("half", False, "raster"), ("half", True, "raster"), ("quarter", False, "raster"), ("quarter", True, "raster"),
          ("half", True, "tiled"))

@@ -143,8 +143,8 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             assert acc["metric"] == "particles_mean_abs_255" and 0 <= acc["value"] < 12 and acc["pixels"] > 0, acc  # 97x61: 25x16 at quarter
             if c["settings"]["particles.resolution"] == "full" and c["settings"]["particles.blend"] == "tiled":
                 assert acc["value"] < 0.6 and acc["p99"] <= 2, acc  # the tiled blend: rounding only
-            elif c["settings"]["psm.fetch"] == "particle":  # the shadow per particle: the shadow's variation
-                assert 0 < acc["value"] < 12, acc
+            elif c["settings"]["psm.fetch"] in ("particle", "vertex"):  # the shadow's variation across a particle
+                assert 0 <= acc["value"] < 12, acc
             elif c["settings"]["particles.resolution"] == "full":  # the vertex-pulled quads: the same triangles
                 assert c["settings"]["particles.expand"] == "vertex", c["settings"]
                 assert acc["value"] <= VERTEX_QUADS_MEAN_255 and acc["p99"] <= 1, acc

@@ -13,9 +13,12 @@ shadow fetched at each included), up to 2 ulps at 4 pixels at 4x4 cells.
 """
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
+from app import ROOT
 from app.bench.cpu_profile import frame_profile
 from app.capture import render_headless
 from app.errors import GpuError
@@ -23,6 +26,7 @@ from app.gpu.interface import BlockBuffer
 from app.particles.bindings import CONSTANTS as BINDINGS
 from app.passes import particles as particles_pass
 from app.renderer import Renderer
+from app.settings import SCHEMA_BY_KEY
 from app.ssao.reference import texture_to_array
 from conftest import small_settings
 
@@ -232,26 +236,32 @@ def test_a_gpu_short_of_vertex_storage_blocks_is_refused_by_name(ctx, default_sc
     renderer.release()
 
 
-def test_a_fetch_grid_the_geometry_shader_cannot_emit_is_refused_by_name(ctx, default_scene):
-    """psm.fetch_grid=8 makes 144 vertices of 14 components a particle: over llvmpipe's (and
-    NVIDIA's) 1024 output components of a geometry shader, so the geometry path refuses it with
-    the limit named, and vertex pulling, which has no such limit, draws it."""
-    s = {"psm.fetch": "vertex", "psm.fetch_grid": 8, "particles.count": 64}
-    assert particles_pass.geometry_vertices(8) * particles_pass.GEOMETRY_VERTEX_COMPONENTS == 2016
-    with pytest.raises(GpuError, match=r"psm.fetch_grid=8.*2016.*GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS.*particles.expand=vertex"):
-        render_headless(ctx, default_scene, small_settings(default_scene, **s, **{"particles.expand": "geometry"}))
-    assert ctx.error == "GL_NO_ERROR"
-    renderer, _ = render_headless(ctx, default_scene, small_settings(default_scene, **s, **{"particles.expand": "vertex"}))
-    renderer.release()
-    assert ctx.error == "GL_NO_ERROR"
+def test_every_fetch_grid_fits_the_geometry_shader_of_any_gpu():
+    """The strips of the largest psm.fetch_grid stay within GL 4.5's least
+    GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS (1024, also NVIDIA's), counted from the shader's
+    declared outputs, so no GPU refuses a grid the schema offers (llvmpipe does not enforce it;
+    NVIDIA fails the link)."""
+    source = (ROOT / "shaders/scene/particle.geom").read_text()
+    outputs = re.findall(r"^out (vec[234]|float) (\w+);", source, re.M)
+    assert {n for _, n in outputs} == {"f_offset", "f_world", "f_color_alpha", "f_shadow"}
+    components = 4 + sum(1 if t == "float" else int(t[-1]) for t, _ in outputs)  # + gl_Position
+    assert components == particles_pass.GEOMETRY_VERTEX_COMPONENTS
+    grids = SCHEMA_BY_KEY["psm.fetch_grid"].choices
+    assert all(particles_pass.geometry_vertices(g) == 2 * (g + 1) * g for g in grids)
+    assert max(particles_pass.geometry_vertices(g) for g in grids) * components <= 1024
 
 
 @pytest.mark.parametrize("resolution", ("full", "half"))
-def test_the_tiled_blend_refuses_the_per_vertex_fetch(ctx, default_scene, resolution):
-    """The tiled blend draws no tessellated quads, so psm.fetch=vertex cannot mean anything
-    there: refused by name, with what to use instead."""
-    s = small_settings(default_scene, **{"psm.fetch": "vertex", "particles.blend": "tiled",
-                                         "particles.resolution": resolution})
-    with pytest.raises(GpuError, match="particles.blend=tiled with psm.fetch=vertex.*psm.fetch=pixel or particle"):
-        render_headless(ctx, default_scene, s)
+def test_the_tiled_blend_fetches_per_pixel_under_the_per_vertex_fetch(ctx, default_scene, resolution):
+    """The tiled blend draws no tessellated quads, so with psm.fetch=vertex it fetches per pixel
+    (as it ignores particles.expand): the same image as psm.fetch=pixel, byte for byte (the
+    half-res edge re-draw, a raster draw, keeps the vertex fetch, so full res only is exact)."""
+    images = {}
+    for fetch in ("pixel", "vertex"):
+        renderer, _ = render_headless(ctx, default_scene, small_settings(default_scene, **{
+            "psm.fetch": fetch, "particles.blend": "tiled", "particles.resolution": resolution,
+            "particles.edge_refine": False}))
+        images[fetch] = renderer.read_color()
+        renderer.release()
     assert ctx.error == "GL_NO_ERROR"
+    assert np.array_equal(images["pixel"], images["vertex"])
