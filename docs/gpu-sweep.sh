@@ -12,7 +12,7 @@
 # "after" suites, its targets judged over all of them.
 set -u
 BUDGET_S=${BUDGET_S:-540}
-SUITES=${SUITES:-"psm:90 particles:60 ssao:100 frame:60 screen:40 cpu:40"}
+SUITES=${SUITES:-"psm:90 particles:70 ssao:90 frame:60 screen:40 cpu:40"}
 BASE_SUITES=${BASE_SUITES-"psm:50 ssao:50"}  # empty: no baseline suites
 BASELINE=${BASELINE:-.bench-before}
 BENCH_ARGS=${BENCH_ARGS:-"--frames 30 --warmup 5"}
