@@ -87,6 +87,9 @@ VERTEX_QUADS = {**OFFSCREEN_PATHS[0], "particles.expand": "vertex"}
 # psm.fetch_grid^2 cells, as the talk does in the domain shader) and = particle (once, at the
 # centre) beside the per-pixel fetch of the full-res raster path: its twins, with their error.
 SHADOW_PER_VERTEX = {**OFFSCREEN_PATHS[0], "psm.fetch": "vertex"}
+# ... its quads pulled by the vertex shader (6 vertices a cell) instead of the geometry shader's
+# 40-vertex strips, which NVIDIA's geometry stage may serialize: which of the two feeds it faster
+SHADOW_PER_VERTEX_PULLED = {**SHADOW_PER_VERTEX, "particles.expand": "vertex"}
 SHADOW_PER_PARTICLE = {**OFFSCREEN_PATHS[0], "psm.fetch": "particle"}
 
 # Screen suite (issue 16 item 4): the composite and output passes by path (fragment, and compute
@@ -326,7 +329,8 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
     loads = ({**DENSE_PARTICLES, "particles.count": 1024},) if quick else OFFSCREEN_LOADS
     return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
             for load in loads for size in sizes
-            for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE, *OFFSCREEN_PATHS[1:])]
+            for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_VERTEX, SHADOW_PER_VERTEX_PULLED, SHADOW_PER_PARTICLE,
+                         *OFFSCREEN_PATHS[1:])]
 
 
 def screen_configs(quick: bool) -> list[Config]:
