@@ -2,12 +2,16 @@
 // With PSM_FETCH_PER_VERTEX the quad is tessellated into PARTICLE_FETCH_GRID^2 cells, one strip
 // per row of cells, and every vertex fetches the particle shadow (scene/particle_shade.glsl).
 #include "scene/particle_quad.glsl"
-#include "scene/particle_shade.glsl"
 
 #if defined(PSM_FETCH_PER_VERTEX) && PSM_FETCH_PER_VERTEX
+// Only here: the particle shadow's GLSL (the technique's sampling) in the geometry stage, which
+// otherwise compiles without it.
+#include "scene/particle_shade.glsl"
 #define GRID PARTICLE_FETCH_GRID
+#define VERTEX_SHADOW(w) particle_vertex_shadow(g_shadow[0], w)
 #else
 #define GRID 1
+#define VERTEX_SHADOW(w) g_shadow[0]
 #endif
 #if GRID == 1
 #define MAX_VERTICES 4
@@ -32,7 +36,7 @@ void emit(vec2 o) {
     f_offset = o;
     f_world = w;
     f_color_alpha = g_color_alpha[0];
-    f_shadow = particle_vertex_shadow(g_shadow[0], w);
+    f_shadow = VERTEX_SHADOW(w);
     gl_Position = u_view_proj * vec4(w, 1.0);
     EmitVertex();
 }
