@@ -10,8 +10,12 @@ Data flows one way, each module importing only those above it:
   probes.py                      the probes: copy bandwidth, texture rate, blend rate (shaders/bench/)
   cpu_profile.py                 the CPU side of a frame
   lookup.py, targets.py          reading a results document; the issue's targets
+  calibration.py                 the texture-cache model fitted to the AO-step times
   run.py                         run_bench: the suites, into the results document
-  plots.py, report.py            results.json, results.csv, tables.md and the plots
+  merge.py                       --merge: runs of several suites as one document (fits the cache
+                                 model where a run did not)
+  plots.py, report.py            results.json, results.csv, tables.md (its tables also from
+                                 defaults, fill_rate, frame_suite, particle_paths, screen) and the plots
 
 ``psmlab bench`` (app/commands/bench.py) calls ``run.run_bench`` and ``report.write_results``.
 """
