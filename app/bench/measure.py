@@ -79,7 +79,7 @@ def serialized_scopes(renderer, frames: int) -> dict:
 def counted_samples(renderer) -> dict:
     """{scope: samples passed} of one more frame timed by a counting GpuTimers (count_samples:
     GL_SAMPLES_PASSED beside each timer), the scopes that wrote any: each raster step's
-    fragments written or blended, for its fill rate (app/bench/report.py). A frame of its own,
+    fragments written or blended, for its fill rate (app/bench/fill_rate.py). A frame of its own,
     so the timed frames carry no extra query."""
     plain = renderer.timers
     counting = renderer.timers = GpuTimers(renderer.ctx, count_samples=True)
