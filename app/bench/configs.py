@@ -110,6 +110,9 @@ FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.pat
 # and per particle
 FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE)
 SERIALIZED_FRAMES = 10
+# The suites whose rows get one counted frame (app/bench/measure.py counted_samples): those whose
+# raster particle draws the fill-rate table reads (app/bench/fill_rate.py).
+COUNTED_SUITES = ("particles", "frame")
 
 # The settings a result row reports as swept (results.csv has a column for each), in order.
 SWEPT_KEYS = ("render.size", "particles.count", "psm.mode", "psm.voxelize", "psm.resolution", "psm.depth",

@@ -13,10 +13,10 @@ shown, not set against the probe.
 """
 from __future__ import annotations
 
+from app.bench.configs import COUNTED_SUITES
 from app.bench.lookup import fmt, row, scope_ms, section, spread, table_head
 
 BLENDED_STEPS = ("particles.draw", "particles.edge_refine")
-SUITES = ("particles", "frame")
 
 
 def _probe_rate(doc: dict, size) -> float | None:
@@ -33,7 +33,7 @@ def _rows(doc: dict) -> list[tuple[dict, str]]:
     out = []
     frame_rows = [c for c in doc["configs"] if c["suite"] == "frame" and c.get("samples")]
     for c in doc["configs"]:
-        if c["suite"] in SUITES and c.get("samples"):
+        if c["suite"] in COUNTED_SUITES and c.get("samples"):
             out += [(c, s) for s in BLENDED_STEPS if s in c["samples"] and scope_ms(c, s)]  # timed (ms > 0)
     if frame_rows:
         first = frame_rows[0]

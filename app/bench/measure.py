@@ -8,8 +8,9 @@ timer-query ring (the talk's "non-blocking timestamp queries"); ``ctx.finish()``
 frames; so does the suite total (``psm.total``: per frame, the sum of that frame's ``psm.*``
 scopes; ``ssao.total`` likewise; ``gpu.total``: every scope; for the particles suite also
 ``particles.steps``, the sum of the bounds, fit and sort steps). Accuracy (app/bench/accuracy.py)
-is measured on the last timed frame. One more frame counts each raster step's samples passed
-(``counted_samples``: the fragments it wrote or blended), for the fill-rate table.
+is measured on the last timed frame. In the suites of COUNTED_SUITES one more frame counts each
+raster step's samples passed (``counted_samples``: the fragments it wrote or blended), for the
+fill-rate table.
 """
 from __future__ import annotations
 
@@ -17,7 +18,8 @@ from dataclasses import dataclass, field
 
 import moderngl
 
-from app.bench.configs import PARTICLE_STEPS, PATH_STEPS, Config, BenchScenes, label_of, plain_settings, swept_values
+from app.bench.configs import (COUNTED_SUITES, PARTICLE_STEPS, PATH_STEPS, Config, BenchScenes, label_of, plain_settings,
+                               swept_values)
 from app.bench.stats import frame_sums, percentiles
 from app.errors import PsmlabError
 from app.gpu.timers import GpuTimers
@@ -178,7 +180,8 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                 row["particles_memory_bytes"] = {k: v for k, v in frame.stats.items()
                                                  if k.startswith("particles.") and k.endswith("_bytes")}
                 row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
-                row["samples"] = counted_samples(renderer)  # after the accuracy, which reads the timed frame's results
+                if suite in COUNTED_SUITES:  # after the accuracy, which reads the timed frame's results
+                    row["samples"] = counted_samples(renderer)
                 if serialized_frames:
                     row["scopes_serialized"] = serialized_scopes(renderer, serialized_frames)
             except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on
