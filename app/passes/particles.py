@@ -46,10 +46,6 @@ from app.passes.particles_tiled import TiledBlend, bind_shading
 
 GL_MAX_VERTEX_SHADER_STORAGE_BLOCKS = 0x90D6
 GL_MAX_SHADER_STORAGE_BUFFER_BINDINGS = 0x90DD
-# scene/particle.geom's outputs a vertex: gl_Position 4, f_offset 2, f_world 3, f_color_alpha 4, f_shadow 1;
-# its strips at the largest psm.fetch_grid stay within GL's least GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS
-# (1024, NVIDIA's too: tests/passes/test_particle_expand.py)
-GEOMETRY_VERTEX_COMPONENTS = 14
 PULLED_BLOCKS = 2  # particles.expand = vertex: the indices and the records, read by the vertex shader
 CORNERS = 6        # vertices per particle of the vertex-pulled draw: two triangles of its quad
 
@@ -63,12 +59,6 @@ def fetch_defines(settings, quads: bool = True) -> dict:
         fetch = "pixel"
     return {"PSM_FETCH_PER_PARTICLE": int(fetch == "particle"), "PSM_FETCH_PER_VERTEX": int(fetch == "vertex"),
             "PARTICLE_FETCH_GRID": int(settings["psm.fetch_grid"]) if fetch == "vertex" else 1}
-
-
-def geometry_vertices(grid: int) -> int:
-    """Vertices scene/particle.geom emits per particle: the quad's strip, or with psm.fetch=vertex
-    one strip of 2 (grid + 1) vertices per row of grid x grid cells."""
-    return 4 if grid == 1 else 2 * (grid + 1) * grid
 
 
 class ParticlesPass(Pass):

@@ -239,16 +239,17 @@ def test_a_gpu_short_of_vertex_storage_blocks_is_refused_by_name(ctx, default_sc
 def test_every_fetch_grid_fits_the_geometry_shader_of_any_gpu():
     """The strips of the largest psm.fetch_grid stay within GL 4.5's least
     GL_MAX_GEOMETRY_TOTAL_OUTPUT_COMPONENTS (1024, also NVIDIA's), counted from the shader's
-    declared outputs, so no GPU refuses a grid the schema offers (llvmpipe does not enforce it;
-    NVIDIA fails the link)."""
+    declared outputs and its max_vertices expression, so no GPU refuses a grid the schema offers
+    (llvmpipe does not enforce the limit; NVIDIA fails the link)."""
     source = (ROOT / "shaders/scene/particle.geom").read_text()
     outputs = re.findall(r"^out (vec[234]|float) (\w+);", source, re.M)
     assert {n for _, n in outputs} == {"f_offset", "f_world", "f_color_alpha", "f_shadow"}
     components = 4 + sum(1 if t == "float" else int(t[-1]) for t, _ in outputs)  # + gl_Position
-    assert components == particles_pass.GEOMETRY_VERTEX_COMPONENTS
-    grids = SCHEMA_BY_KEY["psm.fetch_grid"].choices
-    assert all(particles_pass.geometry_vertices(g) == 2 * (g + 1) * g for g in grids)
-    assert max(particles_pass.geometry_vertices(g) for g in grids) * components <= 1024
+    assert components == 14
+    expression = re.search(r"^#define MAX_VERTICES (\([^/]*\))", source, re.M).group(1)
+    for grid in SCHEMA_BY_KEY["psm.fetch_grid"].choices:
+        vertices = eval(expression, {"GRID": grid})  # the shader's own arithmetic on the grid
+        assert vertices == 2 * (grid + 1) * grid and vertices * components <= 1024, (grid, vertices)
 
 
 @pytest.mark.parametrize("resolution", ("full", "half"))
