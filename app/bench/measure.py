@@ -10,7 +10,8 @@ scopes; ``ssao.total`` likewise; ``gpu.total``: every scope; for the particles s
 ``particles.steps``, the sum of the bounds, fit and sort steps). Accuracy (app/bench/accuracy.py)
 is measured on the last timed frame. In the suites of COUNTED_SUITES one more frame counts each
 raster step's samples passed (``counted_samples``: the fragments it wrote or blended), for the
-fill-rate table.
+fill-rate table; after each PSM configuration the voxelization's splats are counted
+(``counted_splats``), for the atomic-rate table.
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ class BenchRun:
     configs: list = field(default_factory=list)  # result dicts
     bandwidth: list = field(default_factory=list)
     texture_rate: list = field(default_factory=list)
+    atomic_rate: list = field(default_factory=list)
     blend_rate: list = field(default_factory=list)
     cpu: list = field(default_factory=list)
     notes: list = field(default_factory=list)
@@ -93,6 +95,14 @@ def counted_samples(renderer) -> dict:
     finally:
         renderer.timers = plain
         counting.release()
+
+
+def counted_splats(renderer, frame) -> dict:
+    """What the last frame's PSM voxelization splatted, counted on the GPU after it
+    (app/shadows/psm/compute.py ``count_splats``), for the atomic-rate table
+    (app/bench/atomic_rate.py)."""
+    technique = renderer.pass_named("psm").technique
+    return technique.count_splats(frame["particles.buffer"], int(frame.particles.count))
 
 
 def scope_rows(samples: dict, suite: str) -> tuple[dict, dict]:
@@ -182,6 +192,8 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                 row["accuracy"] = _measure_accuracy(accuracy, renderer, frame)
                 if suite in COUNTED_SUITES:  # after the accuracy, which reads the timed frame's results
                     row["samples"] = counted_samples(renderer)
+                if suite == "psm" and settings["psm.mode"] == "psm":
+                    row["splats"] = counted_splats(renderer, frame)
                 if serialized_frames:
                     row["scopes_serialized"] = serialized_scopes(renderer, serialized_frames)
             except (PsmlabError, moderngl.Error) as exc:  # e.g. a PSM size this GPU cannot hold: say so, go on

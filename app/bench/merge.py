@@ -21,7 +21,7 @@ from app.bench.targets import check_targets
 from app.errors import PsmlabError
 
 _LISTS = ("configs", "bandwidth", "texture_rate", "cpu")
-_OPTIONAL_LISTS = ("blend_rate",)  # absent from documents written before the blend-rate probe
+_OPTIONAL_LISTS = ("blend_rate", "atomic_rate")  # absent from documents written before their probes
 _REQUIRED = ("tool", "date", "device", "suites", "frames", "warmup", *_LISTS)
 
 

@@ -3,13 +3,16 @@ the bandwidth probe (shaders/bench/copy.comp, a plain storage-buffer copy, besid
 propagation), the texture-rate probe (shaders/bench/fetch.comp, point fetches of an R32F
 texture, coherent and scattered, beside the SSAO AO step) and the blend-rate probe
 (shaders/bench/blend.frag, one colour blended "over" into an RGBA16F target, full-screen
-triangles or small quads, beside the particles' raster draw)."""
+triangles or small quads, beside the particles' raster draw) and the atomics probe
+(shaders/bench/atomics.comp, integer atomic adds into an r32ui image array in the compute
+voxelization's pattern and scattered, beside PSM voxelization)."""
 from __future__ import annotations
 
 import numpy as np
 
 from app.bench.stats import percentiles
 from app.gpu.interface import GlslConstants
+from app.gpu.limits import grid
 from app.gpu.programs import ShaderLibrary
 from app.gpu.state import ALPHA_BLEND, NEUTRAL, PipelineState
 from app.gpu.timers import GpuTimers
@@ -27,6 +30,16 @@ BLEND = GlslConstants("bench/blend.glsl", {
     "BLEND_QUAD_PX": 8,   # the "quads" pattern's squares, in pixels a side
 }, doc="app/bench/probes.py")
 BLEND_PATTERNS = ("fullscreen", "quads")
+
+ATOMIC = GlslConstants("bench/atomics.glsl", {
+    "ATOMIC_ROW": 32,        # threads along a texel row, as voxelize.comp's PSM_SPLAT_ROW
+    "ATOMIC_ROWS": 2,        # rows at once, as its PSM_SPLAT_ROWS
+    "ATOMIC_BOX": 48,        # texels a box side: 2,304 adds, a large particle's disc box at 256^2
+    "ATOMIC_PER_THREAD": 36,  # the scattered pattern's adds per thread: ATOMIC_BOX^2 / threads
+    "ATOMIC_IMAGE_UNIT": 0,
+}, doc="app/bench/probes.py")
+assert ATOMIC["ATOMIC_BOX"] ** 2 == ATOMIC["ATOMIC_PER_THREAD"] * ATOMIC["ATOMIC_ROW"] * ATOMIC["ATOMIC_ROWS"]
+ATOMIC_PATTERNS = ("boxes", "scattered")
 BLEND_COLOR = (0.8, 0.5, 0.2, 0.25)  # the probe's colour and alpha
 BLEND_STATE = PipelineState(blend=ALPHA_BLEND)  # the particles' blend, no depth test
 
@@ -216,3 +229,59 @@ def _time_blend(ctx, timers, program, fbo, target, pattern: str, reps: int, warm
     if readback:
         row["image"] = np.frombuffer(target.read(), np.float16).reshape(h, w, 4).astype(np.float32)
     return row
+
+
+def atomic_adds_per_group() -> int:
+    return ATOMIC["ATOMIC_BOX"] ** 2
+
+
+def atomic_addresses(size, groups: int, scattered: bool) -> np.ndarray:
+    """(x, y, layer) of every add of one atomics.comp dispatch, shape (adds, 3): what a test
+    checks the probe's image against."""
+    w, h, layers = size
+    box = ATOMIC["ATOMIC_BOX"]
+    g = np.arange(groups, dtype=np.uint32)
+    if not scattered:
+        origin = np.stack([fetch_hash(3 * g) % np.uint32(w - box + 1), fetch_hash(3 * g + 1) % np.uint32(h - box + 1),
+                           fetch_hash(3 * g + 2) % np.uint32(layers)], axis=1).astype(np.int64)
+        y, x = np.meshgrid(np.arange(box), np.arange(box), indexing="ij")
+        offsets = np.stack([x.ravel(), y.ravel(), np.zeros(box * box, np.int64)], axis=1)
+        return (origin[:, None, :] + offsets[None]).reshape(-1, 3)
+    hashed = fetch_hash(np.arange(groups * atomic_adds_per_group(), dtype=np.uint32)).astype(np.int64)
+    return np.stack([hashed % w, (hashed // w) % h, (hashed // (w * h)) % layers], axis=1)
+
+
+def atomic_rate_probe(ctx, sizes, groups: int, reps: int, warmup: int, readback: bool = False) -> list[dict]:
+    """G integer atomic adds per second into an r32ui image array of each (W, H, layers) size,
+    per pattern of ATOMIC_PATTERNS: ``groups`` work groups of atomic_adds_per_group() adds each
+    per dispatch. The image starts at 0; with ``readback`` each row carries it after the warm-up
+    and timed dispatches (``image``, (layers, H, W) uint32)."""
+    shaders = ShaderLibrary(ctx)
+    timers = GpuTimers(ctx)
+    out = []
+    try:
+        program = shaders.compute("bench/atomics.comp").program
+        for w, h, layers in sizes:
+            target = ctx.texture_array((w, h, layers), 1, dtype="u4")
+            try:
+                for pattern in ATOMIC_PATTERNS:
+                    target.write(bytes(4 * w * h * layers))
+                    target.bind_to_image(ATOMIC["ATOMIC_IMAGE_UNIT"], read=True, write=True)
+                    program["u_size"].value = (w, h, layers)
+                    program["u_groups"].value = groups
+                    program["u_scattered"].value = int(pattern == "scattered")
+                    name = f"bench.atomics_{w}x{h}x{layers}_{pattern}"
+                    stats = _time_dispatch(ctx, timers, name, lambda: program.run(*grid(groups), 1), reps, warmup)
+                    adds, med = groups * atomic_adds_per_group(), stats["median_ms"]
+                    row = {"id": name, "scope": name, "size": [w, h, layers], "pattern": pattern, "adds": adds, **stats,
+                           "g_atomics_per_s": adds / (med * 1e-3) / 1e9 if med else None}
+                    if readback:
+                        ctx.memory_barrier(ctx.TEXTURE_UPDATE_BARRIER_BIT)
+                        row["image"] = np.frombuffer(target.read(), np.uint32).reshape(layers, h, w).copy()
+                    out.append(row)
+            finally:
+                target.release()
+    finally:
+        timers.release()
+        shaders.release()
+    return out

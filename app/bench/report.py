@@ -16,6 +16,7 @@ from app.bench.lookup import (PSM_STEPS, SSAO_STEPS, TALK_PARTICLES, TALK_PSM_SI
                               talk_psm, talk_ssao)
 from app.bench.lookup import cell as _cell, row as _row, section as _section, spread as _spread, table_head as _table_head
 from app.bench.defaults import defaults_table
+from app.bench.atomic_rate import atomic_rate_tables
 from app.bench.fill_rate import fill_rate_tables
 from app.bench.frame_suite import frame_table
 from app.bench.particle_paths import particle_paths_table
@@ -385,7 +386,7 @@ def tables_markdown(doc: dict) -> str:
     """The talk's tables side by side with this run's medians, the targets, bandwidth and CPU."""
     out = (_header(doc) + _psm_table(doc) + _psm_variants(doc) + _ssao_tables(doc) + _beyond_l2_table(doc)
            + _normals_table(doc) + _tuning_tables(doc) + _cache_table(doc)
-           + _technique_table(doc) + _targets_table(doc) + defaults_table(doc) + _bandwidth_tables(doc) + _texture_rate_tables(doc) + fill_rate_tables(doc)
+           + _technique_table(doc) + _targets_table(doc) + defaults_table(doc) + _bandwidth_tables(doc) + atomic_rate_tables(doc) + _texture_rate_tables(doc) + fill_rate_tables(doc)
            + _particles_table(doc)
            + particle_paths_table(doc) + _screen_table(doc) + frame_table(doc) + _cpu_tables(doc))
     if doc["notes"]:
@@ -425,10 +426,11 @@ def csv_rows(doc: dict) -> list[dict]:
                      **_stats_cells({k: b[k] for k in ("median_ms", "p10_ms", "p90_ms", "n", "gb_per_s")}),
                      "error_metric": "", "error": "", "note": ""})
     for suite, verb, rate, unit in (("texture_rate", "fetch", "g_fetches_per_s", "G fetches/s"),
-                                    ("blend_rate", "blend", "g_pixels_per_s", "G pixels/s")):
+                                    ("blend_rate", "blend", "g_pixels_per_s", "G pixels/s"),
+                                    ("atomic_rate", "atomic add", "g_atomics_per_s", "G atomics/s")):
         for r in doc.get(suite) or []:
             rows.append({"config": r["id"], "suite": suite, "scene": "",
-                         "label": f"{verb} {r['size'][0]}x{r['size'][1]} {r['pattern']}",
+                         "label": f"{verb} {'x'.join(str(v) for v in r['size'])} {r['pattern']}",
                          **{k: "" for k in SWEPT_KEYS}, "scope": r["scope"],
                          **_stats_cells({k: r[k] for k in ("median_ms", "p10_ms", "p90_ms", "n")}),
                          "gb_per_s": "", "error_metric": "", "error": "", "note": f"{unit}: {_csv_value(r[rate])}"})

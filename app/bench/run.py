@@ -1,4 +1,4 @@
-"""One bench run: the suites in order (the bandwidth probe and the PSM sweep, the texture-rate
+"""One bench run: the suites in order (the bandwidth and atomics probes and the PSM sweep, the texture-rate
 probe and the SSAO sweep, the blend-rate probe and the particles sweep, the screen and
 whole-frame sweeps, the CPU suite), with a progress bar, into the results document that results.json holds; Ctrl-C or
 SIGTERM keeps what was measured."""
@@ -14,7 +14,7 @@ from app.bench.configs import (QUICK_FRAMES, SERIALIZED_FRAMES, BenchScenes, cpu
                                expected_work, frame_configs, particle_configs, psm_configs, screen_configs, ssao_configs)
 from app.bench.cpu_profile import run_cpu_suite
 from app.bench.measure import BenchRun, run_gpu_suite
-from app.bench.probes import bandwidth_probe, blend_rate_probe, texture_rate_probe
+from app.bench.probes import atomic_rate_probe, bandwidth_probe, blend_rate_probe, texture_rate_probe
 from app.bench.screen import ScreenPathAccuracy
 from app.bench.progress import Progress
 from app.bench.targets import check_targets
@@ -28,14 +28,18 @@ FETCH_SIZES_QUICK = ((128, 80),)
 # The blend-rate probe's: the particle targets of issue 16 (1920x1200 at 8K, 1920x1080 at 1M).
 BLEND_SIZES = ((1920, 1200), (1920, 1080))
 BLEND_SIZES_QUICK = ((97, 61),)
+# The atomics probe's: the accumulator of the talk's 256^3 PSM (64 MiB r32ui), as many boxes as
+# the dense scene has particles (8K: 18.9M adds, the count of its compute voxelization).
+ATOMIC_SIZES, ATOMIC_GROUPS = ((256, 256, 256),), 8192
+ATOMIC_SIZES_QUICK, ATOMIC_GROUPS_QUICK = ((64, 64, 8),), 16
 
 
 def _announce(stream, ctx, counts: dict, probe_sizes, suites, frames: int, warmup: int) -> None:
+    probes = {"psm": [f"bandwidth probe ({len(probe_sizes)} sizes)", "atomics probe"], "ssao": ["texture-rate probe"],
+              "particles": ["blend-rate probe"]}
     stream.write(f"psmlab bench: {sum(counts.values())} configurations ("
-                 + ", ".join(f"{k} {v}" for k, v in counts.items())
-                 + (f") + bandwidth probe ({len(probe_sizes)} sizes" if "psm" in suites else "")
-                 + (" + texture-rate probe" if "ssao" in suites else "")
-                 + (" + blend-rate probe" if "particles" in suites else "") + ")"
+                 + ", ".join(f"{k} {v}" for k, v in counts.items()) + ")"
+                 + "".join(f" + {p}" for s in suites for p in probes.get(s, ()))
                  + f"; {warmup} warm-up + {frames} timed frames each on {describe(ctx)['renderer']}\n")
     stream.flush()
 
@@ -46,6 +50,11 @@ def _run_suites(ctx, run: BenchRun, scenes: BenchScenes, suites, probe_sizes, pr
         progress.show("bandwidth probe")
         run.bandwidth = bandwidth_probe(ctx, probe_sizes, reps=max(frames, 3), warmup=max(warmup, 1))
         progress.advance("bandwidth probe")
+        progress.show("atomics probe")
+        run.atomic_rate = atomic_rate_probe(ctx, ATOMIC_SIZES_QUICK if quick else ATOMIC_SIZES,
+                                            ATOMIC_GROUPS_QUICK if quick else ATOMIC_GROUPS,
+                                            reps=max(frames, 3), warmup=max(warmup, 1))
+        progress.advance("atomics probe")
         run_gpu_suite(ctx, "psm", psm_configs(quick), scenes, run, progress, PsmAccuracy(quick))
     if "ssao" in suites:
         progress.show("texture-rate probe")
@@ -89,7 +98,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
     run = BenchRun(frames, warmup, quick)
     counts = expected_work(suites, quick)
     probe_sizes = (4 << 20,) if quick else (256 << 20, 16 << 20)
-    total = sum(counts.values()) + sum(1 for s in ("psm", "ssao", "particles") if s in suites)  # + each probe
+    total = sum(counts.values()) + sum({"psm": 2, "ssao": 1, "particles": 1}.get(s, 0) for s in suites)  # + each probe
     _announce(stream, ctx, counts, probe_sizes, suites, frames, warmup)
     progress = Progress(total, stream)
     t0 = time.perf_counter()
@@ -124,6 +133,7 @@ def run_bench(ctx, args, suites, quick: bool, frames: int, warmup: int, stream=N
         "configs": run.configs,
         "bandwidth": run.bandwidth,
         "texture_rate": run.texture_rate,
+        "atomic_rate": run.atomic_rate,
         "blend_rate": run.blend_rate,
         "cpu": run.cpu,
         "cache_fit": fit,

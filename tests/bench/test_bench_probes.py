@@ -1,11 +1,13 @@
 """The probes of the hardware's limits (app/bench/probes.py): the texture-rate probe fetches the
 texels its addresses say (checked against numpy), so its rate counts real fetches; the
 blend-rate probe blends every pixel the times it says (samples passed, and the image against
-numpy's float16 repetition of the blend), so its rate counts real blends."""
+numpy's float16 repetition of the blend), so its rate counts real blends; the atomics probe adds
+where its addresses say (the image against numpy's count), so its rate counts real atomics."""
 import numpy as np
 
-from app.bench.probes import (BLEND, BLEND_PATTERNS, FETCH, blend_rate_probe, blend_vertices, fetch_hash,
-                              fetch_texels, texture_rate_probe)
+from app.bench.probes import (ATOMIC, ATOMIC_PATTERNS, BLEND, BLEND_PATTERNS, FETCH, atomic_addresses,
+                              atomic_rate_probe, blend_rate_probe, blend_vertices, fetch_hash, fetch_texels,
+                              texture_rate_probe)
 
 
 def test_fetch_hash_is_lowbias32():
@@ -78,3 +80,23 @@ def test_blend_vertices_in_closed_form():
     layers, side = BLEND["BLEND_LAYERS"], BLEND["BLEND_QUAD_PX"]
     assert blend_vertices((1920, 1080), "fullscreen") == 3 * layers
     assert blend_vertices((1920, 1080), "quads") == 6 * layers * (1920 // side) * -(-1080 // side)
+
+
+def test_the_atomics_probe_adds_where_its_addresses_say(ctx):
+    size, groups = (61, 53, 3), 5  # boxes reach the last column and row; not a power of two
+    reps, warmup = 2, 1
+    rows = atomic_rate_probe(ctx, [size], groups=groups, reps=reps, warmup=warmup, readback=True)
+    assert ctx.error == "GL_NO_ERROR"
+    assert [r["pattern"] for r in rows] == list(ATOMIC_PATTERNS)
+    for r in rows:
+        at = atomic_addresses(size, groups, r["pattern"] == "scattered")
+        assert len(at) == r["adds"] == groups * ATOMIC["ATOMIC_BOX"] ** 2
+        want = np.zeros(size[::-1], np.int64)
+        np.add.at(want, (at[:, 2], at[:, 1], at[:, 0]), reps + warmup)
+        np.testing.assert_array_equal(r["image"], want)
+    boxes, scattered = (atomic_addresses(size, groups, s) for s in (False, True))
+    assert len(np.unique(boxes[:, 2])) > 1 and len(np.unique(scattered[:, 2])) == size[2]
+    # a box is contiguous texel rows: each of its ATOMIC_BOX rows one run of ATOMIC_BOX texels
+    first = boxes[: ATOMIC["ATOMIC_BOX"] ** 2]
+    assert len({tuple(p) for p in first}) == ATOMIC["ATOMIC_BOX"] ** 2
+    assert np.ptp(first[:, 0]) == np.ptp(first[:, 1]) == ATOMIC["ATOMIC_BOX"] - 1

@@ -42,6 +42,17 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert {(tuple(r["size"]), r["pattern"]) for r in doc["texture_rate"]} == {((128, 80), "coherent"), ((128, 80), "scattered")}
     assert {(tuple(r["size"]), r["pattern"]) for r in doc["blend_rate"]} == {((97, 61), "fullscreen"), ((97, 61), "quads")}
     assert all(r["samples_passed"] == r["pixels"] for r in doc["blend_rate"])
+    assert {(tuple(r["size"]), r["pattern"]) for r in doc["atomic_rate"]} == {((64, 64, 8), "boxes"), ((64, 64, 8), "scattered")}
+    # every PSM configuration's splats counted; the voxelizations share the footprint, so the
+    # same scene and grid give the same count whichever of them ran
+    by_grid = {}
+    for c in doc["configs"]:
+        if c["suite"] == "psm" and c["settings"]["psm.mode"] == "psm" and c.get("scopes"):
+            assert c["splats"]["accumulator_adds"] > 0 and c["splats"]["particles"] > 0, c["label"]
+            key = (c["scene"], c["settings"]["psm.resolution"], c["settings"]["psm.depth"], c["settings"]["particles.count"],
+                   c["settings"]["particles.radius"])
+            by_grid.setdefault(key, set()).add((c["splats"]["accumulator_adds"], c["splats"]["particles"]))
+    assert by_grid and all(len(v) == 1 for v in by_grid.values()), by_grid
     # one counted frame per configuration: the raster particle draws blended fragments, the
     # compute tiled blend none (it has no raster step of that name)
     drawn = [c for c in doc["configs"] if c["suite"] == "particles" and c.get("scopes")]
@@ -54,7 +65,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
         assert tuple(reader.fieldnames) == CSV_COLUMNS
         rows = list(reader)
     assert {r["suite"] for r in rows} == {"psm", "ssao", "particles", "screen", "frame", "cpu", "bandwidth", "texture_rate",
-                                          "blend_rate"}
+                                          "blend_rate", "atomic_rate"}
     timed = [r for r in rows if r["median_ms"]]
     assert timed
     for r in timed:
@@ -64,6 +75,7 @@ def test_quick_bench_exits_0_and_writes_json_csv_tables(quick_run):
     assert "cache model not fitted" in tables and "model 4x4" not in tables  # the quick sweep: too few AO steps
     assert "cpu.frame" in {r["scope"] for r in rows}
     assert "Texture-rate probe" in tables and "% of probe" in tables
+    assert "Atomics probe" in tables and "PSM voxelization by its splats" in tables and "% of boxes probe" in tables
     assert "Blend-rate probe" in tables and "Raster steps by samples passed" in tables
     assert "Particles on the GPU" in tables
     # issue 16: every particle path beside the full-res raster draw, the tiled ones with their bins' memory

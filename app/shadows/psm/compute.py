@@ -1,13 +1,16 @@
 """psm.voxelize=compute, STEP 2 (shaders/shadows/psm/voxelize.comp): one workgroup per particle
 adds its local optical depth to the r32ui accumulator and marks its coverage tiles and
-occupancy bits; no clear step (propagation leaves the accumulator and the next frame's mask at 0)."""
+occupancy bits; no clear step (propagation leaves the accumulator and the next frame's mask at 0).
+count_splats runs the same shader counting instead of writing: the bench's atomics count."""
 from __future__ import annotations
 
 import math
 
 from app.gpu.limits import grid
 from app.gpu.uniforms import write_uniform
-from app.shadows.psm.constants import ACCUM_SAT, ACCUM_SCALE, ACCUM_TAU_MAX_LOCAL, CONSTANTS
+import numpy as np
+
+from app.shadows.psm.constants import ACCUM_SAT, ACCUM_SCALE, ACCUM_TAU_MAX_LOCAL, CONSTANTS, SPLAT_COUNTS
 
 
 def may_saturate(particles) -> bool:
@@ -36,3 +39,31 @@ def voxelize(technique, frame, defines: dict) -> None:
     count = int(frame.particles.count)
     write_uniform(program, "u_count", count)
     program.run(*grid(count), 1)  # one work group per particle
+
+
+def count_splats(technique, particles_buffer, count: int) -> dict:
+    """{name: n} of SPLAT_COUNTS for ``count`` particles of ``particles_buffer`` in the grid and
+    volume of the technique's last frame: voxelize.comp with PSM_COUNT_SPLATS, which walks the
+    loops of the real voxelization and counts the global atomics it would issue, writing
+    nothing else. Every voxelization touches the same texels (shadows/psm/footprint.glsl), so
+    ``accumulator_adds`` is also the raster path's blended texels and the binned path's shared
+    adds. Waits for the GPU (a readback): for measurement, not for a frame."""
+    t, c = technique, CONSTANTS
+    layout = t.layout
+    defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
+               "PSM_FROM_ACCUM": 1, "PSM_KEEP_LOCAL": 0, "PSM_COUNT_SPLATS": 1}
+    program = t.shaders.compute("shadows/psm/voxelize.comp", defines=defines).program
+    counts = t.ctx.buffer(bytes(4 * len(SPLAT_COUNTS)))
+    try:
+        t.params.bind()
+        t.volume.bind()
+        particles_buffer.bind_to_storage_buffer(c["PSM_PARTICLES_BUFFER"])
+        counts.bind_to_storage_buffer(c["PSM_SPLAT_COUNTS_BUFFER"])
+        write_uniform(program, "u_count", int(count))
+        if count:
+            program.run(*grid(count), 1)
+        t.ctx.memory_barrier(t.ctx.BUFFER_UPDATE_BARRIER_BIT)
+        values = np.frombuffer(counts.read(), np.uint32)
+    finally:
+        counts.release()
+    return {name: int(v) for name, v in zip(SPLAT_COUNTS, values)}

@@ -25,6 +25,10 @@ RAY_GROUP = 8      # propagate.comp's (and clear.comp's) work group: RAY_GROUP^2
 OCCUPANCY_TILE = RAY_GROUP  # rays per occupancy tile side: one tile per propagation work group
 SPLAT_ROW = 32     # voxelize.comp: threads along a texel row (one warp, contiguous memory)
 SPLAT_ROWS = 2     # rows a voxelize.comp work group walks at once
+# What voxelize.comp counts under PSM_COUNT_SPLATS, in its counts buffer's order: the accumulator's
+# atomic adds (one per texel a particle's disc covers with a nonzero value), the occupancy bits'
+# atomic ORs (psm.coverage), the particles with a footprint on the grid.
+SPLAT_COUNTS = ("accumulator_adds", "occupancy_ors", "particles")
 # psm.voxelize=binned (shaders/shadows/psm/binned.comp): one work group per BIN_TILE^2-ray tile,
 # one thread per ray, accumulating BIN_CHUNK slices at a time in shared memory.
 BIN_TILE = 8       # rays per tile side: 64 threads, one tile of the bin grid
@@ -84,6 +88,8 @@ CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_BIN_OFFSETS_BUFFER": 2,    # exclusive prefix sum of the counts, bins + 1 (bin_scan -> binned)
     "PSM_BIN_CURSOR_BUFFER": 3,     # each bin's next free entry (bin_scan -> bin: scatter)
     "PSM_BIN_ENTRIES_BUFFER": 4,    # particle indices, bin after bin (bin: scatter -> binned)
+    "PSM_SPLAT_COUNTS_BUFFER": 5,   # voxelize.comp with PSM_COUNT_SPLATS: what it counts (app/shadows/psm/compute.py)
+    "PSM_SPLAT_COUNTS": len(SPLAT_COUNTS),
 }, doc="app/shadows/psm/constants.py")
 
 PARAMS = UniformBlock("shadows/psm/params.glsl", "PsmParams", binding=5, fields=(

@@ -164,6 +164,13 @@ class PsmTechnique(ParticleShadowTechnique):
         layout = PsmLayout.from_settings(settings)
         return layout.memory_bytes() + (binned.plan_bins(layout, count).memory_bytes() if layout.binned else 0)
 
+    def count_splats(self, particles_buffer, count: int) -> dict:
+        """What the last frame's voxelization did, counted (app/shadows/psm/compute.py:
+        count_splats): the bench's atomics count. Waits for the GPU."""
+        if self.layout is None:
+            raise RuntimeError("count_splats before the first frame: no grid or volume to count in")
+        return compute.count_splats(self, particles_buffer, count)
+
     # -- the frame ------------------------------------------------------------------------
     def build(self, frame: Frame) -> PsmBinding:
         self.budget_mb = frame.settings["psm.memory_budget_mb"]
