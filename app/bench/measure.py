@@ -102,6 +102,8 @@ def counted_splats(renderer, frame) -> dict:
     (app/shadows/psm/compute.py ``count_splats``), for the atomic-rate table
     (app/bench/atomic_rate.py)."""
     technique = renderer.pass_named("psm").technique
+    if technique is None:  # the pass did not run (no particles)
+        return {}
     return technique.count_splats(frame["particles.buffer"], int(frame.particles.count))
 
 
