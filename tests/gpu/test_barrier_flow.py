@@ -72,6 +72,7 @@ VARIANTS = [
     *((f"shadows/psm/{f}", d, None) for f in ("clear.comp", "voxelize.comp", "propagate.comp", "bin_scan.comp",
                                               "binned.comp") for d in _PSM),
     *(("shadows/psm/bin.comp", {**d, "BIN_SCATTER": s}, None) for d in _PSM for s in (0, 1)),
+    *(("shadows/psm/voxelize.comp", {**d, "PSM_COUNT_SPLATS": 1}, None) for d in _PSM),  # the bench's count
     *(("shadows/depth_map/binned.comp", _map_defines(2 * k + 1, "rgba32f", FOM_TERMS=k),
        {"shadows/depth_map/contribution.glsl": "shadows/fom/contribution.glsl"}) for k in (1, 8)),
     *(("shadows/depth_map/binned.comp", _map_defines(count + 1, "rgba16f"),
@@ -93,6 +94,7 @@ VARIANTS = [
       for f in ("composite.comp", "output.comp")),
     ("bench/copy.comp", {"COPY_LOCAL_SIZE": 256}, None),
     ("bench/fetch.comp", {}, None),
+    ("bench/atomics.comp", {}, None),
 ]
 
 
