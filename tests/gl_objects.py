@@ -93,8 +93,18 @@ def count_gl_objects(ctx: moderngl.Context) -> dict[str, int]:
 
 
 def resident_bytes() -> int:
-    """This process's resident set size, from /proc/self/statm (field 2, in pages)."""
+    """This process's resident set size, from /proc/self/statm (field 2, in pages), after the
+    garbage collector and glibc's malloc_trim have handed freed heap pages back to the system:
+    what is left is memory still in use, not free blocks that the allocator's arenas keep
+    (without the trim one full run read 40.6 MiB of growth over the soak's 500 frames, against its 32)."""
+    import ctypes
+    import gc
     import os
 
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: the reading is noisier, not wrong
+        pass
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")

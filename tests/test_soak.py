@@ -144,6 +144,7 @@ def test_thousand_frames_of_flips_leave_gl_objects_and_memory_flat(ctx, make_ren
     flips()
     assert counter.counts() == objects_before
     growth_mb = (resident_bytes() - rss_before) / 2**20
+    print(f"resident memory growth over the second 500 frames: {growth_mb:.1f} MiB")
     assert growth_mb < 32, f"resident memory grew by {growth_mb:.1f} MiB over 500 frames"
 
 
