@@ -46,6 +46,11 @@ class CameraState:
     def view_proj(self) -> np.ndarray:
         return (self.view @ self.proj).astype(np.float32)
 
+    @cached_property
+    def inv_view_proj(self) -> np.ndarray:
+        """Clip space back to world (inverted in float64 from view @ proj), same layout."""
+        return np.linalg.inv(self.view.astype(np.float64) @ self.proj.astype(np.float64)).astype(np.float32)
+
 
 @dataclass
 class Frame:

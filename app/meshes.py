@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+VERTEX_FLOATS = 9  # position, normal, albedo (the draws' "3f 3f 3f"; gbuffer.comp reads them as floats)
+
 _FACES = [  # (normal, u axis, v axis) per box face; u x v = normal, so triangles wind CCW
     ((1, 0, 0), (0, 0, -1), (0, 1, 0)),
     ((-1, 0, 0), (0, 0, 1), (0, 1, 0)),

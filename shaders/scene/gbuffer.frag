@@ -1,4 +1,5 @@
-// Opaque G-buffer. Linear depth is the view-space distance along -z; 0 marks sky (cleared).
+// Opaque G-buffer, render.gbuffer_path=fragment: the rasterizer's interpolants, per fragment.
+#include "scene/gbuffer_texel.glsl"
 in vec3 v_world;
 in vec3 v_normal;
 in vec3 v_albedo;
@@ -10,8 +11,9 @@ layout(location = 2) out vec4 out_albedo;
 layout(location = 3) out vec4 out_position;
 
 void main() {
-    out_linear_depth = v_view_depth;
-    out_normal = vec4(normalize(v_normal), 0.0);
-    out_albedo = vec4(v_albedo, 1.0);
-    out_position = vec4(v_world, 1.0);
+    GbufferTexel g = gbuffer_texel(v_world, v_normal, v_albedo, v_view_depth);
+    out_linear_depth = g.linear_depth;
+    out_normal = g.normal;
+    out_albedo = g.albedo;
+    out_position = g.position;
 }
