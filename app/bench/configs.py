@@ -98,7 +98,10 @@ SHADOW_PER_PARTICLE = {**OFFSCREEN_PATHS[0], "psm.fetch": "particle"}
 SCREEN_SIZES = ((1920, 1080), (2560, 1600))
 SCREEN_GROUP_SHAPES = SCHEMA_BY_KEY["render.screen_group_shape"].choices
 SCREEN_FIXED = {"ssao.path": "compute", "ssao.interleave": 4}
-SCREEN_PATH_KEYS = ("render.composite_path", "render.output_path")
+SCREEN_PATH_KEYS = ("render.gbuffer_path", "render.composite_path", "render.output_path")
+# Swept one group at a time, the other keys on fragment: composite and output together, the
+# G-buffer alone (its "equal output" is judged differently: app/bench/screen.py).
+SCREEN_PATH_GROUPS = (("render.composite_path", "render.output_path"), ("render.gbuffer_path",))
 
 # Frame suite (issues 12 and 16, their whole-frame targets): the default scene's whole frame at
 # 1920x1080 with the talk's PSM and SSAO 4x4 on the compute path, at the talk's 8K large particles
@@ -337,13 +340,17 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
 
 
 def screen_configs(quick: bool) -> list[Config]:
-    """Per size: both passes on the fragment path, then on the compute path in each work-group
-    shape (render.screen_group_shape); the quick sweep at an odd size on a small PSM."""
+    """Per size: every pass on the fragment path, then each of SCREEN_PATH_GROUPS on the compute
+    path in each work-group shape (render.screen_group_shape), the others on fragment; the
+    quick sweep at an odd size on a small PSM, one shape."""
     fixed = {**SCREEN_FIXED, "psm.resolution": 64, "psm.depth": 32, "particles.count": 1024} if quick else SCREEN_FIXED
-    paths = [("fragment", "8x8")] + [("compute", g) for g in (SCREEN_GROUP_SHAPES[:1] if quick else SCREEN_GROUP_SHAPES)]
-    return [Config("screen", "default", tuple({**fixed, "render.size": size, **dict.fromkeys(SCREEN_PATH_KEYS, path),
+    shapes = SCREEN_GROUP_SHAPES[:1] if quick else SCREEN_GROUP_SHAPES
+    variants = [(dict.fromkeys(SCREEN_PATH_KEYS, "fragment"), "8x8")]
+    variants += [({k: "compute" if k in group else "fragment" for k in SCREEN_PATH_KEYS}, g)
+                 for group in SCREEN_PATH_GROUPS for g in shapes]
+    return [Config("screen", "default", tuple({**fixed, "render.size": size, **paths,
                                                "render.screen_group_shape": group}.items()))
-            for size in (((97, 61),) if quick else SCREEN_SIZES) for path, group in paths]
+            for size in (((97, 61),) if quick else SCREEN_SIZES) for paths, group in variants]
 
 
 def frame_configs(quick: bool) -> list[Config]:

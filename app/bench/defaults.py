@@ -25,7 +25,7 @@ from __future__ import annotations
 from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, MAP_DECISION, PSM_FIXED, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
 from app.bench.frame_suite import fastest_within_error, load_rows
 from app.bench.lookup import fmt_ms, row, section, talk_ssao
-from app.bench.screen import PASS_OF, equal_output, path_label
+from app.bench.screen import PASS_OF, equal_output, path_label, rows_for
 from app.settings import SCHEMA_BY_KEY
 from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
@@ -88,14 +88,15 @@ def _screen_decisions(doc: dict, defaults: dict) -> list[tuple[str, str, dict]]:
     out = []
     for key, scope in PASS_OF.items():
         best = {}
-        for c in rows:  # per path, its fastest row (compute: over the group shapes)
+        for c in rows_for(key, rows):  # per path, its fastest row (compute: over the group shapes)
             path, st = c["settings"][key], stats_of(c, scope)
             if st is not None and (path not in best or st["median_ms"] < best[path]["median_ms"]):
                 best[path] = st
         out.append((key, f"{scope} at {size}, at equal output", _pick({p: best.get(p) for p in ("fragment", "compute")},
                                                                       defaults[key])))
+    # the shape of composite + output (the G-buffer's compute path, where chosen, shares it)
     shapes = {c["settings"]["render.screen_group_shape"]: stats_of(c, "composite", "output")
-              for c in rows if path_label(c) != "fragment"}
+              for c in rows_for("render.composite_path", rows) if path_label(c, "render.composite_path") != "fragment"}
     out.append(("render.screen_group_shape", f"compute composite + output at {size}, at equal output",
                 _pick(shapes, defaults["render.screen_group_shape"])))
     return out

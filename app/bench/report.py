@@ -327,17 +327,19 @@ def _screen_table(doc: dict) -> list[str]:
     rows = [c for c in doc["configs"] if c["suite"] == "screen"]
     if not rows:
         return []
-    out = _section("Full-screen passes by path: fragment vs compute (screen suite)", "size", "path", "composite ms>",
-                   "output ms>", "max colour Δ vs fragment (1/255)>", "max HDR Δ (float16 steps)>", "equal output")
+    out = _section("Full-screen passes by path: fragment vs compute (screen suite)", "size", "path", "geometry ms>",
+                   "composite ms>", "output ms>", "max colour Δ vs fragment (1/255)>", "max HDR Δ (float16 steps)>",
+                   "equal output")
     for c in rows:
         acc = c.get("accuracy") or {}
         ulp = hdr_ulp(acc)
         same = "—" if acc.get("value") is None else ("yes" if equal_output(c) else "**no**")
         w, h = c["settings"]["render.size"]
-        out.append(_row(f"{w}x{h}", path_label(c), _cell(c, "composite"), _cell(c, "output"), fmt(acc.get("value"), "g"),
-                        fmt(ulp, "g"), same))
+        out.append(_row(f"{w}x{h}", path_label(c), _cell(c, "geometry"), _cell(c, "composite"), _cell(c, "output"),
+                        fmt(acc.get("value"), "g"), fmt(ulp, "g"), same))
     return out + ["", f"Equal output: within {EQUAL_COLOR_255} step of the fragment path's 8-bit image and "
-                      f"{EQUAL_HDR_ULP} float16 step of its HDR image (app/bench/screen.py says why).", "",
+                      f"{EQUAL_HDR_ULP} float16 step of its HDR image; with the G-buffer on compute, the 8-bit "
+                      "image only (app/bench/screen.py says why).", "",
                   *fastest_lines(rows)]
 
 

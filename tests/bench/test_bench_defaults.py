@@ -66,12 +66,13 @@ def test_ssao_path_follows_the_faster_total(run):
     assert _by_key(doc)["ssao.path"]["pick"] == "raster"
 
 
-def _screen_row(path, group, composite_ms, output_ms, value, ulp):
+def _screen_row(path, group, composite_ms, output_ms, value, ulp, gbuffer="fragment", geometry_ms=1.0):
     stats = lambda ms: percentiles([ms] * 5)
     return {"suite": "screen", "settings": {"render.size": [1920, 1080], "render.composite_path": path,
-                                            "render.output_path": path, "render.screen_group_shape": group},
-            "scopes": {"composite": stats(composite_ms), "output": stats(output_ms)}, "totals": {},
-            "accuracy": {"value": value, "hdr_identical": ulp == 0, "hdr_max_ulp": ulp}}
+                                            "render.output_path": path, "render.gbuffer_path": gbuffer,
+                                            "render.screen_group_shape": group},
+            "scopes": {"composite": stats(composite_ms), "output": stats(output_ms), "geometry": stats(geometry_ms)},
+            "totals": {}, "accuracy": {"value": value, "hdr_identical": ulp == 0, "hdr_max_ulp": ulp}}
 
 
 def test_screen_paths_pick_per_pass_at_equal_output_only(run):
@@ -84,6 +85,12 @@ def test_screen_paths_pick_per_pass_at_equal_output_only(run):
     assert d["render.composite_path"]["pick"] == "compute" and d["render.composite_path"]["pick_ms"] == pytest.approx(0.30)
     assert d["render.output_path"]["pick"] == "fragment"  # 0.22 compute is not faster than 0.20
     assert d["render.screen_group_shape"]["pick"] == "8x8"  # 0.55 beats 16x8's 0.57 over both passes
+    assert d["render.gbuffer_path"]["pick"] == "fragment"  # no G-buffer compute row
+    doc["configs"] += [_screen_row("fragment", "16x16", 0.90, 0.20, 1.0, 14.0, gbuffer="compute", geometry_ms=0.3),
+                       _screen_row("fragment", "8x8", 0.90, 0.20, 2.0, 0.0, gbuffer="compute", geometry_ms=0.1)]
+    d = _by_key(doc)
+    assert d["render.gbuffer_path"]["pick"] == "compute" and d["render.gbuffer_path"]["pick_ms"] == pytest.approx(0.3)
+    assert d["render.composite_path"]["pick_ms"] == pytest.approx(0.30)  # the G-buffer rows time no composite
 
 
 def test_nothing_measured_gives_no_table():

@@ -14,7 +14,9 @@ import sys
 import pytest
 
 from app import ROOT
+from app.bench.configs import SCREEN_PATH_KEYS
 from app.bench.report import CSV_COLUMNS
+from app.bench.screen import equal_output
 from app.passes.particles_error import is_reference
 
 # particles.expand = vertex against the geometry-shader quads, mean /255 over the covered pixels of
@@ -165,8 +167,13 @@ def test_quick_bench_accuracy_comes_from_the_references(quick_run):
             assert abs(acc["value"]) < 1 and abs(acc["min"]) < 1 and acc["order_match"] > 0.99, acc
             continue
         if c["suite"] == "screen":  # a compute row against the fragment path: the same image
-            fragment = all(c["settings"][k] == "fragment" for k in ("render.composite_path", "render.output_path"))
-            assert (acc["value"] is None) if fragment else (acc["value"] == 0 and acc["hdr_identical"] and acc["hdr_max_ulp"] == 0), acc
+            fragment = all(c["settings"][k] == "fragment" for k in SCREEN_PATH_KEYS)
+            if fragment:
+                assert acc["value"] is None, acc
+            elif c["settings"]["render.gbuffer_path"] == "compute":  # positions intersected, not interpolated
+                assert acc["value"] <= 1 and acc["hdr_max_ulp"] is not None and equal_output(c), acc
+            else:  # composite and output run one body on both paths: bit for bit on llvmpipe
+                assert acc["value"] == 0 and acc["hdr_identical"] and acc["hdr_max_ulp"] == 0, acc
             continue
         if have[c["suite"]]:
             assert acc["value"] is not None and math.isfinite(acc["value"]) and acc["value"] >= 0, acc

@@ -92,6 +92,7 @@ VARIANTS = [
       for i in (0, 1) for f in (0, 1) for b in (0, 1)),
     *((f"scene/{f}", {"SCREEN_GROUP_X": 8, "SCREEN_GROUP_Y": 8}, {"shadows/technique.glsl": _TECHNIQUES[0]})
       for f in ("composite.comp", "output.comp")),
+    ("scene/gbuffer.comp", {"SCREEN_GROUP_X": 8, "SCREEN_GROUP_Y": 8}, None),
     ("bench/copy.comp", {"COPY_LOCAL_SIZE": 256}, None),
     ("bench/fetch.comp", {}, None),
     ("bench/atomics.comp", {}, None),
