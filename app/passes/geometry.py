@@ -40,6 +40,14 @@ MAX_TRIANGLES = 1 << 24  # a triangle index + 1 is exact in the visibility buffe
 BARRIER = moderngl.TEXTURE_FETCH_BARRIER_BIT | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT | moderngl.TEXTURE_UPDATE_BARRIER_BIT
 
 
+def check_triangles(mesh) -> None:
+    """Refuse, before drawing, a mesh whose triangle indices the visibility buffer cannot hold."""
+    triangles = mesh.size // (4 * VERTEX_FLOATS * 3)
+    if triangles >= MAX_TRIANGLES:
+        raise GpuError(f"render.gbuffer_path=compute: the receivers' mesh has {triangles} triangles; the visibility "
+                       f"buffer names at most {MAX_TRIANGLES - 1} (use render.gbuffer_path=fragment)")
+
+
 class GeometryPass(Pass):
     name = "geometry"
     reads = ("scene.mesh",)
@@ -82,12 +90,14 @@ class GeometryPass(Pass):
 
     def execute(self, frame: Frame):
         path = frame.settings["render.gbuffer_path"]
+        mesh = frame["scene.mesh"]
+        if path == "compute":
+            check_triangles(mesh)
         if self.res.stale(frame.size):
             self.path_res.release()  # its framebuffer holds the old depth
             self._allocate(frame.size)
         if self.path_res.stale((frame.size, path)):
             self._allocate_path(frame.size, path)
-        mesh = frame["scene.mesh"]
         handle = self.program if path == "fragment" else self.visibility_program
         self.state.target(self.fbo)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
@@ -107,10 +117,6 @@ class GeometryPass(Pass):
 
     def _resolve(self, frame: Frame, mesh) -> None:
         """gbuffer.comp: every pixel's texel from the triangle the visibility buffer names."""
-        triangles = mesh.size // (4 * VERTEX_FLOATS * 3)
-        if triangles >= MAX_TRIANGLES:
-            raise GpuError(f"render.gbuffer_path=compute: the receivers' mesh has {triangles} triangles; the visibility "
-                           f"buffer names at most {MAX_TRIANGLES - 1} (use render.gbuffer_path=fragment)")
         c = CONSTANTS
         group = parse_group_shape(frame.settings["render.screen_group_shape"])
         handle = self.shaders.compute("scene/gbuffer.comp", defines={"SCREEN_GROUP_X": group[0], "SCREEN_GROUP_Y": group[1]})

@@ -106,3 +106,21 @@ def test_compute_gbuffer_positions_are_the_ray_cast_hits(ctx, make_renderer, def
     assert (np.abs(g["position"][same][:, :3] - position[same]).max(-1) <= tol).all()
     assert (np.abs(g["linear_depth"][same] - depth[same]) <= tol).all()
     assert np.abs(g["albedo"][same][:, :3] - np.round(albedo[same] * 255)).max() <= 1
+
+
+def test_a_mesh_past_the_visibility_buffer_is_refused_before_drawing(ctx, make_renderer, default_scene, monkeypatch):
+    """A triangle index the float target cannot hold exactly is refused with a message naming the
+    setting and the way out; the fragment path draws the same mesh."""
+    import app.passes.geometry as geometry
+    from app.errors import GpuError
+
+    triangles = 2 + 12 * len(default_scene.boxes)  # the ground's two and each box's twelve
+    monkeypatch.setattr(geometry, "MAX_TRIANGLES", triangles)
+    r = make_renderer(default_scene, small_settings(default_scene, **{"render.size": (16, 9), "render.gbuffer_path": "compute"}))
+    with pytest.raises(GpuError, match=f"{triangles} triangles.*render.gbuffer_path=fragment"):
+        r.render()
+    s = r.settings.copy()
+    s.set("render.gbuffer_path", "fragment")
+    r.settings = s
+    r.render()
+    assert ctx.error == "GL_NO_ERROR"
