@@ -112,6 +112,9 @@ FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.pat
 # full raster / tiled, half and quarter refined, half tiled; full raster with the shadow per vertex
 # and per particle
 FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE)
+# The full-res raster row once more with every full-screen pass on its compute path (8x8 groups):
+# the whole frame as the screen suite's measurements may set its defaults, measured, not summed.
+FRAME_SCREEN_COMPUTE = {**dict.fromkeys(SCREEN_PATH_KEYS, "compute"), "render.screen_group_shape": "8x8"}
 SERIALIZED_FRAMES = 10
 # The suites whose rows get one counted frame (app/bench/measure.py counted_samples): those whose
 # raster particle draws the fill-rate table reads (app/bench/fill_rate.py).
@@ -354,13 +357,16 @@ def screen_configs(quick: bool) -> list[Config]:
 
 
 def frame_configs(quick: bool) -> list[Config]:
-    """The whole default frame per particle load and path; the quick sweep at an odd size."""
+    """The whole default frame per particle load and path, then per load with the screen passes
+    on compute (FRAME_SCREEN_COMPUTE); the quick sweep at an odd size."""
     if quick:
         fixed, size, loads = {**FRAME_FIXED, "psm.resolution": 64, "psm.depth": 32}, (97, 61), ({**DENSE_PARTICLES, "particles.count": 1024},)
     else:
         fixed, size, loads = FRAME_FIXED, FRAME_SIZE, OFFSCREEN_LOADS
-    return [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
-            for load in loads for path in (FRAME_PATHS[:2] if quick else FRAME_PATHS)]
+    paths = FRAME_PATHS[:2] if quick else FRAME_PATHS
+    rows = [(load, path) for load in loads for path in paths]
+    rows += [(load, {**FRAME_PATHS[0], **FRAME_SCREEN_COMPUTE}) for load in loads]  # last: a cut run loses these first
+    return [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items())) for load, path in rows]
 
 
 def cpu_counts(quick: bool) -> tuple:
@@ -418,7 +424,8 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     quads = " vertex-quads" if v("particles.expand") == "vertex" and raster_draw else ""
     shadow = {"particle": " shadow-per-particle",
               "vertex": f" shadow-per-vertex-{v('psm.fetch_grid')}x{v('psm.fetch_grid')}"}.get(v("psm.fetch"), "")
-    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}"
+    screen = f" screen-compute-{v('render.screen_group_shape')}" if any(v(k) == "compute" for k in SCREEN_PATH_KEYS) else ""
+    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}{screen}"
 
 
 class BenchScenes:

@@ -113,7 +113,9 @@ def path_text(values: dict, defaults: dict) -> str:
 
 
 def _particle_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
-    rows = load_rows(doc, "frame", DENSE_PARTICLES, FRAME_SIZE)
+    # the particle paths over the default screen passes (FRAME_SCREEN_COMPUTE's row is the screen suite's question)
+    rows = [c for c in load_rows(doc, "frame", DENSE_PARTICLES, FRAME_SIZE)
+            if all(c["settings"].get(k, defaults[k]) == defaults[k] for k in PASS_OF)]
     best, default = fastest_within_error(rows, "gpu.total"), path_text(defaults, defaults)
     default_row = next((c for c in rows if path_text(c["settings"], defaults) == default), None)
     candidates = {path_text(c["settings"], defaults): stats_of(c, "gpu.total") for c in (best, default_row) if c is not None}

@@ -28,6 +28,9 @@ PATH_MS = {("full", "raster"): {"particles.draw": [2.0] * 5},
            ("half", "tiled"): {"particles.downsample_depth": [0.05] * 5, "particles.bin": [0.1] * 5,
                                "particles.blend": [0.4] * 5, "particles.upsample": [0.1] * 5,
                                "particles.edge_refine": [0.1] * 5}}
+# The full-screen passes on their compute paths (the frame suite's FRAME_SCREEN_COMPUTE rows):
+# with them the full-res raster frame is the fastest of all, which no particle path decision may read.
+SCREEN_COMPUTE_MS = {"geometry": [0.02] * 5, "composite": [0.03] * 5, "output": [0.01] * 5, "particles.draw": [1.0] * 5}
 PATH_ERROR = {("full", "raster"): 0.0, ("full", "tiled"): 0.3, ("half", "raster"): 1.5, ("quarter", "raster"): 3.0,
               ("half", "tiled"): 1.6}
 
@@ -67,6 +70,8 @@ def hand_made_run() -> dict:
                 samples = {"psm.bin": [0.01 * scale] * 5, "psm.voxelize_propagate": [prop] * 5, "particles": [0.3] * 5}
         elif cfg.suite == "frame":  # FRAME_REST plus the path's drawing steps (PATH_MS)
             samples = {**FRAME_REST, **PATH_MS[path_of(v)]}
+            if v["render.composite_path"] == "compute":
+                samples.update(SCREEN_COMPUTE_MS)
             add_timings(row, samples)
             row["accuracy"] = {"metric": "particles_mean_abs_255", "value": PATH_ERROR[path_of(v)], "note": ""}
             doc["configs"].append(row)

@@ -6,12 +6,13 @@ from __future__ import annotations
 import copy
 
 import pytest
-from bench_hand_made import FRAME_REST, PATH_ERROR, PATH_MS, hand_made_run
+from bench_hand_made import FRAME_REST, PATH_ERROR, PATH_MS, SCREEN_COMPUTE_MS, hand_made_run
 
 from app.bench.configs import GROUP_SHAPES
 from app.bench.defaults import current_defaults, decisions, defaults_table
 from app.bench.lookup import talk_ssao
 from app.bench.stats import percentiles
+from app.bench.targets import check_targets
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +39,12 @@ def test_particle_path_is_the_fastest_frame_within_2_over_255(run):
     assert d["pick_ms"] == pytest.approx(frame[fastest]) and d["default_ms"] == pytest.approx(frame[("full", "raster")])
     assert d["default"] == "resolution=full blend=raster expand=geometry fetch=pixel"  # edge_refine: half/quarter only
     assert "**change to resolution=half" in "\n".join(defaults_table(run))
+    # the frame with the screen passes on compute is faster still, but it answers the screen suite's
+    # question, not this one; the whole-frame target does take it
+    screen = {**FRAME_REST, **SCREEN_COMPUTE_MS}
+    assert sum(v[0] for v in screen.values()) < frame[fastest]
+    whole = next(t for t in check_targets(run) if t["target"].startswith("Whole frame, 8K"))
+    assert whole["measured"] == pytest.approx(sum(v[0] for v in screen.values()))
 
 
 def test_a_tuned_shape_changes_only_beyond_the_defaults_spread(run):
