@@ -23,6 +23,7 @@ from app.bench.particle_paths import particle_paths_table
 from app.bench.plots import write_plots
 from app.bench.screen import EQUAL_COLOR_255, EQUAL_HDR_ULP, equal_output, fastest_lines, hdr_ulp, path_label
 from app.fileio import atomic_write_text
+from app.particles.sort import SORT_TRAFFIC_PER_PARTICLE, sort_traffic_bytes
 from app.ssao.cache_fit import CacheFit
 
 # Columns of results.csv (one row per configuration and scope), in order.
@@ -265,7 +266,7 @@ def _bandwidth_tables(doc: dict) -> list[str]:
 def _write_once_floor_table(doc: dict) -> list[str]:
     """Each PSM configuration's total against the physical floor: its PSM array written once at
     the fastest copy probe's rate (issue 13: 16 MiB at 256³ rgba8)."""
-    copy_gbs = max((b["gb_per_s"] or 0.0 for b in doc["bandwidth"]), default=0.0)
+    copy_gbs = _copy_gbs(doc)
     rows = [c for c in doc["configs"] if c.get("psm_bytes") and scope_ms(c, "psm.total")]
     if not copy_gbs or not rows:
         return []
@@ -301,23 +302,36 @@ def _texture_rate_tables(doc: dict) -> list[str]:
     return out
 
 
+def _copy_gbs(doc: dict) -> float:
+    """The fastest copy probe of the document (GB/s, read + write), 0 without one."""
+    return max((b["gb_per_s"] or 0.0 for b in doc.get("bandwidth") or []), default=0.0)
+
+
 def _particles_table(doc: dict) -> list[str]:
-    """The particles suite: the GPU steps that replaced the CPU's per-particle work (issue 12)."""
+    """The particles suite: the GPU steps that replaced the CPU's per-particle work (issue 12),
+    and the sort against its bandwidth floor (its least traffic at the copy probe's rate)."""
     rows = [c for c in doc["configs"] if c["suite"] == "particles"]
     if not rows:
         return []
+    copy_gbs = _copy_gbs(doc)
     out = _section("Particles on the GPU: bounds, volume fit, back-to-front sort", "particles>", "bounds ms>",
                    "fit ms>", "sort ms>", "bounds + fit + sort ms>", "draw ms>", "fit excess (texels)>",
-                   "order = numpy's>")
+                   "order = numpy's>", "sort floor ms>", "sort % of floor>")
     for c in rows:
         acc = c.get("accuracy") or {}
         excess, same = acc.get("value"), acc.get("order_match")
-        out.append(_row(c["settings"]["particles.count"], *(_cell(c, s) for s in PARTICLE_STEPS),
+        n, sort_ms = c["settings"]["particles.count"], scope_ms(c, "particles.sort")
+        floor = sort_traffic_bytes(n) / (copy_gbs * 1e9) * 1e3 if copy_gbs else None
+        out.append(_row(n, *(_cell(c, s) for s in PARTICLE_STEPS),
                         _cell(c, "particles.steps"), _cell(c, "particles.draw"),
-                        fmt(excess, ".3f"), "—" if same is None else f"{100 * same:.2f}%"))
+                        fmt(excess, ".3f"), "—" if same is None else f"{100 * same:.2f}%", fmt(floor, ".4f"),
+                        f"{100 * floor / sort_ms:.1f}%" if floor and sort_ms else "—"))
     out += ["", "Settings: " + ", ".join(f"{k}={_csv_value(rows[0]['settings'][k])}" for k in PARTICLES_FIXED)
             + ". Fit excess: how far the GPU box lies outside the CPU float64 fit's on its worst face "
-              "(the tests hold it under one texel); order: the share of draw indices equal to the numpy sort's."]
+              "(the tests hold it under one texel); order: the share of draw indices equal to the numpy sort's. "
+              f"Sort floor: {SORT_TRAFFIC_PER_PARTICLE} bytes a particle (app/particles/sort.py) at the copy probe's "
+              + (f"{copy_gbs:.4g} GB/s" if copy_gbs else "rate (none measured in this document: run the psm suite too, or merge)")
+              + "; a sort far below it is bound by its dispatches and barriers, not by memory."]
     return out
 
 

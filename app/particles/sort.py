@@ -67,6 +67,19 @@ def sort_bytes(count: int) -> int:
     return 16 * count + 4 * (entries + tiles)
 
 
+# What a sort must move through memory at least, per particle (the bench's floor of it): the
+# keys pass reads the record's 32-byte sector (its position and radius, the first 16 bytes) and
+# writes a key and an index; each of the SORT_PASSES digit passes reads the keys for its
+# histogram and reads and writes the keys and indices in its scatter. The histograms and their
+# scan (half a byte a particle) are left out.
+SORT_TRAFFIC_PER_PARTICLE = 32 + 8 + SORT_PASSES * (4 + 8 + 8)
+
+
+def sort_traffic_bytes(count: int) -> int:
+    """Bytes the sort of ``count`` particles moves at least (SORT_TRAFFIC_PER_PARTICLE)."""
+    return SORT_TRAFFIC_PER_PARTICLE * int(count)
+
+
 class GpuSort:
     """Buffers of one capacity and the dispatches of the sort; ``index`` is the result."""
 

@@ -40,3 +40,21 @@ def test_tables_hold_every_figure_of_the_talks_tables():
     assert "| STEP 1: deinterleave | 0.12 |" in md and "| STEP 2: SSAO | 2.69 |" in md
     assert "| 4x4 total | 1.74 |" in md and "| 4x4 total | 3.14 |" in md
     assert f"| speed-up | {3.47 / 1.74:.1f}x |" in md and f"| speed-up | {9.25 / 3.14:.1f}x |" in md
+
+
+def test_the_sort_is_set_against_its_bandwidth_floor():
+    """80 bytes a particle at the copy probe's rate: at 1M particles and 2,000 GB/s the floor is
+    0.04 ms, so a 0.2 ms sort runs at 20% of it; without a copy probe the column says nothing."""
+    from app.bench.stats import percentiles
+    from app.particles.sort import SORT_TRAFFIC_PER_PARTICLE
+
+    assert SORT_TRAFFIC_PER_PARTICLE == 32 + 8 + 2 * (4 + 8 + 8)
+    doc = hand_made_run()
+    doc["bandwidth"] = [{"bytes_copied": 1 << 28, "median_ms": 1.0, "p10_ms": 1.0, "p90_ms": 1.0, "n": 3, "gb_per_s": 2000.0}]
+    row = next(c for c in doc["configs"] if c["suite"] == "particles" and c["settings"]["particles.count"] == 1_000_000)
+    row["scopes"]["particles.sort"] = percentiles([0.2] * 5)
+    line = next(x for x in tables_markdown(doc).splitlines() if x.startswith("| 1000000 |"))
+    assert line.rstrip(" |").endswith("0.0400 | 20.0%"), line
+    doc["bandwidth"] = []
+    line = next(x for x in tables_markdown(doc).splitlines() if x.startswith("| 1000000 |"))
+    assert line.rstrip(" |").endswith("— | —"), line
