@@ -19,8 +19,8 @@ and never a default.
 The G-buffer's two paths do not run one body: the fragment path interpolates the position the
 rasterizer's way, the compute path intersects the pixel's ray with the same triangle
 (app/passes/geometry.py), so a texel's position differs by rounding (about 1e-5 of its depth on
-llvmpipe) and the shading of a shadow edge that the position decides can move the HDR image by
-some float16 steps. A row with the G-buffer on compute is at equal output when its final 8-bit
+llvmpipe), and the composite's lighting, which reads the position (the opaque shadow map's
+lookup among others), can move a pixel's HDR value by several float16 steps. A row with the G-buffer on compute is at equal output when its final 8-bit
 image is within EQUAL_COLOR_255 of the fragment path's; its HDR distance is shown, not bounded.
 """
 from __future__ import annotations
