@@ -7,7 +7,7 @@ Data flows one way, each module importing only those above it:
   stats.py, progress.py          percentiles and Pareto fronts; the progress bar
   accuracy.py                    errors against the exact PSM and SSAO references
   measure.py                     timed frames of each configuration on the GPU
-  probes.py                      the probes: copy bandwidth, texture rate, blend rate (shaders/bench/)
+  probes.py                      the probes: copy bandwidth, texture rate, blend rate, atomics (shaders/bench/)
   cpu_profile.py                 the CPU side of a frame
   lookup.py, targets.py          reading a results document; the issue's targets
   calibration.py                 the texture-cache model fitted to the AO-step times
@@ -15,7 +15,8 @@ Data flows one way, each module importing only those above it:
   merge.py                       --merge: runs of several suites as one document (fits the cache
                                  model where a run did not)
   plots.py, report.py            results.json, results.csv, tables.md (its tables also from
-                                 defaults, fill_rate, frame_suite, particle_paths, screen) and the plots
+                                 atomic_rate, defaults, fill_rate, frame_suite, particle_paths, screen)
+                                 and the plots
 
 ``psmlab bench`` (app/commands/bench.py) calls ``run.run_bench`` and ``report.write_results``.
 """
