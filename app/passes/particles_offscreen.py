@@ -31,7 +31,10 @@ import numpy as np
 from app.frame import Frame, Resources
 from app.gpu.interface import GlslConstants
 from app.gpu.state import Drawables, PipelineState
+from app.gpu.limits import cover
 from app.gpu.uniforms import write_uniform
+from app.passes.screen import BARRIER as SCREEN_BARRIER, CONSTANTS as SCREEN
+from app.ssao.params import parse_group_shape
 
 RESOLUTION_FACTORS = {"full": 1, "half": 2, "quarter": 4}
 # A tile whose opaque view depths spread by more than this share of the nearest is a depth edge.
@@ -124,18 +127,32 @@ class OffscreenParticles:
         self.ctx.depth_func = "<"
 
     def upsample(self, frame: Frame, edge_refine: bool) -> None:
-        handle = self.shaders.program("common/fullscreen.vert", "scene/particles_upsample.frag",
-                                      defines={"PARTICLES_EDGE_REFINE": int(edge_refine)})
+        """hdr = hdr * T + C on the path particles.upsample_path selects: a blended full-screen
+        triangle, or a compute dispatch that applies it to the HDR image in place."""
+        defines = {"PARTICLES_EDGE_REFINE": int(edge_refine)}
+        compute = frame.settings["particles.upsample_path"] == "compute"
+        if compute:
+            group = parse_group_shape(frame.settings["render.screen_group_shape"])
+            handle = self.shaders.compute("scene/particles_upsample.comp",
+                                          defines={**defines, "SCREEN_GROUP_X": group[0], "SCREEN_GROUP_Y": group[1]})
+        else:
+            handle = self.shaders.program("common/fullscreen.vert", "scene/particles_upsample.frag", defines=defines)
         p = handle.program
-        UPSAMPLE_STATE.apply(self.ctx)
-        UPSAMPLE_STATE.target(frame["hdr.fbo"])
         self.particles.use(0)
         self.minmax.use(2)
         frame["gbuffer.linear_depth"].use(1)
         self._common_uniforms(p, frame)
         write_uniform(p, "u_lowres_particles", 0)
         write_uniform(p, "u_lowres_minmax", 2)
-        self.drawables.render(handle, vertices=3)
+        if not compute:
+            UPSAMPLE_STATE.apply(self.ctx)
+            UPSAMPLE_STATE.target(frame["hdr.fbo"])
+            self.drawables.render(handle, vertices=3)
+            return
+        hdr = frame["hdr"]
+        hdr.bind_to_image(SCREEN["SCREEN_IMAGE_OUT"], read=True, write=True)
+        p.run(*cover(hdr.size, group), 1)
+        self.ctx.memory_barrier(SCREEN_BARRIER)  # the edge re-draw blends into it, the output reads it
 
     def _common_uniforms(self, p, frame: Frame) -> None:
         write_uniform(p, "u_linear_depth", 1)

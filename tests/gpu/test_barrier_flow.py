@@ -93,6 +93,8 @@ VARIANTS = [
     *((f"scene/{f}", {"SCREEN_GROUP_X": 8, "SCREEN_GROUP_Y": 8}, {"shadows/technique.glsl": _TECHNIQUES[0]})
       for f in ("composite.comp", "output.comp")),
     ("scene/gbuffer.comp", {"SCREEN_GROUP_X": 8, "SCREEN_GROUP_Y": 8}, None),
+    *(("scene/particles_upsample.comp", {"SCREEN_GROUP_X": 8, "SCREEN_GROUP_Y": 8, "PARTICLES_EDGE_REFINE": r}, None)
+      for r in (0, 1)),
     ("bench/copy.comp", {"COPY_LOCAL_SIZE": 256}, None),
     ("bench/fetch.comp", {}, None),
     ("bench/atomics.comp", {}, None),
