@@ -91,6 +91,10 @@ SHADOW_PER_VERTEX = {**OFFSCREEN_PATHS[0], "psm.fetch": "vertex"}
 # 40-vertex strips, which NVIDIA's geometry stage may serialize: which of the two feeds it faster
 SHADOW_PER_VERTEX_PULLED = {**SHADOW_PER_VERTEX, "particles.expand": "vertex"}
 SHADOW_PER_PARTICLE = {**OFFSCREEN_PATHS[0], "psm.fetch": "particle"}
+# particles.upsample_path = compute beside the blended upsample of the refined half- and
+# quarter-res raster paths: their twins (the same image within a float16 step).
+UPSAMPLE_COMPUTE = tuple({"particles.resolution": r, "particles.edge_refine": True, "particles.blend": "raster",
+                          "particles.upsample_path": "compute"} for r in ("half", "quarter"))
 
 # Screen suite (issue 16 item 4): the composite and output passes by path (fragment, and compute
 # in every work-group shape) on the default frame (its PSM, its particles, SSAO 4x4 compute), at
@@ -339,7 +343,7 @@ def _offscreen_configs(fixed: dict, quick: bool) -> list[Config]:
     return [Config("particles", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
             for load in loads for size in sizes
             for path in (OFFSCREEN_PATHS[0], VERTEX_QUADS, SHADOW_PER_VERTEX, SHADOW_PER_VERTEX_PULLED, SHADOW_PER_PARTICLE,
-                         *OFFSCREEN_PATHS[1:])]
+                         *OFFSCREEN_PATHS[1:], *UPSAMPLE_COMPUTE)]
 
 
 def screen_configs(quick: bool) -> list[Config]:
@@ -425,6 +429,7 @@ def label_of(values: dict, suite: str, scene: str) -> str:
     shadow = {"particle": " shadow-per-particle",
               "vertex": f" shadow-per-vertex-{v('psm.fetch_grid')}x{v('psm.fetch_grid')}"}.get(v("psm.fetch"), "")
     screen = f" screen-compute-{v('render.screen_group_shape')}" if any(v(k) == "compute" for k in SCREEN_PATH_KEYS) else ""
+    screen += " upsample-compute" if v("particles.upsample_path") == "compute" and res != "full" else ""
     return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}{screen}"
 
 

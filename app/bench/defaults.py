@@ -22,7 +22,8 @@ or within rounding where noted), at one size, by one scope:
 """
 from __future__ import annotations
 
-from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, MAP_DECISION, PSM_FIXED, SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES
+from app.bench.configs import (DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, MAP_DECISION, OFFSCREEN_SIZES, PSM_FIXED,
+                               SAMPLE_ORDERS, TALK_SIZES, TUNING_SIZES)
 from app.bench.frame_suite import fastest_within_error, load_rows
 from app.bench.lookup import fmt_ms, row, section, talk_ssao
 from app.bench.screen import PASS_OF, equal_output, path_label, rows_for
@@ -131,10 +132,22 @@ def _map_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
             _pick({p: paths.get(p) for p in ("raster", "binned")}, defaults["psm.map_accumulate"]))
 
 
+def _upsample_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
+    """particles.upsample_path from the half-res refined raster rows of the talk's load: the
+    upsample step on each path (the same image within a float16 step)."""
+    size = OFFSCREEN_SIZES[-1]
+    rows = [c for c in load_rows(doc, "particles", DENSE_PARTICLES, size) if c["settings"]["particles.resolution"] == "half"
+            and c["settings"]["particles.edge_refine"] and c["settings"]["particles.blend"] == "raster"
+            and c["settings"].get("particles.expand", "geometry") == "geometry" and c["settings"].get("psm.fetch", "pixel") == "pixel"]
+    paths = {c["settings"].get("particles.upsample_path", "fragment"): stats_of(c, "particles.upsample") for c in rows}
+    return ("particles.upsample_path", f"particles.upsample, half-res refined, 8K particles r=0.6 at {size[0]}x{size[1]}",
+            _pick({p: paths.get(p) for p in ("fragment", "compute")}, defaults["particles.upsample_path"]))
+
+
 def current_defaults() -> dict:
     """The defaults the code has now: the schema's and SSAO's tuned tables."""
     keys = ("ssao.path", "ssao.normal_fetch", "ssao.fused_interleave", *PASS_OF, "render.screen_group_shape",
-            "psm.map_accumulate", *PARTICLE_KEYS)
+            "psm.map_accumulate", "particles.upsample_path", *PARTICLE_KEYS)
     return {**{k: SCHEMA_BY_KEY[k].default for k in keys}, "group_shape": TUNED_GROUP_SHAPE, "sample_order": TUNED_SAMPLE_ORDER}
 
 
@@ -142,7 +155,7 @@ def decisions(doc: dict, defaults: dict | None = None) -> list[tuple[str, str, d
     """(setting, what decides it, {pick, pick_ms, default, default_ms}) for every decided default."""
     defaults = current_defaults() if defaults is None else defaults
     return [*_ssao_decisions(doc, defaults), *_screen_decisions(doc, defaults), _map_decision(doc, defaults),
-            _particle_decision(doc, defaults)]
+            _upsample_decision(doc, defaults), _particle_decision(doc, defaults)]
 
 
 def verdict(d: dict) -> str:

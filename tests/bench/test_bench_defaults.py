@@ -119,3 +119,20 @@ def test_map_accumulate_follows_the_faster_fom_total_on_the_dense_scene(run):
     assert (d["default"], d["pick"]) == ("raster", "binned") and d["pick_ms"] == pytest.approx(0.3)
     rows["binned"]["totals"]["psm.total"] = percentiles([2.05] * 3)  # not below the raster p10 (2.02)
     assert _by_key(doc)["psm.map_accumulate"]["pick"] == "raster"
+
+
+def test_upsample_path_follows_the_faster_upsample_step(run):
+    doc = copy.deepcopy(run)
+    rows = {c["settings"].get("particles.upsample_path"): c for c in doc["configs"]
+            if c["suite"] == "particles" and c["settings"]["particles.count"] == 8192
+            and tuple(c["settings"]["render.size"]) == (1920, 1200) and c["settings"]["particles.resolution"] == "half"
+            and c["settings"]["particles.edge_refine"] and c["settings"]["particles.blend"] == "raster"
+            and c["settings"]["particles.expand"] == "geometry" and c["settings"]["psm.fetch"] == "pixel"}
+    assert set(rows) == {"fragment", "compute"}  # the sweep has both (app/bench/configs.py UPSAMPLE_COMPUTE)
+    assert _by_key(doc)["particles.upsample_path"]["pick"] is None  # hand-made rows time no upsample
+    rows["fragment"]["scopes"]["particles.upsample"] = percentiles([0.5, 0.52, 0.55])
+    rows["compute"]["scopes"]["particles.upsample"] = percentiles([0.05] * 3)
+    d = _by_key(doc)["particles.upsample_path"]
+    assert (d["default"], d["pick"]) == ("fragment", "compute") and d["pick_ms"] == pytest.approx(0.05)
+    rows["compute"]["scopes"]["particles.upsample"] = percentiles([0.51] * 3)  # not below the fragment p10 (0.504)
+    assert _by_key(doc)["particles.upsample_path"]["pick"] == "fragment"
