@@ -116,8 +116,9 @@ FRAME_FIXED = {**TALK_PSM, "ssao.enabled": True, "ssao.interleave": 4, "ssao.pat
 # full raster / tiled, half and quarter refined, half tiled; full raster with the shadow per vertex
 # and per particle
 FRAME_PATHS = (*(OFFSCREEN_PATHS[i] for i in (0, 1, 3, 5, 6)), SHADOW_PER_VERTEX, SHADOW_PER_PARTICLE)
-# The full-res raster row once more with every full-screen pass on its compute path (8x8 groups):
-# the whole frame as the screen suite's measurements may set its defaults, measured, not summed.
+# The full-res raster and tiled rows once more with every full-screen pass on its compute path
+# (8x8 groups): the whole frame as the screen suite's measurements may set its defaults (with the
+# tiled blend, a frame whose every full-resolution pass is compute), measured, not summed.
 FRAME_SCREEN_COMPUTE = {**dict.fromkeys(SCREEN_PATH_KEYS, "compute"), "render.screen_group_shape": "8x8"}
 SERIALIZED_FRAMES = 10
 # The suites whose rows get one counted frame (app/bench/measure.py counted_samples): those whose
@@ -361,15 +362,17 @@ def screen_configs(quick: bool) -> list[Config]:
 
 
 def frame_configs(quick: bool) -> list[Config]:
-    """The whole default frame per particle load and path, then per load with the screen passes
-    on compute (FRAME_SCREEN_COMPUTE); the quick sweep at an odd size."""
+    """The whole default frame per particle load and path, then per load the full-res raster and
+    tiled paths with the screen passes on compute (FRAME_SCREEN_COMPUTE); the quick sweep at an
+    odd size."""
     if quick:
         fixed, size, loads = {**FRAME_FIXED, "psm.resolution": 64, "psm.depth": 32}, (97, 61), ({**DENSE_PARTICLES, "particles.count": 1024},)
     else:
         fixed, size, loads = FRAME_FIXED, FRAME_SIZE, OFFSCREEN_LOADS
     paths = FRAME_PATHS[:2] if quick else FRAME_PATHS
     rows = [(load, path) for load in loads for path in paths]
-    rows += [(load, {**FRAME_PATHS[0], **FRAME_SCREEN_COMPUTE}) for load in loads]  # last: a cut run loses these first
+    # last, so a cut run loses these first: the full-res raster and tiled frames with the screen passes on compute
+    rows += [(load, {**path, **FRAME_SCREEN_COMPUTE}) for load in loads for path in FRAME_PATHS[:2]]
     return [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items())) for load, path in rows]
 
 

@@ -29,8 +29,8 @@ PATH_MS = {("full", "raster"): {"particles.draw": [2.0] * 5},
                                "particles.blend": [0.4] * 5, "particles.upsample": [0.1] * 5,
                                "particles.edge_refine": [0.1] * 5}}
 # The full-screen passes on their compute paths (the frame suite's FRAME_SCREEN_COMPUTE rows):
-# with them the full-res raster frame is the fastest of all, which no particle path decision may read.
-SCREEN_COMPUTE_MS = {"geometry": [0.02] * 5, "composite": [0.03] * 5, "output": [0.01] * 5, "particles.draw": [1.0] * 5}
+# with them the full-res tiled frame is the fastest of all, which no particle path decision may read.
+SCREEN_COMPUTE_MS = {"geometry": [0.02] * 5, "composite": [0.03] * 5, "output": [0.01] * 5}
 PATH_ERROR = {("full", "raster"): 0.0, ("full", "tiled"): 0.3, ("half", "raster"): 1.5, ("quarter", "raster"): 3.0,
               ("half", "tiled"): 1.6}
 

@@ -41,10 +41,10 @@ def test_particle_path_is_the_fastest_frame_within_2_over_255(run):
     assert "**change to resolution=half" in "\n".join(defaults_table(run))
     # the frame with the screen passes on compute is faster still, but it answers the screen suite's
     # question, not this one; the whole-frame target does take it
-    screen = {**FRAME_REST, **SCREEN_COMPUTE_MS}
-    assert sum(v[0] for v in screen.values()) < frame[fastest]
+    screen = sum(v[0] for v in {**FRAME_REST, **SCREEN_COMPUTE_MS}.values()) + frame[("full", "tiled")] - rest
+    assert screen < frame[fastest]
     whole = next(t for t in check_targets(run) if t["target"].startswith("Whole frame, 8K"))
-    assert whole["measured"] == pytest.approx(sum(v[0] for v in screen.values()))
+    assert whole["measured"] == pytest.approx(screen)
 
 
 def test_a_tuned_shape_changes_only_beyond_the_defaults_spread(run):

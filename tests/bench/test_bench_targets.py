@@ -52,16 +52,17 @@ def test_target_baselines_quote_the_talk():
 
 
 def test_whole_frame_targets_take_the_fastest_path_within_the_error_limit():
-    """Issue 16: the fastest frame is the full-res one with the screen passes on compute; without
+    """Issue 16: the fastest frame is the full-res tiled one with the screen passes on compute; without
     those rows the quarter-res path is fastest but at 3/255 over the 2/255 limit, so each
     whole-frame target is judged on half-res tiled (0.75 ms of drawing, 1.6/255); issue 12's
     frame without the draw is the full-res row's frame less its draw."""
     doc = hand_made_run()
     by_name = {r["target"]: r for r in doc["targets"]}
-    screen = sum(v[0] for v in {**FRAME_REST, **SCREEN_COMPUTE_MS}.values())
-    for load in ("8K particles r=0.6", "1M particles r=0.05"):  # the full-res row with the screen passes on compute
+    tiled = sum(v[0] for v in PATH_MS[("full", "tiled")].values())
+    screen = sum(v[0] for v in {**FRAME_REST, **SCREEN_COMPUTE_MS}.values()) + tiled
+    for load in ("8K particles r=0.6", "1M particles r=0.05"):  # the full-res tiled row with the screen passes on compute
         r = by_name[f"Whole frame, {load} at 1920x1080: fastest path at mean error <= 2/255"]
-        assert r["measured"] == pytest.approx(screen) and "screen-compute-8x8" in r["config"], r
+        assert r["measured"] == pytest.approx(screen) and "full-res tiled screen-compute-8x8" in r["config"], r
     doc["configs"] = [c for c in doc["configs"] if "screen-compute" not in c["label"]]
     by_name = {r["target"]: r for r in check_targets(doc)}
     rest = sum(v[0] for v in FRAME_REST.values())
