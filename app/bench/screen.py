@@ -4,7 +4,7 @@ screen size and pass, the fastest path among those that do: what render.gbuffer_
 render.composite_path, render.output_path and render.screen_group_shape default to once the
 H100 has run ``psmlab bench --suite screen``.
 
-``ScreenPathAccuracy`` re-renders the timed frame with both passes on the fragment path and
+``ScreenPathAccuracy`` re-renders the timed frame with every pass on the fragment path and
 compares: the HDR image (the composite's output, with the particles drawn over it) as the
 largest distance in float16 steps (ULPs) and whether it is bit for bit the same, and the final
 RGBA8 image as the largest difference in 8-bit steps.
@@ -20,8 +20,9 @@ The G-buffer's two paths do not run one body: the fragment path interpolates the
 rasterizer's way, the compute path intersects the pixel's ray with the same triangle
 (app/passes/geometry.py), so a texel's position differs by rounding (about 1e-5 of its depth on
 llvmpipe), and the composite's lighting, which reads the position (the opaque shadow map's
-lookup among others), can move a pixel's HDR value by several float16 steps. A row with the G-buffer on compute is at equal output when its final 8-bit
-image is within EQUAL_COLOR_255 of the fragment path's; its HDR distance is shown, not bounded.
+lookup among others), can move a pixel's HDR value by several float16 steps. A row with the
+G-buffer on compute is at equal output when its final 8-bit image is within EQUAL_COLOR_255 of
+the fragment path's; its HDR distance is shown, not bounded.
 """
 from __future__ import annotations
 
