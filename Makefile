@@ -22,7 +22,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 # The README's pictures, made by the capture command (never by hand).
-DEBUG_VIEWS = shadow_map ao psm.transmittance psm.local psm.coverage ssao.depth_layers ssao.ao_layers sampling_grid ssao.diff receivers.transmittance
+DEBUG_VIEWS = shadow_map gbuffer.triangles ao psm.transmittance psm.local psm.coverage ssao.depth_layers ssao.ao_layers sampling_grid ssao.diff receivers.transmittance
 SHOT = $(BIN)/psmlab capture --size 640x360 --set render.shadow_map_size=2048
 screenshots: $(STAMP)
 	$(BIN)/psmlab capture --size 960x540 --out screenshots/default.png

@@ -51,7 +51,9 @@ def check_triangles(mesh) -> None:
 class GeometryPass(Pass):
     name = "geometry"
     reads = ("scene.mesh",)
-    writes = ("gbuffer.depth", "gbuffer.linear_depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position")
+    # gbuffer.visibility (render.gbuffer_path=compute only): each pixel's triangle index + 1, for its debug view
+    writes = ("gbuffer.depth", "gbuffer.linear_depth", "gbuffer.normal", "gbuffer.albedo", "gbuffer.position",
+              "gbuffer.visibility")
     state = OPAQUE_CULLED
 
     def __init__(self, ctx, shaders):
@@ -109,6 +111,7 @@ class GeometryPass(Pass):
         self.drawables.render(handle, content=[layout])
         if path == "compute":
             self._resolve(frame, mesh)
+            frame["gbuffer.visibility"] = self.visibility
         frame["gbuffer.depth"] = self.depth
         frame["gbuffer.linear_depth"] = self.linear_depth
         frame["gbuffer.normal"] = self.normal

@@ -80,6 +80,9 @@ VIEWS: tuple[ViewSpec, ...] = (
     ViewSpec("linear_depth", "gbuffer.linear_depth", "View-space depth of the opaque receivers (world units; 0 = sky).",
              hi=40.0, range_max=300.0, colormap="heat"),
     ViewSpec("normal", "gbuffer.normal", "World-space normals of the receivers (xyz * 0.5 + 0.5).", value=VALUE_VECTOR),
+    ViewSpec("gbuffer.triangles", "gbuffer.visibility", "Visibility buffer of the compute G-buffer: which triangle "
+             "of the receivers' mesh covers each pixel (its index + 1; 0 = sky), as the rasterizer decided.",
+             hi=40.0, range_max=4096.0, colormap="heat", requires=(("render.gbuffer_path", "compute"),)),
     ViewSpec("ao", "ao", "The AO buffer the composite reads (1 = unoccluded).", requires=(("ssao.enabled", True),)),
     ViewSpec("psm.transmittance", "psm.texture", "PSM after propagation: transmittance from the light to the far side "
              "of the chosen slice.", layout=LAYOUT_PSM_SLICE, colormap="heat", optical_depth_setting=True, requires=_PSM),

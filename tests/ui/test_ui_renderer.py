@@ -151,7 +151,7 @@ def _view_pixels(tex):
     return np.frombuffer(tex.read(), np.uint8).reshape(h, w, 4)[..., :3]
 
 
-def test_every_debug_view_draws_its_resource(ctx, rendered_frame):
+def test_every_debug_view_draws_its_resource(ctx, rendered_frame, make_renderer, default_scene):
     from app.ui.debug_views import VIEWS, DebugView
 
     renderer, frame = rendered_frame
@@ -163,7 +163,12 @@ def test_every_debug_view_draws_its_resource(ctx, rendered_frame):
             continue  # zero on this frame's reference path by design: tests/particles/test_particles_diff_view.py
         view = DebugView(ctx, renderer.shaders, spec)
         try:
-            img = view.render(frame)
+            if spec.missing(frame.settings):  # a path this frame does not take: a frame that does
+                s = frame.settings.copy()
+                s.update(spec.missing(frame.settings))
+                img = view.render(make_renderer(default_scene, s).render())
+            else:
+                img = view.render(frame)
             assert img is not None, f"{spec.name}: {view.status}"
             px = _view_pixels(img).astype(np.int16)
             assert px.std() > 2.0, f"{spec.name} is flat"
