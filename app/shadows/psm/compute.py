@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import math
 
-from app.gpu.limits import grid
-from app.gpu.uniforms import write_uniform
 import numpy as np
 
+from app.gpu.limits import grid
+from app.gpu.uniforms import write_uniform
 from app.shadows.psm.constants import ACCUM_SAT, ACCUM_SCALE, ACCUM_TAU_MAX_LOCAL, CONSTANTS, SPLAT_COUNTS
 
 
