@@ -83,7 +83,7 @@ def test_blend_vertices_in_closed_form():
 
 
 def test_the_atomics_probe_adds_where_its_addresses_say(ctx):
-    size, groups = (61, 53, 3), 5  # boxes reach the last column and row; not a power of two
+    size, groups = (61, 53, 3), 5  # not a power of two: a 48x48 box has 14 x 6 places to go
     reps, warmup = 2, 1
     rows = atomic_rate_probe(ctx, [size], groups=groups, reps=reps, warmup=warmup, readback=True)
     assert ctx.error == "GL_NO_ERROR"
