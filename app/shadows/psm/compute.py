@@ -49,10 +49,7 @@ def count_splats(technique, particles_buffer, count: int) -> dict:
     ``accumulator_adds`` is also the raster path's blended texels and the binned path's shared
     adds. Waits for the GPU (a readback): for measurement, not for a frame."""
     t, c = technique, CONSTANTS
-    layout = t.layout
-    defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
-               "PSM_FROM_ACCUM": 1, "PSM_KEEP_LOCAL": 0, "PSM_COUNT_SPLATS": 1}
-    program = t.shaders.compute("shadows/psm/voxelize.comp", defines=defines).program
+    program = t.shaders.compute("shadows/psm/voxelize.comp", defines={**t.layout.defines, "PSM_COUNT_SPLATS": 1}).program
     counts = t.ctx.buffer(bytes(4 * len(SPLAT_COUNTS)))
     try:
         t.params.bind()

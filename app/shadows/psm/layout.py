@@ -81,6 +81,12 @@ class PsmLayout:
         return np.full(shape, round(self.empty * 255), np.uint8).tobytes()
 
     @property
+    def defines(self) -> dict:
+        """The PSM shaders' defines for this layout (clear, voxelize, propagate, binned)."""
+        return {"PSM_OPTICAL_DEPTH": int(self.optical_depth), "PSM_COVERAGE": int(self.coverage),
+                "PSM_FROM_ACCUM": int(self.accumulate), "PSM_KEEP_LOCAL": int(self.keep_local)}
+
+    @property
     def bytes_per_texel(self) -> int:
         return 8 if self.optical_depth else 4
 

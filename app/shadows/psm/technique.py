@@ -182,8 +182,7 @@ class PsmTechnique(ParticleShadowTechnique):
         self.volume.bind()
         frame["psm.volume"] = FittedVolume(self.volume, frame.light_basis)
         self._write_params(layout)
-        defines = {"PSM_OPTICAL_DEPTH": int(layout.optical_depth), "PSM_COVERAGE": int(layout.coverage),
-                   "PSM_FROM_ACCUM": int(layout.accumulate), "PSM_KEEP_LOCAL": int(layout.keep_local)}
+        defines = layout.defines
         if layout.binned:
             self._plan_bins(layout, frame)
             if layout.coverage:
