@@ -19,11 +19,10 @@ import moderngl
 from app.errors import GpuError
 from app.frame import Frame, Pass, Resources
 from app.gpu.interface import GlslConstants
-from app.gpu.limits import cover
 from app.gpu.state import OPAQUE_CULLED, Drawables
 from app.gpu.uniforms import write_uniform
 from app.meshes import VERTEX_FLOATS
-from app.ssao.params import parse_group_shape
+from app.passes.screen import dispatch_screen, screen_compute
 
 CONSTANTS = GlslConstants("scene/gbuffer_constants.glsl", {
     "GBUFFER_VISIBILITY_UNIT": 0,    # texture unit of the visibility buffer (gbuffer.comp)
@@ -121,8 +120,7 @@ class GeometryPass(Pass):
     def _resolve(self, frame: Frame, mesh) -> None:
         """gbuffer.comp: every pixel's texel from the triangle the visibility buffer names."""
         c = CONSTANTS
-        group = parse_group_shape(frame.settings["render.screen_group_shape"])
-        handle = self.shaders.compute("scene/gbuffer.comp", defines={"SCREEN_GROUP_X": group[0], "SCREEN_GROUP_Y": group[1]})
+        handle = screen_compute(self.shaders, "scene/gbuffer.comp", frame.settings)
         p = handle.program
         cam = frame.camera
         write_uniform(p, "u_inv_view_proj", cam.inv_view_proj)
@@ -134,7 +132,7 @@ class GeometryPass(Pass):
         mesh.bind_to_storage_buffer(c["GBUFFER_MESH_BUFFER"])
         for name, tex in zip(("LINEAR_DEPTH", "NORMAL", "ALBEDO", "POSITION"), self.targets):
             tex.bind_to_image(c[f"GBUFFER_IMAGE_{name}"], read=False, write=True)
-        p.run(*cover(frame.size, group), 1)
+        dispatch_screen(handle, frame.size, frame.settings)
         self.ctx.memory_barrier(BARRIER)
 
     def release(self):

@@ -31,10 +31,8 @@ import numpy as np
 from app.frame import Frame, Resources
 from app.gpu.interface import GlslConstants
 from app.gpu.state import Drawables, PipelineState
-from app.gpu.limits import cover
 from app.gpu.uniforms import write_uniform
-from app.passes.screen import BARRIER as SCREEN_BARRIER, CONSTANTS as SCREEN
-from app.ssao.params import parse_group_shape
+from app.passes.screen import BARRIER as SCREEN_BARRIER, CONSTANTS as SCREEN, dispatch_screen, screen_compute
 
 RESOLUTION_FACTORS = {"full": 1, "half": 2, "quarter": 4}
 # A tile whose opaque view depths spread by more than this share of the nearest is a depth edge.
@@ -132,9 +130,7 @@ class OffscreenParticles:
         defines = {"PARTICLES_EDGE_REFINE": int(edge_refine)}
         compute = frame.settings["particles.upsample_path"] == "compute"
         if compute:
-            group = parse_group_shape(frame.settings["render.screen_group_shape"])
-            handle = self.shaders.compute("scene/particles_upsample.comp",
-                                          defines={**defines, "SCREEN_GROUP_X": group[0], "SCREEN_GROUP_Y": group[1]})
+            handle = screen_compute(self.shaders, "scene/particles_upsample.comp", frame.settings, defines)
         else:
             handle = self.shaders.program("common/fullscreen.vert", "scene/particles_upsample.frag", defines=defines)
         p = handle.program
@@ -151,7 +147,7 @@ class OffscreenParticles:
             return
         hdr = frame["hdr"]
         hdr.bind_to_image(SCREEN["SCREEN_IMAGE_OUT"], read=True, write=True)
-        p.run(*cover(hdr.size, group), 1)
+        dispatch_screen(handle, hdr.size, frame.settings)
         self.ctx.memory_barrier(SCREEN_BARRIER)  # the edge re-draw blends into it, the output reads it
 
     def _common_uniforms(self, p, frame: Frame) -> None:

@@ -38,6 +38,23 @@ BARRIER = (moderngl.FRAMEBUFFER_BARRIER_BIT | moderngl.TEXTURE_FETCH_BARRIER_BIT
            | moderngl.SHADER_IMAGE_ACCESS_BARRIER_BIT)
 
 
+def group_shape(settings) -> tuple[int, int]:
+    """The work group (W, H) of every full-screen compute path: render.screen_group_shape."""
+    return parse_group_shape(settings["render.screen_group_shape"])
+
+
+def screen_compute(shaders, comp: str, settings, defines: dict | None = None, includes: dict | None = None):
+    """A full-screen compute shader's program handle, its work group injected as SCREEN_GROUP_X
+    and SCREEN_GROUP_Y from ``settings`` (the numbers ``dispatch_screen`` covers the image with)."""
+    gx, gy = group_shape(settings)
+    return shaders.compute(comp, defines={**(defines or {}), "SCREEN_GROUP_X": gx, "SCREEN_GROUP_Y": gy}, includes=includes)
+
+
+def dispatch_screen(handle, size, settings) -> None:
+    """One invocation per pixel of an image of ``size``, in the work groups of ``settings``."""
+    handle.program.run(*cover(size, group_shape(settings)), 1)
+
+
 class ScreenPath:
     """The programs and the draw or dispatch of one full-screen pass: its fragment shader
     ``frag`` and compute shader ``comp`` (named in full, so a search for a shader's file finds
@@ -54,9 +71,7 @@ class ScreenPath:
         """The pass's program handle for the path ``settings`` select (the technique's
         ``includes`` where the shader samples the particle shadow)."""
         if self.compute(settings):
-            gx, gy = parse_group_shape(settings["render.screen_group_shape"])
-            return self.shaders.compute(self.comp, defines={"SCREEN_GROUP_X": gx, "SCREEN_GROUP_Y": gy},
-                                        includes=includes)
+            return screen_compute(self.shaders, self.comp, settings, includes=includes)
         return self.shaders.program("common/fullscreen.vert", self.frag, includes=includes)
 
     def fill(self, settings, handle, image: moderngl.Texture, fbo: moderngl.Framebuffer, state: PipelineState) -> None:
@@ -66,7 +81,7 @@ class ScreenPath:
             self.drawables.render(handle, vertices=3)
             return
         image.bind_to_image(CONSTANTS["SCREEN_IMAGE_OUT"], read=False, write=True)
-        handle.program.run(*cover(image.size, parse_group_shape(settings["render.screen_group_shape"])), 1)
+        dispatch_screen(handle, image.size, settings)
         self.ctx.memory_barrier(BARRIER)
 
     def release(self) -> None:
