@@ -23,16 +23,16 @@ def probe_rate(doc: dict, pattern: str) -> float | None:
     return max(rates) if rates else None
 
 
-def voxelize_rate(c: dict) -> tuple[str, float, float] | None:
-    """(step, ms, G atomics/s) of a PSM configuration whose splats were counted; atomics are the
-    accumulator's adds and the occupancy ORs."""
+def voxelize_step(c: dict) -> tuple[str, float, int] | None:
+    """(step, its median ms, atomics) of a PSM configuration whose splats were counted; its
+    atomics are the accumulator's adds and the occupancy ORs (issued as global atomics only by
+    psm.voxelize=compute)."""
     splats = c.get("splats") or {}
     step = VOXELIZE_STEPS.get(c["settings"].get("psm.voxelize"))
     ms = scope_ms(c, step) if step else None
     if not splats or not ms:
         return None
-    atomics = splats["accumulator_adds"] + splats["occupancy_ors"]
-    return step, ms, atomics / (ms * 1e-3) / 1e9
+    return step, ms, splats["accumulator_adds"] + splats["occupancy_ors"]
 
 
 def atomic_rate_tables(doc: dict) -> list[str]:
@@ -44,9 +44,8 @@ def atomic_rate_tables(doc: dict) -> list[str]:
     out += [row("x".join(str(v) for v in r["size"]), r["pattern"], f"{r['adds'] / 1e6:.4g}",
                 spread(r), fmt(r["g_atomics_per_s"], ".4g"))
             for r in probes]
-    boxes, scattered = probe_rate(doc, "boxes"), probe_rate(doc, "scattered")
-    rows = [(c, voxelize_rate(c)) for c in doc["configs"] if c["suite"] == "psm"]
-    rows = [(c, r) for c, r in rows if r]
+    probe_rates = [probe_rate(doc, p) for p in ("boxes", "scattered")]
+    rows = [(c, v) for c in doc["configs"] if c["suite"] == "psm" and (v := voxelize_step(c))]
     if not rows:
         return out
     out += ["", "PSM voxelization by its splats (counted after the timed frames; compute: one global atomic add per "
@@ -54,11 +53,12 @@ def atomic_rate_tables(doc: dict) -> list[str]:
                 "patterns; raster blends and binned sums the same texels: their splats and step times, no rate):", "",
             *table_head("configuration", "step", "M splats>", "M atomics>", "step ms>", "G atomics/s>",
                         "% of boxes probe>", "% of scattered probe>")]
-    for c, (step, ms, rate) in rows:
-        s = c["splats"]
-        atomic = c["settings"].get("psm.voxelize") == "compute"
-        pct = [f"{100 * rate / p:.0f}%" if atomic and p else "—" for p in (boxes, scattered)]
-        out.append(row(c["label"], step, f"{s['accumulator_adds'] / 1e6:.4g}",
-                       f"{(s['accumulator_adds'] + s['occupancy_ors']) / 1e6:.4g}" if atomic else "—",
-                       fmt(ms), f"{rate:.4g}" if atomic else "—", *pct))
+    for c, (step, ms, atomics) in rows:
+        splatted = f"{c['splats']['accumulator_adds'] / 1e6:.4g}"
+        if c["settings"].get("psm.voxelize") != "compute":
+            out.append(row(c["label"], step, splatted, "—", fmt(ms), "—", "—", "—"))
+            continue
+        rate = atomics / (ms * 1e-3) / 1e9
+        out.append(row(c["label"], step, splatted, f"{atomics / 1e6:.4g}", fmt(ms), f"{rate:.4g}",
+                       *(f"{100 * rate / p:.0f}%" if p else "—" for p in probe_rates)))
     return out
