@@ -46,7 +46,8 @@ if [[ -z "${WINDOW_ONLY:-}" ]]; then
   # digests the results, not in the ssao suite's share of GPU time (the baseline tree predates it)
   run_suites after "$PWD" "$SUITES" --no-fit
   if [[ "${EXTRAS:-1}" == 1 ]]; then  # EXTRAS=0: the bench suites only (a sweep split over two calls)
-  # the window's frame rate: the viewer and UI in an offscreen EGL framebuffer (Xvfb has no hardware GLX)
+  # the window's frame rate: the viewer and UI in an offscreen EGL framebuffer (the GLX window under a
+  # carried Xvfb is docs/gpu-xvfb.sh, two calls of its own)
   t=$(share ${WINDOW_S:-50}); (( t >= 20 )) && { timeout "$t" bash -c "python3 -m app.bench.window_run --window headless \
       --out $W/window-8k --counts 8192 --frames 300 && python3 -m app.bench.window_run --window headless \
       --out $W/window-1m --counts 1048576 --frames 200 --set particles.radius=0.05" > "$W/window.log" 2>&1

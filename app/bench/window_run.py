@@ -7,9 +7,9 @@ starts one Xvfb (``-displayfd``: it picks a free display), runs the real window 
 --frames N --frame-log``, vsync off, the UI drawn) once per particle count, and writes each
 run's frame log (app/bench/window_log.py) as DIR/window-BACKEND-COUNT.json and a table of them as
 DIR/window.md. On the GPU machine the window is a GLX one: the NVIDIA GLX library is picked
-with ``__GLX_VENDOR_LIBRARY_NAME=nvidia`` (docs/benchmarks.md says how the X packages are
-carried there) — but Xvfb has no hardware GLX, so such a window renders on Mesa whatever the
-GPU (the table's device column says which). ``--window headless`` runs the same viewer and UI in
+with ``__GLX_VENDOR_LIBRARY_NAME=nvidia`` and Xvfb runs from a prefix of carried packages
+(docs/gpu-xvfb.sh, app/bench/xvfb_prefix.py); the table's device column says which renderer
+each run drew on. ``--window headless`` runs the same viewer and UI in
 an offscreen EGL framebuffer on the GPU, two frames in flight as a swap chain keeps them
 (app/window.py), without an X server: the window's frame less its present. A run that fails
 keeps its stderr in the table; the others still run.
