@@ -41,15 +41,16 @@ case "${1:-}" in
   window)
     [[ -x "$XROOT/Xvfb" ]] || { echo "gpu-xvfb: no $XROOT/Xvfb (run 'unpack' in the call before, on the same warm machine)" >&2; exit 2; }
     W=${W:-/tmp/wg}; OUT=${OUT:-$W/out}; mkdir -p "$W" "$OUT"
-    export __GLX_VENDOR_LIBRARY_NAME=${GLX_VENDOR:-nvidia}
+    # GLX_VENDOR= (empty) leaves the vendor to libglvnd: Mesa's, to try this script on a desktop
+    [[ -n "${GLX_VENDOR-nvidia}" ]] && export __GLX_VENDOR_LIBRARY_NAME=${GLX_VENDOR-nvidia}
     export LD_LIBRARY_PATH="$PWD/$XROOT/client-lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
     { timeout "${WINDOW_S:-150}" python3 -m app.bench.window_run --xvfb "$XROOT/Xvfb" --out "$W/window-glx-8k" \
-        --counts 8192 --frames 300
+        --counts 8192 --frames "${FRAMES:-300}" --size "${SIZE:-1920x1080}"
       timeout "${WINDOW_S:-150}" python3 -m app.bench.window_run --xvfb "$XROOT/Xvfb" --out "$W/window-glx-1m" \
-        --counts 1048576 --frames 200 --set particles.radius=0.05; } > "$W/window-glx.log" 2>&1
+        --counts "${COUNT_1M:-1048576}" --frames "${FRAMES:-200}" --size "${SIZE:-1920x1080}" --set particles.radius=0.05; } > "$W/window-glx.log" 2>&1
     echo "window-glx rc=$?" >> "$W/rc.txt"
     tar czf "$OUT/window-glx.tgz" -C "$W" --exclude=out .
-    cat "$W"/window-glx-*/window.md 2>/dev/null; tail -20 "$W/window-glx.log" ;;
+    tail -30 "$W/window-glx.log" ;;
   *)
     echo "usage: bash docs/gpu-xvfb.sh download|unpack|window" >&2; exit 2 ;;
 esac
