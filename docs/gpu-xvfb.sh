@@ -37,7 +37,14 @@ case "${1:-}" in
     rm -rf "$XROOT" && mkdir -p "$XROOT"
     for f in "$DEBS"/*.deb; do dpkg -x "$f" "$XROOT" || exit 2; done
     python3 -m app.bench.xvfb_prefix "$XROOT" || exit 2
-    du -sh "$XROOT" ;;
+    du -sh "$XROOT"
+    # does the server start here? (its libraries, keymaps and GLX); the display number it took, or why not
+    exec 3>"$XROOT/display.txt"
+    "$XROOT/Xvfb" -displayfd 3 -screen 0 64x64x24 -nolisten tcp 2>"$XROOT/xvfb.err" & pid=$!
+    sleep 5; exec 3>&-
+    if [[ -s "$XROOT/display.txt" ]]; then echo "Xvfb started on :$(cat "$XROOT/display.txt")"; kill $pid
+    else echo "Xvfb did not start:"; tail -20 "$XROOT/xvfb.err"; exit 2; fi
+    grep -i -E "glx|dri|error" "$XROOT/xvfb.err" | head -10 ;;
   window)
     [[ -x "$XROOT/Xvfb" ]] || { echo "gpu-xvfb: no $XROOT/Xvfb (run 'unpack' in the call before, on the same warm machine)" >&2; exit 2; }
     W=${W:-/tmp/wg}; OUT=${OUT:-$W/out}; mkdir -p "$W" "$OUT"
