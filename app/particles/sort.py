@@ -11,7 +11,8 @@ Then SORT_PASSES = 2 passes of a SORT_DIGIT_BITS = 8 digit, each five dispatches
 SORT_TILE_KEYS = 2048 consecutive keys, one work group of SORT_GROUP = 256 threads, a digit
 histogram (shared-memory counts, written digit-major); its exclusive prefix sum in three levels
 (sums per tile of SORT_SCAN_TILE entries, one work group's scan of those, each tile's scan from
-its offset); and the scatter. A tile is read in SORT_ROUNDS rounds of one key per thread, in
+its offset), or, up to ONE_GROUP_SCAN entries (16K particles), by that one work group alone;
+and the scatter. A tile is read in SORT_ROUNDS rounds of one key per thread, in
 index order, and a key's place among its round's keys of the same digit is counted in shared
 memory (sort_digits.comp says how), so every pass is stable without global atomics and equal
 keys stay in index order: the order is a pure function of the keys (no float sums; the only
@@ -19,7 +20,7 @@ atomics are shared-memory integer counts, exact in any order), and two frames of
 particles give byte-identical index buffers. Keys and indices ping-pong between two pairs of
 buffers, bound once per sort (a pass's digit and which pair it reads are defines of its program);
 after an even number of passes the result is back in the first pair. A frame's sort: the keys and
-2 x 5 passes, 11 dispatches and their barriers.
+2 passes of 5 dispatches (3 up to 16K particles), 11 dispatches (7) and their barriers.
 
 Why this shape (reasoned, not yet measured on a GPU): against 4 passes of 4-bit digits, each
 thread walking its own run of 32 keys with a dynamically indexed counts[16] (local memory on
@@ -39,7 +40,7 @@ import numpy as np
 from app.errors import GpuError
 from app.gpu.limits import MAX_GROUPS, grid
 from app.gpu.uniforms import write_uniform
-from app.particles.bindings import (CONSTANTS, KEY_GROUP, MIB, SORT_DIGIT_BITS, SORT_DIGITS,
+from app.particles.bindings import (CONSTANTS, KEY_GROUP, MIB, SORT_DIGIT_BITS, SORT_DIGITS, SORT_SCAN_GROUP,
                                     SORT_KEY_BITS, SORT_PASSES, SORT_SCAN_TILE, SORT_TILE_KEYS,
                                     check_storage_block, reserve_buffers)
 from app.settings import MAX_PARTICLES
@@ -133,7 +134,7 @@ class GpuSort:
         """Sort ``count`` particle records of the buffer ``records`` back to front along
         ``view_axis`` (float32 view[:3, 2]), over the view-depth range of ``bounds``. Every
         buffer is bound once and no uniform changes unless the count or the view does: a frame's
-        sort is its 11 dispatches and their barriers (issue 12, item 4)."""
+        sort is its 11 dispatches (7 up to 16K particles) and their barriers (issue 12, item 4)."""
         count = int(count)
         if count > self.capacity or self.capacity > max(4 * count, 4096):  # grow, or shrink a 4x surplus
             self._allocate(count)
@@ -143,9 +144,9 @@ class GpuSort:
         barrier = ctx.SHADER_STORAGE_BARRIER_BIT
         records.bind_to_storage_buffer(c["PARTICLES_RECORDS"])
         bounds.bind()
+        entries = _entries(count)[0]
         for buf, at in ((self.keys[0], "SORT_KEYS_A"), (self.indices[0], "SORT_INDEX_A"), (self.keys[1], "SORT_KEYS_B"),
-                        (self.indices[1], "SORT_INDEX_B"), (self.histogram, "SORT_HISTOGRAM"),
-                        (self.tile_sums, "SORT_TILE_SUMS")):
+                        (self.indices[1], "SORT_INDEX_B"), *scan_bindings(self.histogram, self.tile_sums, entries)):
             buf.bind_to_storage_buffer(c[at])
         keys = handles["keys"].program
         write_uniform(keys, "u_count", count)
@@ -153,7 +154,6 @@ class GpuSort:
         keys.run(key_groups(count), 1, 1)
         ctx.memory_barrier(barrier)
         tiles = key_tiles(count)  # <= MAX_GROUPS: checked below for the schema's largest count
-        entries = _entries(count)[0]
         for p, (histogram, scatter) in enumerate(handles["passes"]):
             for program in (histogram.program, scatter.program):
                 write_uniform(program, "u_count", count)
@@ -174,6 +174,25 @@ class GpuSort:
         self.keys = self.indices = ()
         self.histogram = self.tile_sums = None
         self.capacity = -1
+
+
+# Up to this many entries (chunks of at most 8 words a thread) sort_scan.comp's one work group
+# scans the values themselves, bound where it reads the tile sums: one dispatch and barrier in
+# place of three, the sort's scan at up to 16K particles (8 key tiles of 256 digits) and the
+# tiled blend's bins at small sizes. Past it the chunks grow with the count, and the strided
+# chunk reads of one group would stall where three levels keep every load coalesced.
+ONE_GROUP_SCAN = 8 * SORT_SCAN_GROUP
+
+
+def one_group_scan(entries: int) -> bool:
+    """Does exclusive_scan scan ``entries`` values in one dispatch (sort_scan.comp alone)?"""
+    return entries <= ONE_GROUP_SCAN
+
+
+def scan_bindings(values, tile_sums, entries: int) -> tuple:
+    """(buffer, binding name) pairs exclusive_scan reads: the tile sums' slot holds the values
+    themselves when one work group scans them."""
+    return ((values, "SORT_HISTOGRAM"), (values if one_group_scan(entries) else tile_sums, "SORT_TILE_SUMS"))
 
 
 def scan_tiles(entries: int) -> int:
@@ -200,21 +219,26 @@ def exclusive_scan(ctx, shaders, values, tile_sums, entries: int, programs: tupl
     """The exclusive prefix sum, in place, of the first ``entries`` uint32 of the buffer
     ``values`` (the radix passes' histogram; also the tiled blend's bins,
     app/passes/particles_tiled.py): tile sums, their scan by one work group, each tile's own
-    scan from its offset. ``tile_sums`` holds at least scan_tiles(entries) words. Integer sums:
-    exact, and independent of scheduling. ``programs``: scan_programs(shaders), looked up
-    here if not given; ``bound``: ``values`` is at SORT_HISTOGRAM and ``tile_sums`` at
-    SORT_TILE_SUMS already (the sort binds its buffers once for its passes)."""
+    scan from its offset; up to ONE_GROUP_SCAN entries, that one work group's scan of the values
+    alone. ``tile_sums`` holds at least scan_tiles(entries) words. Integer sums: exact, and
+    independent of scheduling. ``programs``: scan_programs(shaders), looked up here if not
+    given; ``bound``: the buffers are where scan_bindings(values, tile_sums, entries) puts them
+    already (the sort binds its buffers once for its passes)."""
     c = CONSTANTS
-    tiles = scan_tiles(entries)
     barrier = ctx.SHADER_STORAGE_BARRIER_BIT
     up, scan, down = programs or scan_programs(shaders)
     up, scan, down = up.program, scan.program, down.program
+    if not bound:
+        for buf, at in scan_bindings(values, tile_sums, entries):
+            buf.bind_to_storage_buffer(c[at])
+    if one_group_scan(entries):
+        write_uniform(scan, "u_entries", entries)
+        scan.run(1, 1, 1)
+        ctx.memory_barrier(barrier)
+        return
     for program in (up, down):
         write_uniform(program, "u_entries", entries)
-    write_uniform(scan, "u_entries", tiles)
-    if not bound:
-        values.bind_to_storage_buffer(c["SORT_HISTOGRAM"])
-        tile_sums.bind_to_storage_buffer(c["SORT_TILE_SUMS"])
+    write_uniform(scan, "u_entries", scan_tiles(entries))
     gx, gy = scan_groups(entries)  # sort_tiles.comp numbers its tile y * gx + x, skips those past the end
     up.run(gx, gy, 1)
     ctx.memory_barrier(barrier)

@@ -1,5 +1,6 @@
 // Exclusive prefix sum, in place, by one work group, of the radix pass's tile sums
-// (sort_tiles.comp; app/particles/sort.py). Thread t sums its contiguous
+// (sort_tiles.comp; app/particles/sort.py), or of the values themselves, bound here, when they
+// are few (ONE_GROUP_SCAN in app/particles/sort.py: the scan is then this one dispatch). Thread t sums its contiguous
 // chunk, the group scans the chunk sums in shared memory, then each thread rewrites its chunk
 // with running totals, so one group covers any number of tile sums (the sort's 16M particles:
 // 7813 key tiles x 256 digits = 2,000,128 histogram entries, 1954 tile sums, chunks of 8).

@@ -32,15 +32,22 @@ def test_the_moderngl_calls_of_a_frame_are_flat_in_the_particle_count(ctx, defau
     # seconds a frame at 1M; the binned path's calls depend on the count no more than its.
     small = _calls(ctx, default_scene, **{"particles.count": 8192, "psm.voxelize": "binned"})
     large = _calls(ctx, default_scene, **{"particles.count": 1_000_000, "psm.voxelize": "binned"})
-    assert small == large
-    # The sort's 11 dispatches (the keys, then 2 radix passes of a histogram, a 3-dispatch scan and
-    # a scatter; tests/particles/test_particles_sort.py counts them alone) are in it: the count is real.
-    assert small["ComputeShader.run"] >= 11
+    # The same calls, but for the sort's scans: at 8K particles each of its 2 radix passes scans
+    # its histogram in one dispatch instead of three (app/particles/sort.py ONE_GROUP_SCAN;
+    # tests/particles/test_particles_sort.py counts the sort alone), so 8K makes 4 dispatches and
+    # 4 barriers fewer, and no more Python calls.
+    python_small, python_large = small.pop("python calls"), large.pop("python calls")
+    differ = {k: large.get(k, 0) - small.get(k, 0) for k in set(small) | set(large) if small.get(k) != large.get(k)}
+    assert differ == {"ComputeShader.run": 4, "Context.memory_barrier": 4}
+    assert python_small <= python_large
+    # The sort's 7 and 11 dispatches are in them: the counts are real.
+    assert small["ComputeShader.run"] >= 7 and large["ComputeShader.run"] >= 11
 
 
 def test_the_default_frame_makes_as_many_calls_past_one_dispatch_row(ctx, default_scene):
-    # 70K particles: past 65535 work groups in x (the compute voxelization's grid grows a row).
-    assert _calls(ctx, default_scene, **{"particles.count": 8192}) == _calls(
+    # 70K particles: past 65535 work groups in x (the compute voxelization's grid grows a row);
+    # 20K: past the count whose sort scans in one dispatch (16K), as 70K is.
+    assert _calls(ctx, default_scene, **{"particles.count": 20_000}) == _calls(
         ctx, default_scene, **{"particles.count": 70_000})
 
 

@@ -11,7 +11,8 @@ from app.particles.bindings import SORT_SCAN_TILE
 from app.particles.sort import exclusive_scan, scan_groups, scan_tiles
 
 
-@pytest.mark.parametrize("entries", [1, SORT_SCAN_TILE * 3, SORT_SCAN_TILE * 7 + 5])
+# 2048 and 2049: the last count one work group scans alone (ONE_GROUP_SCAN) and the first of three levels
+@pytest.mark.parametrize("entries", [1, 2048, 2049, SORT_SCAN_TILE * 3, SORT_SCAN_TILE * 7 + 5])
 def test_the_scan_on_a_2d_grid_is_numpys_exclusive_cumsum(ctx, monkeypatch, entries):
     from app.gpu.programs import ShaderLibrary
 

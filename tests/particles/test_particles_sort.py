@@ -140,10 +140,12 @@ def test_two_sorts_of_the_same_particles_are_byte_identical(gpu_sort):
     assert first.tobytes() == second.tobytes()
 
 
-@pytest.mark.parametrize("n", [3000, 100_000])
-def test_a_steady_sort_is_eleven_dispatches_and_barriers_and_writes_no_uniform(gpu_sort, ctx, n):
-    """The keys, then 2 radix passes of 8-bit digits, each a histogram, a 3-dispatch scan and a
-    scatter: 1 + 2 * 5 = 11 dispatches, each followed by a barrier, whatever the count."""
+@pytest.mark.parametrize("n, dispatches", [(3000, 7), (16384, 7), (16385, 11), (100_000, 11)])
+def test_a_steady_sort_is_its_dispatches_and_barriers_and_writes_no_uniform(gpu_sort, ctx, n, dispatches):
+    """The keys, then 2 radix passes of 8-bit digits, each a histogram, a scan and a scatter. The
+    scan of 256 digits x ceil(n / 2048) tiles is one work group's up to 2048 entries (16384
+    particles): 1 + 2 * 3 = 7 dispatches; past it three levels, 1 + 2 * 5 = 11. Each is followed
+    by a barrier."""
     from app.bench.cpu_profile import gl_calls, profile_stats
 
     gpu_sort(np.random.default_rng(n).normal(size=(n, 3)).astype(np.float32))  # compiles, allocates
@@ -155,7 +157,7 @@ def test_a_steady_sort_is_eleven_dispatches_and_barriers_and_writes_no_uniform(g
 
     calls = gl_calls(profile_stats(_Frame(), ctx, 1)[0], 1)
     assert ctx.error == "GL_NO_ERROR"
-    assert calls["ComputeShader.run"] == 11 and calls["Context.memory_barrier"] == 11
+    assert calls["ComputeShader.run"] == dispatches and calls["Context.memory_barrier"] == dispatches
     assert "Uniform.write" not in calls
 
 
