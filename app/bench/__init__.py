@@ -18,5 +18,9 @@ Data flows one way, each module importing only those above it:
                                  atomic_rate, defaults, fill_rate, frame_suite, particle_paths, screen)
                                  and the plots
 
+Beside the suites, the window's frame rate (issue 12): window_log.py (a window run's frame log),
+window_run.py (the real window per particle count, under a private Xvfb or headless) and
+xvfb_prefix.py (an Xvfb run from carried packages, for the GPU machine; docs/gpu-xvfb.sh).
+
 ``psmlab bench`` (app/commands/bench.py) calls ``run.run_bench`` and ``report.write_results``.
 """
