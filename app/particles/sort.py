@@ -6,8 +6,8 @@ smaller), quantized to SORT_KEY_BITS = 16 over the frame's depth range that the 
 reduction found (app/particles/bounds.py), as the numpy ``reference_order`` does: 1/65536 of
 the depth range is far below what blending order can show. Ascending keys are back to front.
 
-Then SORT_PASSES = 2 passes of a SORT_DIGIT_BITS = 8 digit, each five dispatches
-(shaders/particles/sort_digits.comp, sort_tiles.comp, sort_scan.comp): per tile of
+Then SORT_PASSES = 2 passes of a SORT_DIGIT_BITS = 8 digit, each five dispatches (three up to
+16K particles; shaders/particles/sort_digits.comp, sort_tiles.comp, sort_scan.comp): per tile of
 SORT_TILE_KEYS = 2048 consecutive keys, one work group of SORT_GROUP = 256 threads, a digit
 histogram (shared-memory counts, written digit-major); its exclusive prefix sum in three levels
 (sums per tile of SORT_SCAN_TILE entries, one work group's scan of those, each tile's scan from
