@@ -10,8 +10,8 @@ then draw the Dear ImGui panel on top. Scripted runs (``frames=N``) render N fra
 
 ``backend="headless"`` runs the same viewer, UI drawn, in moderngl-window's headless window: an
 EGL context on the GPU and an offscreen framebuffer in place of the window's, for a scripted run
-where no display reaches the GPU (a GLX window under Xvfb renders on Mesa, whatever the GPU: Xvfb
-has no hardware GLX). Its ``swap_buffers`` keeps at most SWAP_FRAMES_IN_FLIGHT frames queued,
+where no display reaches the GPU (the GPU machine has none; whether a GLX window under a carried
+Xvfb renders on its GPU is what docs/gpu-xvfb.sh tries). Its ``swap_buffers`` keeps at most SWAP_FRAMES_IN_FLIGHT frames queued,
 as a double-buffered swap chain does, instead of the headless window's ``finish`` per frame, so
 the frame log measures the same pipelined max(CPU, GPU) a real window shows, less the present.
 
@@ -19,9 +19,31 @@ User errors never end the session: a setting the GPU refuses, a bad preset or a 
 fails to hot-reload shows its message in the panel and the last good state keeps running.
 Only this module and app/ui/* import imgui or a window toolkit; app.cli imports this one only
 when a window opens, so the headless commands load neither.
+
+The system's libGLX is loaded before imgui_bundle (load_system_glx): the imgui_bundle wheel
+carries its own copy of libglvnd's libGLX and libOpenGL, and when the GLX vendor is forced
+(``__GLX_VENDOR_LIBRARY_NAME``, as NVIDIA's is on the GPU machine) the copy loaded first takes
+the vendor library, and the window's GLX then finds no config at all ("No standard config is
+available"; seen with Mesa's vendor forced under Xvfb).
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+
+
+def load_system_glx() -> bool:
+    """Load the system's libGLX (libglvnd) into the process, globally, if it is there."""
+    try:
+        ctypes.CDLL(ctypes.util.find_library("GLX") or "libGLX.so.0", mode=ctypes.RTLD_GLOBAL)
+    except OSError:
+        return False  # no GLX here: a pyglet window cannot open either, and says so
+    return True
+
+
+load_system_glx()  # before app.ui.viewer imports imgui_bundle
+
+# the imports below come after the system's GLX
 from app.bench.window_log import FrameLog
 from app.errors import PsmlabError
 from app.scene import load_scene

@@ -6,6 +6,7 @@ xvfb xauth`; .ci/run installs it). Skipped, with that reason, only when there is
 """
 from __future__ import annotations
 
+import ctypes.util
 import json
 import os
 import shutil
@@ -59,8 +60,8 @@ def display():
         proc.wait(timeout=10)
 
 
-def run_app(display, out: Path, *args, frames=FRAMES):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def run_app(display, out: Path, *args, frames=FRAMES, env_extra=None):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), **(env_extra or {})}
     if display is None:  # --window headless: no X server at all
         env.pop("DISPLAY", None)
     else:
@@ -124,6 +125,17 @@ def test_window_shows_panel_over_the_scene(display, tmp_path, ctx, default_scene
     # The panel has text: bright glyphs on the dark window.
     panel = img[40:H - 20, 10:right - 10].mean(axis=2)
     assert (panel > 180).mean() > 0.005
+
+
+@pytest.mark.skipif(ctypes.util.find_library("GLX_mesa") is None, reason="no Mesa GLX vendor library to force")
+def test_the_window_opens_with_the_glx_vendor_forced(display, tmp_path):
+    """As the GPU machine forces NVIDIA's (``__GLX_VENDOR_LIBRARY_NAME=nvidia``): with a vendor
+    forced, the copy of libglvnd that imgui_bundle's wheel carries must not be the first loaded,
+    or the window's GLX finds no config (app/window.py load_system_glx)."""
+    out = tmp_path / "forced.png"
+    proc = run_app(display, out, frames=2, env_extra={"__GLX_VENDOR_LIBRARY_NAME": "mesa"})
+    assert proc.returncode == 0, proc.stderr
+    assert load(out).std() > 20
 
 
 def test_headless_window_draws_the_x_window_s_frame_without_a_display(display, tmp_path):
