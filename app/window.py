@@ -11,8 +11,9 @@ then draw the Dear ImGui panel on top. Scripted runs (``frames=N``) render N fra
 ``backend="headless"`` runs the same viewer, UI drawn, in moderngl-window's headless window: an
 EGL context on the GPU and an offscreen framebuffer in place of the window's, for a scripted run
 where no display reaches the GPU (the GPU machine has none; whether a GLX window under a carried
-Xvfb renders on its GPU is what docs/gpu-xvfb.sh tries). Its ``swap_buffers`` keeps at most SWAP_FRAMES_IN_FLIGHT frames queued,
-as a double-buffered swap chain does, instead of the headless window's ``finish`` per frame, so
+Xvfb renders on its GPU is what docs/gpu-xvfb.sh tries). Its ``swap_buffers`` keeps at most
+SWAP_FRAMES_IN_FLIGHT frames queued, as a double-buffered swap chain does, instead of the
+headless window's ``finish`` per frame, so
 the frame log measures the same pipelined max(CPU, GPU) a real window shows, less the present.
 
 User errors never end the session: a setting the GPU refuses, a bad preset or a shader that
