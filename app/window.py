@@ -13,8 +13,8 @@ EGL context on the GPU and an offscreen framebuffer in place of the window's, fo
 where no display reaches the GPU (the GPU machine has none; whether a GLX window under a carried
 Xvfb renders on its GPU is what docs/gpu-xvfb.sh tries). Its ``swap_buffers`` keeps at most
 SWAP_FRAMES_IN_FLIGHT frames queued, as a double-buffered swap chain does, instead of the
-headless window's ``finish`` per frame, so
-the frame log measures the same pipelined max(CPU, GPU) a real window shows, less the present.
+headless window's ``finish`` per frame, so the frame log measures the same pipelined
+max(CPU, GPU) a real window shows, less the present.
 
 User errors never end the session: a setting the GPU refuses, a bad preset or a shader that
 fails to hot-reload shows its message in the panel and the last good state keeps running.
