@@ -30,16 +30,15 @@ available"; seen with Mesa's vendor forced under Xvfb).
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 
 
-def load_system_glx() -> bool:
-    """Load the system's libGLX (libglvnd) into the process, globally, if it is there."""
+def load_system_glx() -> None:
+    """Load the system's libGLX (libglvnd's soname, found as the dynamic loader finds it; no
+    ``ctypes.util.find_library``, which runs ldconfig at every start) globally, if it is there."""
     try:
-        ctypes.CDLL(ctypes.util.find_library("GLX") or "libGLX.so.0", mode=ctypes.RTLD_GLOBAL)
+        ctypes.CDLL("libGLX.so.0", mode=ctypes.RTLD_GLOBAL)
     except OSError:
-        return False  # no GLX here: a pyglet window cannot open either, and says so
-    return True
+        pass  # no GLX here: a pyglet window cannot open either, and says so
 
 
 load_system_glx()  # before app.ui.viewer imports imgui_bundle

@@ -190,8 +190,10 @@ def one_group_scan(entries: int) -> bool:
 
 
 def scan_bindings(values, tile_sums, entries: int) -> tuple:
-    """(buffer, binding name) pairs exclusive_scan reads: the tile sums' slot holds the values
-    themselves when one work group scans them."""
+    """(buffer, binding name) pairs of the scan's two slots, as exclusive_scan(bound=True)
+    expects them: the values at SORT_HISTOGRAM (where the three levels read them and the radix
+    passes write them), and at SORT_TILE_SUMS the tile sums, or the values themselves when one
+    work group scans them (sort_scan.comp reads only that slot)."""
     return ((values, "SORT_HISTOGRAM"), (values if one_group_scan(entries) else tile_sums, "SORT_TILE_SUMS"))
 
 
