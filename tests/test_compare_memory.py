@@ -51,3 +51,20 @@ def test_every_technique_counts_against_the_compare_budget(default_scene, mode, 
     with pytest.raises(BudgetError, match=rf"B's needs {need / MIB:.1f} MiB"):
         check_fits_beside(64 * MIB, b, 64, default_scene)
     check_fits_beside(0, b, -(-need // MIB), default_scene)
+
+
+def test_the_readmes_memory_figures_are_the_default_scenes_planned_bytes(default_scene):
+    """README.md quotes the default scene's compute and binned PSM memory at 256³ rgba8 (with the
+    command that prints them); a change to either layout must change the text with it."""
+    import re
+    from pathlib import Path
+
+    from app.settings import layered_settings
+
+    text = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    quoted = re.search(r"\(([\d,]+) against ([\d,]+) bytes, `psmlab compare --a-set psm.voxelize=compute", text)
+    assert quoted, "README.md no longer quotes the binned against the compute PSM memory"
+    binned, compute = (int(g.replace(",", "")) for g in quoted.groups())
+    planned = {v: planned_memory_bytes(layered_settings(default_scene.settings, assignments=[f"psm.voxelize={v}"]),
+                                       default_scene) for v in ("binned", "compute")}
+    assert (binned, compute) == (planned["binned"], planned["compute"])

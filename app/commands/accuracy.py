@@ -4,6 +4,7 @@ against memory Pareto plot and transmittance along one light ray per scene), SSA
 radius, the off-screen particle paths against the full-res draw (Markdown)."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from app.commands.common import add_common_arguments, common_settings, user_layer
@@ -115,7 +116,8 @@ def techniques_table(args, settings) -> str:
            f"{Path(args.scene).name}\n\n" + format_technique_table(rows) + "\n")
     if args.plots:
         paths, note = write_technique_plots(rows, scenes, base, args.plots)
-        out += "".join(f"wrote {p}\n" for p in paths) + (note + "\n" if note else "")
+        # on stderr: the table on stdout is what `make technique-plots` writes to docs/plots/techniques.md
+        print("".join(f"wrote {p}\n" for p in paths) + (note + "\n" if note else ""), end="", file=sys.stderr)
     return out
 
 
