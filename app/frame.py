@@ -102,6 +102,8 @@ class Pass:
     state: PipelineState = NEUTRAL
     # True when execute() opens its own frame.step() scopes; the pass total is then their sum.
     times_own_steps: bool = False
+    # The settings that size this pass's GPU objects: named when the GPU cannot make them.
+    sized_by: tuple = ("render.size",)
 
     def __init__(self, ctx: moderngl.Context, shaders: ShaderLibrary):
         self.ctx = ctx
@@ -121,6 +123,10 @@ class Pass:
 class Resources:
     """GL objects of a pass, rebuilt when their key (sizes, formats) changes; released together."""
 
+    # GL objects kept by any Resources so far: the renderer asks the driver for GL_OUT_OF_MEMORY
+    # (reported through glGetError, not raised) only after a pass that made some.
+    made = 0
+
     def __init__(self):
         self.key = None
         self.objects: list = []
@@ -133,6 +139,7 @@ class Resources:
         self.key = key
 
     def keep(self, obj):
+        Resources.made += 1
         self.objects.append(obj)
         return obj
 

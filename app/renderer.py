@@ -22,14 +22,14 @@ import moderngl
 import numpy as np
 
 from app import math3d
-from app.errors import PsmlabError
+from app.errors import GpuError, PsmlabError
 from app.gpu.context import check_capabilities
 from app.gpu.interface import forget_block_bindings
 from app.gpu.programs import ShaderLibrary
 from app.gpu.state import NEUTRAL, forget_applied
 from app.gpu.timers import GpuTimers
 from app.meshes import receiver_vertices
-from app.frame import CameraState, Frame
+from app.frame import CameraState, Frame, Resources
 from app.passes.composite import CompositePass
 from app.passes.geometry import GeometryPass
 from app.passes.output import OutputPass
@@ -120,6 +120,17 @@ class OrbitCamera:
         return state
 
 
+def _allocation_key(settings: Settings) -> dict:
+    """What a refused allocation is remembered by: every setting but the animated time."""
+    values = settings.as_dict()
+    values.pop("render.time", None)
+    return values
+
+
+def _setting_text(value) -> str:
+    return "x".join(str(v) for v in value) if isinstance(value, (tuple, list)) else str(value)
+
+
 class Renderer:
     def __init__(self, ctx: moderngl.Context, scene: Scene, settings: Settings,
                  pipeline: list[type] | None = None, debug: bool = False, timers: bool = True):
@@ -142,6 +153,7 @@ class Renderer:
         self._particle_system = None
         self._particle_key = None
         self._particle_inputs = None  # (scene, particles.* settings) the emitters were made from
+        self._refused: dict[str, tuple[dict, str]] = {}  # pass -> (the settings it could not be made for, why)
         self.passes = []
         self.simulation = ParticleSimulation(ctx, self.shaders)
         try:
@@ -217,11 +229,7 @@ class Renderer:
                 continue
             before = set(frame.resources) if self.debug else None
             p.state.apply(self.ctx)
-            if p.times_own_steps:
-                p.execute(frame)
-            else:
-                with self.timers.scope(p.name):
-                    p.execute(frame)
+            self._execute(p, frame)
             ran.append(p.name)
             if self.debug:
                 self._check_gl(f"pass '{p.name}'")
@@ -237,6 +245,38 @@ class Renderer:
         self.frame_index += 1
         self.last_frame = frame
         return frame
+
+    def _execute(self, p, frame: Frame):
+        """Run pass ``p``; where the GPU could not make its objects (an incomplete framebuffer,
+        GL_OUT_OF_MEMORY), a GpuError names the settings that size them. The objects it did make
+        stay, with their keys, so the same settings are refused again without running the pass
+        (it would draw into them); any change of settings lets it try again."""
+        refused = self._refused.get(p.name)
+        if refused is not None:
+            if refused[0] == _allocation_key(frame.settings):
+                raise GpuError(refused[1])
+            del self._refused[p.name]
+        made = Resources.made
+        try:
+            if p.times_own_steps:
+                p.execute(frame)
+            else:
+                with self.timers.scope(p.name):
+                    p.execute(frame)
+        except moderngl.Error as exc:  # moderngl raises where a framebuffer is incomplete
+            if "framebuffer is not complete" not in str(exc):
+                raise
+            self.ctx.error  # read: the refused attachment's GL_OUT_OF_MEMORY is this refusal's too
+            self._refuse(p, frame, str(exc))
+        if Resources.made != made and self.ctx.error == "GL_OUT_OF_MEMORY":
+            self._refuse(p, frame, "GL_OUT_OF_MEMORY: the driver is out of memory")
+
+    def _refuse(self, p, frame: Frame, why: str):
+        s = frame.settings
+        named = ", ".join(f"{k}={_setting_text(s[k])}" for k in p.sized_by)
+        message = f"{named}: pass '{p.name}' could not make its GPU objects ({why}); lower {' or '.join(p.sized_by)}"
+        self._refused[p.name] = (_allocation_key(s), message)
+        raise GpuError(message)
 
     def _park_framebuffer(self):
         """Bind framebuffer 0 (the window's, or none headless). moderngl rebinds a dead name

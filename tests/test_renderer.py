@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from app.frame import Pass
+from app.errors import GpuError
+from app.frame import Pass, Resources
 from app.gpu.state import ADDITIVE_BLEND, PipelineState
 from app.passes.composite import CompositePass
 from app.passes.geometry import GeometryPass
@@ -114,3 +115,55 @@ def test_the_light_basis_turns_with_the_light_from_frame_to_frame(make_renderer,
     assert np.abs(np.array(second["shadow.matrix"], np.float64) - shadow).max() < 1e-2 * np.abs(shadow).max()
     r.set_scene(default_scene)
     assert np.array_equal(r.render().light_basis, own)
+
+
+class _Greedy(Pass):
+    """Makes one GL object sized by render.size's width: past 100 px, more than llvmpipe holds
+    (its textures stop at 1 GiB; this one is 2 GiB); optionally a framebuffer of it."""
+
+    name = "greedy"
+    framed = False
+    runs = 0
+
+    def __init__(self, ctx, shaders):
+        super().__init__(ctx, shaders)
+        self.res = Resources()
+
+    def execute(self, frame):
+        _Greedy.runs += 1
+        w = frame.size[0]
+        if self.res.stale(w):
+            self.res.reset(w)
+            if self.framed:  # 16384^2 RGBA32F: 4 GiB, so the attachment is missing and moderngl raises
+                tex = self.res.keep(self.ctx.texture((16384, 16384) if w > 100 else (4, 4), 4, dtype="f4"))
+                self.res.keep(self.ctx.framebuffer([tex]))
+            else:
+                self.res.keep(self.ctx.texture_array((1024, 1024, 512) if w > 100 else (4, 4, 4), 1, dtype="u4"))
+
+    def release(self):
+        self.res.release()
+
+
+@pytest.mark.parametrize("framed", (False, True))
+def test_a_pass_the_gpu_cannot_hold_is_refused_by_name_until_its_settings_change(ctx, default_scene, framed):
+    class Greedy(_Greedy):
+        pass
+
+    Greedy.framed = framed
+    s = small_settings(default_scene, **{"render.size": (128, 96)})
+    r = Renderer(ctx, default_scene, s, pipeline=[Greedy])
+    try:
+        why = "framebuffer is not complete" if framed else "GL_OUT_OF_MEMORY"
+        with pytest.raises(GpuError, match=rf"^render.size=128x96: pass 'greedy' could not make its GPU objects \(.*{why}.*lower render.size$"):
+            r.render()
+        runs = Greedy.runs
+        # The same settings again: refused as before, without drawing into what was made.
+        with pytest.raises(GpuError, match="pass 'greedy'"):
+            r.render(time=1.0)
+        assert Greedy.runs == runs
+        r.settings = small_settings(default_scene, **{"render.size": (64, 48)})
+        r.render()
+        assert Greedy.runs == runs + 1
+        assert ctx.error == "GL_NO_ERROR"
+    finally:
+        r.release()

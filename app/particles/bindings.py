@@ -100,6 +100,7 @@ def reserve_buffers(ctx, sizes) -> tuple[tuple, str | None]:
     made released when the GPU refused one. glBufferData reports GL_OUT_OF_MEMORY through
     glGetError, not by raising, and moderngl raises a bare Error where the driver refuses."""
     made = []
+    ctx.error  # read, so an error left by earlier GL work is not blamed on these buffers
     try:
         for nbytes in sizes:
             made.append(ctx.buffer(reserve=nbytes))

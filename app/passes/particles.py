@@ -70,6 +70,7 @@ class ParticlesPass(Pass):
     # The off-screen steps apply their own states (app/passes/particles_offscreen.py).
     state = PipelineState(depth_test=True, depth_write=False, blend=ALPHA_BLEND)
     times_own_steps = True
+    sized_by = ("render.size", "particles.count")
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)

@@ -23,6 +23,7 @@ class ShadowMapPass(Pass):
     reads = ("scene.mesh",)
     writes = ("shadow.depth", "shadow.matrix", "scene.light")
     state = OPAQUE
+    sized_by = ("render.shadow_map_size",)
 
     def __init__(self, ctx, shaders):
         super().__init__(ctx, shaders)

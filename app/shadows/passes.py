@@ -34,6 +34,10 @@ class ParticleShadowPass(Pass):
     def needed(self, frame: Frame) -> bool:
         return technique_class(frame.settings["psm.mode"]).needed(frame)
 
+    @property
+    def sized_by(self) -> tuple:
+        return self.technique.sized_by if self.technique is not None else ("psm.mode",)
+
     def execute(self, frame: Frame):
         cls = technique_class(frame.settings["psm.mode"])
         if type(self.technique) is not cls:

@@ -86,6 +86,7 @@ class ParticleShadowTechnique:
     mode: str = ""
     settings_group: str = "psm"
     settings_keys: tuple = ()
+    sized_by: tuple = ("psm.resolution",)  # the settings that size its GPU objects (named when they cannot be made)
     writes: tuple = ()
     debug_views: tuple = ()
 

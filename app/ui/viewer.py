@@ -185,6 +185,8 @@ class Viewer:
             n += 1
             drew = self.frame(dt)
             cpu_ms = (time.perf_counter() - now) * 1e3
+            if self.scripted:
+                self._fail_on_refusal()
             if frames is not None and n >= frames:
                 if screenshot is not None:
                     if not drew:
@@ -200,6 +202,13 @@ class Viewer:
             if not drew:
                 time.sleep(0.05)  # minimized: wait for a size instead of spinning
         return 0
+
+    def _fail_on_refusal(self):
+        """A scripted run (frames=N) has no one to read the panel: settings it was given that the
+        GPU refused (A's, or compare B's) end it with that message, before any screenshot."""
+        refused = self.store.error or self.compare.error
+        if refused:
+            raise PsmlabError(refused)
 
     def frame(self, dt: float) -> bool:
         """One frame; False when the window has no area (minimized), then nothing is drawn."""

@@ -188,6 +188,21 @@ def check_frame_log(log: dict, frames: int):
     assert {"simulate", "composite", "ui"} <= set(log["gpu_ms"]), sorted(log["gpu_ms"])
 
 
+def test_a_scripted_run_ends_with_what_the_gpu_refused(tmp_path):
+    """--frames N has no one to read the panel: a refused compare B, or A's own settings that the
+    GPU cannot hold (a 2 GiB PSM accumulator, over llvmpipe's 1 GiB a texture), exit 2 with the
+    message and save no screenshot."""
+    big = ["psm.resolution=1024", "psm.depth=512"]
+    cases = {"compare": ([a for s in big for a in ("--compare-set", s)], "B does not fit the memory budget"),
+             "a": ([a for s in [*big, "psm.memory_budget_mb=65536"] for a in ("--set", s)],
+                   "psm.resolution=1024, psm.depth=512: pass 'psm' could not make its GPU objects")}
+    for name, (args, message) in cases.items():
+        out = tmp_path / f"{name}.png"
+        proc = run_app(None, out, "--window", "headless", *args, frames=2)
+        assert proc.returncode == 2 and message in proc.stderr and "Traceback" not in proc.stderr, (name, proc.stderr)
+        assert not out.exists()
+
+
 def test_refusals_before_the_window_opens(display, tmp_path):
     proc = run_app(display, tmp_path / "x.png", "--debug-view", "no_such_view")
     assert proc.returncode == 2 and "no_such_view" in proc.stderr and "shadow_map" in proc.stderr

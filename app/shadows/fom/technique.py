@@ -70,6 +70,7 @@ class FomTechnique(DepthMapTechnique):
     mode = "fom"
     settings_group = "fom"  # and psm.memory_budget_mb, which every technique answers to
     settings_keys = ("fom.coefficients", "fom.window", "fom.resolution")
+    sized_by = ("fom.resolution",)
     writes = ("psm.volume", "fom.map")
     debug_views = ("fom.coefficients", "receivers.transmittance")
     contribution = "shadows/fom/contribution.glsl"

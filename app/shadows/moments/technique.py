@@ -94,6 +94,7 @@ class MomentsTechnique(DepthMapTechnique):
     settings_group = "moments"  # and psm.memory_budget_mb, which every technique answers to
     settings_keys = ("moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.bias",
                      "moments.overestimation", "moments.resolution")
+    sized_by = ("moments.resolution",)
     writes = ("psm.volume", "moments.map")
     debug_views = ("moments.moments", "receivers.transmittance")
     contribution = "shadows/moments/contribution.glsl"

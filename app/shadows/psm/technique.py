@@ -61,6 +61,7 @@ class PsmTechnique(ParticleShadowTechnique):
     mode = "psm"
     settings_keys = ("psm.resolution", "psm.depth", "psm.format", "psm.coverage", "psm.coverage_tiles",
                      "psm.voxelize", "psm.clear", "psm.keep_local", "psm.memory_budget_mb")
+    sized_by = ("psm.resolution", "psm.depth")
     writes = ("psm.volume", "psm.texture", "psm.local", "psm.coverage_mask")
     debug_views = ("psm.transmittance", "psm.local", "psm.coverage", "receivers.transmittance")
 
