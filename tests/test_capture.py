@@ -89,7 +89,7 @@ def run_cli(*args, **kw):
                           timeout=120, **kw)
 
 
-def test_cli_capture_writes_png_and_json(tmp_path):
+def test_cli_capture_writes_png_and_json(tmp_path, ctx, default_scene):
     out = tmp_path / "c.png"
     p = run_cli("capture", "--size", "64x36", "--set", "psm.resolution=64", "--set", "psm.depth=64",
                 "--set", "render.shadow_map_size=512", "--out", str(out), "--json")
@@ -99,7 +99,18 @@ def test_cli_capture_writes_png_and_json(tmp_path):
     assert "geometry" in report["gpu_ms"] and "composite" in report["passes_run"]
     from PIL import Image
 
-    assert Image.open(out).size == (64, 36)
+    from app.settings import layered_settings
+
+    png = np.asarray(Image.open(out))
+    assert png.shape == (36, 64, 3)
+    # The same settings rendered here: the PNG holds that frame's pixels, top row first.
+    s = layered_settings(default_scene.settings, size="64x36", assignments=[
+        "psm.resolution=64", "psm.depth=64", "render.shadow_map_size=512"])
+    renderer, _ = render_headless(ctx, default_scene, s)
+    try:
+        assert np.array_equal(png, renderer.read_color()[..., :3])
+    finally:
+        renderer.release()
 
 
 @pytest.mark.parametrize("args, words", [

@@ -165,15 +165,35 @@ def test_json_errors_agree_with_psmlab_accuracy():
     assert round(report["errors"]["b"]["ao_mean_abs"], 4) == pytest.approx(cells[3], abs=1e-12)
 
 
-def test_cli_writes_split_and_diff_pngs(tmp_path):
+def test_cli_writes_split_and_diff_pngs(tmp_path, ctx, default_scene):
     from PIL import Image
 
+    from app.settings import layered_settings
+
+    images = {}
     for view in ("split", "diff"):
         out = tmp_path / f"{view}.png"
         assert _ok(psmlab("compare", *SMALL, *SMALL_A, "--b-set", "psm.resolution=64", "--view", view,
                           "--out", out)) == ""
-        img = np.asarray(Image.open(out))
-        assert img.shape == (108, 192, 3)
+        images[view] = np.asarray(Image.open(out)).astype(np.int32)
+        assert images[view].shape == (108, 192, 3)
+    # What the two sides are on their own: plain renders of A's settings and of B's (A's, then
+    # psm.resolution=64), the same scene, size and time.
+    a_set = [SMALL_A[i + 1] for i in range(0, len(SMALL_A), 2)]
+    a = layered_settings(default_scene.settings, assignments=a_set, size="192x108")
+    b = layered_settings(a.as_dict(), assignments=["psm.resolution=64"], size="192x108")
+    ca, cb = (plain_color(ctx, default_scene, s)[..., :3].astype(np.int32) for s in (a, b))
+    assert np.abs(ca - cb).max() >= 3, "the two PSM resolutions must differ somewhere for this test to mean anything"
+    split = images["split"]
+    assert np.array_equal(split[:, :95], ca[:, :95]) and np.array_equal(split[:, 96:], cb[:, 96:])
+    assert (split[:, 95] == 255).all()  # the divider line at half the width
+    diff = images["diff"]
+    lum = (cb.sum(axis=-1) - ca.sum(axis=-1)) / 3.0
+    assert (diff[lum == 0] == 255).all()  # equal pixels are white on the diverging scale
+    darker, lighter = lum <= -1, lum >= 1
+    assert darker.any() or lighter.any()
+    assert (diff[darker][:, 2] > diff[darker][:, 0]).all()  # B darker: towards blue
+    assert (diff[lighter][:, 0] > diff[lighter][:, 2]).all()  # B lighter: towards red
 
 
 @pytest.mark.parametrize("args, words", [

@@ -35,10 +35,18 @@ def errors(gl_session, default_scene):
             for r in rows}
 
 
-def test_full_res_path_is_its_own_reference(errors):
-    row = errors[("full", False)]
-    assert row["covered"] > 500  # the test scene's plume covers a good part of the image
-    assert row["all"]["mean"] == 0.0
+def test_the_full_res_reference_is_deterministic_and_covers_the_plume(errors, gl_session, default_scene):
+    """The full-res row is the reference itself (particle_errors does not render it twice), so its
+    zero error says nothing; what makes the other rows' errors theirs is that the reference comes
+    out bit for bit the same from a fresh renderer, and covers the pixels the particles change."""
+    from app.passes.particles_error import REFERENCE, render_image
+
+    s = small_settings(default_scene)
+    first, second = (render_image(gl_session, default_scene, s, REFERENCE)[0] for _ in range(2))
+    assert np.array_equal(first, second)
+    bare = render_image(gl_session, default_scene, s, {"particles.count": 0})[0]
+    covered = int((np.abs(first - bare).max(axis=-1) > 0).sum())
+    assert covered == errors[("full", False)]["covered"] and covered > 500  # the plume covers a good part
 
 
 def test_vertex_pulled_quads_draw_the_geometry_shader_s_image(errors):

@@ -133,7 +133,8 @@ def test_quick_bench_measures_each_pass_and_its_settings(quick_run):
             assert {k for k, v in c["scopes_serialized"].items() if v["n"]} == {k for k, v in c["scopes"].items() if v["n"]}
             for total in ("gpu.total", "frame.without_draw", "particles.path"):
                 assert c["totals"][total]["n"], total
-            assert c["totals"]["frame.without_draw"]["median_ms"] < c["totals"]["gpu.total"]["median_ms"]
+            # not a speed claim: per frame, the sum over a subset of the same scopes (no GPU time asserted)
+            assert c["totals"]["frame.without_draw"]["median_ms"] <= c["totals"]["gpu.total"]["median_ms"]
         else:
             assert s["psm.mode"] == "off" and s["particles.count"] == 0
             assert not any(k.startswith("psm.") for k in c["scopes"])
@@ -193,8 +194,13 @@ def test_quick_bench_plots_or_says_why_not(quick_run):
     if importlib.util.find_spec("matplotlib") is None:
         assert "matplotlib is not installed" in proc.stderr
     else:
+        import numpy as np
+        from PIL import Image
+
         for name in ("psm_pareto.png", "ssao_pareto.png"):
-            assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+            img = np.asarray(Image.open(out / "plots" / name).convert("L"), np.float64)
+            # a drawn figure: axes, labels and points, not a blank canvas
+            assert min(img.shape) >= 200 and img.std() > 5 and (img < 128).mean() > 0.005, name
 
 
 def test_bad_frames_is_a_user_error():
