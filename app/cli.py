@@ -74,16 +74,79 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    real_stdout, sys.stdout = sys.stdout, _GuardedStdout(sys.stdout)
     try:
-        args = build_parser().parse_args(argv)
-        if args.command is None:
-            return _window(args)
-        return int(args._module.run(args) or 0)
+        try:
+            args = build_parser().parse_args(argv)
+            if args.command is None:
+                return _window(args)
+            return int(args._module.run(args) or 0)
+        finally:
+            sys.stdout.flush()  # a full disk shows here, not as "Exception ignored" at exit
     except PsmlabError as exc:
         print(f"psmlab: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except _StdoutFailed as failed:
+        _discard_stdout(real_stdout)
+        if isinstance(failed.error, BrokenPipeError):
+            return SIGPIPE_EXIT  # the reader left (`psmlab settings | head -1`): what it read is what it wanted
+        print(f"psmlab: error: cannot write to standard output: {failed.error.strerror or failed.error}",
+              file=sys.stderr)
+        return PsmlabError.exit_code
     except KeyboardInterrupt:
         return 130
+    finally:
+        sys.stdout = real_stdout
+
+
+SIGPIPE_EXIT = 128 + 13  # what a shell reports for a tool that SIGPIPE ended (cat, yes), quietly
+
+
+class _StdoutFailed(BaseException):
+    """A write to standard output failed. A BaseException, like KeyboardInterrupt, so that no
+    command's ``except Exception`` (or PsmlabError: a bench configuration's) takes it for its own."""
+
+    def __init__(self, error: OSError):
+        super().__init__(error)
+        self.error = error
+
+
+class _GuardedStdout:
+    """sys.stdout while a command runs: a failed write (a full disk, a closed pipe) becomes
+    _StdoutFailed, told apart from any OSError of the command's own files."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text):
+        return self._guard(self._stream.write, text)
+
+    def flush(self):
+        return self._guard(self._stream.flush)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+    @staticmethod
+    def _guard(call, *args):
+        try:
+            return call(*args)
+        except OSError as exc:
+            raise _StdoutFailed(exc) from None
+
+
+def _discard_stdout(stream) -> None:
+    """Point standard output at /dev/null: the interpreter flushes what is left in its buffer at
+    exit, which would fail again with an "Exception ignored" message (Python's own recipe)."""
+    import os
+
+    try:
+        fd = stream.fileno()
+    except (AttributeError, OSError, ValueError):
+        return  # not a file (a test's capture): nothing flushes it at exit
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
 
 
 def _window(args) -> int:

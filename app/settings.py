@@ -356,9 +356,13 @@ def flatten_table(table: dict, prefix: str = "") -> dict[str, Any]:
 def read_toml(path, what: str = "file") -> dict:
     """Read a TOML file; a missing file, a folder or a syntax error is a SettingsError naming it."""
     path = Path(path)
-    if not path.exists():
+    try:  # stat() itself refuses some names: one over NAME_MAX (255 bytes), a loop of links
+        exists, is_dir = path.exists(), path.is_dir()
+    except OSError as exc:
+        raise SettingsError(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
+    if not exists:
         raise SettingsError(f"{path}: no such {what}")
-    if path.is_dir():
+    if is_dir:
         raise SettingsError(f"{path}: is a directory, expected a TOML {what}")
     try:
         text = path.read_text(encoding="utf-8")

@@ -202,6 +202,13 @@ def test_cli_writes_split_and_diff_pngs(tmp_path, ctx, default_scene):
     (["--b-preset", "nope.toml", "--json"], ["side B", "nope.toml", "no such preset"]),
     (["--view", "flicker", "--out", "x.png"], ["--view 'flicker'", "split, diff"]),
     (["--out", "x.jpg"], ["--out x.jpg", ".png"]),
+    (["--view", "diff", "--scale", "inf", "--out", "x.png"], ["--scale inf", "positive, finite"]),  # was accepted
+    (["--view", "diff", "--scale", "nan", "--out", "x.png"], ["--scale nan", "positive, finite"]),
+    (["--divider", "inf", "--out", "x.png"], ["--divider inf", "[0, 1]"]),
+    (["--divider", "nan", "--out", "x.png"], ["--divider nan", "[0, 1]"]),
+    # a refusal of the GPU as B renders said nothing of the side
+    (["--b-set", "particles.count=16000000", "--json", "--no-errors"],
+     ["side B (--b-set / --b-preset): particles.count=16000000", "largest storage block"]),
     ([], ["nothing to write"]),
     (["--a-set", "psm.memory_budget_mb=100", "--a-set", "psm.resolution=256", "--json"],
      ["B does not fit the memory budget beside A", "psm.memory_budget_mb=100"]),

@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.errors import PsmlabError, SceneError, SettingsError
@@ -96,12 +97,13 @@ def test_bad_presets_are_refused_and_leave_the_settings_as_they_were(tmp_path, t
     assert base == before
 
 
-@pytest.mark.parametrize("make", ["missing", "directory"])
+@pytest.mark.parametrize("make", ["missing", "directory", "name_too_long"])
 def test_missing_file_or_directory_is_refused(tmp_path, make):
-    path = tmp_path / "scene.toml"
+    path = tmp_path / ("a" * 300 + ".toml" if make == "name_too_long" else "scene.toml")
     if make == "directory":
         path.mkdir()
-    word = "no such" if make == "missing" else "is a directory"
+    # a name over NAME_MAX: stat() raised OSError (Errno 36) out of path.exists()
+    word = {"missing": "no such", "directory": "is a directory", "name_too_long": "File name too long"}[make]
     with pytest.raises(SceneError, match=word):
         load_scene(path)
     with pytest.raises(SettingsError, match=word):
@@ -139,10 +141,12 @@ CLI_CASES = [
     (["--set", "ssao.radius_px=1e9"], ["'ssao.radius_px' = '1e9'", "float in [0, 512]"]),
     (["--set", "particles.count=1000000000000"], ["'particles.count'", "int in [0, 16000000]"]),
     (["--set", "psm.resolution"], ["expected KEY=VALUE"]),
+    (["--scene", "{d}/" + "a" * 300 + ".toml"], ["aaaa.toml: cannot read scene file: File name too long"]),
+    (["--preset", "{d}/" + "a" * 300 + ".toml"], ["aaaa.toml: cannot read preset: File name too long"]),
 ]
 
 
-@pytest.mark.parametrize("args, words", CLI_CASES, ids=[" ".join(a) for a, _ in CLI_CASES])
+@pytest.mark.parametrize("args, words", CLI_CASES, ids=[" ".join(a)[:60] for a, _ in CLI_CASES])
 def test_cli_refuses_bad_input_with_exit_code_2_and_no_traceback(bad_files, tmp_path, args, words):
     out = tmp_path / "never.png"
     result = psmlab("capture", "--out", out, *(a.format(d=bad_files) for a in args))
@@ -196,6 +200,19 @@ def test_write_to_an_unwritable_place_raises_and_keeps_the_old_file(tmp_path, pl
         assert list(target.iterdir()) == []
 
 
+@pytest.mark.parametrize("below", ["x.png", "sub/x.png", "sub/deeper/x.png"])
+def test_a_file_where_a_folder_should_be_is_named_as_the_reason(tmp_path, below):
+    """`--out ok.png/x.png` said "File exists" (mkdir's errno), and ok.png/sub/x.png "Not a
+    directory" without saying which: the reason is that ok.png is a regular file."""
+    blocker = tmp_path / "ok.png"
+    blocker.write_bytes(b"an image")
+    target = blocker / below
+    with pytest.raises(PsmlabError) as info:
+        atomic_write_bytes(target, b"new")
+    assert str(info.value) == f"cannot write {target}: {blocker} is not a directory"
+    assert blocker.read_bytes() == b"an image" and _leftovers(tmp_path, blocker.name) == []
+
+
 def test_save_preset_to_an_unwritable_place_is_a_psmlab_error(tmp_path):
     blocker = tmp_path / "presets"
     blocker.write_text("a file where the folder should be")
@@ -225,3 +242,107 @@ def test_a_failure_mid_write_leaves_the_old_file_and_no_temporary(tmp_path, monk
     assert path.read_bytes() == before
     assert load_preset(path)["psm.resolution"] == 64
     assert _leftovers(tmp_path, path.name) == []
+
+
+# --- transmittance and export-particles: bad points files, an --out of another format ------
+
+def _npy(array) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    np.save(buf, array)
+    return buf.getvalue()
+
+
+POINTS_CASES = [
+    # (file bytes, words the message must hold)
+    (lambda: b"", ["the file is empty", "(M, 3)"]),  # np.load raised EOFError
+    (lambda: _npy(np.full((2, 3), 1e300)), ["beyond float32's range", "3.403e+38"]),
+    (lambda: _npy(np.array([[0.0, -3.5e38, 0.0]])), ["beyond float32's range"]),
+    (lambda: _npy(np.zeros((100, 3)))[:200], ["cannot read a .npy array"]),
+    (lambda: _npy(np.array([[0.0, float("nan"), 0.0]])), ["NaN or Inf"]),
+]
+
+
+@pytest.mark.parametrize("make, words", POINTS_CASES, ids=["empty", "1e300", "-3.5e38", "truncated", "nan"])
+def test_bad_points_files_are_refused_by_name_without_a_warning(tmp_path, make, words):
+    import warnings
+
+    from app.commands.transmittance import load_points
+
+    path = tmp_path / "points.npy"
+    path.write_bytes(make())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a cast to inf on the way to the GPU warned and went on
+        with pytest.raises(PsmlabError) as info:
+            load_points(path)
+    assert str(info.value).startswith(f"--points {path}: ")
+    for w in words:
+        assert w in str(info.value), (w, str(info.value))
+
+
+def test_points_at_float32s_largest_value_are_accepted(tmp_path):
+    from app.commands.transmittance import load_points
+
+    path = tmp_path / "edge.npy"
+    path.write_bytes(_npy(np.array([[np.finfo(np.float32).max, -np.finfo(np.float32).max, 0.0]], np.float32)))
+    assert load_points(path).shape == (1, 3)
+
+
+OUT_SUFFIX_CASES = [
+    (["transmittance", "--points", "{d}/points.npy", "--out", "{d}/T.png"], "T.png", ".npy"),
+    (["transmittance", "--points", "{d}/empty.npy", "--out", "{d}/T.npy"], "T.npy", "empty.npy: the file is empty"),
+    (["export-particles", "--out", "{d}/e.png"], "e.png", ".npz"),
+    (["export-particles", "--out", "{d}/e.npy"], "e.npy", ".npz"),
+    (["compare", "--out", "{d}/c.jpg"], "c.jpg", ".png"),
+]
+
+
+@pytest.mark.parametrize("args, out, word", OUT_SUFFIX_CASES, ids=[" ".join(a[:1] + a[-1:]) for a, _, _ in OUT_SUFFIX_CASES])
+def test_cli_refuses_an_out_of_another_format_or_an_empty_points_file(tmp_path, args, out, word):
+    """T.png held .npy bytes and e.png an .npz archive; refused before any GL context."""
+    np.save(tmp_path / "points.npy", np.zeros((4, 3)))
+    (tmp_path / "empty.npy").write_bytes(b"")
+    result = psmlab(*(a.format(d=tmp_path) for a in args))
+    assert_refused(result, word)
+    if word.startswith("."):
+        assert f"--out {tmp_path / out}: expected a {word} file name" in result.stderr
+    assert not (tmp_path / out).exists()
+
+
+# --- standard output that cannot be written: a full disk, a reader that left -----------------
+
+def _psmlab_to(stdout, *args):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "app", *map(str, args)], cwd=ROOT, env=env, stdout=stdout,
+                          stderr=subprocess.PIPE, text=True, timeout=60)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+@pytest.mark.parametrize("args", [["settings"], ["--version"]], ids=["settings (13 KB)", "--version (one line)"])
+def test_a_full_standard_output_is_one_line_and_exit_2(args):
+    """print() raised OSError (a traceback); a short output failed only at the interpreter's
+    final flush ("Exception ignored", exit 120)."""
+    with open("/dev/full", "w") as full:
+        result = _psmlab_to(full, *args)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr == "psmlab: error: cannot write to standard output: No space left on device\n"
+
+
+def test_a_reader_that_left_ends_the_command_quietly():
+    """`psmlab settings | head -1` once head has gone: BrokenPipeError was a traceback, exit 1.
+    Now as a tool that SIGPIPE ends: nothing on stderr, 141 (128 + SIGPIPE)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before the first write
+    try:
+        result = _psmlab_to(write_end, "settings")
+    finally:
+        os.close(write_end)
+    assert result.returncode == 141 and result.stderr == "", result.stderr
+
+
+def test_standard_output_that_works_is_untouched(tmp_path):
+    with open(tmp_path / "schema.md", "w") as f:
+        result = _psmlab_to(f, "settings")
+    assert result.returncode == 0 and result.stderr == ""
+    assert (tmp_path / "schema.md").read_text() == psmlab("settings").stdout

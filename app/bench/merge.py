@@ -38,7 +38,68 @@ def load_results(path) -> dict:
     missing = [k for k in _REQUIRED if k not in doc]
     if missing:
         raise PsmlabError(f"--merge {path}: a results document without {', '.join(missing)}")
+    _check_types(path, doc)
     return doc
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _list_of(kind):
+    return lambda v: isinstance(v, list) and all(isinstance(x, kind) for x in v)
+
+
+# What merge_results and the tables then read of each field, checked so that a document edited
+# by hand (or another tool's) is refused by field, not by a TypeError deep in the merge: the
+# dates are compared, the suites looked up, the rows copied key by key.
+_FIELD_TYPES = {
+    "date": (lambda v: isinstance(v, str), "a string (an ISO date)"),
+    "device": (lambda v: isinstance(v, dict) and isinstance(v.get("renderer", ""), str),
+               'an object whose "renderer" is a string'),
+    "suites": (_list_of(str), "a list of suite names"),
+    "frames": (lambda v: isinstance(v, int) and not isinstance(v, bool), "a whole number of frames"),
+    "warmup": (lambda v: isinstance(v, int) and not isinstance(v, bool), "a whole number of frames"),
+    "notes": (_list_of(str), "a list of strings"),
+    "command": (lambda v: v is None or isinstance(v, str), "a string"),
+    "interrupted": (lambda v: v is None or isinstance(v, str), "a string or null"),
+    "wall_s": (lambda v: v is None or _is_number(v), "a number of seconds"),
+    "cache_fit": (lambda v: isinstance(v, dict), "an object"),
+    "cache_model": (_list_of(dict), "a list of objects"),
+    **{key: (_list_of(dict), "a list of objects (rows)") for key in (*_LISTS, *_OPTIONAL_LISTS)},
+}
+_STR = (lambda v: isinstance(v, str), "a string")
+_OBJ = (lambda v: isinstance(v, dict), "an object")
+_INT = (lambda v: isinstance(v, int) and not isinstance(v, bool), "a whole number")
+_MS = (lambda v: v is None or _is_number(v), "a number or null")
+_SIZE = (lambda v: isinstance(v, list) and len(v) in (2, 3) and all(_INT[0](x) for x in v), "[width, height(, layers)]")
+_PROBE = {"id": _STR, "scope": _STR, "size": _SIZE, "pattern": _STR, "median_ms": _MS, "p10_ms": _MS, "p90_ms": _MS}
+# The keys of each row that the targets and tables read (a configuration row: app/bench/measure.py new_row).
+_ROW_KEYS = {
+    "configs": {"id": _STR, "suite": _STR, "scene": _STR, "label": _STR, "settings": _OBJ, "swept": _OBJ,
+                "scopes": _OBJ, "totals": _OBJ},
+    "bandwidth": {"id": _STR, "scope": _STR, "bytes_copied": _INT, "gb_per_s": _MS, "median_ms": _MS},
+    "cpu": {"id": _STR, "scene": _STR, "particles": _INT, "settings": _OBJ, "frame": _OBJ, "parts": _OBJ},
+    **{key: _PROBE for key in ("texture_rate", *_OPTIONAL_LISTS)},
+}
+
+
+def _check_types(path, doc: dict) -> None:
+    """Refuse a field of the wrong type, naming it and what it must be."""
+    for key, (ok, what) in _FIELD_TYPES.items():
+        if key in doc and not ok(doc[key]):
+            raise PsmlabError(f'--merge {path}: field "{key}" is {_shown(doc[key])}, expected {what}')
+    for field, keys in _ROW_KEYS.items():
+        for i, row in enumerate(doc.get(field, [])):
+            for key, (ok, what) in keys.items():
+                if key not in row or not ok(row[key]):
+                    got = "missing" if key not in row else _shown(row[key])
+                    raise PsmlabError(f'--merge {path}: field "{field}"[{i}].{key} is {got}, expected {what}')
+
+
+def _shown(value) -> str:
+    text = json.dumps(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _same(docs, paths, key, what: str):

@@ -61,13 +61,25 @@ def fetch_table(scene, settings) -> str:
             renderer.release()
     finally:
         ctx.release()
-    covered = np.abs(images["pixel"] - images["none"]).max(axis=2) > 2
-    diff = np.abs(images["particle"] - images["pixel"]).max(axis=2)[covered]
-    w, h = settings["render.size"]
+    return format_fetch_table(images["pixel"], images["particle"], images["none"], settings["render.size"])
+
+
+def format_fetch_table(pixel, particle, none, size) -> str:
+    """The fetch table of the three final images (float RGB): per-particle against per-pixel
+    over the pixels particles cover. A view where particles cover nothing (particles.count=0,
+    a camera turned away) is a valid scene: its row says so, with no statistics ("—")."""
+    import numpy as np
+
+    covered = np.abs(pixel - none).max(axis=2) > 2
+    diff = np.abs(particle - pixel).max(axis=2)[covered]
+    w, h = size
+    if diff.size:
+        row = f"| {diff.mean():.2f} | {np.percentile(diff, 99):.1f} | {diff.max():.0f} | {(diff > 8).mean():.1%} |"
+    else:
+        row = "| — | — | — | — |"
     return ("psm.fetch: per-particle against per-pixel, final image (8-bit), over the "
             f"{int(covered.sum())} pixels particles cover at {w}x{h}\n\n"
-            "| mean abs diff | p99 | max | pixels off by > 8 |\n| --- | --- | --- | --- |\n"
-            f"| {diff.mean():.2f} | {np.percentile(diff, 99):.1f} | {diff.max():.0f} | {(diff > 8).mean():.1%} |\n")
+            "| mean abs diff | p99 | max | pixels off by > 8 |\n| --- | --- | --- | --- |\n" + row + "\n")
 
 
 def particles_table(scene, settings) -> str:

@@ -53,14 +53,36 @@ def run(args) -> int:
     if warmup < 0:
         raise PsmlabError(f"--warmup {warmup}: expected 0 or more frames")
     suites = SUITES if args.suite == "all" else (args.suite,)
+    made = _prepare_outputs(args)  # an unwritable --out fails now, not after the measurement
     # A time limit (timeout, a batch system) sends SIGTERM: stop like Ctrl-C and keep the results.
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    ctx = create_headless_context()
     try:
-        doc = run_bench(ctx, args, suites, quick, frames, warmup)
-    finally:
-        ctx.release()
+        ctx = create_headless_context()
+        try:
+            doc = run_bench(ctx, args, suites, quick, frames, warmup)
+        finally:
+            ctx.release()
+    except BaseException:  # an interrupt returns what was measured; this is a failure: no results
+        from app.fileio import remove_made_folders
+
+        remove_made_folders(made)
+        raise
     return _report(doc, args)
+
+
+def _prepare_outputs(args) -> list:
+    """Make --out (and --plots-dir where plots are drawn) and check each takes a file; the
+    folders made, for removal if the bench then fails with nothing written in them."""
+    from app.fileio import prepare_folder, remove_made_folders
+
+    made = prepare_folder(args.out)
+    if args.plots_dir and not args.no_plots:
+        try:
+            made += prepare_folder(args.plots_dir)
+        except BaseException:
+            remove_made_folders(made)
+            raise
+    return made
 
 
 def _merge(args) -> int:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from app import DEFAULT_SCENE
+from app.errors import PsmlabError
 from app.scene import load_scene
 from app.settings import layered_settings
 
@@ -28,6 +29,14 @@ def user_layer(args) -> dict:
     """The keyword arguments of layered_settings that the command line gives."""
     return dict(preset=getattr(args, "preset", None), assignments=getattr(args, "assignments", None) or (),
                 time=getattr(args, "time", None), size=getattr(args, "size", None))
+
+
+def check_out_suffix(path, *suffixes: str) -> None:
+    """Refuse an --out whose name says another format than the one written (T.png holding .npy
+    bytes would open as a broken image), before any rendering: capture and compare refuse a
+    bad extension the same way."""
+    if not str(path).lower().endswith(tuple(suffixes)):
+        raise PsmlabError(f"--out {path}: expected a {' or '.join(suffixes)} file name")
 
 
 def common_settings(args):

@@ -7,7 +7,9 @@ what B changes.
 """
 from __future__ import annotations
 
-from app.commands.common import add_scene_arguments
+import math
+
+from app.commands.common import add_scene_arguments, check_out_suffix
 from app.compare import DEFAULT_DIFF_SCALE
 from app.errors import PsmlabError
 from app.settings import layered_settings
@@ -46,25 +48,25 @@ def side_settings(scene, args):
 
 
 def _side(name, make):
-    """A refusal names the side it came from (--a-set / --b-preset ...)."""
-    from app.errors import SettingsError
-
+    """A refusal names the side it came from (--a-set / --b-preset ...): a bad setting, or one
+    the GPU refuses when the side renders (--b-set particles.count=16000000). Same error class."""
     try:
         return make()
-    except SettingsError as exc:
+    except PsmlabError as exc:
         flag = f"--{name.lower()}-set / --{name.lower()}-preset"
-        raise SettingsError(f"side {name} ({flag}): {exc}") from None
+        raise type(exc)(f"side {name} ({flag}): {exc}") from None
 
 
 def check_args(args):
     if args.view not in OUT_VIEWS:
         raise PsmlabError(f"--view {args.view!r} is not allowed: expected one of {', '.join(OUT_VIEWS)}")
-    if not 0.0 <= args.divider <= 1.0:
+    # argparse's float() takes "inf" and "nan": a scale of inf maps every difference to white
+    if not (math.isfinite(args.divider) and 0.0 <= args.divider <= 1.0):
         raise PsmlabError(f"--divider {args.divider}: expected a fraction of the width in [0, 1]")
-    if not args.scale > 0:
-        raise PsmlabError(f"--scale {args.scale}: expected a positive 8-bit difference")
-    if args.out is not None and not args.out.lower().endswith(".png"):
-        raise PsmlabError(f"--out {args.out}: expected a .png file name")
+    if not (math.isfinite(args.scale) and args.scale > 0):
+        raise PsmlabError(f"--scale {args.scale}: expected a positive, finite 8-bit difference")
+    if args.out is not None:
+        check_out_suffix(args.out, ".png")
     if args.out is None and not args.json:
         raise PsmlabError("compare: nothing to write: give --out F.png, --json, or both")
 
@@ -95,8 +97,10 @@ def compare_headless(ctx, scene, a, b, args) -> dict:
 
     cmp = Compare(ctx, scene, a, b)
     try:
-        for _ in range(a["render.frames"]):
-            cmp.render()
+        for _ in range(a["render.frames"]):  # Compare.render, one side at a time: a refusal names its side
+            t = float(cmp.a.settings["render.time"])
+            _side("A", lambda: cmp.a.render(t))
+            _side("B", lambda: cmp.render_b(t))
         ctx.finish()
         for r in (cmp.a, cmp.b):
             r.timers.drain()

@@ -6,7 +6,7 @@ import io
 
 import numpy as np
 
-from app.commands.common import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, check_out_suffix, common_settings
 
 
 def add_arguments(p):
@@ -38,6 +38,7 @@ def run(args) -> int:
     from app.fileio import atomic_write_bytes
     from app.gpu.context import create_headless_context
 
+    check_out_suffix(args.out, ".npz")
     scene, settings = common_settings(args)
     ctx = create_headless_context()
     try:

@@ -84,9 +84,11 @@ class ShaderLibrary:
             return
         try:
             text = path.read_text(encoding="utf-8")
-        except OSError as exc:
+        except (OSError, UnicodeDecodeError) as exc:  # a file saved in another encoding is not GLSL we can read
             where = f" (included from {stack[-1].name})" if stack else ""
-            raise ShaderError(f"shaders/{rel}: cannot read shader{where}: {exc.strerror or exc}") from None
+            why = f"not UTF-8 text ({exc.reason} at byte {exc.start})" if isinstance(exc, UnicodeDecodeError) \
+                else exc.strerror or exc
+            raise ShaderError(f"shaders/{rel}: cannot read shader{where}: {why}") from None
         files.add(path)
         self._mtimes.setdefault(path, _mtime(path))
         shown = f"shaders/{rel}"

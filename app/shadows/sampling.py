@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.errors import PsmlabError
+from app.errors import GpuError, PsmlabError
 from app.gpu.interface import GlslConstants
+from app.gpu.limits import grid
 from app.gpu.programs import ShaderLibrary
 from app.gpu.uniforms import write_uniform
+from app.particles.bindings import MIB, max_storage_block_bytes
 from app.particles.bounds import ParticleBoundsPass
 from app.renderer import Renderer
 from app.shadows.passes import ParticleShadowPass
@@ -21,6 +23,17 @@ CONSTANTS = GlslConstants("shadows/sampling.glsl", {
 }, doc="app/shadows/sampling.py")
 
 
+POINT_BYTES = 16  # one vec4 per point
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def sample_groups(count: int) -> tuple[int, int, int]:
+    """The (x, y, z) work groups sample_points.comp runs for ``count`` points: a 2-D grid, as
+    past 65535 groups (4,194,240 points) a 1-D dispatch is over GL_MAX_COMPUTE_WORK_GROUP_COUNT
+    and runs nothing at all (every transmittance read back 0)."""
+    return (*grid(-(-int(count) // CONSTANTS["SAMPLE_POINTS_GROUP"])), 1)
+
+
 def sample_points(source, points) -> np.ndarray:
     """(M,) float64 particle_transmittance() at world ``points`` (M,3), from the last frame of a
     Renderer (or from a Frame), through the same GLSL function the receivers use."""
@@ -30,10 +43,17 @@ def sample_points(source, points) -> np.ndarray:
     pts = np.asarray(points, np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3 or not np.isfinite(pts).all():
         raise PsmlabError(f"points: expected an (M, 3) array of finite numbers, got shape {pts.shape}")
+    if not (np.abs(pts) <= FLOAT32_MAX).all():
+        raise PsmlabError(f"points: coordinates beyond float32's range (|x| <= {FLOAT32_MAX:.4g}), which the GPU reads")
     m = len(pts)
     if m == 0:
         return np.zeros(0)
     ctx = frame.ctx
+    limit = max_storage_block_bytes(ctx)
+    if limit and m * POINT_BYTES > limit:  # a shader would see only the first points of the buffer
+        raise GpuError(f"points: {m} points are {m * POINT_BYTES / MIB:.0f} MiB of vec4, over this GPU's largest "
+                       f"storage block ({limit / MIB:.0f} MiB, GL_MAX_SHADER_STORAGE_BLOCK_SIZE): at most "
+                       f"{limit // POINT_BYTES} points a call")
     shaders = getattr(source, "shaders", None)
     own = shaders is None
     if own:
@@ -49,8 +69,7 @@ def sample_points(source, points) -> np.ndarray:
         write_uniform(program, "u_count", m)
         point_buf.bind_to_storage_buffer(CONSTANTS["SAMPLE_POINTS_BUFFER"])
         out_buf.bind_to_storage_buffer(CONSTANTS["SAMPLE_RESULT_BUFFER"])
-        group = CONSTANTS["SAMPLE_POINTS_GROUP"]
-        program.run((m + group - 1) // group)
+        program.run(*sample_groups(m))
         ctx.memory_barrier(ctx.BUFFER_UPDATE_BARRIER_BIT)  # read back, then released: no shader reads it
         return np.frombuffer(out_buf.read(), np.float32).astype(np.float64)
     finally:

@@ -10,7 +10,9 @@ layout(std430, binding = SAMPLE_RESULT_BUFFER) writeonly buffer Transmittance { 
 uniform int u_count;
 
 void main() {
-    int i = int(gl_GlobalInvocationID.x);
-    if (i >= u_count) return;
+    // A 2-D grid of groups (app/gpu/limits.py grid): one dimension holds at most 65535 groups,
+    // 4,194,240 points; the last row's groups past u_count return.
+    uint i = gl_GlobalInvocationID.x + gl_GlobalInvocationID.y * gl_NumWorkGroups.x * SAMPLE_POINTS_GROUP;
+    if (i >= uint(u_count)) return;
     transmittance[i] = particle_transmittance(points[i].xyz);
 }

@@ -235,3 +235,67 @@ def test_an_interrupted_cpu_suite_keeps_the_counts_it_measured(ctx, monkeypatch)
     doc = run.run_bench(ctx, args, ("cpu",), quick=True, frames=1, warmup=0, stream=io.StringIO())
     assert [row["particles"] for row in doc["cpu"]] == [512]
     assert doc["interrupted"].startswith("interrupted after 1 of 3 steps")
+
+
+class _NoGpu:
+    def release(self):
+        pass
+
+
+@pytest.fixture
+def measured(monkeypatch):
+    """Stands in for the GPU and the measurement: records each run_bench call, then fails as a
+    measurement can (a GPU refusal); no EGL context is made inside the test session."""
+    from app.bench import run
+    from app.errors import GpuError
+    from app.gpu import context
+
+    calls = []
+
+    def fail(*a, **k):
+        calls.append(a)
+        raise GpuError("the GPU refused a configuration")
+
+    monkeypatch.setattr(context, "create_headless_context", lambda: _NoGpu())
+    monkeypatch.setattr(run, "run_bench", fail)
+    return calls
+
+
+@pytest.mark.parametrize("place", ["under_a_file", "proc", "plots_dir_under_a_file"])
+def test_an_unwritable_out_is_refused_before_anything_is_measured(tmp_path, capsys, measured, place):
+    """--out /proc/x failed with "cannot write" after the whole measurement (an hour on the GPU)."""
+    from app.cli import main
+
+    blocker = tmp_path / "ok.png"
+    blocker.write_bytes(b"an image")
+    out, extra, reason = tmp_path / "new" / "out", [], f"{blocker} is not a directory"
+    if place == "under_a_file":
+        out = blocker / "out"
+    elif place == "proc":
+        out, reason = "/proc/psmlab_bench_out", "cannot write /proc/psmlab_bench_out: "
+    else:
+        extra = ["--plots-dir", str(blocker / "plots")]
+    assert main(["bench", "--quick", "--suite", "cpu", "--out", str(out), *extra]) == 2
+    assert measured == []
+    err = capsys.readouterr().err
+    assert err.startswith("psmlab: error: cannot write ") and reason in err and "Traceback" not in err, err
+    assert blocker.read_bytes() == b"an image"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.png"]  # the folders the check made: removed
+
+
+def test_a_failed_measurement_leaves_no_empty_out_folder(tmp_path, capsys, measured):
+    from app.cli import main
+
+    assert main(["bench", "--quick", "--suite", "cpu", "--out", str(tmp_path / "new" / "out")]) == 2
+    assert len(measured) == 1 and "the GPU refused a configuration" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_existing_out_folder_is_kept_when_the_measurement_fails(tmp_path, measured):
+    from app.cli import main
+
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "results.json").write_text("{}")
+    assert main(["bench", "--quick", "--suite", "cpu", "--out", str(tmp_path / "out")]) == 2
+    assert len(measured) == 1 and (tmp_path / "out" / "results.json").read_text() == "{}"
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["results.json"]  # no write-check file left

@@ -73,6 +73,27 @@ def test_missing_include_names_the_file(ctx, tree):
     lib.release()
 
 
+def test_a_shader_that_is_not_utf8_names_the_file(ctx, tree):
+    """A Latin-1 comment (an editor's encoding) raised UnicodeDecodeError out of the library."""
+    (tree / "common/lib.glsl").write_bytes("// caf\xe9\nfloat twice(float x) { return 2.0 * x; }\n".encode("latin-1"))
+    lib = ShaderLibrary(ctx, tree)
+    with pytest.raises(ShaderError) as e:
+        lib.compute("t/main.comp", {"SCALE": 1})
+    assert str(e.value) == ("shaders/common/lib.glsl: cannot read shader (included from main.comp): "
+                            "not UTF-8 text (invalid continuation byte at byte 6)")
+    lib.release()
+
+
+def test_hot_reload_of_a_file_that_is_not_utf8_keeps_the_last_good_program(ctx, tree):
+    lib = ShaderLibrary(ctx, tree)
+    h = lib.compute("t/main.comp", {"SCALE": 1})
+    good = h.program
+    (tree / "common/lib.glsl").write_bytes(b"\xff\xfe float twice(float x) { return x; }\n")
+    assert lib.reload_changed() == [h]
+    assert h.program is good and "shaders/common/lib.glsl" in h.error and "not UTF-8" in h.error
+    lib.release()
+
+
 def test_every_shipped_shader_is_used_by_a_pass_or_test():
     """A shader file nobody loads is dead code; a newcomer should trust what is in shaders/."""
     from app import SHADER_DIR, ROOT

@@ -68,3 +68,42 @@ def test_commands_round_trip_against_the_reference(tmp_path):
     np.save(tmp_path / "bad.npy", np.zeros((4, 2)))
     assert psmlab("transmittance", "--points", str(tmp_path / "bad.npy"), "--out", str(tmp_path / "t2.npy")) == 2
     assert not (tmp_path / "t2.npy").exists()
+
+
+def test_fetch_table_statistics_by_hand():
+    """Three covered pixels of a 4x2 view, off by 0, 4 and 12 8-bit steps (one of them > 8)."""
+    from app.commands.accuracy import format_fetch_table
+
+    none = np.zeros((2, 4, 3))
+    pixel = none.copy()
+    pixel[0, :3] = 100.0  # covered: more than 2 steps from the view without particles
+    pixel[1, 0] = 1.0  # 1 step: not covered
+    particle = pixel.copy()
+    particle[0, 1, 2] += 4.0
+    particle[0, 2, 0] -= 12.0
+    particle[1, 3] = 50.0  # a difference where particles cover nothing: not counted
+    table = format_fetch_table(pixel, particle, none, (4, 2))
+    # mean 16/3; p99 of (0, 4, 12), linearly interpolated: 4 + 0.98 * 8 = 11.84
+    assert "over the 3 pixels particles cover at 4x2" in table
+    assert table.rstrip().splitlines()[-1] == "| 5.33 | 11.8 | 12 | 33.3% |"
+
+
+def test_fetch_table_of_a_view_without_particles_has_no_statistics(tmp_path):
+    """particles.count=0 is a valid scene: np.percentile of no pixels raised IndexError."""
+    import subprocess
+    import sys
+
+    from app import ROOT
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-m", "app", "accuracy", "--suite", "fetch", "--size", "64x48", "--set",
+                           "particles.count=0", "--set", "psm.resolution=32"], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert "over the 0 pixels particles cover at 64x48" in proc.stdout and "| — | — | — | — |" in proc.stdout
+    from app.commands.accuracy import format_fetch_table
+
+    same = np.full((2, 3, 3), 40.0)
+    table = format_fetch_table(same, same, same, (3, 2))
+    assert "over the 0 pixels particles cover at 3x2" in table
+    assert table.rstrip().splitlines()[-1] == "| — | — | — | — |"
