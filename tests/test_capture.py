@@ -127,3 +127,16 @@ def test_cli_refuses_bad_input_with_exit_2_and_no_traceback(args, words, tmp_pat
     assert "Traceback" not in p.stderr
     for w in words:
         assert w in p.stderr
+
+
+def test_an_out_of_another_format_is_refused_before_any_render(monkeypatch, capsys):
+    from app.cli import main
+    from app.gpu import context
+
+    def no_gpu():
+        raise AssertionError("the name was refused only after a GL context was made")
+
+    monkeypatch.setattr(context, "create_headless_context", no_gpu)
+    assert main(["capture", "--size", "8x8", "--out", "shot.jpg"]) == 2
+    err = capsys.readouterr().err
+    assert "--out shot.jpg: expected a .png or .npy file name" in err and "Traceback" not in err

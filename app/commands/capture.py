@@ -1,7 +1,7 @@
 """Render headless (EGL, no display) and write a PNG, or a buffer (--view) as 16-bit PNG / .npy."""
 from __future__ import annotations
 
-from app.commands.common import add_common_arguments, common_settings
+from app.commands.common import add_common_arguments, check_out_suffix, common_settings
 
 
 def add_arguments(p):
@@ -16,6 +16,7 @@ def run(args) -> int:
     from app.capture import capture, to_json
     from app.gpu.context import create_headless_context
 
+    check_out_suffix(args.out, ".png", ".npy")  # before the render, not after it
     scene, settings = common_settings(args)
     if args.frames is not None:
         settings.set("render.frames", args.frames, "--frames")
