@@ -9,6 +9,7 @@ import pytest
 from conftest import small_settings
 from app.shadows.depth_map import map_bytes
 from app.shadows.technique import technique_class
+from depth_map_model import BuildMemory
 
 CASES = {
     "off": {},
@@ -26,17 +27,21 @@ CASES = {
 
 @pytest.mark.parametrize("count", (1, 5000))
 @pytest.mark.parametrize("case", CASES)
-def test_planned_memory_is_what_a_frame_holds(ctx, make_renderer, default_scene, case, count):
+def test_planned_memory_is_what_a_frame_holds(ctx, make_renderer, default_scene, monkeypatch, case, count):
+    """The plan, the report and what the frame's build really made and holds (counted from the
+    GL objects, moderngl's and the driver's: tests/depth_map_model.py's BuildMemory) agree."""
     mode = case.split()[0]
     s = small_settings(default_scene, **{"psm.mode": mode, "particles.count": count, "render.size": (40, 24),
                                          "ssao.enabled": False, **CASES[case]})
     planned = technique_class(mode).planned_memory_bytes(s, count)
+    held = BuildMemory(ctx, technique_class(mode), monkeypatch)
     frame = make_renderer(default_scene, s).render()
     assert ctx.error == "GL_NO_ERROR"
     if mode == "off":  # no pass runs, nothing is held
-        assert "psm.memory_bytes" not in frame.stats and planned == 0
+        assert "psm.memory_bytes" not in frame.stats and planned == 0 and held.builds == 0
     else:
-        assert frame.stats["psm.memory_bytes"] == planned
+        assert held.builds == 1
+        assert (frame.stats["psm.memory_bytes"],) * 2 == held.bytes() and held.bytes()[0] == planned
 
 
 @pytest.mark.parametrize("mode, settings, texels, values, size", [

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import moderngl
 import numpy as np
 import pytest
 
@@ -15,6 +14,7 @@ from app.shadows.sampling import sample_points
 from app.shadows.technique import ParticleShadowBinding, ParticleShadowTechnique, technique_class, techniques
 from app.ui.debug_views import view_spec
 from conftest import IMAGES, small_settings
+from depth_map_model import BuildMemory
 from shadow_frames import PsmRunner, cloud, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 FAKE_GLSL = Path(__file__).parent / "fake_technique.glsl"
@@ -39,50 +39,45 @@ def test_the_registry_serves_every_psm_mode_choice():
         technique_class("nope")
 
 
-_BYTES = {"f1": 1, "f2": 2, "f4": 4, "u4": 4, "i4": 4}
-
-
-class _Allocations:
-    """Bytes of every texture and buffer made through a moderngl Context while it is on."""
-
-    def __init__(self, monkeypatch):
-        self.bytes = 0
-        for name in ("texture", "texture_array", "buffer"):
-            monkeypatch.setattr(moderngl.Context, name, self._recording(getattr(moderngl.Context, name)))
-
-    def _recording(self, make):
-        def wrapper(ctx, *args, **kwargs):
-            obj = make(ctx, *args, **kwargs)
-            if isinstance(obj, moderngl.Buffer):
-                self.bytes += obj.size
-            else:
-                layers = obj.layers if isinstance(obj, moderngl.TextureArray) else 1
-                self.bytes += obj.width * obj.height * layers * obj.components * _BYTES[obj.dtype]
-            return obj
-        return wrapper
-
-
 @pytest.mark.parametrize("mode, overrides", [
     ("psm", {"psm__voxelize": "raster", "psm__coverage": True, "psm__keep_local": True}),
     ("psm", {"psm__voxelize": "raster", "psm__coverage": False, "psm__format": "optical_depth"}),
     ("psm", {"psm__voxelize": "compute", "psm__coverage": True, "psm__keep_local": True, "psm__depth": 128}),
     ("psm", {"psm__voxelize": "compute", "psm__coverage": False, "psm__resolution": 128}),
+    ("psm", {"psm__voxelize": "binned"}),
     ("external", {"psm__resolution": 128}),
+    ("fom", {"fom__coefficients": 3, "fom__resolution": 32}),  # 7 channels: 4 + 4 components
+    ("fom", {"fom__coefficients": 8, "fom__resolution": 64}),  # 17: 4 + 4 + 4 + 4 + 1
+    ("fom", {"fom__coefficients": 2, "fom__resolution": 32, "psm__map_accumulate": "binned"}),
+    ("moments", {"moments__count": 4, "moments__precision": "float32", "moments__resolution": 32}),
+    ("moments", {"moments__count": 4, "moments__precision": "float16", "moments__resolution": 32}),
+    ("moments", {"moments__count": 8, "moments__precision": "float16", "moments__resolution": 64,
+                 "moments__basis": "trigonometric"}),
+    ("moments", {"moments__count": 8, "moments__precision": "float32", "moments__resolution": 32,
+                 "psm__map_accumulate": "binned"}),
+    ("moments", {"moments__count": 4, "moments__precision": "float16", "moments__resolution": 32,
+                 "psm__map_accumulate": "binned"}),
     ("off", {}),
 ])
 def test_memory_report_counts_what_the_technique_allocated(ctx, shaders, monkeypatch, mode, overrides):
-    """Its parameter blocks (a few dozen bytes, made with the technique) are not part of the
-    report: the allocations are counted from its first build on."""
+    """memory_bytes() is what the technique's GL objects hold, counted twice, independently of its
+    own arithmetic: from the sizes, components and dtypes of the moderngl objects its builds made,
+    and from the GL driver's answers about the objects alive that its builds made. Its parameter
+    blocks (a few dozen bytes, made with the technique) are not part of the report. A second build
+    of the same frame holds the same (the map and bins are kept)."""
     runner = PsmRunner(ctx, shaders)
     frame = runner.frame(cloud(300), psm__mode=mode, **overrides)
-    tech = technique_class(mode)(ctx, shaders)
+    cls = technique_class(mode)
+    tech = cls(ctx, shaders)
+    memory = BuildMemory(ctx, cls, monkeypatch)
     try:
-        allocations = _Allocations(monkeypatch)
-        if tech.needed(frame):
-            tech.build(frame)
-        monkeypatch.undo()
-        assert tech.memory_bytes() == allocations.bytes
-        assert (allocations.bytes > 0) == (mode != "off")
+        for _ in range(2):
+            if tech.needed(frame):
+                tech.build(frame)
+            assert ctx.error == "GL_NO_ERROR"
+            assert (tech.memory_bytes(),) * 2 == memory.bytes()
+        assert memory.builds == (0 if mode == "off" else 2)
+        assert (memory.bytes()[0] > 0) == (mode != "off")
     finally:
         tech.release()
         runner.release()

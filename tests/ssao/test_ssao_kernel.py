@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from app.errors import PsmlabError
-from app.ssao.kernel import (Kernel, effective_tile, inside_image, jitter_cell, jitter_table, layer_of, layer_size,
-                             sample_texels, sample_texels_in_layer)
+from app.ssao.kernel import (Kernel, effective_tile, inside_image, jitter_cell, jitter_table, kernel_texels, layer_of,
+                             layer_size, sample_texels, sample_texels_in_layer)
 
 
 def test_jitter_table_is_deterministic_and_spread():
@@ -87,8 +87,23 @@ def test_radius_zero_and_off_image_samples():
         sample_texels(97, 0, 1, 8.0, 8, (97, 61))
 
 
-def test_reference_kernel_is_one_unjittered_cell():
-    k = Kernel.reference_kernel(64.0)
+@pytest.mark.parametrize("radius", [64.0, 37.5])
+def test_reference_kernel_is_one_unjittered_cell(radius):
+    """The module doc's spiral at rotation 0 and radial offset 1/2 (the middle of a cell), recomputed
+    here in float64 from the doc: sample i of 256 at r = sqrt((i + 1/2) / 256) and angle
+    i x the golden angle (2 pi (1 - 1/phi), phi the golden ratio), scaled by the radius and snapped
+    to the pixel grid by floor(x + 1/2); every pixel reads that one row, unshifted."""
+    k = Kernel.reference_kernel(radius)
     table = k.offset_table()
-    assert table.shape == (1, 256, 2)
-    assert np.array_equal(table, Kernel.reference_kernel(64.0).offset_table())
+    assert table.shape == (1, 256, 2) and table.dtype == np.int32
+    i = np.arange(256, dtype=np.float64)
+    golden = 2.0 * math.pi * (1.0 - 2.0 / (1.0 + math.sqrt(5.0)))
+    r = np.sqrt((i + 0.5) / 256.0)
+    exact = radius * np.stack([r * np.cos(golden * i), r * np.sin(golden * i)], axis=-1)
+    want = np.floor(exact + 0.5)
+    # Where the float64 offset lies within 1e-9 of a half pixel, either neighbour is an honest rounding.
+    tie = np.abs(exact - np.floor(exact) - 0.5) < 1e-9
+    assert np.array_equal(table[0][~tie], want[~tie].astype(np.int32))
+    assert tie.sum() <= 2 and (np.abs(table[0] - exact) <= 0.5 + 1e-9).all()
+    for px, py in ((0, 0), (1, 2), (3, 3), (7, 5)):  # no jitter: every pixel the same row
+        assert np.array_equal(kernel_texels(k, px, py, (16, 16)), np.array([px, py], np.int32) + table[0])

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 from app.reference.transmittance import reference_transmittance
+from app.shadows.moments.technique import MomentsTechnique
 from app.shadows.sampling import sample_points
 
-from depth_map_model import (assert_sound, layers_leak, moments_channels, moments_transmittance, ray_points, texel_points,
-                             texel_taus, run_map, runner)  # noqa: F401 (runner: a fixture)
+from depth_map_model import (BuildMemory, assert_sound, layers_leak, moments_channels, moments_transmittance, ray_points,
+                             texel_points, texel_taus, run_map, runner)  # noqa: F401 (runner: a fixture)
 from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 
@@ -119,14 +120,20 @@ def test_reversed_particle_order_gives_the_same_map(runner):
     assert np.abs(a - b).max() <= 1e-5 * np.abs(a).max()  # float blending: a few ulps
 
 
-def test_float16_halves_the_memory(runner):
-    """The map's memory (the binned path's bins, sized by the particles, come on top)."""
+def test_float16_halves_the_memory(runner, monkeypatch):
+    """The map's textures, as the GL driver sizes them, halve (the binned path's bins, sized by the
+    particles, come on top); and what the technique reports is what its builds made and hold,
+    counted from the GL objects (tests/depth_map_model.py's BuildMemory), at both precisions."""
     p = cloud(100)
-    map_memory = lambda: runner.pass_.technique.memory_bytes() - runner.pass_.technique.map.binned.memory_bytes()
-    run(runner, p, moments__resolution=64)
-    full = map_memory()
-    run(runner, p, moments__resolution=64, moments__precision="float16", moments__bias=5e-5)
-    assert full == 64 * 64 * (4 + 1) * 4 and map_memory() == full // 2
+    held = BuildMemory(runner.ctx, MomentsTechnique, monkeypatch)
+    map_bytes = {}
+    for precision, bias in (("float32", 5e-7), ("float16", 5e-5)):
+        run(runner, p, moments__resolution=64, moments__precision=precision, moments__bias=bias)
+        tech = runner.pass_.technique
+        assert (tech.memory_bytes(),) * 2 == held.bytes(), precision
+        map_bytes[precision] = sum(held.driver._texture_bytes(tex.glo) for tex in tech.map.textures)
+    assert held.builds == 2
+    assert map_bytes["float32"] == 64 * 64 * (4 + 1) * 4 and map_bytes["float16"] == map_bytes["float32"] // 2
 
 
 def test_light_leaks_on_the_layers_scene(runner):

@@ -10,8 +10,10 @@ from app.reference.transmittance import reference_transmittance
 from app.shadows.moments import reconstruction as rec
 from app.shadows.sampling import sample_points
 
-from depth_map_model import (assert_sound, layers_leak, moments_fraction, ray_points, texel_points, texel_taus,
-                             run_map, runner)  # noqa: F401 (runner: a fixture)
+from app.shadows.moments.technique import CONSTANTS
+from depth_map_model import (TRIG_PHASE_SCALE, assert_sound, layers_leak, layers_transmittance, model_channels,
+                             moments_fraction, moments_transmittance, power_channels, ray_points, texel_points,
+                             texel_taus, run_map, runner)  # noqa: F401 (runner: a fixture)
 from shadow_frames import LIGHT, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 VARIANTS = [("power", 4), ("power", 8), ("trigonometric", 4), ("trigonometric", 8)]
@@ -32,7 +34,7 @@ def test_glsl_matches_the_float64_reconstruction(runner, basis, count):
     frame, ch = run(runner, p, basis, count)
     vol = frame["psm.volume"]
     tau, depth = texel_taus(p, vol, 32)
-    want = rec.map_channels(tau, depth, basis, count)
+    want = model_channels(tau, depth, basis, count)  # the papers' sums (tests/depth_map_model.py)
     assert ch.shape == (count + 1, 32, 32)
     assert np.abs(ch - want).max() < 1e-4 * max(1.0, np.abs(want).max())
     texels = [(16, 16), (10, 20), (20, 9), (14, 12)]
@@ -41,6 +43,62 @@ def test_glsl_matches_the_float64_reconstruction(runner, basis, count):
     expect = [rec.transmittance(want[:, j, i], d, basis, count, BIAS[basis, count], 0.25) for i, j in texels for d in depths]
     print(basis, count, np.abs(t - expect).max())
     assert np.abs(t - expect).max() < 5e-3
+
+
+@pytest.mark.parametrize("basis,count", VARIANTS)
+def test_the_reference_channels_are_the_papers_moments(basis, count):
+    """reconstruction.py's channels (map_channels, moment_terms) against tests/depth_map_model.py's
+    sums from the formulas: power moments of 2 depth - 1, or cos / sin of k times the phase of the
+    wrapping zone (Muenstermann et al. 2018: 0.1 pi), which is also the scale the GLSL is given."""
+    assert CONSTANTS["MOMENTS_PHASE_SCALE"] == pytest.approx(TRIG_PHASE_SCALE, rel=1e-15)
+    rng = np.random.default_rng(11)
+    tau, depth = rng.uniform(0.0, 2.0, (3, 5, 9)), rng.uniform(0.0, 1.0, 9)  # 3 x 5 texels, 9 particles
+    want = model_channels(tau, depth, basis, count)
+    assert want.shape == (count + 1, 3, 5)
+    assert np.abs(rec.map_channels(tau, depth, basis, count) - want).max() < 1e-12
+    one = model_channels(np.eye(9), depth, basis, count).T  # (9, count + 1): unit optical depth at each depth
+    assert np.abs(rec.moment_terms(depth, basis, count) - one).max() < 1e-12
+
+
+@pytest.mark.parametrize("basis,count", VARIANTS)
+def test_the_reference_bounds_are_exact_for_up_to_count_over_2_layers(basis, count):
+    """With at most count / 2 depths on a ray the moments determine the distribution (the moment
+    matrix is singular: tests/depth_map_model.py's layers_transmittance), so as the bias goes to 0
+    both bounds give the exact T between the layers; at a layer's own depth the bound counts
+    ``overestimation`` of that layer: T = exp(-(tau before + o tau_k)). Measured on random layers
+    at bias 1e-10: errors under 3e-7 between the layers, under 2e-9 at them."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    for layers in range(1, count // 2 + 1):
+        for _ in range(6):
+            depth = np.sort(rng.uniform(0.03, 0.97, layers))
+            if layers > 1 and np.diff(depth).min() < 0.1:
+                continue
+            tau = rng.uniform(0.1, 2.0, layers)
+            ch = model_channels(tau, depth, basis, count)
+            for o in (0.0, 0.25, 1.0):
+                for d in np.concatenate([[0.01, 0.99], (depth[1:] + depth[:-1]) / 2]):
+                    got = rec.transmittance(ch, d, basis, count, 1e-10, o)
+                    assert got == pytest.approx(layers_transmittance(tau, depth, d), abs=1e-5), (depth, tau, d, o)
+                for k, d in enumerate(depth):
+                    got = rec.transmittance(ch, d, basis, count, 1e-10, o)
+                    assert got == pytest.approx(np.exp(-(tau[:k].sum() + o * tau[k])), abs=1e-7), (depth, tau, k, o)
+            checked += 1
+    assert checked >= 2 * (count // 2)
+
+
+def test_4_trigonometric_moments_resolve_two_layers_exactly(runner):
+    """Two particles on a ray, 2 complex trigonometric moments: on the GPU both bounds give the
+    exact T (the closed form above) between and beyond the layers, up to float32 rounding of the sums."""
+    p = make_particles([[0, 1.0, 0], [0, 3.0, 0]], radius=2.0, alpha=0.5)
+    light = (0, -1, 0)
+    for o in (0.0, 1.0):
+        frame, _ = run(runner, p, "trigonometric", 4, light=light, moments__overestimation=o)
+        vol = frame["psm.volume"]
+        pts = vol.to_world(np.array([[0.5 + 0.5 / 32] * 2 + [z] for z in (0.2, 0.5, 0.8)]))
+        exact = reference_transmittance(p.position, p.radius, p.alpha, light, pts)
+        t = sample_points(frame, pts)
+        assert np.abs(t - exact).max() < 0.01, (o, t, exact)
 
 
 def test_the_4_power_reference_agrees_with_the_closed_form_model():
@@ -150,13 +208,14 @@ def test_finite_at_the_smallest_bias(runner, basis, count, precision):
 def test_the_quantization_matrices_invert_and_map_the_moment_curve_into_the_unit_cube():
     q, qi = rec.quantization_matrices()
     assert np.abs(q @ qi - np.eye(5)).max() < 1e-9
-    stored = rec.moment_terms(np.linspace(0, 1, 101), "power", 4) @ q.T
+    stored = power_channels(np.eye(101), np.linspace(0, 1, 101), 4).T @ q.T  # unit optical depth at each depth
     assert stored[:, 0] == pytest.approx(1.0) and stored[:, 1:].min() > -0.05 and stored[:, 1:].max() < 1.05
 
 
 def test_the_quantization_transform_measured_in_float32_and_float16(runner):
     """Measured: over a cloud's texels and depths, RMS |T - T_float64| (T_float64: the float64
-    reconstruction of the exactly summed moments), same bias. In float32 the transform is exact
+    reconstruction of the exactly summed moments: tests/depth_map_model.py's sums and MBOIT closed
+    form, which test_the_4_power_reference_agrees_with_the_closed_form_model holds to reconstruction.py's), same bias. In float32 the transform is exact
     (the inverse recovers the moments). In float16 additive storage it is WORSE than plain
     moments on llvmpipe (0.0099 against 0.0014): Peters & Klein designed it for fixed-point
     storage of normalized moments (uniform rounding), while a float16 blend rounds each sum
@@ -170,11 +229,11 @@ def test_the_quantization_transform_measured_in_float32_and_float16(runner):
                        moments__bias=5e-5, moments__resolution=32)
         vol = frame["psm.volume"]
         tau, depth = texel_taus(p, vol, 32)
-        want = rec.map_channels(tau, depth, "power", 4)
+        want = power_channels(tau, depth, 4)
         texels = [(i, j) for i in range(8, 25, 4) for j in range(8, 25, 4) if want[0, j, i] > 0.5]
         depths = np.linspace(0.05, 0.95, 10)
         t = sample_points(frame, texel_points(vol, 32, texels, depths))
-        ref = [rec.transmittance(want[:, j, i], d, "power", 4, 5e-5, 0.25) for i, j in texels for d in depths]
+        ref = [moments_transmittance(want[:, j, i], d, 5e-5, 0.25) for i, j in texels for d in depths]
         err[name] = float(np.sqrt(np.mean((t - np.array(ref)) ** 2)))
     assert err["f32"] < 1e-5 and err["f32q"] < 1e-5, err
     assert err["f16"] < 5e-3 and err["f16q"] > 2 * err["f16"], err
