@@ -37,12 +37,16 @@ COMMANDS = {
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse exits with 2 on bad usage already; keep its message short and ours."""
+    """argparse exits with 2 on bad usage already; keep its message one line, ours, naming the
+    command it came from and where its arguments are listed (argparse's usage block goes)."""
 
     def error(self, message):
-        self.print_usage(sys.stderr)
-        sub = self.prog.removeprefix("psmlab").strip()
-        raise PsmlabError(f"{sub}: {message}" if sub else message)
+        raise PsmlabError(usage_error(self.prog, message))
+
+
+def usage_error(prog: str, message: str) -> str:
+    sub = prog.removeprefix("psmlab").strip()
+    return f"{sub + ': ' if sub else ''}{message} (`{prog} --help` lists its arguments)"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,7 +81,11 @@ def main(argv=None) -> int:
     real_stdout, sys.stdout = sys.stdout, _GuardedStdout(sys.stdout)
     try:
         try:
-            args = build_parser().parse_args(argv)
+            parser = build_parser()
+            args, unknown = parser.parse_known_args(argv)
+            if unknown:  # argparse would blame the top level for a subcommand's unknown option
+                prog = f"psmlab {args.command}" if args.command else "psmlab"
+                raise PsmlabError(usage_error(prog, f"unrecognized arguments: {' '.join(unknown)}"))
             if args.command is None:
                 return _window(args)
             return int(args._module.run(args) or 0)

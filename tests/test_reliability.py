@@ -32,8 +32,8 @@ def psmlab(*args, timeout=60):
 def assert_refused(result, *words):
     assert result.returncode == 2, (result.returncode, result.stderr)
     assert "Traceback" not in result.stderr, result.stderr
-    # argparse errors print the usage first; the message is the last line.
-    assert result.stderr.strip().splitlines()[-1].startswith("psmlab: error: "), result.stderr
+    # one line, argparse's refusals too (no usage block before it)
+    assert result.stderr.strip().startswith("psmlab: error: ") and len(result.stderr.strip().splitlines()) == 1, result.stderr
     for w in words:
         assert w in result.stderr, (w, result.stderr)
 
@@ -162,7 +162,10 @@ def test_cli_settings_lists_the_schema():
 
 
 def test_cli_unknown_option_and_command_exit_2_without_traceback():
-    assert_refused(psmlab("capture", "--out", "x.png", "--no-such-option"), "unrecognized arguments")
+    assert_refused(psmlab("capture", "--out", "x.png", "--no-such-option"),
+                   "capture: unrecognized arguments: --no-such-option", "`psmlab capture --help`")
+    assert_refused(psmlab("settings", "--bogus"), "settings: unrecognized arguments: --bogus")
+    assert_refused(psmlab("capture", "--size"), "capture: argument --size: expected one argument")
     assert_refused(psmlab("no-such-command"), "invalid choice")
 
 
