@@ -60,7 +60,9 @@ class ViewSpec:
     range_min: float = 0.0  # bottom of the range sliders
     colormap: str = "grey"
     optical_depth_setting: bool = False  # value is -ln T when psm.format = optical_depth
-    requires: tuple = ()  # (key, value) settings under which a pass writes the resource
+    # settings under which a pass writes the resource: (key, value), (key, (allowed values...)),
+    # or (key, allowed, (other key, value)): required only where the other key has that value
+    requires: tuple = ()
     first_slice: str = "last"  # slice shown first: "last" (after the whole volume) or "middle"
     shader: str = DEFAULT_SHADER  # fragment shader; others read u_source, u_range, u_colormap
     particle_shadow: bool = False  # binds frame["particle_shadow"] (its GLSL as shadows/technique.glsl)
@@ -68,12 +70,23 @@ class ViewSpec:
     overlay: str = ""  # OVERLAY_SAMPLING_GRID: marks drawn over the displayed image
 
     def missing(self, settings) -> dict:
-        """The required settings that ``settings`` does not have: {key: value to set}."""
-        return {k: v for k, v in self.requires if settings[k] != v}
+        """The required settings that ``settings`` does not have: {key: value to set} (the first
+        allowed value)."""
+        out = {}
+        for key, allowed, *when in self.requires:
+            allowed = allowed if isinstance(allowed, tuple) else (allowed,)
+            if when and settings[when[0][0]] != when[0][1]:
+                continue
+            if settings[key] not in allowed:
+                out[key] = allowed[0]
+        return out
 
 
 _PSM = (("psm.mode", "psm"),)
-_SSAO_LAYERS = (("ssao.enabled", True), ("ssao.interleave", 4))
+# Interleaved, 4x4 or 2x2 (app/ssao/passes.py writes the layer arrays then); on the compute path
+# the depth layers exist as a texture only with layer_fetch = texture, the AO layers only unfused.
+_SSAO_LAYERS = (("ssao.enabled", True), ("ssao.interleave", (4, 2)))
+_COMPUTE = ("ssao.path", "compute")
 
 VIEWS: tuple[ViewSpec, ...] = (
     ViewSpec("shadow_map", "shadow.depth", "Opaque shadow map: depth from the light (0 near, 1 far).", hi=1.0),
@@ -93,9 +106,9 @@ VIEWS: tuple[ViewSpec, ...] = (
              "(propagation skips the empty rays).", colormap="heat", requires=(*_PSM, ("psm.coverage", True))),
     ViewSpec("ssao.depth_layers", "ssao.depth_layers", "Deinterleaved linear depth: one quarter-res layer per "
              "interleave offset, tiled.", layout=LAYOUT_TILED, hi=40.0, range_max=300.0, colormap="heat",
-             requires=_SSAO_LAYERS),
+             requires=(*_SSAO_LAYERS, ("ssao.layer_fetch", "texture", _COMPUTE))),
     ViewSpec("ssao.ao_layers", "ssao.ao_layers", "Deinterleaved AO before interleaving back, tiled.",
-             layout=LAYOUT_TILED, requires=_SSAO_LAYERS),
+             layout=LAYOUT_TILED, requires=(*_SSAO_LAYERS, ("ssao.fused_interleave", False, _COMPUTE))),
     # Grey depth under coloured marks: the marks stay readable on any depth.
     ViewSpec("sampling_grid", "gbuffer.linear_depth", "SSAO sample positions of one pixel (click to choose) for "
              "full-res jittered, 2x2 and 4x4 interleaved kernels, and which texels each sample index of one "
@@ -208,7 +221,10 @@ class DebugView:
         if self.spec.particle_shadow:
             binding = frame.resources.get("particle_shadow")
             if binding is None or binding.technique == "off":
-                return "no particle shadow this frame: it needs psm.mode = psm or external"
+                from app.shadows.technique import techniques
+
+                modes = [m for m in techniques() if m != "off"]
+                return f"no particle shadow this frame: it needs psm.mode = {' or '.join(modes)}"
         return None
 
     def _out_size(self, tex) -> tuple[int, int]:

@@ -40,3 +40,29 @@ class SettingsStore:
             return render(self.live)
         self.good = self.live
         return result
+
+
+TIME_MAX_S = 1e6  # render.time's largest value (app/settings.py)
+
+
+class SceneClock:
+    """The window's scene time. While render.animate is on it advances with each frame's dt and
+    is written to render.time; a render.time that is not the one it wrote last (the panel's
+    slider, a loaded preset) moves the clock there, and animation carries on from that time.
+    Off, it follows render.time."""
+
+    def __init__(self, t: float):
+        self.t = float(t)
+        self._written = self.t
+
+    def advance(self, store: SettingsStore, dt: float) -> float:
+        live = float(store.live["render.time"])
+        if live != self._written:  # an edit of the time itself
+            self.t = live
+        if store.live["render.animate"]:
+            self.t = min(self.t + dt, TIME_MAX_S)
+            store.set("render.time", self.t)
+        else:
+            self.t = live
+        self._written = float(store.live["render.time"])
+        return self.t

@@ -27,7 +27,7 @@ from app.ui.debug_views import VIEWS, DebugView, view_spec
 from app.ui.imgui_renderer import ImguiRenderer, WindowInput
 from app.ui.layout import PanelInputs, PanelLayout, ui_rect
 from app.ui.sampling_grid import screen_to_texel
-from app.ui.settings_store import SettingsStore
+from app.ui.settings_store import SceneClock, SettingsStore
 
 HOT_RELOAD_PERIOD_S = 0.5
 SCRIPTED_DT_S = 1.0 / 60.0
@@ -51,7 +51,8 @@ class Viewer:
             self._notice("for this view: " + ", ".join(f"{k} = {v}" for k, v in missing.items()))
         self.renderer = Renderer(self.ctx, scene, settings)
         self.store = SettingsStore(self.renderer.settings)
-        self.scene_time_s = float(settings["render.time"])
+        self.clock = SceneClock(settings["render.time"])
+        self.scene_time_s = self.clock.t
         self.want_screenshot = False
         self._last_reload = time.perf_counter()
         self.shown_rect = (0.0, 0.0, 1.0, 1.0)  # the full-window image, UI coordinates (x, y, w, h)
@@ -251,11 +252,7 @@ class Viewer:
         return True
 
     def _render_scene(self, dt):
-        if self.store.live["render.animate"]:
-            self.scene_time_s += dt
-            self.store.set("render.time", min(self.scene_time_s, 1e6))
-        else:
-            self.scene_time_s = float(self.store.live["render.time"])
+        self.scene_time_s = self.clock.advance(self.store, dt)
 
         def render(settings):
             self.renderer.settings = settings

@@ -79,3 +79,19 @@ def test_a_refusal_of_the_last_good_settings_raises(start):
     store = SettingsStore(start)
     with pytest.raises(PsmlabError, match="over the budget"):
         store.render(FakeRenderer(limit=32))
+
+
+def test_the_scene_clock_runs_while_animating_and_an_edit_of_the_time_moves_it():
+    from app.ui.settings_store import SceneClock
+
+    dt = 0.25  # exact in binary: the sums below are exact
+    store = SettingsStore(_with(Settings(), render__animate=True, render__time=1.0))
+    clock = SceneClock(store.live["render.time"])
+    assert [clock.advance(store, dt) for _ in range(3)] == [1.25, 1.5, 1.75]
+    assert store.live["render.time"] == 1.75
+    store.change(_with(store.live, render__time=5.0))  # the panel's slider (or a preset) while animating
+    assert clock.advance(store, dt) == 5.25 and store.live["render.time"] == 5.25
+    store.change(_with(store.live, render__animate=False, render__time=2.0))  # paused: the slider is the time
+    assert clock.advance(store, dt) == clock.advance(store, dt) == 2.0
+    store.change(_with(store.live, render__animate=True))  # and it carries on from there
+    assert clock.advance(store, dt) == 2.25

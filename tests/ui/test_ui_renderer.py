@@ -157,7 +157,7 @@ def test_every_debug_view_draws_its_resource(ctx, rendered_frame, make_renderer,
     renderer, frame = rendered_frame
     images = {}
     for spec in VIEWS:
-        if dict(spec.requires).get("psm.mode", "psm") != "psm":
+        if {k: v for k, v, *_ in spec.requires}.get("psm.mode", "psm") != "psm":
             continue  # another technique's map: tests/shadows/test_depth_map.py renders those views
         if spec.name == "particles.diff":
             continue  # zero on this frame's reference path by design: tests/particles/test_particles_diff_view.py
@@ -343,3 +343,39 @@ def test_sampling_grid_marks_sit_on_the_kernel_texels(ctx, ui, rendered_frame):
     marks = texel_to_screen(texels, size, screen_rect)
     far = np.min(np.hypot(xx[:, None] - marks[None, :, 0], yy[:, None] - marks[None, :, 1]), axis=1) > 5
     assert not far.any()
+
+
+def test_the_layer_views_ask_for_exactly_the_settings_under_which_their_arrays_are_written(make_renderer, default_scene):
+    """What the SSAO pass really writes decides: over interleave x path x layer fetch x fused, a
+    layer view's missing() is empty exactly when its resource is in the frame (2x2 serves as well
+    as 4x4), and names the setting that keeps it away otherwise."""
+    import itertools
+
+    from app.ui.debug_views import view_spec
+
+    specs = [view_spec("ssao.depth_layers"), view_spec("ssao.ao_layers")]
+    for interleave, path, fetch, fused in itertools.product((1, 2, 4), ("raster", "compute"), ("texture", "buffer"),
+                                                            (False, True)):
+        s = small_settings(default_scene, **{"ssao.interleave": interleave, "ssao.path": path, "ssao.layer_fetch": fetch,
+                                             "ssao.fused_interleave": fused, "psm.mode": "off", "particles.count": 0,
+                                             "render.size": (64, 40)})
+        frame = make_renderer(default_scene, s).render()
+        for spec in specs:
+            written = spec.resource in frame.resources
+            assert (spec.missing(s) == {}) == written, (spec.name, interleave, path, fetch, fused, spec.missing(s))
+            if not written and interleave > 1:
+                assert set(spec.missing(s)) <= {"ssao.layer_fetch", "ssao.fused_interleave"}, spec.missing(s)
+
+
+def test_the_receivers_view_names_every_technique_that_casts_a_shadow(ctx, make_renderer, default_scene):
+    from app.shadows.technique import techniques
+    from app.ui.debug_views import DebugView, view_spec
+
+    r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))
+    view = DebugView(ctx, r.shaders, view_spec("receivers.transmittance"))
+    try:
+        assert view.render(r.render()) is None
+        for mode in techniques():
+            assert (f" {mode} " in f" {view.status} ".replace(" or ", "  ")) == (mode != "off"), (mode, view.status)
+    finally:
+        view.release()
