@@ -10,7 +10,10 @@ from imgui_bundle import imgui
 
 from app.errors import PsmlabError
 from app.ui.compare_mode import MODES, CompareMode
+from app.ui.fit import ButtonRow, text_disabled_wrapped
 from app.ui.panels import HIGHLIGHT_COLOR, SettingsPanel, error_text
+
+B_SIZE_NOTE = "B renders at A's size"  # app/compare.py Compare.render_b: B's own render.size is not used
 
 
 @dataclass
@@ -36,32 +39,32 @@ class ComparePanel:
                 error_text(mode.error)
             imgui.pop_id()
             return ev
-        ev.stop = imgui.button("stop compare")
-        imgui.same_line()
-        ev.swap = imgui.button("swap A/B (X)")
-        imgui.same_line()
-        ev.keep = imgui.button("keep B (K)")
+        row = ButtonRow()
+        ev.stop = row.button("stop compare")
+        ev.swap = row.button("swap A/B (X)")
+        ev.keep = row.button("keep B (K)")
         self._draw_view(mode)
         if mode.error:
             error_text(mode.error)
         for line in mode.memory_lines():
-            imgui.text(line)
+            imgui.text_wrapped(line)
         self._draw_timings(mode)
         self._draw_errors(mode)
         changed = sorted(a_settings.diff(mode.cmp.b.settings) - {"render.time", "render.size"})
-        imgui.text(f"B differs from A in: {', '.join(changed) if changed else 'nothing'}")
+        imgui.text_wrapped(f"B differs from A in: {', '.join(changed) if changed else 'nothing'}")
         if imgui.tree_node("B's settings"):
-            ev.b_settings = self.settings_panel.draw(mode.cmp.b.settings, scene, buffer_size, highlight=set(changed))
+            ev.b_settings = self.settings_panel.draw(mode.cmp.b.settings, scene, buffer_size, highlight=set(changed),
+                                                     notes={"render.size": B_SIZE_NOTE})
             imgui.tree_pop()
         imgui.pop_id()
         return ev
 
     def _draw_start(self, ev, mode, a_settings, scene, keep_size):
-        if imgui.button("compare: B from A"):
+        row = ButtonRow()
+        if row.button("compare: B from A"):
             ev.start = a_settings.copy()
         for path in self.presets_panel.presets():
-            imgui.same_line()
-            if imgui.button(f"B from {path.stem}"):
+            if row.button(f"B from {path.stem}"):
                 try:
                     ev.start = self.presets_panel.load(path, a_settings, scene, keep_size)
                 except PsmlabError as exc:  # a bad preset file: say so, stay out of compare mode
@@ -69,27 +72,27 @@ class ComparePanel:
 
     @staticmethod
     def _draw_view(mode: CompareMode):
-        for m in MODES:
+        for i, m in enumerate(MODES):
+            if i:
+                imgui.same_line()
             if imgui.radio_button(m, mode.mode == m):
                 mode.mode = m
-            imgui.same_line()
-        imgui.new_line()
         if mode.mode == "split":
-            _, mode.divider = imgui.slider_float("divider (or drag it)", mode.divider, 0.0, 1.0)
+            _, mode.divider = imgui.slider_float("divider", mode.divider, 0.0, 1.0, "%.2f (or drag it)")
         elif mode.mode == "diff":
             _, mode.scale = imgui.slider_float("scale (8-bit)", mode.scale, 1.0, 128.0, "+-%.0f",
                                                imgui.SliderFlags_.logarithmic)
             _diverging_legend()
-            imgui.text_disabled(f"B - A, mean of RGB: blue -{mode.scale:.0f} (B darker), white 0, red +{mode.scale:.0f}")
+            text_disabled_wrapped(f"B - A, mean of RGB: blue -{mode.scale:.0f} (B darker), white 0, red +{mode.scale:.0f}")
         else:
-            imgui.text_disabled(f"showing {mode.image_view().upper()}")
+            text_disabled_wrapped(f"showing {mode.image_view().upper()}")
 
     @staticmethod
     def _draw_timings(mode: CompareMode):
-        flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg
+        flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("compare_timings", 3, flags):
-            for col in ("pass (mean GPU ms)", "A", "B"):
-                imgui.table_setup_column(col)
+            for col, weight in (("pass (mean GPU ms)", 2.0), ("A", 1.0), ("B", 1.0)):
+                imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for name, a, b in mode.timing_rows():
                 imgui.table_next_row()
@@ -110,10 +113,10 @@ class ComparePanel:
             imgui.text_disabled("errors: not computed yet")
             return
         if not mode.errors_current():
-            imgui.text_disabled("errors below are for an earlier state (settings, time or camera changed): compute again")
-        if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders):
-            for col in ("error", "A", "B"):
-                imgui.table_setup_column(col)
+            text_disabled_wrapped("errors below are for an earlier state (settings, time or camera changed): compute again")
+        if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders | imgui.TableFlags_.sizing_stretch_prop):
+            for col, weight in (("error", 2.0), ("A", 1.0), ("B", 1.0)):
+                imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for label, get in (("PSM RMSE, receivers", lambda e: (e.psm or {}).get("receivers_rmse")),
                                ("PSM RMSE, cloud", lambda e: (e.psm or {}).get("cloud_rmse")),

@@ -16,9 +16,10 @@ from imgui_bundle import imgui
 
 from app.ui.camera_input import KEYS
 from app.ui.compare_panel import ComparePanel
+from app.ui.fit import text_disabled_wrapped
 from app.ui.ray_plot import RayPlotPanel
-from app.ui.panels import (DebugViewPanel, PresetsPanel, ScenePanel, SettingsPanel, TimingsPanel, draw_errors,
-                           draw_help)
+from app.ui.panels import DebugViewPanel, ScenePanel, SettingsPanel, TimingsPanel, draw_errors, draw_help
+from app.ui.presets_panel import PresetsPanel
 
 PANEL_WIDTH_PX = 420
 PANEL_MARGIN_PX = 6
@@ -124,13 +125,13 @@ class PanelLayout:
         scale_x = inputs.buffer_size[0] / max(w, 1)
         self.panel_right_px = (imgui.get_window_pos().x + imgui.get_window_size().x) * scale_x
         size = inputs.settings["render.size"]
-        imgui.text(f"{Path(inputs.scene.path).name}  |  render {size[0]}x{size[1]}  |  t = {inputs.scene_time_s:.2f} s")
+        imgui.text_wrapped(f"{Path(inputs.scene.path).name}  |  render {size[0]}x{size[1]}  |  t = {inputs.scene_time_s:.2f} s")
         events.screenshot = imgui.button("screenshot (P)")
         imgui.same_line()
         events.reset_camera = imgui.button("reset camera (R)")
         draw_errors(inputs.errors)
         for m in inputs.messages:
-            imgui.text_disabled(m)
+            text_disabled_wrapped(m)
         self._draw_sections(ui, inputs, events)
         if imgui.collapsing_header("Help (keys)"):
             draw_help(KEYS)

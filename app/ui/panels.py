@@ -1,4 +1,5 @@
-"""The window's panels: settings (generated from the schema), GPU timings, presets, debug views.
+"""The window's panels: settings (generated from the schema), GPU timings, scenes, debug views
+(presets: app/ui/presets_panel.py).
 
 Panels only edit settings and read results (the house's one-way data flow): each ``draw``
 returns the new Settings when the user changed something, and the window hands that copy to
@@ -7,24 +8,27 @@ refused preset file leaves the current settings as they are and its message is s
 """
 from __future__ import annotations
 
-import time
 from collections import deque
 from pathlib import Path
 
 import numpy as np
 from imgui_bundle import imgui, implot
 
-from app import PRESET_DIR, SCENE_DIR
+from app import SCENE_DIR
 from app.errors import PsmlabError
-from app.scene import Scene, load_scene, scene_settings
-from app.settings import GROUPS, SCHEMA, Settings, load_preset, save_preset
+from app.scene import Scene, load_scene
+from app.settings import GROUPS, SCHEMA, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
+from app.ui.fit import ButtonRow, input_with_button, label_room, shown, text_disabled_wrapped
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
 # Groups drawn inside another's header: the particle-shadow techniques' own settings sit under
 # PSM (psm.mode picks the technique), labelled with their whole key.
 PANEL_GROUP = {"fom": "psm", "moments": "psm"}
+# What the settings' controls are labelled with (the widgets' own sub-labels too): the controls
+# leave the longest of them room at the panel's right edge.
+LABELS = (*(s.key.split(".", 1)[1] for s in SCHEMA), "azimuth (deg)", "elevation (deg)", "W x H")
 
 ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 OK_COLOR = imgui.ImVec4(0.55, 0.9, 0.55, 1.0)
@@ -53,6 +57,7 @@ class SettingsPanel:
         self.drawn_keys: set[str] = set()  # keys drawn by the last draw() (the tests check all are)
         self.error: str | None = None
         self.stats: dict = {}  # the last frame's Frame.stats, set by the layout
+        self._changed_to: Settings | None = None  # draw()'s new settings so far
 
     @property
     def size_picker(self) -> SizePicker:
@@ -67,45 +72,59 @@ class SettingsPanel:
         return out
 
     def draw(self, settings: Settings, scene: Scene, window_size=(1280, 720), open_all: bool = False,
-             highlight: set | frozenset = frozenset()) -> Settings | None:
-        """``highlight``: keys drawn in the highlight colour (compare mode: where B differs from A)."""
-        changed_to = None
+             highlight: set | frozenset = frozenset(), notes: dict | None = None) -> Settings | None:
+        """``highlight``: keys drawn in the highlight colour (compare mode: where B differs from A).
+        ``notes``: {key: why}, keys shown as that note instead of a control (compare B's size)."""
+        self._changed_to = None
         self.drawn_keys = set()
+        imgui.push_item_width(label_room(LABELS))  # every control leaves the longest label room
         for group in (g for g in GROUPS if g not in PANEL_GROUP):
             if open_all:
                 imgui.set_next_item_open(True)
             if not imgui.collapsing_header(GROUP_TITLES.get(group, group)):
                 continue
-            for s in SCHEMA:
-                if PANEL_GROUP.get(s.group, s.group) != group:
-                    continue
-                widget = self.widgets[s.key]
-                label = s.key.split(".", 1)[1] if s.group == group else s.key
-                current = (changed_to or settings)[s.key]
-                if s.key in highlight:
-                    imgui.push_style_color(imgui.Col_.text, HIGHLIGHT_COLOR)
-                if isinstance(widget, SizePicker):
-                    changed, raw = widget.draw(label, current, window_size)
-                elif isinstance(widget, Nullable):
-                    changed, raw = widget.draw(label, current, scene_value(scene, s.key))
-                else:
-                    changed, raw = widget.draw(label, current)
-                if s.key in highlight:
-                    imgui.pop_style_color()
-                if imgui.is_item_hovered():
-                    imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
-                self.drawn_keys.add(s.key)
-                if changed:
-                    try:
-                        changed_to = self.apply(changed_to or settings, s.key, raw)
-                        self.error = None
-                    except PsmlabError as exc:
-                        self.error = str(exc)
+            subgroup = group
+            # The header's own keys first, then each technique's (fom.*, moments.*) in schema order.
+            for s in sorted((s for s in SCHEMA if PANEL_GROUP.get(s.group, s.group) == group), key=lambda s: s.group != group):
+                if s.group != subgroup:  # fom.*, moments.*: under a heading, labelled without the prefix
+                    subgroup = s.group
+                    imgui.separator_text(s.group)
+                self._draw_key(s, settings, scene, window_size, s.key in highlight, (notes or {}).get(s.key))
             if group == "psm" and "psm.memory_bytes" in self.stats:  # every allocation of the technique, bins included
-                imgui.text_disabled(f"{settings['psm.mode']} GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
+                text_disabled_wrapped(f"{settings['psm.mode']} GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
+        imgui.pop_item_width()
         if self.error:
             error_text(self.error)
-        return changed_to
+        return self._changed_to
+
+    def _draw_key(self, s, settings: Settings, scene: Scene, window_size, highlight: bool, note: str | None):
+        widget = self.widgets[s.key]
+        label = s.key.split(".", 1)[1] + f"##{s.key}"
+        if note is not None:
+            text_disabled_wrapped(f"{shown(label)}: {note}")
+            if imgui.is_item_hovered():
+                imgui.set_item_tooltip(f"{s.key}: {s.doc}")
+            return
+        current = (self._changed_to or settings)[s.key]
+        if highlight:
+            imgui.push_style_color(imgui.Col_.text, HIGHLIGHT_COLOR)
+        if isinstance(widget, SizePicker):
+            changed, raw = widget.draw(label, current, window_size)
+        elif isinstance(widget, Nullable):
+            changed, raw = widget.draw(label, current, scene_value(scene, s.key))
+        else:
+            changed, raw = widget.draw(label, current)
+        if highlight:
+            imgui.pop_style_color()
+        if imgui.is_item_hovered():
+            imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
+        self.drawn_keys.add(s.key)
+        if changed:
+            try:
+                self._changed_to = self.apply(self._changed_to or settings, s.key, raw)
+                self.error = None
+            except PsmlabError as exc:
+                self.error = str(exc)
 
 
 class TimingsPanel:
@@ -165,11 +184,12 @@ class TimingsPanel:
             imgui.end_table()
         cpu = list(self.cpu_ms)
         if cpu:
-            imgui.text(f"frame CPU: {cpu[-1]:.2f} ms (mean {np.mean(cpu[-self.window:]):.2f} ms over {min(len(cpu), self.window)} frames)")
+            imgui.text_wrapped(f"frame CPU: {cpu[-1]:.2f} ms (mean {np.mean(cpu[-self.window:]):.2f} ms over "
+                               f"{min(len(cpu), self.window)} frames)")
         mode = ("each pass alone: the frame runs slower than shown pipelined" if self.serialize
                 else "pipelined: a pass counts queued work still running when it starts")
-        imgui.text_disabled(f"GPU timer queries, rolling over {self.window} frames; graph: last {self.history.maxlen} frames")
-        imgui.text_disabled(mode)
+        text_disabled_wrapped(f"GPU timer queries, rolling over {self.window} frames; graph: last {self.history.maxlen} frames")
+        text_disabled_wrapped(mode)
         self._plot()
 
     def stacked(self) -> tuple[np.ndarray, list[tuple[str, np.ndarray, np.ndarray]], np.ndarray]:
@@ -203,58 +223,6 @@ class TimingsPanel:
             implot.end_plot()
 
 
-class PresetsPanel:
-    """Load and save all settings as TOML presets (atomic writes, via app.settings)."""
-
-    def __init__(self, folder: Path = PRESET_DIR, current: str | None = None):
-        self.folder = Path(folder)
-        self.name = Path(current).stem if current else "my_preset"
-        self.message: str | None = None
-        self.error: str | None = None
-
-    def presets(self) -> list[Path]:
-        return sorted(self.folder.glob("*.toml")) if self.folder.is_dir() else []
-
-    def load(self, path, settings: Settings, scene: Scene, keep_size: bool) -> Settings:
-        """The preset over the scene's settings; an invalid preset raises and changes nothing."""
-        out = load_preset(path, scene_settings(scene))
-        if keep_size:
-            out.set("render.size", settings["render.size"])
-        return out
-
-    def save(self, settings: Settings) -> Path:
-        stem = "".join(c for c in self.name.strip() if c.isalnum() or c in "-_.")
-        if not stem:
-            raise PsmlabError(f"preset name {self.name!r} is not allowed: use letters, digits, '-', '_' or '.'")
-        return save_preset(settings, self.folder / f"{stem}.toml", header=f"psmlab preset '{stem}', saved {time.strftime('%Y-%m-%d %H:%M')}")
-
-    def draw(self, settings: Settings, scene: Scene, keep_size: bool) -> Settings | None:
-        new = None
-        for path in self.presets():
-            if imgui.button(f"load {path.stem}"):
-                try:
-                    new = self.load(path, settings, scene, keep_size)
-                    self.name = path.stem
-                    self.message, self.error = f"loaded {path}", None
-                except PsmlabError as exc:
-                    self.message, self.error = None, str(exc)
-            imgui.same_line()
-        imgui.new_line()
-        _, self.name = imgui.input_text("name", self.name)
-        imgui.same_line()
-        if imgui.button("save"):
-            try:
-                self.message, self.error = f"saved {self.save(settings)}", None
-            except PsmlabError as exc:
-                self.message, self.error = None, str(exc)
-        if self.error:
-            error_text(self.error)
-            imgui.text_disabled("(the current settings are kept)")
-        elif self.message:
-            imgui.text_colored(OK_COLOR, self.message)
-        return new
-
-
 class ScenePanel:
     """Switch scenes live: assets/scenes/*.toml or a typed path. A scene file that does not load
     shows its error here and the current scene and settings stay."""
@@ -274,18 +242,16 @@ class ScenePanel:
 
     def draw(self, current: Scene) -> Scene | None:
         new = None
+        row = ButtonRow()
         for path in self.scenes():
-            if imgui.button(f"open {path.stem}"):
+            if row.button(f"open {path.stem}"):
                 new = self._try(path)
-            imgui.same_line()
-        imgui.new_line()
-        _, self.path_text = imgui.input_text("scene file", self.path_text)
-        imgui.same_line()
-        if imgui.button("open") and self.path_text.strip():
+        self.path_text, clicked = input_with_button("scene file", self.path_text, "open")
+        if clicked and self.path_text.strip():
             new = self._try(self.path_text.strip())
         if self.error:
             error_text(self.error)
-            imgui.text_disabled(f"(kept {Path(current.path).name})")
+            text_disabled_wrapped(f"(kept {Path(current.path).name})")
         return new
 
     def _try(self, path):
@@ -331,8 +297,8 @@ class DebugViewPanel:
                 return out
         if view.slice_count > 1:
             psm = view.spec.layout == LAYOUT_PSM_SLICE
-            _, view.slice = imgui.slider_int("PSM slice (0 = nearest the light)" if psm else "layer",
-                                             view.slice, 0, view.slice_count - 1)
+            _, view.slice = imgui.slider_int("PSM slice" if psm else "layer", view.slice, 0, view.slice_count - 1,
+                                             "%d (0: nearest the light)" if psm else "%d")
         if view.spec.value != VALUE_VECTOR:
             spec = view.spec
             _, (view.lo, view.hi) = imgui.drag_float2("range", [view.lo, view.hi], (spec.range_max - spec.range_min) / 500,
@@ -346,15 +312,15 @@ class DebugViewPanel:
                 imgui.same_line()
                 imgui.text(f"{view.hi:.3g}")
                 if view.spec.optical_depth_setting:
-                    imgui.text_disabled("value: transmittance (optical depth formats shown as exp(-tau))")
+                    text_disabled_wrapped("value: transmittance (optical depth formats shown as exp(-tau))")
         return None
 
 
 def draw_help(keys):
-    imgui.text("Mouse: left drag orbits, right drag pans, wheel zooms (outside the panel).")
+    imgui.text_wrapped("Mouse: left drag orbits, right drag pans, wheel zooms (outside the panel).")
     for key, what in keys:
         imgui.bullet_text(f"{key}: {what}")
-    imgui.text_disabled("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
+    text_disabled_wrapped("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
 
 
 def error_text(text: str):

@@ -129,8 +129,8 @@ class RayPlotPanel:
         if curve is None or isinstance(curve, str):
             imgui.text_wrapped(curve or "(updating)")
             return
-        imgui.text(f"pixel {curve.pixel}  world ({', '.join(f'{c:.2f}' for c in curve.world)})  "
-                   f"max |T - T_exact| {curve.max_error:.3f}")
+        imgui.text_wrapped(f"pixel {curve.pixel}  world ({', '.join(f'{c:.2f}' for c in curve.world)})")
+        imgui.text_wrapped(f"max |T - T_exact| {curve.max_error:.3f}")
         if implot.begin_plot("T along the light ray", imgui.ImVec2(width, 200)):
             implot.setup_axes("distance along the light (world units)", "T", implot.AxisFlags_.auto_fit,
                               implot.AxisFlags_.lock)

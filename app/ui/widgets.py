@@ -176,7 +176,9 @@ class Nullable:
         changed, override = imgui.checkbox(f"override scene##{label}", value is not None)
         if not override:
             imgui.same_line()
+            imgui.push_text_wrap_pos(0.0)  # at the panel's right edge, under itself
             imgui.text_disabled(f"{self.s.key.split('.', 1)[1]}: {format_value(scene_value)} (scene)")
+            imgui.pop_text_wrap_pos()
             return changed, (False, None)
         imgui.indent()
         shown = value if value is not None else scene_value

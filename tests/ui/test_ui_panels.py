@@ -16,7 +16,8 @@ from app.errors import PsmlabError  # noqa: E402
 from app.scene import load_scene, scene_settings  # noqa: E402
 from app.settings import SCHEMA, SCHEMA_BY_KEY, Settings, load_preset  # noqa: E402
 from app.ui import widgets  # noqa: E402
-from app.ui.panels import PresetsPanel, SettingsPanel, TimingsPanel, scene_value  # noqa: E402
+from app.ui.panels import SettingsPanel, TimingsPanel, scene_value  # noqa: E402
+from app.ui.presets_panel import PresetsPanel  # noqa: E402
 
 
 @pytest.fixture
@@ -204,7 +205,7 @@ def test_crash_in_the_middle_of_a_preset_save_keeps_the_old_file(tmp_path, scene
     s2 = s.copy()
     s2.set("psm.resolution", 64)
     with pytest.raises(PsmlabError, match="No space left"):
-        panel.save(s2)
+        panel.save(s2, overwrite=True)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["p.toml"]  # no temporary file left behind
     assert not math.isnan(load_preset(path)["render.exposure"])

@@ -1,0 +1,62 @@
+"""Panel content that fits the content region's width (the panel has no horizontal scrollbar):
+prose that wraps, rows of buttons that flow onto the next line, a text field beside its button,
+and the width of the controls that leaves their labels room (tests/ui/test_panel_fit.py draws
+every section and checks nothing passes the right edge)."""
+from __future__ import annotations
+
+from imgui_bundle import imgui
+
+
+def shown(label: str) -> str:
+    """The part of an ImGui label that is drawn (before '##')."""
+    return label.split("##", 1)[0]
+
+
+def button_width(label: str) -> float:
+    return imgui.calc_text_size(shown(label)).x + 2 * imgui.get_style().frame_padding.x
+
+
+class ButtonRow:
+    """Buttons left to right: the next one goes on a new line when it would pass the content
+    region's right edge. One row per ``ButtonRow()``."""
+
+    def __init__(self):
+        self.first = True
+
+    def place(self, width: float) -> None:
+        """Put the cursor where the next item ``width`` wide goes."""
+        if self.first:
+            self.first = False
+            return
+        imgui.same_line()  # the cursor past the last button and the item spacing
+        if imgui.get_content_region_avail().x < width:
+            imgui.new_line()
+
+    def button(self, label: str) -> bool:
+        self.place(button_width(label))
+        return imgui.button(label)
+
+
+def text_disabled_wrapped(text: str) -> None:
+    """imgui.text_disabled, wrapped at the content region's right edge."""
+    imgui.push_text_wrap_pos(0.0)
+    imgui.text_disabled(text)
+    imgui.pop_text_wrap_pos()
+
+
+def input_with_button(label: str, text: str, button: str) -> tuple[str, bool]:
+    """A text field, its label and a button on one line that fits: (text, clicked)."""
+    style = imgui.get_style()
+    rest = (imgui.calc_text_size(shown(label)).x + style.item_inner_spacing.x + style.item_spacing.x
+            + button_width(button))
+    imgui.set_next_item_width(max(imgui.get_content_region_avail().x - rest, 4 * imgui.get_font_size()))
+    _, text = imgui.input_text(label, text)
+    row = ButtonRow()
+    row.first = False
+    return text, row.button(button)
+
+
+def label_room(labels) -> float:
+    """The item width (negative: from the right edge) that leaves the longest label room."""
+    widest = max((imgui.calc_text_size(shown(lab)).x for lab in labels), default=0.0)
+    return -(widest + imgui.get_style().item_inner_spacing.x)
