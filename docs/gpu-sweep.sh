@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The GPU machine's sweep behind docs/benchmarks.md, run through `device` from the checkout root:
-#   source .gpu-kit/setup.sh; BUDGET_S=540 bash docs/gpu-sweep.sh
+#   source .gpu-kit/setup.sh; BUDGET_S=560 bash docs/gpu-sweep.sh
 # Each `psmlab bench` suite gets a time share of BUDGET_S (seconds) so that whatever ran comes
 # back even when the machine's per-command limit cuts the sweep short; the results documents
 # (results.json, the .md tables, the logs) are tarred into $OUT/bench.tgz. With a baseline tree in
