@@ -161,9 +161,6 @@ class Compare:
             return int(frame.stats["psm.memory_bytes"])
         return planned_memory_bytes(self.a.settings, self.scene)
 
-    def set_a(self, settings: Settings):
-        self.a.settings = settings.copy()
-
     def set_b(self, settings: Settings):
         """Take B's settings (a copy), or raise BudgetError and keep the old ones."""
         check_fits_beside(self.a_memory_bytes(), settings, self.a.settings["psm.memory_budget_mb"], self.scene)

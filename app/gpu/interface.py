@@ -3,7 +3,7 @@
 Each is declared once in Python and reaches GLSL as a generated include:
 
     CONSTANTS = GlslConstants("ssao/constants.glsl", {"SSAO_GROUP": 8, ...})
-    PARAMS = UniformBlock("ssao/params.glsl", "SsaoParams", binding=0, fields=(("u_size", "ivec2"), ...))
+    RUN_BLOCK = UniformBlock("ssao/run_block.glsl", "SsaoRun", binding=0, fields=(("u_size", "ivec2"), ...))
 
 and a shader says ``#include "gen/ssao/constants.glsl"`` (app/gpu/programs.py resolves ``gen/``
 paths from here, so a driver message points at ``<gen/ssao/constants.glsl>:line``). A

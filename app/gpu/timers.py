@@ -180,10 +180,6 @@ class GpuTimers:
             for slot in sorted(range(RING), key=lambda s: ring.pending[s] if ring.pending[s] is not None else -1):
                 self._collect(name, ring, slot)
 
-    def latest(self) -> dict[str, float]:
-        """{scope: ms} of the newest frame each scope has a result for, in first-seen order."""
-        return {n: self.stats[n].last for n in self.order if self.stats[n].samples}
-
     def latest_counts(self) -> dict[str, int]:
         """{scope: samples passed} of the newest frame each scope counted (count_samples)."""
         return {n: self.stats[n].counts[-1] for n in self.order if self.stats[n].counts}

@@ -30,7 +30,6 @@ FIT_CONSTANTS = GlslConstants("particles/fit.glsl", {
     "FIT_SLACK": FIT_SLACK_ULPS * float(np.finfo(np.float32).eps),
     # float offsets of the PsmVolume block's fields in its std140 bytes
     **{f"VOLUME_{name.removeprefix('u_').upper()}": VOLUME.layout[name][0] // 4 for name, _ in VOLUME.fields},
-    "VOLUME_FLOATS": VOLUME.size // 4,
 }, doc="app/particles/fit.py")
 
 

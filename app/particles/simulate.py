@@ -2,7 +2,7 @@
 closed form of app/particles/closed_form.py for every particle into ``particles.buffer``, the
 records every later pass reads (vec4(position, radius), vec4(color, alpha) per particle).
 
-The emitter table (one EMITTER_SLOTS x uvec4 row per emitter: its first particle, count, seed,
+The emitter table (one row of len(SLOTS) uvec4, GLSL SIM_EMITTER_SLOTS, per emitter: its first particle, count, seed,
 shape and kind, then its float parameters as bits) is uploaded when the particle system
 changes, which the renderer makes only when the emitters change; per frame the CPU writes the
 time (the SimParams block, uniform-block binding 10) and dispatches: no per-particle data.
@@ -49,7 +49,8 @@ PARAMS = UniformBlock("particles/sim_params.glsl", "SimParams", binding=10, fiel
 
 
 def emitter_table(emitters) -> np.ndarray:
-    """(len(emitters), EMITTER_SLOTS, 4) uint32: each emitter's row of the table, in order."""
+    """(max(len(emitters), 1), len(SLOTS), 4) uint32: each emitter's row of the table, in order (one
+    row of zeros for no emitter: a GL buffer is never empty)."""
     rows = np.zeros((max(len(emitters), 1), len(SLOTS), 4), np.uint32)
     first = 0
     for i, e in enumerate(emitters):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from app.gpu.interface import BlockBuffer, UniformBlock
 
-# Uniform-block binding points: SSAO uses 0..3, the particle-shadow techniques 4..7, the scene 8.
+# Uniform-block binding points: SSAO uses 0..3, the scene 8; every other block's binding is in its
+# UniformBlock(...) declaration (docs/architecture.md lists them; tests/gpu check they do not collide).
 LIGHT_BLOCK = UniformBlock("scene/light.glsl", "SceneLight", binding=8, fields=(
     ("u_shadow_matrix", "mat4"),   # world -> light clip of the opaque shadow map
     ("u_light_dir", "vec3"),       # the way light travels, unit

@@ -154,7 +154,7 @@ class DepthMap:
         return FittedVolume(self.volume, frame.light_basis)
 
     def read_channels(self):
-        """(channels, res, res) float64: every channel of the map, for the tests and plots."""
+        """(channels, res, res) float64: every channel of the map, for the tests."""
         out = []
         for tex in self.textures:
             v = np.frombuffer(tex.read(), np.float32 if tex.dtype == "f4" else np.float16)

@@ -85,10 +85,6 @@ class Schedule:
     tile: tuple[int, int] = (16, 16)
     sm_grid: tuple[int, int] = (4, 2)  # tile (tx, ty) runs on SM (tx mod 4) + 4 (ty mod 2)
 
-    @property
-    def sm_count(self) -> int:
-        return self.sm_grid[0] * self.sm_grid[1]
-
     def __post_init__(self):
         if min(self.warp) < 1 or min(self.sm_grid) < 1 or self.tile[0] % self.warp[0] or self.tile[1] % self.warp[1]:
             raise PsmlabError(f"cache model: schedule {self}: tiles must be whole numbers of warps, sm_grid >= 1")

@@ -246,7 +246,8 @@ class DebugView:
         array = _is_array(tex)
         layers = _layers(tex)
         if spec.layout == LAYOUT_PSM_SLICE:
-            # The array may hold more than the slices (psm.py reserves a layer for the coverage mask).
+            # The array may hold more than the slices (PsmLayout.layers, app/shadows/psm/layout.py, adds a
+            # coverage-mask layer for psm.voxelize=raster with psm.coverage).
             self.slice_count = min(int(frame.settings["psm.depth"]), 4 * layers)
         else:
             self.slice_count = layers if spec.layout == LAYOUT_WHOLE else 1

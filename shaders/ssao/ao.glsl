@@ -10,7 +10,7 @@
 //
 // Formula: a normal-oriented hemisphere test (the per-sample term of HBAO+ / gl_ssao):
 //   v = P_sample - P_centre (view space)
-//   term = clamp(dot(n, v) / |v| - NDOTV_BIAS, 0, 1) * clamp(1 - |v|^2 / R^2, 0, 1)
+//   term = clamp(dot(n, v) / |v| - SSAO_NDOTV_BIAS, 0, 1) * clamp(1 - |v|^2 / R^2, 0, 1)
 //   AO = clamp(1 - intensity * 2 * mean(term), 0, 1)
 // Chosen over a horizon march because the talk's kernels are sparse point sets (8 to 32
 // scattered samples over up to 512x512 px): each sample is tested on its own, so the estimator

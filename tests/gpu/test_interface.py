@@ -151,3 +151,27 @@ def test_includes_rename_an_include_for_one_program(ctx, tmp_path):
         out.release()
         lib.release()
     assert got == [1.0, 2.0]
+
+
+def test_no_two_uniform_blocks_of_the_app_share_a_binding_point():
+    """Every UniformBlock declared in app/ (each module's globals, every module imported) has a
+    binding point of its own: two blocks at one point would read each other's bytes in a pass
+    that binds both."""
+    import importlib
+    import pkgutil
+
+    import app
+
+    blocks = {}
+    for info in pkgutil.walk_packages(app.__path__, "app."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
+        for value in vars(module).values():
+            if isinstance(value, UniformBlock):
+                blocks[value.name] = value
+    by_point = {}
+    for block in blocks.values():
+        by_point.setdefault(block.binding, []).append(block.name)
+    assert len(blocks) >= 10, sorted(blocks)  # the scan found the app's blocks
+    assert all(len(names) == 1 for names in by_point.values()), {p: n for p, n in by_point.items() if len(n) > 1}

@@ -49,7 +49,7 @@ def test_bindings_are_distinct_and_in_the_ssao_range():
     assert len(set(units)) == len(units) == 6
     assert len(set(images)) == len(images) == 2
     assert len(set(storage)) == len(storage) == 2
-    assert 0 <= c["SSAO_BLOCK_RUN"] <= 3  # uniform-block bindings 0..3 are SSAO's, 4..7 the shadows'
+    assert 0 <= c["SSAO_BLOCK_RUN"] <= 3  # uniform-block bindings 0..3 are SSAO's
     assert RUN_BLOCK.binding == c["SSAO_BLOCK_RUN"]
     assert c["SSAO_MAX_LAYERS"] >= 4 * 4 and c["SSAO_MAX_LAYERS"] % 4 == 0
 

@@ -60,11 +60,6 @@ def window_factors(kind: str, terms: int) -> list[float]:
     return out
 
 
-def fom_depth(z):
-    """Volume depth [0, 1] -> position in the series' period (FOM_DEPTH_MARGIN both sides)."""
-    return DEPTH_MARGIN + np.asarray(z, np.float64) * (1.0 - 2.0 * DEPTH_MARGIN)
-
-
 @register
 class FomTechnique(DepthMapTechnique):
     mode = "fom"

@@ -7,7 +7,6 @@
 #include "gen/shadows/depth_map/constants.glsl"
 #include "shadows/depth_map/contribution.glsl"
 
-flat in int f_channel;
 flat in float f_alpha;
 flat in float f_depth;
 in vec2 f_offset;
