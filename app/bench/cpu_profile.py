@@ -33,6 +33,7 @@ The same ``python_ms`` and ``gl_calls`` at 8K and 1M particles is what "flat in 
 from __future__ import annotations
 
 import cProfile
+import gc
 import importlib
 import inspect
 import pstats
@@ -143,6 +144,10 @@ def profile_stats(renderer, ctx, frames: int) -> list[dict]:
     (primitive calls, calls, own s, cumulative s, callers), callers: key -> (calls, primitive, own, cum)."""
     tables = []
     for _ in range(frames):
+        # Garbage of earlier work (a released renderer's GL objects, whose __del__ runs Python)
+        # is collected now, not at whichever allocation inside the profiled frame tips the
+        # collector: the frame's calls are then its own, the same from run to run.
+        gc.collect()
         prof = cProfile.Profile()
         prof.enable()
         renderer.render()
