@@ -251,11 +251,11 @@ class Renderer:
         GL_OUT_OF_MEMORY), a GpuError names the settings that size them. The objects it did make
         stay, with their keys, so the same settings are refused again without running the pass
         (it would draw into them); any change of settings lets it try again."""
-        if self._refused and p.name in self._refused:  # (no call on the path of every frame)
-            key, message = self._refused.pop(p.name)
-            if key == _allocation_key(frame.settings):
-                self._refused[p.name] = (key, message)
-                raise GpuError(message)
+        refused = self._refused and self._refused.get(p.name)  # (no call on the path of every frame)
+        if refused:
+            if refused[0] == _allocation_key(frame.settings):
+                raise GpuError(refused[1])
+            del self._refused[p.name]
         made = Resources.made
         try:
             if p.times_own_steps:

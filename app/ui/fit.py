@@ -20,8 +20,8 @@ class ButtonRow:
     """Buttons left to right: the next one goes on a new line when it would pass the content
     region's right edge. One row per ``ButtonRow()``."""
 
-    def __init__(self):
-        self.first = True
+    def __init__(self, first: bool = True):
+        self.first = first  # False: the row continues the line of an item drawn before it
 
     def place(self, width: float) -> None:
         """Put the cursor where the next item ``width`` wide goes."""
@@ -51,9 +51,7 @@ def input_with_button(label: str, text: str, button: str) -> tuple[str, bool]:
             + button_width(button))
     imgui.set_next_item_width(max(imgui.get_content_region_avail().x - rest, 4 * imgui.get_font_size()))
     _, text = imgui.input_text(label, text)
-    row = ButtonRow()
-    row.first = False
-    return text, row.button(button)
+    return text, ButtonRow(first=False).button(button)
 
 
 def label_room(labels) -> float:

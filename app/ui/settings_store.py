@@ -9,7 +9,7 @@ new copy, so the last good settings cannot change under the store.
 from __future__ import annotations
 
 from app.errors import PsmlabError
-from app.settings import Settings
+from app.settings import SCHEMA_BY_KEY, Settings
 
 
 class SettingsStore:
@@ -42,7 +42,7 @@ class SettingsStore:
         return result
 
 
-TIME_MAX_S = 1e6  # render.time's largest value (app/settings.py)
+TIME_MAX_S = SCHEMA_BY_KEY["render.time"].hi  # render.time's largest value, from the schema
 
 
 class SceneClock:

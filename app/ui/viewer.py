@@ -51,8 +51,7 @@ class Viewer:
             self._notice("for this view: " + ", ".join(f"{k} = {v}" for k, v in missing.items()))
         self.renderer = Renderer(self.ctx, scene, settings)
         self.store = SettingsStore(self.renderer.settings)
-        self.clock = SceneClock(settings["render.time"])
-        self.scene_time_s = self.clock.t
+        self.clock = SceneClock(settings["render.time"])  # the scene time shown: self.clock.t
         self.want_screenshot = False
         self._last_reload = time.perf_counter()
         self.shown_rect = (0.0, 0.0, 1.0, 1.0)  # the full-window image, UI coordinates (x, y, w, h)
@@ -252,7 +251,7 @@ class Viewer:
         return True
 
     def _render_scene(self, dt):
-        self.scene_time_s = self.clock.advance(self.store, dt)
+        self.clock.advance(self.store, dt)
 
         def render(settings):
             self.renderer.settings = settings
@@ -274,7 +273,7 @@ class Viewer:
         imgui.new_frame()
         b_errors = self.compare.cmp.b.shaders.errors() if self.compare.on else ()
         errors = [e for e in (self.store.error, *self.renderer.shaders.errors(), *b_errors) if e]
-        inputs = PanelInputs(self.scene, self.scene_time_s, self.store.live, errors, self.messages,
+        inputs = PanelInputs(self.scene, self.clock.t, self.store.live, errors, self.messages,
                              self.renderer.timings(), self.wnd.size, self.wnd.buffer_size, self.compare,
                              self.renderer.last_frame.stats if self.renderer.last_frame else None)
         events = self.layout.draw(self.ui, inputs, view, view_image, self.shown_rect)

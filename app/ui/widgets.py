@@ -16,6 +16,7 @@ from imgui_bundle import imgui
 
 from app import math3d
 from app.settings import Setting
+from app.ui.fit import text_disabled_wrapped
 
 SIZE_PRESETS = ((1280, 720), (1920, 1200), (2560, 1600))
 FOLLOW_WINDOW = "window size"
@@ -176,9 +177,7 @@ class Nullable:
         changed, override = imgui.checkbox(f"override scene##{label}", value is not None)
         if not override:
             imgui.same_line()
-            imgui.push_text_wrap_pos(0.0)  # at the panel's right edge, under itself
-            imgui.text_disabled(f"{self.s.key.split('.', 1)[1]}: {format_value(scene_value)} (scene)")
-            imgui.pop_text_wrap_pos()
+            text_disabled_wrapped(f"{self.s.key.split('.', 1)[1]}: {format_value(scene_value)} (scene)")
             return changed, (False, None)
         imgui.indent()
         shown = value if value is not None else scene_value
