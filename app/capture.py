@@ -83,7 +83,7 @@ def capture(ctx, scene, settings, out: str, view: str = "color", with_report: bo
     try:
         data = encode(view_array(renderer, frame, view), view, out)
         atomic_write_bytes(out, data)
-        return report(renderer, frame, settings) if with_report else None
+        return report(renderer, frame, renderer.resolved_settings()) if with_report else None
     finally:
         renderer.release()
 
@@ -94,6 +94,8 @@ def report(renderer, frame, settings) -> dict:
     return {
         "device": describe(renderer.ctx),
         "settings": {k: _jsonable(v) for k, v in settings.as_dict().items()},
+        # every auto setting as it ran on this GPU, and where the value came from (app/profile.py)
+        "auto": auto_report(renderer),
         "passes_run": frame.stats.get("passes_run", []),
         "gpu_ms": {row["pass"]: row["last"] for row in renderer.timings()},
         "gpu_ms_mean": {row["pass"]: row["mean"] for row in renderer.timings()},
@@ -101,6 +103,15 @@ def report(renderer, frame, settings) -> dict:
         "stats": {k: _jsonable(v) for k, v in frame.stats.items() if k != "passes_run"},
         "modeled_texture_cache_hit_rate": modeled_cache(settings),
     }
+
+
+def auto_report(renderer) -> dict:
+    """{"profile": which device profile auto read, "resolved": {key: {"value", "from"}}} of the
+    settings that are auto (``from``: this GPU's profile, a profile of its kind, or the reference)."""
+    res = renderer.resolution
+    return {"profile": str(res.profile.path) if res.profile is not None and res.profile.path else None,
+            "rule": res.describe(), "problems": list(res.problems),
+            "resolved": {k: {"value": _jsonable(v), "from": origin} for k, (v, origin) in renderer.auto_choices().items()}}
 
 
 def modeled_cache(settings) -> dict:

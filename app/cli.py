@@ -33,6 +33,7 @@ COMMANDS = {
     "accuracy": "accuracy",
     "compare": "compare",
     "settings": "settings_doc",
+    "calibrate": "calibrate",
 }
 
 

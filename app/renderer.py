@@ -38,6 +38,7 @@ from app.passes.particles import ParticlesPass
 from app.particles.bounds import ParticleBoundsPass
 from app.shadows.passes import ParticleShadowPass
 from app.passes.shadow_map import ShadowMapPass
+from app.profile import resolution_for, resolve
 from app.particles.lazy import LazyParticles
 from app.particles.simulate import ParticleSimulation
 from app.ssao.passes import SsaoPass
@@ -140,6 +141,8 @@ class Renderer:
         self.shaders = ShaderLibrary(ctx)
         self.timers = GpuTimers(ctx, enabled=timers)
         self.settings = settings.copy()
+        self.resolution = resolution_for(ctx)  # which device profile `auto` reads on this GPU (app/profile.py)
+        self._resolved = (None, -1, None, {})  # (settings object, its version, resolved copy, origins)
         self.scene = scene
         self.camera = OrbitCamera.from_scene(scene)
         self.frame_index = 0
@@ -198,11 +201,26 @@ class Renderer:
         return self._particle_system
 
     # -- the frame --------------------------------------------------------------------------
+    def resolved_settings(self) -> Settings:
+        """``settings`` with every ``auto`` resolved for this GPU: what the passes run
+        (cached while the settings object and its edit count stay the same)."""
+        s = self.settings
+        held, version, resolved, _ = self._resolved
+        if held is not s or version != s.version:
+            resolved, origins = resolve(s, self.resolution)
+            self._resolved = (s, s.version, resolved, origins)
+        return resolved
+
+    def auto_choices(self) -> dict:
+        """{key: (value, origin)} of the keys that are auto now ("profile", "kind" or "reference")."""
+        self.resolved_settings()
+        return dict(self._resolved[3])
+
     def render(self, time: float | None = None) -> Frame:
         """One frame. Its simulate step writes the particles on the GPU; ``frame.particles`` is
         their numpy reference, evaluated only if a consumer asks (app/particles/lazy.py), into
         the particle system's own arrays: valid until the next render (copy them to keep them)."""
-        s = self.settings
+        s = self.resolved_settings()
         t = s["render.time"] if time is None else float(time)
         size = tuple(s["render.size"])
         self.timers.begin_frame()

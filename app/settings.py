@@ -31,6 +31,7 @@ class Setting:
     hi: float | None = None
     choices: tuple = ()
     nullable: bool = False  # None = "as the scene says"
+    auto: bool = False  # "auto": resolved per GPU from its device profile (app/profile.py)
 
     @property
     def group(self) -> str:
@@ -38,7 +39,7 @@ class Setting:
 
     def allowed(self) -> str:
         if self.kind == "choice":
-            text = " | ".join(str(c) for c in self.choices)
+            text = " | ".join(str(c) for c in self.choices if not (self.auto and c == "auto"))
         elif self.kind == "bool":
             text = "true | false"
         elif self.kind == "size":
@@ -49,12 +50,16 @@ class Setting:
             text = f"{self.kind} in [{_fmt(self.lo)}, {_fmt(self.hi)}]"
         if self.nullable:
             text += " (or unset: as the scene says)"
+        if self.auto:
+            text = "auto | " + text
         return text
 
     def parse(self, value: Any, where: str = "") -> Any:
         """Turn a TOML value or a --set string into a checked value, or raise SettingsError."""
         if value is None and self.nullable:
             return None
+        if self.auto and isinstance(value, str) and value.strip().lower() == "auto":
+            return "auto"
         try:
             out = _PARSERS[self.kind](self, value)
         except (TypeError, ValueError, OverflowError):
@@ -177,21 +182,21 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("render.animate", "bool", True, "In the window, advance scene time in real time.", None, None),
     Setting("render.exposure", "float", 1.0, "Linear exposure applied before the sRGB output.", 0.01, 16.0),
     Setting("render.shadow_map_size", "choice", 2048, "Opaque shadow map resolution (square).", choices=(512, 1024, 2048, 4096)),
-    Setting("render.gbuffer_path", "choice", "fragment", "How the G-buffer of the opaque receivers is made: fragment (the mesh rasterized into its four targets, 36 bytes a pixel through the raster back end) or compute (a visibility buffer: the same draw writes the depth and each pixel's triangle index, then one invocation per pixel, work groups of render.screen_group_shape, intersects its ray with that triangle and stores the four targets; the same coverage and depth, values within rounding). Fragment until `psmlab bench --suite screen` on the H100 measures which is faster (pending).", choices=("fragment", "compute")),
-    Setting("render.composite_path", "choice", "fragment", "How the composite (the lighting of the opaque receivers) runs: fragment (a full-screen triangle) or compute (one invocation per pixel, work groups of render.screen_group_shape); one shader body, shaders/scene/composite.glsl, the same image. The default is fragment until `psmlab bench --suite screen` on the H100 measures which is faster (pending).", choices=("fragment", "compute")),
-    Setting("render.output_path", "choice", "fragment", "How the output pass (exposure, tone map, sRGB) runs: fragment or compute, as render.composite_path; one shader body, shaders/scene/output.glsl, the same image. Fragment until the H100 bench decides (pending).", choices=("fragment", "compute")),
-    Setting("render.screen_group_shape", "choice", "8x8", "Work-group shape (W x H invocations) of the compute paths of render.gbuffer_path, render.composite_path and render.output_path; the screen bench sweeps every shape. Fragment paths ignore it.", choices=("8x8", "16x8", "16x16")),
+    Setting("render.gbuffer_path", "choice", "auto", "How the G-buffer of the opaque receivers is made: fragment (the mesh rasterized into its four targets, 36 bytes a pixel through the raster back end) or compute (a visibility buffer: the same draw writes the depth and each pixel's triangle index, then one invocation per pixel, work groups of render.screen_group_shape, intersects its ray with that triangle and stores the four targets; the same coverage and depth, values within rounding). auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=('fragment', 'compute'), auto=True),
+    Setting("render.composite_path", "choice", "auto", "How the composite (the lighting of the opaque receivers) runs: fragment (a full-screen triangle) or compute (one invocation per pixel, work groups of render.screen_group_shape); one shader body, shaders/scene/composite.glsl, the same image. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=('fragment', 'compute'), auto=True),
+    Setting("render.output_path", "choice", "auto", "How the output pass (exposure, tone map, sRGB) runs: fragment or compute, as render.composite_path; one shader body, shaders/scene/output.glsl, the same image. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=('fragment', 'compute'), auto=True),
+    Setting("render.screen_group_shape", "choice", "auto", "Work-group shape (W x H invocations) of the compute paths of render.gbuffer_path, render.composite_path and render.output_path; the screen bench sweeps every shape. Fragment paths ignore it. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=('8x8', '16x8', '16x16'), auto=True),
     # Particles (None: as the scene's emitters say)
     Setting("particles.count", "int", None, "Total particle count, shared among the scene's emitters in their proportions.", 0, MAX_PARTICLES, nullable=True),
     Setting("particles.radius", "float", None, "Particle radius in world units, for every emitter.", 1e-4, 100.0, nullable=True),
     Setting("particles.alpha", "float", None, "Peak particle opacity, for every emitter (alpha*(1-(d/r)^2)^2).", 0.0, 1.0, nullable=True),
     Setting("particles.seed", "int", None, "Random seed; emitter i uses seed + i.", 0, 2**31 - 1, nullable=True),
     Setting("particles.lit", "bool", True, "Particles are lit by the sun through the particle shadow (self-shadowing).", None, None),
-    Setting("particles.resolution", "choice", "full", "Where particles are blended: full (into the HDR image, the reference) or off-screen at half / quarter resolution against the nearest opaque depth, composited by a depth-aware upsample (Cantlay, GPU Gems 3 ch. 23).", choices=("full", "half", "quarter")),
+    Setting("particles.resolution", "choice", "auto", "Where particles are blended: full (into the HDR image, the reference) or off-screen at half / quarter resolution against the nearest opaque depth, composited by a depth-aware upsample (Cantlay, GPU Gems 3 ch. 23). auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("full", "half", "quarter"), auto=True),
     Setting("particles.edge_refine", "bool", True, "With particles.resolution half/quarter: the pixels next to an opaque depth edge get the particles re-drawn at full resolution (Cantlay's mixed-resolution edges) instead of the nearest-depth upsample.", None, None),
-    Setting("particles.upsample_path", "choice", "fragment", "How the off-screen particles' upsample (particles.resolution half or quarter: hdr = hdr * T + C, depth-aware) runs: fragment (a blended full-screen triangle) or compute (one invocation per full-res pixel, work groups of render.screen_group_shape, the blend done on the HDR image in place); one shader body, shaders/scene/particles_upsample.glsl. Fragment until `psmlab bench --suite particles` on the H100 measures which is faster (pending).", choices=("fragment", "compute")),
-    Setting("particles.blend", "choice", "raster", "How particles are blended: raster (the sorted draw through the blend unit, the reference) or tiled (a compute pass bins them into 16x16-pixel screen tiles and blends each tile in shared memory, written once, as AMD's GPUParticles sample does); with particles.resolution half/quarter it blends the off-screen target.", choices=("raster", "tiled")),
-    Setting("particles.expand", "choice", "geometry", "How the raster particle draw makes each particle's quad facing the viewer: geometry (one point per particle from the sorted element buffer, expanded by a geometry shader; the reference) or vertex (vertex pulling: 6 vertices per particle as two triangles, no geometry shader and no vertex attributes, each vertex reading its particle's sorted index and record from storage buffers; the same triangles, so the same image up to rounding). On vertex the per-particle shading (the opaque shadow, and the particle shadow with psm.fetch=particle) runs per vertex, 6 times per particle. Geometry is the default until the GPU machine measures the two (`psmlab bench --suite particles`). The compute blend of particles.blend=tiled ignores it; its edge re-draw (particles.edge_refine) is a raster draw and follows it.", choices=("geometry", "vertex")),
+    Setting("particles.upsample_path", "choice", "auto", "How the off-screen particles' upsample (particles.resolution half or quarter: hdr = hdr * T + C, depth-aware) runs: fragment (a blended full-screen triangle) or compute (one invocation per full-res pixel, work groups of render.screen_group_shape, the blend done on the HDR image in place); one shader body, shaders/scene/particles_upsample.glsl. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=('fragment', 'compute'), auto=True),
+    Setting("particles.blend", "choice", "auto", "How particles are blended: raster (the sorted draw through the blend unit, the reference) or tiled (a compute pass bins them into 16x16-pixel screen tiles and blends each tile in shared memory, written once, as AMD's GPUParticles sample does); with particles.resolution half/quarter it blends the off-screen target. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("raster", "tiled"), auto=True),
+    Setting("particles.expand", "choice", "auto", "How the raster particle draw makes each particle's quad facing the viewer: geometry (one point per particle from the sorted element buffer, expanded by a geometry shader; the reference) or vertex (vertex pulling: 6 vertices per particle as two triangles, no geometry shader and no vertex attributes, each vertex reading its particle's sorted index and record from storage buffers; the same triangles, so the same image up to rounding). On vertex the per-particle shading (the opaque shadow, and the particle shadow with psm.fetch=particle) runs per vertex, 6 times per particle. The compute blend of particles.blend=tiled ignores it; its edge re-draw (particles.edge_refine) is a raster draw and follows it. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("geometry", "vertex"), auto=True),
     # Light
     Setting("light.direction", "vec3", None, "Direction the light travels (from the light into the scene), world space.", nullable=True),
     Setting("light.intensity", "float", 3.0, "Sun intensity.", 0.0, 100.0),
@@ -206,14 +211,14 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("psm.fetch", "choice", "pixel", "Where particles fetch their self-shadow: per pixel (the reference); per vertex of the particle's quad tessellated into psm.fetch_grid^2 cells, interpolated across them (the talk: fetch in the domain shader of tessellated particles; particles.blend=tiled draws no quads and fetches per pixel then); or per particle (once, at the centre).", choices=("pixel", "vertex", "particle")),
     Setting("psm.fetch_grid", "choice", 4, "psm.fetch=vertex: cells per side of the tessellated quad, (N+1)^2 shadow fetches a particle.", choices=(2, 4)),
     Setting("psm.memory_budget_mb", "int", 1024, "Refuse PSM sizes whose GPU memory exceeds this budget.", 1, 65536),
-    Setting("psm.voxelize", "choice", "compute", "STEP 2: compute (one workgroup per particle, integer atomics into an optical-depth accumulator; fast where raster units are few, e.g. the H100), raster (the talk's geometry shader + multiplicative blending) or binned (particles binned by 8x8-ray light-space tile and 64-slice chunk, then one workgroup per tile sums its particles in shared memory and writes the propagated PSM once: STEPS 2-3 fused, no accumulator, no clear; memory about the PSM's plus its bins).", choices=("compute", "raster", "binned")),
-    Setting("psm.clear", "choice", "compute", "STEP 1 of psm.voxelize=raster: compute (imageStore of every voxel) or raster (framebuffer clear of the layered array). The compute voxelization clears in its propagation.", choices=("compute", "raster")),
+    Setting("psm.voxelize", "choice", "auto", "STEP 2: compute (one workgroup per particle, integer atomics into an optical-depth accumulator; fast where raster units are few, e.g. the H100), raster (the talk's geometry shader + multiplicative blending) or binned (particles binned by 8x8-ray light-space tile and 64-slice chunk, then one workgroup per tile sums its particles in shared memory and writes the propagated PSM once: STEPS 2-3 fused, no accumulator, no clear; memory about the PSM's plus its bins). auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("compute", "raster", "binned"), auto=True),
+    Setting("psm.clear", "choice", "auto", "STEP 1 of psm.voxelize=raster: compute (imageStore of every voxel) or raster (framebuffer clear of the layered array). The compute voxelization clears in its propagation. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("compute", "raster"), auto=True),
     Setting("psm.keep_local", "bool", False, "Keep a copy of the voxelized local transmittances before propagation (debug view; costs a copy and its memory).", None, None),
     # Fourier opacity mapping (psm.mode=fom, app/shadows/fom/)
     Setting("fom.coefficients", "int", 4, "psm.mode=fom: Fourier terms K of the optical-depth density along each light ray (2K + 1 float32 values a texel).", 1, 8),
     Setting("fom.window", "choice", "hanning", "psm.mode=fom: window factors on the series against ringing: none, hanning (Jansen & Bavoil 2010) or lanczos (sinc).", choices=("none", "hanning", "lanczos")),
     Setting("fom.resolution", "choice", 256, "psm.mode=fom: map width = height in texels.", choices=(32, 64, 128, 256, 512, 1024)),
-    Setting("psm.map_accumulate", "choice", "raster", "psm.mode=fom or moments: how the 2D depth-function map is summed: raster (one light-facing quad per particle, additive float blending on the raster units) or binned (particles binned by 8x8-texel light-space tile, then one workgroup per tile sums its particles' values in 64-bit fixed point in registers and writes each texel once: no blending, no clear, bit-identical whatever order the GPU runs particles in; memory the map's plus its bins).", choices=("raster", "binned")),
+    Setting("psm.map_accumulate", "choice", "auto", "psm.mode=fom or moments: how the 2D depth-function map is summed: raster (one light-facing quad per particle, additive float blending on the raster units) or binned (particles binned by 8x8-texel light-space tile, then one workgroup per tile sums its particles' values in 64-bit fixed point in registers and writes each texel once: no blending, no clear, bit-identical whatever order the GPU runs particles in; memory the map's plus its bins). auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("raster", "binned"), auto=True),
     # Moment-based transmittance (psm.mode=moments, app/shadows/moments/)
     Setting("moments.basis", "choice", "power", "psm.mode=moments: power moments of depth (Peters et al. 2016) or trigonometric moments of depth on the circle, outside MBOIT's wrapping zone (Muenstermann et al. 2018).", choices=("power", "trigonometric")),
     Setting("moments.count", "choice", 4, "psm.mode=moments: moments a texel stores besides the optical depth: 4 or 8 (power: b_1..b_count; trigonometric: count / 2 complex moments). 8 resolve 4 layers on a ray exactly where 4 resolve 2.", choices=(4, 8)),
@@ -225,12 +230,12 @@ SCHEMA: tuple[Setting, ...] = (
     # SSAO
     Setting("ssao.enabled", "bool", True, "Screen-space ambient occlusion on the opaque receivers.", None, None),
     Setting("ssao.interleave", "choice", 4, "1: full-res jittered (the talk's 'before'); 2 or 4: NxN interleaved rendering.", choices=(1, 2, 4)),
-    Setting("ssao.path", "choice", "compute", "compute: compute shaders (the default: measured fastest at equal output on the GPU machine, 4x4 at 2560x1600 0.157 ms against raster's 4.179 ms on the H100, docs/benchmarks.md run 3; the images agree within 2e-3); raster: fragment shaders and MRTs as in the talk.", choices=("raster", "compute")),
-    Setting("ssao.layer_fetch", "choice", "texture", "How the compute path's interleaved AO step reads the deinterleaved depth: texture (texelFetch of the layer array, the texture units) or buffer (storage-buffer loads, the load/store units). Raster and full-res ignore it.", choices=("texture", "buffer")),
-    Setting("ssao.fused_interleave", "bool", False, "Compute path, 2x2/4x4: the AO step stores each layer texel straight to its full-res pixel (STEP 3 folded in: one dispatch fewer, no AO layers, so no ssao.ao_layers view).", None, None),
-    Setting("ssao.normal_fetch", "choice", "layers", "Where the interleaved AO step reads a pixel's normal: layers (deinterleaved with the depth as RGBA16F, the G-buffer's values, so a layer's AO step reads nothing full-res; issue 14), layers_oct (the same, 32-bit octahedral: half the bytes, the direction within ~1e-4 rad) or full (the full-res normal buffer, the stride-N fetch of before, kept to compare). Full-res ignores it.", choices=("layers", "layers_oct", "full")),
-    Setting("ssao.group_shape", "choice", "auto", "Compute AO step's work-group shape, W x H invocations (auto: app/ssao/params.py TUNED_GROUP_SHAPE for the interleave factor; the bench sweeps the others). Raster ignores it.", choices=("auto", "8x4", "8x8", "16x4", "16x8", "32x2", "32x4")),
-    Setting("ssao.sample_order", "choice", "auto", "Order of a pixel's samples in the offset table: spiral (the Vogel index, inner first), rows (by offset y, then x), angle (around the disk). The same samples: only the fetch order (and the sum's rounding) changes. auto: app/ssao/params.py TUNED_SAMPLE_ORDER for the interleave factor.", choices=("auto", "spiral", "rows", "angle")),
+    Setting("ssao.path", "choice", "auto", "compute: compute shaders; raster: fragment shaders and MRTs as in the talk. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("raster", "compute"), auto=True),
+    Setting("ssao.layer_fetch", "choice", "auto", "How the compute path's interleaved AO step reads the deinterleaved depth: texture (texelFetch of the layer array, the texture units) or buffer (storage-buffer loads, the load/store units). Raster and full-res ignore it. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("texture", "buffer"), auto=True),
+    Setting("ssao.fused_interleave", "bool", "auto", "Compute path, 2x2/4x4: the AO step stores each layer texel straight to its full-res pixel (STEP 3 folded in: one dispatch fewer, no AO layers, so no ssao.ao_layers view). auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", None, None, auto=True),
+    Setting("ssao.normal_fetch", "choice", "auto", "Where the interleaved AO step reads a pixel's normal: layers (deinterleaved with the depth as RGBA16F, the G-buffer's values, so a layer's AO step reads nothing full-res; issue 14), layers_oct (the same, 32-bit octahedral: half the bytes, the direction within ~1e-4 rad: a trade auto never takes) or full (the full-res normal buffer, the stride-N fetch of before). Full-res ignores it. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("layers", "layers_oct", "full"), auto=True),
+    Setting("ssao.group_shape", "choice", "auto", "Compute AO step's work-group shape, W x H invocations, chosen per interleave factor (the same AO; the bench sweeps every shape). Raster ignores it. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("auto", "8x4", "8x8", "16x4", "16x8", "32x2", "32x4"), auto=True),
+    Setting("ssao.sample_order", "choice", "auto", "Order of a pixel's samples in the offset table: spiral (the Vogel index, inner first), rows (by offset y, then x), angle (around the disk). The same samples: only the fetch order (and the sum's rounding) changes; chosen per interleave factor. auto (the default): this GPU's device profile picks (app/profile.py; `psmlab calibrate`).", choices=("auto", "spiral", "rows", "angle"), auto=True),
     Setting("ssao.radius_px", "float", 128.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
     Setting("ssao.samples", "int", 16, "Samples per pixel.", 4, 32),
     Setting("ssao.intensity", "float", 1.0, "AO strength.", 0.0, 4.0),
@@ -257,6 +262,7 @@ class Settings:
 
     def __init__(self, values: dict[str, Any] | None = None):
         self._values = {s.key: s.default for s in SCHEMA}
+        self.version = 0  # counts edits, so a consumer can cache what it derives (app/profile.py's resolution)
         if values:
             self.update(values)
 
@@ -272,6 +278,7 @@ class Settings:
 
     def set(self, key: str, value: Any, where: str = "") -> None:
         self._values[key] = lookup(key, where).parse(value, where)
+        self.version += 1
 
     __setitem__ = set
 
@@ -279,6 +286,7 @@ class Settings:
         """All or nothing: a refused value leaves every key as it was."""
         parsed = {k: lookup(k, where).parse(v, where) for k, v in values.items()}
         self._values.update(parsed)
+        self.version += 1
 
     def copy(self) -> "Settings":
         out = Settings()

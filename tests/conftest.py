@@ -22,6 +22,17 @@ def pytest_addoption(parser):
     parser.addoption("--regen-images", action="store_true", help="rewrite tests/images/*.png from this run")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _no_user_profiles(tmp_path_factory):
+    """The user's own device profiles (``$XDG_CONFIG_HOME/psmlab/profiles``) never reach a test:
+    ``auto`` resolves from the profiles psmlab ships, as on a fresh machine (app/profile.py)."""
+    from app.profile import forget_cached
+
+    os.environ["XDG_CONFIG_HOME"] = str(tmp_path_factory.mktemp("xdg-config"))
+    forget_cached()
+    yield
+
+
 @pytest.fixture(scope="session")
 def gl_session():
     from app.gpu.context import create_headless_context

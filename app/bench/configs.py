@@ -17,6 +17,7 @@ from app import DEFAULT_SCENE, SCENE_DIR
 from app.bench.talk import talk_figures
 from app.commands.common import user_layer
 from app.scene import load_scene
+from app.profile import AUTO, PATH_KEY_BY_NAME, resolve
 from app.settings import SCHEMA_BY_KEY, layered_settings
 from app.shadows.moments.reconstruction import variant_label
 
@@ -25,6 +26,7 @@ TALK = talk_figures()
 SUITES = ("psm", "ssao", "particles", "screen", "frame", "cpu")
 SPARSE_SCENE = SCENE_DIR / "sparse.toml"
 # Scenes made to break the 2D depth-function maps (issue 15): FOM rings on sheets, moments leak on layers.
+PLUME_SCENE = SCENE_DIR / "plume.toml"
 BREAK_SCENES = {"sheets": SCENE_DIR / "sheets.toml", "layers": SCENE_DIR / "layers.toml"}
 
 DEFAULT_FRAMES = 100
@@ -373,7 +375,23 @@ def frame_configs(quick: bool) -> list[Config]:
     rows = [(load, path) for load in loads for path in paths]
     # last, so a cut run loses these first: the full-res raster and tiled frames with the screen passes on compute
     rows += [(load, {**path, **FRAME_SCREEN_COMPUTE}) for load in loads for path in FRAME_PATHS[:2]]
-    return [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items())) for load, path in rows]
+    return demo_configs(quick) + [Config("frame", "default", tuple({**fixed, **load, "render.size": size, **path}.items()))
+                                  for load, path in rows]
+
+
+# The frame a user gets (issue 30's targets): `make run`'s settings, every path key auto (resolved
+# from this GPU's profile), at FRAME_SIZE: the default scene as it is, with 1M particles of radius
+# 0.05, and the plume scene; measured first, so a cut run keeps them.
+DEMO_SCENES = ("demo", "plume")
+DEMO_LOADS = (("demo", {}), ("demo", {"particles.count": 1_000_000, "particles.radius": 0.05}), ("plume", {}))
+
+
+def demo_configs(quick: bool) -> list[Config]:
+    auto = {k: AUTO for k in PATH_KEY_BY_NAME}
+    size = (97, 61) if quick else FRAME_SIZE
+    loads = DEMO_LOADS[:1] if quick else DEMO_LOADS
+    extra = {"psm.resolution": 64, "psm.depth": 32} if quick else {}
+    return [Config("frame", scene, tuple({**auto, **extra, **load, "render.size": size}.items())) for scene, load in loads]
 
 
 def cpu_counts(quick: bool) -> tuple:
@@ -414,8 +432,8 @@ def label_of(values: dict, suite: str, scene: str) -> str:
         fetch = " buffer-loads" if variant and v("ssao.layer_fetch") == "buffer" else ""
         fetch += " fused" if variant and v("ssao.fused_interleave") else ""
         fetch += {"full": " full-res-normals", "layers_oct": " oct-normals"}.get(v("ssao.normal_fetch"), "") if n > 1 else ""
-        fetch += f" group-{v('ssao.group_shape')}" if v("ssao.path") == "compute" and v("ssao.group_shape") != "auto" else ""
-        fetch += f" order-{v('ssao.sample_order')}" if v("ssao.sample_order") != "auto" else ""
+        fetch += f" group-{v('ssao.group_shape')}" if v("ssao.path") == "compute" and not at_reference(values, "ssao.group_shape") else ""
+        fetch += f" order-{v('ssao.sample_order')}" if not at_reference(values, "ssao.sample_order") else ""
         return f"{w}x{h} {mode} {v('ssao.path')}{fetch} r{v('ssao.radius_px'):g} s{v('ssao.samples')}"
     if suite == "screen":
         w, h = v("render.size")
@@ -433,7 +451,10 @@ def label_of(values: dict, suite: str, scene: str) -> str:
               "vertex": f" shadow-per-vertex-{v('psm.fetch_grid')}x{v('psm.fetch_grid')}"}.get(v("psm.fetch"), "")
     screen = f" screen-compute-{v('render.screen_group_shape')}" if any(v(k) == "compute" for k in SCREEN_PATH_KEYS) else ""
     screen += " upsample-compute" if v("particles.upsample_path") == "compute" and res != "full" else ""
-    return f"{v('particles.count')} particles{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}{screen}"
+    count = f"{scene} scene, auto paths:" if scene in DEMO_SCENES else f"{v('particles.count')} particles"
+    if scene in DEMO_SCENES and v("particles.count") is not None:
+        count = f"{scene} scene {v('particles.count')} particles, auto paths:"
+    return f"{count}{radius} {w}x{h} {res}-res{refine}{tiled}{quads}{shadow}{screen}"
 
 
 class BenchScenes:
@@ -444,11 +465,27 @@ class BenchScenes:
         self.args = args
         main = Path(getattr(args, "scene", None) or DEFAULT_SCENE)
         self.scenes = {"default": load_scene(main), "dense": load_scene(main), "sparse": load_scene(SPARSE_SCENE),
+                       "demo": load_scene(main), "plume": load_scene(PLUME_SCENE),
                        **{name: load_scene(path) for name, path in BREAK_SCENES.items()}}
 
-    def settings(self, cfg: Config):
-        return layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,
-                                sweep_where=f"bench {cfg.suite} sweep", **user_layer(self.args))
+    def settings(self, cfg: Config, resolution=None):
+        """The configuration's settings with no ``auto`` left: a key the sweep (or ``--set``) says
+        ``auto`` resolves for this GPU (``resolution``, app/profile.py); one left at its default
+        ``auto`` takes its reference path, so a suite measures what it names whatever the GPU."""
+        layered = layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,
+                                   sweep_where=f"bench {cfg.suite} sweep", **user_layer(self.args))
+        asked = {k for k, v in cfg.values.items() if v == AUTO}
+        asked |= {a.split("=", 1)[0].strip() for a in user_layer(self.args).get("assignments", ())
+                  if "=" in a and a.split("=", 1)[1].strip().lower() == AUTO}
+        out, _ = resolve(layered, resolution, only=asked)
+        return resolve(out, None)[0]
+
+
+def at_reference(values: dict, key: str) -> bool:
+    """Whether a row's per-interleave key (ssao.group_shape, ssao.sample_order) is its reference:
+    "auto" in a document written before auto resolved per GPU, or the reference value itself."""
+    v = values.get(key)
+    return v == AUTO or v == PATH_KEY_BY_NAME[key].reference_for(values)
 
 
 def json_value(v):

@@ -77,7 +77,30 @@ def frame_targets(doc: dict) -> list[dict]:
         out.append(limit_row(f"Whole frame, {_load_text(load)} at {FRAME_SIZE[0]}x{FRAME_SIZE[1]}: fastest path at mean "
                           f"error <= {PATH_ERROR_LIMIT_255:g}/255", best, "gpu.total", FRAME_LIMIT_MS,
                           f"full-res raster draw here: {fmt_ms(scope_ms(ref, 'gpu.total'))} ms"))
+    for scene, count, most, before in DEMO_LIMITS:
+        c = next((c for c in doc["configs"] if c["suite"] == "frame" and c["scene"] == scene and c.get("scopes")
+                  and c["settings"].get("particles.count") == count
+                  and tuple(c["settings"]["render.size"]) == FRAME_SIZE), None)
+        what = f"{scene} scene" + (f", {count_text(count)} particles r=0.05" if count else "")
+        out.append(limit_row(f"The frame a user gets ({what}, every path auto) at {FRAME_SIZE[0]}x{FRAME_SIZE[1]}, "
+                             "outer (the frame's own GPU time)", c, "frame.gpu", most, before))
     return out
+
+
+# issue 30: (scene, particles.count, most ms of the whole frame's own GPU time, what it was)
+DEMO_LIMITS = (("demo", None, 2.5, "12.8 ms with the defaults of a91cc85 (H200, 2026-12-25, outer query)"),
+               ("demo", 1_000_000, 8.0, "28.5 ms with the defaults of a91cc85 (H200, 2026-12-25, outer query)"))
+
+
+UNTIMED_FLAG = 0.03  # a frame whose scopes miss more than this share of its GPU time is flagged
+
+
+def untimed_share(c) -> float | None:
+    """(outer frame - sum of scopes) / outer frame, medians; None where the outer is not measured."""
+    outer, scopes = scope_ms(c, "frame.gpu"), scope_ms(c, "gpu.total")
+    if not outer or scopes is None:
+        return None
+    return (outer - scopes) / outer
 
 
 def _alone(c, scope) -> str:
@@ -89,13 +112,24 @@ def frame_table(doc: dict) -> list[str]:
     rows = [c for c in doc["configs"] if c["suite"] == "frame"]
     if not rows:
         return []
-    out = section("Whole frame by particle path (frame suite)", "configuration", "frame ms>", "without the draw ms>",
-                  "particles' path ms>", "bounds + fit + sort ms>", "mean error /255>", "sum of passes alone ms>")
+    out = section("Whole frame by particle path (frame suite)", "configuration", "frame ms (outer)>", "sum of scopes ms>",
+                  "untimed>", "without the draw ms>", "particles' path ms>", "bounds + fit + sort ms>",
+                  "mean error /255>", "sum of passes alone ms>")
+    flagged = []
     for c in rows:
         alone = sum(s["median_ms"] for s in (c.get("scopes_serialized") or {}).values() if s.get("median_ms") is not None)
-        out.append(row(c["label"], cell(c, "gpu.total"), cell(c, "frame.without_draw"), cell(c, "particles.path"),
+        gap = untimed_share(c)
+        if gap is not None and gap > UNTIMED_FLAG:
+            flagged.append(c["label"])
+        out.append(row(c["label"], cell(c, "frame.gpu"), cell(c, "gpu.total"),
+                       "—" if gap is None else f"{gap:.1%}" + (" **(over 3%)**" if gap > UNTIMED_FLAG else ""),
+                       cell(c, "frame.without_draw"), cell(c, "particles.path"),
                        cell(c, "particles.steps"), fmt(path_error(c), ".2f"),
                        fmt_ms(alone) if c.get("scopes_serialized") else "—"))
+    out += ["", "Frame ms (outer): the frame's own GPU time, from its first command to its last (two GL_TIMESTAMP "
+            "queries a frame, app/gpu/timers.py), beside the sum of its pass scopes; untimed: the share of the "
+            "frame no scope holds (work outside every scope, or the GPU idle waiting for the CPU)"
+            + (f"; over {UNTIMED_FLAG:.0%} in: {', '.join(flagged)}." if flagged else ".")]
     out += ["", "Per pass, pipelined (median of its timer scope in the running frame) and alone (the GPU idle "
             "before each scope): of each load's full-res raster row.", ""]
     for c in (r for r in rows if _is_reference(r) and r.get("scopes")):

@@ -4,7 +4,9 @@ number formats that the targets and the tables share, and the Markdown cells and
 tables.md (app/bench/report.py, particle_paths.py, frame_suite.py)."""
 from __future__ import annotations
 
-from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, json_value
+from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, at_reference, json_value
+
+PER_INTERLEAVE = ("ssao.group_shape", "ssao.sample_order")  # "auto" in a query: the reference, as at_reference says
 
 
 def find_config(doc: dict, suite: str, scene: str | None = None, **swept) -> dict | None:
@@ -14,7 +16,8 @@ def find_config(doc: dict, suite: str, scene: str | None = None, **swept) -> dic
     for c in doc["configs"]:
         if c["suite"] != suite or (scene is not None and c["scene"] != scene) or not c.get("scopes"):
             continue
-        if all(c["settings"].get(k) == v for k, v in want.items()):
+        if all(c["settings"].get(k) == v or (k in PER_INTERLEAVE and v == "auto" and at_reference(c["settings"], k))
+               for k, v in want.items()):
             return c
     return None
 

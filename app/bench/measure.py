@@ -24,6 +24,7 @@ from app.bench.configs import (COUNTED_SUITES, PARTICLE_STEPS, PATH_STEPS, Confi
 from app.bench.stats import frame_sums, percentiles
 from app.errors import PsmlabError
 from app.gpu.timers import GpuTimers
+from app.profile import resolution_for
 from app.renderer import Renderer
 
 
@@ -168,7 +169,7 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
     seen = set()
     try:
         for cfg in configs:
-            settings = scenes.settings(cfg)
+            settings = scenes.settings(cfg, resolution_for(ctx))
             scene = scenes.scenes[cfg.scene]
             fingerprint = (cfg.scene, tuple(sorted((k, str(v)) for k, v in settings.as_dict().items())))
             if fingerprint in seen:  # a --set collapsed this configuration onto an earlier one
@@ -186,6 +187,9 @@ def run_gpu_suite(ctx, suite: str, configs: list, scenes: BenchScenes, run: Benc
                     renderer.settings = settings
                 samples, frame = timed_frames(renderer, run.frames, run.warmup)
                 add_timings(row, samples)
+                outer = list(renderer.timers.frame_stats.samples)  # the frames' own GPU time (timestamps)
+                if outer:
+                    row["totals"]["frame.gpu"] = percentiles(outer)
                 row["passes_run"] = list(frame.stats.get("passes_run", []))
                 row["memory_bytes"] = frame.stats.get("psm.memory_bytes")
                 # the particle paths' own buffers (sort, off-screen targets, tiled bins), by stat name

@@ -14,6 +14,13 @@ draw overlaps, a barrier's drain) is counted in it, and the sum of the scopes is
 scope wait for the GPU to go idle (``ctx.finish()``) before it begins: each then times its own
 commands, at the cost of the overlap between passes that a real frame has.
 
+The frame itself is timed too, by two GL_TIMESTAMP queries (glQueryCounter) a frame, at
+``begin_frame`` and ``end_frame``: the GPU's time from the first command of the frame to its
+last, whatever ran between the scopes or the GPU idled for. It does not nest with the scopes'
+TIME_ELAPSED queries (a timestamp is no begin/end query), so ``frame_stats`` holds the frame's
+own GPU time with the scopes on, and ``untimed_ms`` says how much of it no scope holds (work
+outside every scope, or the GPU waiting for the CPU): the gap a sum of the scopes would hide.
+
 ``GpuTimers(ctx, count_samples=True)`` (the bench's fill-rate frames) also counts, per scope,
 the samples that passed the depth test and reached the framebuffer (GL_SAMPLES_PASSED in the
 same query object as the timer): a raster step's fragments written or blended, 0 for compute.
@@ -21,6 +28,7 @@ Its rings come from a pool of their own, so the plain timers never carry the ext
 """
 from __future__ import annotations
 
+import ctypes
 import time
 import weakref
 from collections import deque
@@ -96,6 +104,43 @@ class _Scope:
 
 _NO_SCOPE = nullcontext()
 
+GL_TIMESTAMP = 0x8E28
+GL_QUERY_RESULT = 0x8866
+GL_QUERY_RESULT_AVAILABLE = 0x8867
+_GEN = ctypes.CFUNCTYPE(None, ctypes.c_int, ctypes.POINTER(ctypes.c_uint))
+_COUNTER = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint)
+_RESULT = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_uint64))
+
+
+class _FrameClock:
+    """RING pairs of GL_TIMESTAMP queries: the frame's first and last GPU timestamps (moderngl has
+    no timestamp query; the context's own loader gives glQueryCounter). Pooled per context."""
+
+    def __init__(self, ctx):
+        load = ctx.mglo._context.load_opengl_function
+        names = [load(n) for n in ("glGenQueries", "glQueryCounter", "glGetQueryObjectui64v")]
+        if not all(names):
+            raise RuntimeError("no glQueryCounter (ARB_timer_query, core since OpenGL 3.3)")
+        gen, self._counter, self._result = _GEN(names[0]), _COUNTER(names[1]), _RESULT(names[2])
+        ids = (ctypes.c_uint * (2 * RING))()
+        gen(2 * RING, ids)
+        self.begin_ids, self.end_ids = list(ids[:RING]), list(ids[RING:])
+        self.pending = [None] * RING
+        self._value = ctypes.c_uint64(0)
+
+    def stamp(self, query_id: int) -> None:
+        self._counter(query_id, GL_TIMESTAMP)
+
+    def elapsed_ms(self, slot: int) -> float:
+        """The slot's frame in ms (waits for the GPU if it has not reached the frame's end)."""
+        self._result(self.begin_ids[slot], GL_QUERY_RESULT, ctypes.byref(self._value))
+        t0 = self._value.value
+        self._result(self.end_ids[slot], GL_QUERY_RESULT, ctypes.byref(self._value))
+        return (self._value.value - t0) / 1e6
+
+
+_CLOCKS: "weakref.WeakKeyDictionary[moderngl.Context, list[_FrameClock]]" = weakref.WeakKeyDictionary()
+
 
 # per context: (timer rings, timer + samples-passed rings)
 _POOLS: "weakref.WeakKeyDictionary[moderngl.Context, tuple[list[_Ring], list[_Ring]]]" = weakref.WeakKeyDictionary()
@@ -127,13 +172,52 @@ class GpuTimers:
         self.cpu_ms: deque = deque(maxlen=HISTORY)
         self._cpu_t0 = 0.0
         self._pool: list[_Ring] = _context_pool(ctx, count_samples) if enabled else []
+        self.frame_stats = ScopeStats("frame")  # the frame's own GPU time (GL_TIMESTAMP pair)
+        self._clock: _FrameClock | None = None
+        if enabled:
+            clocks = _CLOCKS.setdefault(ctx, [])
+            self._clock = clocks.pop() if clocks else _FrameClock(ctx)
+            self._clock.pending = [None] * RING
 
     def begin_frame(self):
         self._cpu_t0 = time.perf_counter()
+        clock = self._clock
+        if clock is not None:
+            slot = self.frame % RING
+            self._collect_frame(slot)
+            clock.stamp(clock.begin_ids[slot])
 
     def end_frame(self):
+        clock = self._clock
+        if clock is not None:
+            slot = self.frame % RING
+            clock.stamp(clock.end_ids[slot])
+            clock.pending[slot] = self.frame
         self.cpu_ms.append((time.perf_counter() - self._cpu_t0) * 1e3)
         self.frame += 1
+
+    def _collect_frame(self, slot: int) -> None:
+        f = self._clock.pending[slot]
+        if f is not None:
+            self._clock.pending[slot] = None
+            ms = self._clock.elapsed_ms(slot)
+            if 0 <= ms < 4294.967295:  # llvmpipe's invalid reads, as the scopes'
+                self.frame_stats.add(ms, f)
+
+    def frame_summary(self, window: int = 60) -> dict:
+        """The frame's own GPU time (first to last command), as a scope's summary."""
+        return self.frame_stats.summary(window)
+
+    def untimed_ms(self, window: int = 60) -> float | None:
+        """The frame's mean GPU time less the sum of the means of the scopes timed in the same
+        ``window`` frames: what no scope holds (a scope that ran in only some of them counts its
+        own mean, so this is an estimate there). None before both are measured."""
+        frame = self.frame_stats.summary(window)
+        scopes = [st.summary(window)["mean"] for st in self.stats.values()
+                  if st.samples and st.last_frame >= self.frame - window]
+        if not frame["n"] or not scopes:
+            return None
+        return frame["mean"] - fsum(scopes)
 
     def scope(self, name: str):
         """Context manager timing its block as scope ``name`` (nothing when disabled)."""
@@ -176,6 +260,9 @@ class GpuTimers:
 
     def drain(self):
         """Read every pending query (call after ctx.finish(); this may wait for the GPU)."""
+        if self._clock is not None:
+            for slot in sorted(range(RING), key=lambda s: self._clock.pending[s] if self._clock.pending[s] is not None else -1):
+                self._collect_frame(slot)
         for name, ring in self._rings.items():
             for slot in sorted(range(RING), key=lambda s: ring.pending[s] if ring.pending[s] is not None else -1):
                 self._collect(name, ring, slot)
@@ -191,7 +278,10 @@ class GpuTimers:
         return [(n, self.stats[n].summary(window)) for n in self.order if live(self.stats[n])]
 
     def forget(self, prefix: str = ""):
-        """Drop scopes (e.g. after a pass is reconfigured) so stale numbers are not shown."""
+        """Drop scopes (e.g. after a pass is reconfigured) so stale numbers are not shown; with no
+        prefix, the frame's own times too."""
+        if not prefix:
+            self.frame_stats = ScopeStats("frame")
         for n in [n for n in self.order if n.startswith(prefix)]:
             self._pool.append(self._rings.pop(n))
             self.stats.pop(n)
@@ -200,3 +290,6 @@ class GpuTimers:
     def release(self):
         self._pool.extend(self._rings.values())
         self._rings.clear()
+        if self._clock is not None:
+            _CLOCKS.setdefault(self.ctx, []).append(self._clock)
+            self._clock = None

@@ -17,7 +17,8 @@ from imgui_bundle import imgui, implot
 from app import SCENE_DIR
 from app.errors import PsmlabError
 from app.scene import Scene, load_scene
-from app.settings import GROUPS, SCHEMA, Settings
+from app.profile import PATH_KEY_BY_NAME, PATH_KEYS
+from app.settings import GROUPS, SCHEMA, SCHEMA_BY_KEY, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
 from app.ui.fit import ButtonRow, input_with_button, label_room, shown, text_disabled_wrapped
 from app.ui.widgets import Nullable, SizePicker, widget_for
@@ -58,6 +59,9 @@ class SettingsPanel:
         self.error: str | None = None
         self.stats: dict = {}  # the last frame's Frame.stats, set by the layout
         self._changed_to: Settings | None = None  # draw()'s new settings so far
+        # what auto chose on this GPU, set by the window each frame: ({key: (value, origin)}, Resolution)
+        self.auto_info: tuple[dict, object] | None = None
+        self.notice_dismissed = False  # the once-only "psmlab calibrate would measure this GPU"
 
     @property
     def size_picker(self) -> SizePicker:
@@ -85,17 +89,41 @@ class SettingsPanel:
                 continue
             subgroup = group
             # The header's own keys first, then each technique's (fom.*, moments.*) in schema order.
-            for s in sorted((s for s in SCHEMA if PANEL_GROUP.get(s.group, s.group) == group), key=lambda s: s.group != group):
+            for s in sorted((s for s in SCHEMA if PANEL_GROUP.get(s.group, s.group) == group and s.key not in PATH_KEY_BY_NAME),
+                            key=lambda s: s.group != group):
                 if s.group != subgroup:  # fom.*, moments.*: under a heading, labelled without the prefix
                     subgroup = s.group
                     imgui.separator_text(s.group)
                 self._draw_key(s, settings, scene, window_size, s.key in highlight, (notes or {}).get(s.key))
             if group == "psm" and "psm.memory_bytes" in self.stats:  # every allocation of the technique, bins included
                 text_disabled_wrapped(f"{settings['psm.mode']} GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
+        self._draw_paths(settings, scene, window_size, open_all, highlight, notes)
         imgui.pop_item_width()
         if self.error:
             error_text(self.error)
         return self._changed_to
+
+    def _draw_paths(self, settings, scene, window_size, open_all, highlight, notes):
+        """The path keys (app/profile.py): how each result is computed, not what it is. Collapsed
+        by default; each shows what auto chose on this GPU and the times that decided it."""
+        choices, res = self.auto_info if self.auto_info is not None else ({}, None)
+        if res is not None and not res.measured_here and not self.notice_dismissed:
+            text_disabled_wrapped(res.describe())
+            if imgui.small_button("ok##auto_notice"):
+                self.notice_dismissed = True
+        if open_all:
+            imgui.set_next_item_open(True)
+        if not imgui.collapsing_header("How it is computed (auto paths)"):
+            return
+        if res is not None:
+            text_disabled_wrapped(res.describe())
+        profile = res.profile if res is not None else None
+        for pk in PATH_KEYS:
+            s = SCHEMA_BY_KEY[pk.key]
+            self._draw_key(s, settings, scene, window_size, s.key in highlight, (notes or {}).get(s.key))
+            if pk.key in choices:
+                value, origin = choices[pk.key]
+                text_disabled_wrapped(f"  auto -> {_shown_value(value)} ({origin}){_ms_text(profile, pk, settings)}")
 
     def _draw_key(self, s, settings: Settings, scene: Scene, window_size, highlight: bool, note: str | None):
         widget = self.widgets[s.key]
@@ -127,6 +155,23 @@ class SettingsPanel:
                 self.error = str(exc)
 
 
+def _shown_value(v) -> str:
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def _ms_text(profile, pk, settings) -> str:
+    """'; measured: compute 0.493, fragment 2.236 ms' from the profile's times for ``pk``."""
+    c = profile.choices.get(pk.key) if profile is not None else None
+    if c is None or not c.ms:
+        return ""
+    ms = c.ms
+    if pk.per is not None:
+        ms = ms.get(str(settings[pk.per]), {})
+    if not isinstance(ms, dict) or not ms:
+        return ""
+    return "; measured: " + ", ".join(f"{k} {v:.3f}" for k, v in ms.items() if isinstance(v, (int, float))) + " ms"
+
+
 class TimingsPanel:
     """Per-pass GPU table (last, mean, min, max over ``window`` frames) and a rolling stacked graph.
     ``serialize`` (a checkbox): each pass timed alone, the GPU idle before each scope
@@ -139,6 +184,7 @@ class TimingsPanel:
         self.cpu_ms: deque = deque(maxlen=history)
         self.order: list[str] = []
         self.serialize = False
+        self.frame: tuple[dict, float | None] | None = None  # (the frame's own GPU time summary, untimed ms)
 
     def apply_mode(self, timers) -> bool:
         """Put ``timers`` (a GpuTimers) in this panel's mode; on a change, forget the numbers of
@@ -151,7 +197,8 @@ class TimingsPanel:
         self.cpu_ms.clear()
         return True
 
-    def record(self, rows: list[dict], cpu_ms: float | None):
+    def record(self, rows: list[dict], cpu_ms: float | None, frame=None):
+        self.frame = frame
         self.history.append({r["pass"]: r["last"] for r in rows if r["last"] is not None})
         for r in rows:
             if r["pass"] not in self.order:
@@ -181,7 +228,20 @@ class TimingsPanel:
             imgui.text(f"{total['last']:.3f}")
             imgui.table_next_column()
             imgui.text(f"{total['mean']:.3f}")
+            summary, untimed = self.frame if self.frame is not None else ({}, None)
+            if summary.get("n"):
+                imgui.table_next_row()
+                imgui.table_next_column()
+                imgui.text("frame (outer)")
+                for k in ("last", "mean", "min", "max"):
+                    imgui.table_next_column()
+                    imgui.text(f"{summary[k]:.3f}")
             imgui.end_table()
+        summary, untimed = self.frame if self.frame is not None else ({}, None)
+        if summary.get("n") and untimed is not None:
+            share = untimed / summary["mean"] if summary["mean"] else 0.0
+            text_disabled_wrapped(f"frame (outer): the frame's own GPU time, first command to last (timestamps); "
+                                  f"untimed {untimed:.3f} ms ({share:.0%}): in no pass's scope, or the GPU idle")
         cpu = list(self.cpu_ms)
         if cpu:
             imgui.text_wrapped(f"frame CPU: {cpu[-1]:.2f} ms (mean {np.mean(cpu[-self.window:]):.2f} ms over "

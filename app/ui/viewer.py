@@ -237,7 +237,9 @@ class Viewer:
                 image = self.compare.texture() if self.compare.on else frame["color"]
                 shown = self.blit.fit(image, (0, 0, bw, bh), screen)
         self.shown_rect = ui_rect(shown, self.wnd.size, (bw, bh))
-        self.layout.timings_panel.record(self.renderer.timings(), timers.cpu_ms[-1] if timers.cpu_ms else None)
+        self.layout.timings_panel.record(self.renderer.timings(), timers.cpu_ms[-1] if timers.cpu_ms else None,
+                                         frame=(timers.frame_summary(), timers.untimed_ms()))
+        self.layout.settings_panel.auto_info = (self.renderer.auto_choices(), self.renderer.resolution)
         with timers.scope("ui"):
             self._draw_ui(dt, view, view_image)
             self.ui.render(imgui.get_draw_data(), screen)

@@ -90,6 +90,25 @@ class Combo:
         return list(range(len(self.s.choices)))
 
 
+class AutoCombo(Combo):
+    """A path key (app/profile.py): ``auto`` first, then its values (a bool's as false / true)."""
+
+    def __init__(self, s: Setting):
+        self.s = s
+        self.values = ["auto", *(c for c in ((False, True) if s.kind == "bool" else s.choices) if c != "auto")]
+        self.labels = [str(v).lower() if isinstance(v, bool) else str(v) for v in self.values]
+
+    def draw(self, label, value):
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        return imgui.combo(label, self.labels.index(text), self.labels)
+
+    def write(self, raw: int):
+        return self.values[int(raw)]
+
+    def domain(self):
+        return list(range(len(self.values)))
+
+
 class SizePicker:
     """render.size: the window's own size, a preset of the talk's resolutions, or custom WxH.
 
@@ -221,6 +240,8 @@ _BY_KIND = {"int": Slider, "float": Slider, "bool": Checkbox, "choice": Combo, "
 
 
 def widget_for(s: Setting):
+    if s.auto:
+        return AutoCombo(s)
     try:
         widget = _BY_KIND[s.kind](s)
     except KeyError:
