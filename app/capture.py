@@ -97,6 +97,12 @@ def report(renderer, frame, settings) -> dict:
         # every auto setting as it ran on this GPU, and where the value came from (app/profile.py)
         "auto": auto_report(renderer),
         "passes_run": frame.stats.get("passes_run", []),
+        # pipelined: a scope holds what the GPU did between its two queries, queued work of an earlier
+        # pass included (app/gpu/timers.py); frame_gpu_ms is the frame's own GPU time, first command to last
+        "gpu_ms_mode": "alone (the GPU idle before each scope)" if renderer.timers.serialize else
+                       "pipelined (a scope holds queued work still running when it begins)",
+        "frame_gpu_ms": renderer.timers.frame_summary()["last"],
+        "untimed_ms": renderer.timers.untimed_ms(),
         "gpu_ms": {row["pass"]: row["last"] for row in renderer.timings()},
         "gpu_ms_mean": {row["pass"]: row["mean"] for row in renderer.timings()},
         "cpu_frame_ms": list(renderer.timers.cpu_ms)[-1] if renderer.timers.cpu_ms else None,

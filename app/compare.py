@@ -24,6 +24,7 @@ import numpy as np
 from app.errors import GpuError
 from app.renderer import Renderer
 from app.scene import ParticleSystem, effective_emitters
+from app.profile import resolve
 from app.settings import Settings
 from app.shadows.technique import MIB, technique_class
 
@@ -36,17 +37,19 @@ class BudgetError(GpuError):
     """B's particle shadow does not fit the memory budget beside A's."""
 
 
-def planned_memory_bytes(settings: Settings, scene) -> int:
+def planned_memory_bytes(settings: Settings, scene, resolution=None) -> int:
     """GPU memory the particle shadow of ``settings`` will hold on ``scene``, before anything is
     allocated: its technique's ``planned_memory_bytes`` (app/shadows/technique.py; the bins of
-    the binned paths included) for the particle count the settings give the scene's emitters."""
+    the binned paths included) for the particle count the settings give the scene's emitters,
+    with every auto resolved as ``resolution`` (the renderer's GPU, app/profile.py) says."""
+    settings = resolve(settings, resolution)[0]
     count = ParticleSystem(effective_emitters(scene, settings)).count  # the count only: nothing is evaluated
     return technique_class(settings["psm.mode"]).planned_memory_bytes(settings, int(count))
 
 
-def check_fits_beside(a_bytes: int, b_settings: Settings, budget_mb: int, scene) -> None:
+def check_fits_beside(a_bytes: int, b_settings: Settings, budget_mb: int, scene, resolution=None) -> None:
     """Refuse B when its planned particle-shadow memory and A's exceed ``budget_mb`` together."""
-    need = planned_memory_bytes(b_settings, scene)
+    need = planned_memory_bytes(b_settings, scene, resolution)
     if a_bytes + need > budget_mb * MIB:
         raise BudgetError(f"compare: B does not fit the memory budget beside A: A's particle shadow holds "
                           f"{a_bytes / MIB:.1f} MiB and B's needs {need / MIB:.1f} MiB, together over "
@@ -159,11 +162,12 @@ class Compare:
         frame = self.a.last_frame
         if frame is not None and "psm.memory_bytes" in frame.stats:
             return int(frame.stats["psm.memory_bytes"])
-        return planned_memory_bytes(self.a.settings, self.scene)
+        return planned_memory_bytes(self.a.settings, self.scene, self.a.resolution)
 
     def set_b(self, settings: Settings):
         """Take B's settings (a copy), or raise BudgetError and keep the old ones."""
-        check_fits_beside(self.a_memory_bytes(), settings, self.a.settings["psm.memory_budget_mb"], self.scene)
+        check_fits_beside(self.a_memory_bytes(), settings, self.a.settings["psm.memory_budget_mb"], self.scene,
+                          self.b.resolution)
         self.b.settings = settings.copy()
 
     def swap(self):

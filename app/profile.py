@@ -104,6 +104,13 @@ PATH_KEY_BY_NAME: dict[str, PathKey] = {p.key: p for p in PATH_KEYS}
 AUTO = "auto"
 
 
+def at_reference(values: dict, key: str) -> bool:
+    """Whether a bench row's per-interleave key (ssao.group_shape, ssao.sample_order) is at its
+    reference: "auto" in a document written before auto resolved per GPU, or the value itself."""
+    v = values.get(key)
+    return v == AUTO or v == PATH_KEY_BY_NAME[key].reference_for(values)
+
+
 def is_software(renderer: str) -> bool:
     r = renderer.lower()
     return any(name in r for name in SOFTWARE_RENDERERS)

@@ -418,6 +418,8 @@ def to_toml(settings: Settings, header: str = "") -> str:
 
 
 def _toml_value(s: Setting, v) -> str:
+    if s.auto and v == "auto":
+        return '"auto"'
     if s.kind == "bool":
         return "true" if v else "false"
     if s.kind == "size":

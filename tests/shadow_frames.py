@@ -10,6 +10,7 @@ from app.gpu.programs import ShaderLibrary
 from app.gpu.timers import GpuTimers
 from app.particles.bounds import ParticleBoundsPass
 from app.scene import Particles
+from app.profile import resolution_for, resolve
 from app.settings import Settings
 from app.shadows.passes import ParticleShadowPass
 
@@ -46,6 +47,7 @@ class PsmRunner:
         """A Frame with just what the pass reads; ``overrides``: psm__depth=... for psm.depth."""
         s = Settings({"psm.resolution": 64, "psm.depth": 64})
         s.update({k.replace("__", "."): v for k, v in overrides.items()})
+        s = resolve(s, resolution_for(self.ctx))[0]  # as the renderer does: a pass never sees auto
         if self.buffer is not None:
             self.buffer.release()
         self.buffer = self.ctx.buffer(particles.gpu_records().tobytes() or b"\0" * 32)

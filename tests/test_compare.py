@@ -124,7 +124,8 @@ def test_swap_and_keep(default_scene, make_compare):
 
 
 def test_b_over_the_budget_beside_a_is_refused_and_kept(default_scene, make_compare):
-    a = small_settings(default_scene, **{"psm.resolution": 128, "psm.depth": 128, "psm.memory_budget_mb": 24})
+    a = small_settings(default_scene, **{"psm.resolution": 128, "psm.depth": 128, "psm.memory_budget_mb": 24,
+                                         "psm.voxelize": "compute"})
     c = make_compare(default_scene, a, a)  # 2 x 10.3 MiB: fits
     c.render()
     big = a.copy()
@@ -149,7 +150,9 @@ def _ok(result) -> str:
 def test_json_errors_agree_with_psmlab_accuracy():
     common = ["--size", "192x108", "--set", "particles.count=2048", "--set", "ssao.blur=false",
               "--set", "render.shadow_map_size=512"]
-    report = json.loads(_ok(psmlab("compare", *SMALL, *SMALL_A, "--a-set", "psm.resolution=128", "--a-set",
+    # the voxelization psmlab accuracy tabulates first (whatever auto takes on this GPU)
+    report = json.loads(_ok(psmlab("compare", *SMALL, *SMALL_A, "--a-set", "psm.voxelize=compute", "--b-set",
+                                   "psm.voxelize=compute", "--a-set", "psm.resolution=128", "--a-set",
                                    "psm.depth=128", "--b-set", "psm.resolution=64", "--b-set", "psm.depth=64",
                                    "--a-set", "ssao.radius_px=16", "--a-set", "ssao.interleave=1",
                                    "--b-set", "ssao.interleave=2", "--json", timeout=300)))
@@ -210,7 +213,8 @@ def test_cli_writes_split_and_diff_pngs(tmp_path, ctx, default_scene):
     (["--b-set", "particles.count=16000000", "--json", "--no-errors"],
      ["side B (--b-set / --b-preset): particles.count=16000000", "largest storage block"]),
     ([], ["nothing to write"]),
-    (["--a-set", "psm.memory_budget_mb=100", "--a-set", "psm.resolution=256", "--json"],
+    (["--a-set", "psm.memory_budget_mb=100", "--a-set", "psm.resolution=256", "--a-set", "psm.voxelize=compute",
+      "--b-set", "psm.voxelize=compute", "--json"],
      ["B does not fit the memory budget beside A", "psm.memory_budget_mb=100"]),
 ])
 def test_bad_input_is_refused_with_exit_2(args, words):

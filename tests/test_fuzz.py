@@ -45,7 +45,8 @@ def schema_value(key):
     s = SCHEMA_BY_KEY[key]
     near = [v for v in (s.lo, s.hi) if v is not None]
     edges = [x + d for x in near for d in (-1, -1e-9, 0, 1e-9, 1)]
-    return st.one_of(values, st.sampled_from(list(s.choices) + edges + [s.default]) if (s.choices or edges)
+    return st.one_of(values, st.sampled_from(list(s.choices) + edges + [s.default] + (["auto", "AUTO "] if s.auto else []))
+                     if (s.choices or edges)
                      else st.just(s.default),
                      st.lists(numbers, min_size=2, max_size=3))
 
@@ -67,6 +68,9 @@ def assert_valid_value(key, value):
     s = SCHEMA_BY_KEY[key]
     if value is None:
         assert s.nullable, key
+        return
+    if value == "auto":  # a path key's default: resolved per GPU (app/profile.py)
+        assert s.auto, key
         return
     assert s.parse(value) == value, (key, value)
     if s.kind == "int":

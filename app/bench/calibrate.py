@@ -25,7 +25,16 @@ import statistics
 import time
 from dataclasses import dataclass
 
-from app.profile import (AUTO, PARTICLE_ERROR_BAR, PATH_KEYS, Choice, DeviceProfile, PathKey, is_software)
+from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE, TALK_SIZES
+from app.bench.defaults import current_defaults, decisions, stats_of
+from app.bench.frame_suite import load_rows
+from app.bench.lookup import scope_ms, talk_psm, talk_ssao
+from app.passes.particles_error import is_reference, particle_errors
+from app.profile import (AUTO, PARTICLE_ERROR_BAR, PATH_KEY_BY_NAME, PATH_KEYS, Choice, DeviceProfile, PathKey,
+                         is_software, resolve)
+from app.renderer import Renderer
+from app.settings import SCHEMA_BY_KEY
+from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
 PARTICLE_PATHS = (("full", "raster"), ("full", "tiled"), ("half", "raster"), ("half", "tiled"),
                   ("quarter", "raster"), ("quarter", "tiled"))
@@ -103,9 +112,6 @@ def calibrate(ctx, scene, base, *, frames: int = 20, warmup: int = 5, keys=None,
               commit: str = "", command: str = "") -> DeviceProfile:
     """Measure the profile of ``ctx``'s GPU on ``scene`` with ``base`` settings (its ``auto``
     keys are the ones decided; a key the caller pinned is left as it is and not measured)."""
-    from app.passes.particles_error import particle_errors
-    from app.profile import resolve
-    from app.renderer import Renderer
 
     clock = FrameClock(ctx, frames, warmup)
     info = ctx.info
@@ -127,7 +133,7 @@ def calibrate(ctx, scene, base, *, frames: int = 20, warmup: int = 5, keys=None,
             if pk.key == "particles.resolution":
                 continue
             if pk.key == "particles.blend":
-                choice = _particle_choice(ctx, scene, current, frame_ms, particle_errors, tick)
+                choice = _particle_choice(ctx, scene, current, frame_ms, tick)
                 for key in ("particles.resolution", "particles.blend"):
                     if base[key] == AUTO:
                         prof.choices[key] = choice[key]
@@ -160,12 +166,10 @@ def calibrate(ctx, scene, base, *, frames: int = 20, warmup: int = 5, keys=None,
 
 
 def _per_values(pk: PathKey) -> tuple:
-    from app.settings import SCHEMA_BY_KEY
-
     return tuple(SCHEMA_BY_KEY[pk.per].choices)
 
 
-def _particle_choice(ctx, scene, current, frame_ms, particle_errors, tick) -> dict:
+def _particle_choice(ctx, scene, current, frame_ms, tick) -> dict:
     """The fastest (particles.resolution, particles.blend) within PARTICLE_ERROR_BAR of the
     full-res raster draw on this scene, as two Choices."""
     paths = [(res, current["particles.edge_refine"] and res != "full", blend) for res, blend in PARTICLE_PATHS]
@@ -213,10 +217,6 @@ def profile_from_bench(doc: dict, command: str = "", commit: str = "") -> Device
     """A profile from a `psmlab bench` results document (the decisions of app/bench/defaults.py,
     the PSM voxelization and clear from the psm suite, the particle path from the frame suite
     within PARTICLE_ERROR_BAR). Keys the document did not measure are left out (reference)."""
-    from app.bench.defaults import decisions, stats_of
-    from app.bench.lookup import talk_psm, talk_ssao
-    from app.bench.configs import TALK_SIZES
-
     dev = doc.get("device", {})
     prof = DeviceProfile(str(dev.get("renderer", "")), None, str(dev.get("vendor", "")), str(dev.get("version", "")),
                          str(doc.get("date", "")), commit or str(doc.get("commit", "")),
@@ -224,7 +224,7 @@ def profile_from_bench(doc: dict, command: str = "", commit: str = "") -> Device
                          "psmlab bench: the scopes of each decision, pass timers (app/bench/defaults.py)")
     per = {"TUNED_GROUP_SHAPE": "ssao.group_shape", "TUNED_SAMPLE_ORDER": "ssao.sample_order"}
     per_values: dict[str, dict] = {}
-    for key, rule, d in decisions(doc, _reference_defaults()):
+    for key, rule, d in decisions(doc, current_defaults()):
         if d["pick"] is None:
             continue
         ms = {_text(d["default"]): d["default_ms"], _text(d["pick"]): d["pick_ms"]}
@@ -266,33 +266,13 @@ def profile_from_bench(doc: dict, command: str = "", commit: str = "") -> Device
     return prof
 
 
-def _reference_defaults() -> dict:
-    """What defaults.decisions compares against: each key's reference (auto's fallback)."""
-    from app.bench.defaults import current_defaults
-    from app.profile import PATH_KEY_BY_NAME
-    from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
-
-    out = current_defaults()
-    for k in out:
-        if k in PATH_KEY_BY_NAME and out[k] == AUTO:
-            out[k] = PATH_KEY_BY_NAME[k].reference
-    out.update(group_shape=TUNED_GROUP_SHAPE, sample_order=TUNED_SAMPLE_ORDER)
-    return out
-
-
 def _bench_particle_choice(doc: dict) -> dict | None:
     """The fastest frame-suite path (8K particles r=0.6 at 1920x1080, the default screen passes)
     within PARTICLE_ERROR_BAR, as the two particle choices."""
-    from app.bench.configs import DENSE_PARTICLES, FRAME_SIZE
-    from app.bench.frame_suite import load_rows
-    from app.bench.lookup import scope_ms
-
     rows = [c for c in load_rows(doc, "frame", DENSE_PARTICLES, FRAME_SIZE)
             if c["settings"].get("render.composite_path", "fragment") == "fragment"
             and c["settings"].get("particles.expand", "geometry") == "geometry"
             and c["settings"].get("psm.fetch", "pixel") == "pixel"]
-    from app.passes.particles_error import is_reference
-
     ok = {}
     for c in rows:
         acc = c.get("accuracy") or {}

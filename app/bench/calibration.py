@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.bench.configs import SSAO_COMPARED, TALK_SIZES
+from app.profile import at_reference
 from app.ssao.cache_fit import PREDICTS_R2, CacheFit
 from app.ssao.cache_model import (MODEL_REGION_PX, CacheConfig, centre_region, interleaved_trace, modeled_hit_rates,
                                   stats_of_trace)
@@ -68,7 +69,7 @@ def observations(configs: list[dict]) -> list[Observation]:
         stats = c.get("scopes", {}).get("ssao.ao") or {}
         if (c.get("suite") != "ssao" or s.get("ssao.path") != "compute" or stats.get("median_ms") is None
                 or s.get("ssao.layer_fetch") != "texture" or s.get("ssao.fused_interleave")
-                or s.get("ssao.normal_fetch", "layers") != "layers" or s.get("ssao.group_shape", "auto") != "auto"):
+                or s.get("ssao.normal_fetch", "layers") != "layers" or not at_reference({"ssao.group_shape": "auto", **s}, "ssao.group_shape")):
             continue
         params = SsaoParams(interleave=int(s["ssao.interleave"]), path="compute", radius_px=float(s["ssao.radius_px"]),
                             samples=int(s["ssao.samples"]), jitter_tile=int(s["ssao.jitter_tile"]),

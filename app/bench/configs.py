@@ -17,7 +17,7 @@ from app import DEFAULT_SCENE, SCENE_DIR
 from app.bench.talk import talk_figures
 from app.commands.common import user_layer
 from app.scene import load_scene
-from app.profile import AUTO, PATH_KEY_BY_NAME, resolve
+from app.profile import AUTO, PATH_KEY_BY_NAME, at_reference, resolve
 from app.settings import SCHEMA_BY_KEY, layered_settings
 from app.shadows.moments.reconstruction import variant_label
 
@@ -469,9 +469,8 @@ class BenchScenes:
                        **{name: load_scene(path) for name, path in BREAK_SCENES.items()}}
 
     def settings(self, cfg: Config, resolution=None):
-        """The configuration's settings with no ``auto`` left: a key the sweep (or ``--set``) says
-        ``auto`` resolves for this GPU (``resolution``, app/profile.py); one left at its default
-        ``auto`` takes its reference path, so a suite measures what it names whatever the GPU."""
+        """No ``auto`` left: a key the sweep or ``--set`` says auto resolves for this GPU (app/profile.py),
+        one left at its default takes its reference path: a suite measures what it names on any GPU."""
         layered = layered_settings(self.scenes[cfg.scene].settings, sweep=cfg.values,
                                    sweep_where=f"bench {cfg.suite} sweep", **user_layer(self.args))
         asked = {k for k, v in cfg.values.items() if v == AUTO}
@@ -479,13 +478,6 @@ class BenchScenes:
                   if "=" in a and a.split("=", 1)[1].strip().lower() == AUTO}
         out, _ = resolve(layered, resolution, only=asked)
         return resolve(out, None)[0]
-
-
-def at_reference(values: dict, key: str) -> bool:
-    """Whether a row's per-interleave key (ssao.group_shape, ssao.sample_order) is its reference:
-    "auto" in a document written before auto resolved per GPU, or the reference value itself."""
-    v = values.get(key)
-    return v == AUTO or v == PATH_KEY_BY_NAME[key].reference_for(values)
 
 
 def json_value(v):

@@ -27,6 +27,7 @@ from app.bench.configs import (DENSE_PARTICLES, FRAME_SIZE, GROUP_SHAPES, MAP_DE
 from app.bench.frame_suite import fastest_within_error, load_rows
 from app.bench.lookup import fmt_ms, row, section, talk_ssao
 from app.bench.screen import PASS_OF, equal_output, path_label, rows_for
+from app.profile import AUTO, PATH_KEY_BY_NAME
 from app.settings import SCHEMA_BY_KEY
 from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
@@ -145,10 +146,13 @@ def _upsample_decision(doc: dict, defaults: dict) -> tuple[str, str, dict]:
 
 
 def current_defaults() -> dict:
-    """The defaults the code has now: the schema's and SSAO's tuned tables."""
+    """What each decision is judged against: the schema's default, or for a path key (default
+    auto, app/profile.py) its reference path, the value the bench pins it to where it is not swept;
+    SSAO's per-factor references (TUNED_GROUP_SHAPE / TUNED_SAMPLE_ORDER)."""
     keys = ("ssao.path", "ssao.normal_fetch", "ssao.fused_interleave", *PASS_OF, "render.screen_group_shape",
             "psm.map_accumulate", "particles.upsample_path", *PARTICLE_KEYS)
-    return {**{k: SCHEMA_BY_KEY[k].default for k in keys}, "group_shape": TUNED_GROUP_SHAPE, "sample_order": TUNED_SAMPLE_ORDER}
+    ref = lambda k: PATH_KEY_BY_NAME[k].reference if SCHEMA_BY_KEY[k].default == AUTO else SCHEMA_BY_KEY[k].default
+    return {**{k: ref(k) for k in keys}, "group_shape": TUNED_GROUP_SHAPE, "sample_order": TUNED_SAMPLE_ORDER}
 
 
 def decisions(doc: dict, defaults: dict | None = None) -> list[tuple[str, str, dict]]:

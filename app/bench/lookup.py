@@ -4,7 +4,8 @@ number formats that the targets and the tables share, and the Markdown cells and
 tables.md (app/bench/report.py, particle_paths.py, frame_suite.py)."""
 from __future__ import annotations
 
-from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, at_reference, json_value
+from app.bench.configs import SSAO_COMPARED, TALK, TALK_PSM, json_value
+from app.profile import at_reference
 
 PER_INTERLEAVE = ("ssao.group_shape", "ssao.sample_order")  # "auto" in a query: the reference, as at_reference says
 

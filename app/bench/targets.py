@@ -6,7 +6,8 @@ from app.bench.configs import TALK
 from app.bench.frame_suite import frame_targets
 from app.bench.lookup import (TALK_PARTICLES, TALK_PSM_SIZE, count_text, fmt, fmt_ms, limit_row, psm_size_text, ratio, scope_ms,
                               talk_psm, talk_ssao)
-from app.settings import SCHEMA_BY_KEY
+from app.profile import AUTO, PATH_KEY_BY_NAME, find_profile, resolve_value
+from app.settings import SCHEMA_BY_KEY, Settings
 
 PSM_LIMIT_MS = 0.15  # clear + voxelize + propagate at the talk's configuration
 PSM_EXTREME_LIMIT_MS = 0.5
@@ -24,9 +25,14 @@ PARTICLE_STEPS_COUNT = 1_000_000  # issue 12: update + bounds + fit + sort <= 0.
 PARTICLE_STEPS_LIMIT_MS = 0.3
 
 
-def schema_default(key: str):
-    """A setting's default: the targets are judged on what a user gets without --set."""
-    return SCHEMA_BY_KEY[key].default
+def schema_default(key: str, doc: dict | None = None):
+    """A setting's default: the targets are judged on what a user gets without --set; for a path
+    key (default auto), what auto takes on the run's GPU (its profile, or the built-in rule)."""
+    value = SCHEMA_BY_KEY[key].default
+    if value == AUTO:
+        res = find_profile(str((doc or {}).get("device", {}).get("renderer", "")))
+        value = resolve_value(PATH_KEY_BY_NAME[key], Settings(), res)[0]
+    return value
 
 
 def speedup_row(name, slow_cfg, fast_cfg, scope, least, baseline_text) -> dict:
@@ -114,7 +120,7 @@ def ssao_targets(doc: dict) -> list[dict]:
             f"SSAO raster {size[0]}x{size[1]}: 4x4 vs full-res jittered (total)", talk_ssao(doc, size, 1, "raster"),
             talk_ssao(doc, size, 4, "raster"), "ssao.total", least,
             f"talk: {talk.full_res_ms / talk.interleaved_ms:.1f}x"))
-    fetch, fused = schema_default("ssao.layer_fetch"), schema_default("ssao.fused_interleave")
+    fetch, fused = schema_default("ssao.layer_fetch", doc), schema_default("ssao.fused_interleave", doc)
     variant = f"{fetch} loads" + (", fused interleave" if fused else "")
     size, talk = SSAO_COMPUTE_SIZE, TALK.ssao[SSAO_COMPUTE_SIZE]
     fast = talk_ssao(doc, size, 4, "compute", fetch, fused)

@@ -73,6 +73,8 @@ def hand_made_run() -> dict:
             if v["render.composite_path"] == "compute":
                 samples.update(SCREEN_COMPUTE_MS)
             add_timings(row, samples)
+            # the frame's own GPU time (timestamps): its scopes plus 0.1 ms no scope holds
+            row["totals"]["frame.gpu"] = percentiles([row["totals"]["gpu.total"]["median_ms"] + 0.1] * 5)
             row["accuracy"] = {"metric": "particles_mean_abs_255", "value": PATH_ERROR[path_of(v)], "note": ""}
             doc["configs"].append(row)
             continue

@@ -56,7 +56,11 @@ def test_a_counted_frame_counts_each_raster_step(ctx, make_renderer, default_sce
     (W x H), their compute paths and the compute steps write no sample, the shadow map at
     most its texels; the renderer gets its own timers back, which count nothing."""
     w, h = 64, 40
-    s = small_settings(default_scene, **{"render.size": (w, h), "render.shadow_map_size": 512})
+    s = small_settings(default_scene, **{"render.size": (w, h), "render.shadow_map_size": 512,
+                                         # the paths this test names (whatever auto takes on this GPU)
+                                         "psm.voxelize": "compute", "ssao.path": "compute", "particles.blend": "raster",
+                                         "particles.resolution": "full", "render.gbuffer_path": "fragment",
+                                         "render.composite_path": "fragment", "render.output_path": "fragment"})
     r = make_renderer(default_scene, s)
     plain = r.timers
     counts = counted_samples(r)

@@ -20,7 +20,8 @@ def test_tables_quote_the_talk_beside_this_run(tmp_path):
     assert "| 1920x1200 | 38% | 10.0% | — | 67% | 70.0% |" in md
     cpu = next(r for r in doc["targets"] if r["target"].startswith("CPU"))
     assert cpu["measured"] == pytest.approx(1.2) and cpu["met"] is False
-    assert md.count("**missed**") == 6 and "hand-made" in md and "2013-03-25" in md
+    # six of the sweeps, and the demo frame (its hand-made passes sum past 2.5 ms)
+    assert md.count("**missed**") == 7 and "hand-made" in md and "2013-03-25" in md
     # binned: 0.01 + 0.04 ms at 256³ (its targets met), and the write-once floor: 16 MiB at the
     # hand-made copy's 2684 GB/s is 0.00625 ms, 12.5% of 0.05 ms
     assert "bin 0.010 [0.010–0.010] + voxelize/propagate 0.040 [0.040–0.040] = 0.050 [0.050–0.050] ms" in md

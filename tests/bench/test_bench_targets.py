@@ -11,6 +11,9 @@ from app.bench.targets import check_targets
 def test_targets_from_the_full_sweep_configurations():
     doc = hand_made_run()
     assert all(row["measured"] is not None for row in doc["targets"]), [r["target"] for r in doc["targets"] if r["measured"] is None]
+    demo_row = next(c for c in doc["configs"] if c["scene"] == "demo" and c["settings"]["particles.count"] is None)
+    demo = next(r for r in doc["targets"] if r["target"].startswith("The frame a user gets (demo scene, every"))
+    assert demo["measured"] == pytest.approx(demo_row["totals"]["gpu.total"]["median_ms"] + 0.1)  # its outer time
     psm_off = next(r for r in doc["targets"] if "coverage off: clear" in r["target"])
     assert psm_off["measured"] == pytest.approx(0.07) and psm_off["met"]  # the compute voxelization's
     assert "raster voxelization here: 0.100 ms" in psm_off["baseline"]

@@ -98,13 +98,13 @@ def test_this_context_allows_what_gl_guarantees(ctx):
 # bound: each PSM voxelization with coverage and the local copy, the tiled blend (full and
 # off-screen) under every particle-shadow technique, the compute SSAO paths, compute screen passes and G-buffer.
 _PATHS = [
-    {"psm.voxelize": "compute", "psm.keep_local": True, "particles.blend": "tiled", "ssao.interleave": 4,
+    {"psm.voxelize": "compute", "psm.keep_local": True, "particles.blend": "tiled", "ssao.interleave": 4, "ssao.path": "compute",
      "ssao.layer_fetch": "buffer", "ssao.normal_fetch": "layers_oct", "ssao.blur": True,
      "render.composite_path": "compute", "render.output_path": "compute", "render.gbuffer_path": "compute"},
-    {"psm.voxelize": "binned", "psm.keep_local": True, "psm.format": "optical_depth", "ssao.interleave": 2,
+    {"psm.voxelize": "binned", "psm.keep_local": True, "psm.format": "optical_depth", "ssao.interleave": 2, "ssao.path": "compute",
      "ssao.fused_interleave": True, "particles.blend": "tiled", "particles.resolution": "half",
      "particles.upsample_path": "compute"},
-    {"psm.voxelize": "raster", "psm.clear": "compute", "psm.keep_local": True, "ssao.interleave": 1,
+    {"psm.voxelize": "raster", "psm.clear": "compute", "psm.keep_local": True, "ssao.interleave": 1, "ssao.path": "compute",
      "particles.blend": "tiled", "psm.fetch": "particle"},
     *({"psm.mode": mode, "particles.blend": "tiled"} for mode in ("moments", "fom", "external", "off")),
 ]

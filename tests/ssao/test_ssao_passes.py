@@ -316,7 +316,8 @@ def test_blur_is_depth_aware_and_the_same_on_both_paths(bench, ctx):
 def test_in_the_pipeline(make_renderer, ctx, default_scene):
     ctx.detect_framebuffer(0).use()
     s = small_settings(default_scene, **{"render.size": (97, 61), "ssao.interleave": 4, "ssao.path": "compute",
-                                         "ssao.radius_px": 24.0, "ssao.blur": True, "psm.mode": "off"})
+                                         "ssao.radius_px": 24.0, "ssao.blur": True, "psm.mode": "off",
+                                         "ssao.layer_fetch": "texture", "ssao.fused_interleave": False})
     r = make_renderer(default_scene, s)
     frame = r.render()
     assert "ssao" in frame.stats["passes_run"]

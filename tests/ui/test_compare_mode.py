@@ -11,7 +11,7 @@ from tests.conftest import small_settings
 
 @pytest.fixture
 def mode(ctx, default_scene, make_renderer):
-    a = make_renderer(default_scene, small_settings(default_scene, **{"ssao.blur": False}))
+    a = make_renderer(default_scene, small_settings(default_scene, **{"ssao.blur": False, "psm.voxelize": "compute"}))
     m = CompareMode(ctx)
     b = a.settings.copy()
     b.set("ssao.interleave", 2)

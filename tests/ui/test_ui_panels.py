@@ -50,6 +50,8 @@ def test_every_key_has_a_widget_of_its_kind():
         assert isinstance(w, widgets.Nullable) == s.nullable, s.key
         expected = {"int": widgets.Slider, "float": widgets.Slider, "bool": widgets.Checkbox, "choice": widgets.Combo,
                     "size": widgets.SizePicker, "vec3": widgets.DirectionAngles}[s.kind]
+        if s.auto:  # a path key: auto, then its values, whatever its kind (app/profile.py)
+            expected = widgets.AutoCombo
         assert isinstance(inner, expected), s.key
 
 
@@ -87,7 +89,11 @@ def test_round_trips():
     for s in SCHEMA:
         w = widgets.widget_for(s)
         inner = w.inner if s.nullable else w
-        if s.kind == "choice":
+        if s.auto:
+            values = (False, True) if s.kind == "bool" else tuple(c for c in s.choices if c != "auto")
+            assert [inner.write(i) for i in inner.domain()] == ["auto", *values], s.key
+            assert all(s.parse(inner.write(i)) == inner.write(i) for i in inner.domain())
+        elif s.kind == "choice":
             assert [inner.write(i) for i in inner.domain()] == list(s.choices)
         elif s.kind in ("int", "float"):
             for v in (s.lo, s.hi):

@@ -193,8 +193,9 @@ def test_a_scripted_run_ends_with_what_the_gpu_refused(tmp_path):
     GPU cannot hold (a 2 GiB PSM accumulator, over llvmpipe's 1 GiB a texture), exit 2 with the
     message and save no screenshot."""
     big = ["psm.resolution=1024", "psm.depth=512"]
-    cases = {"compare": ([a for s in big for a in ("--compare-set", s)], "B does not fit the memory budget"),
-             "a": ([a for s in [*big, "psm.memory_budget_mb=65536"] for a in ("--set", s)],
+    compute = ["--set", "psm.voxelize=compute"]  # the accumulator's path, whatever auto takes on this GPU
+    cases = {"compare": ([*compute, *(a for s in big for a in ("--compare-set", s))], "B does not fit the memory budget"),
+             "a": ([*compute, *(a for s in [*big, "psm.memory_budget_mb=65536"] for a in ("--set", s))],
                    "psm.resolution=1024, psm.depth=512: pass 'psm' could not make its GPU objects")}
     for name, (args, message) in cases.items():
         out = tmp_path / f"{name}.png"

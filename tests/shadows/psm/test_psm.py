@@ -221,7 +221,7 @@ def test_live_switching_and_memory_budget(psm):
     # ... and with the compute voxelization's 512 MiB accumulator beside the 128-layer array (it has
     # no reserved layer) and 0.5 MiB of masks and occupancy bits, against 600 MiB
     with pytest.raises(GpuError, match=r"R32UI accumulator.*needs 640.5 MiB.*psm.memory_budget_mb=600"):
-        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600)
+        psm.run(p, psm__resolution=512, psm__depth=512, psm__memory_budget_mb=600, psm__voxelize="compute")
     assert psm.pass_.technique.layout.resolution == 64  # the refused size allocated nothing; the old PSM stays
     frame = psm.run(p)
     assert_sound(frame, p)
@@ -345,9 +345,9 @@ def test_one_million_particles_at_a_small_psm(psm):
 
 def test_extreme_512x512x256(psm):
     p = cloud(300, alpha=0.3)
-    frame = psm.run(p, psm__resolution=512, psm__depth=256)
+    frame = psm.run(p, psm__resolution=512, psm__depth=256, psm__voxelize="compute")
     tex = frame["psm.texture"]
-    assert tex.size == (512, 512, 64)  # the compute path (default) reserves no coverage layer
+    assert tex.size == (512, 512, 64)  # the compute path reserves no coverage layer
     assert frame.stats["psm.memory_bytes"] == 512 * 512 * 64 * 4 + 32 * 32 * 9 + 512 * 512 * 256 * 4 + 2 * 64 * 64 * 8 * 4
     assert_sound(frame, p)
 
