@@ -15,11 +15,14 @@ mkdir -p "$W" "$OUT"
 export XDG_CONFIG_HOME=${XDG_CONFIG_HOME:-$W/xdg}
 export PYTHONUNBUFFERED=1
 { date -u; nvidia-smi -L 2>&1; } > "$OUT/machine.txt"
-t0=$(date +%s.%N)
-timeout ${CALIBRATE_S:-150} python3 -m app calibrate ${CALIBRATE_ARGS:-} > "$OUT/calibrate.log" 2>&1
-echo "calibrate rc=$? wall_s=$(echo "$(date +%s.%N) - $t0" | bc)" >> "$OUT/rc.txt"
+BENCH_ARGS=${BENCH_ARGS:---frames 30 --warmup 5}
+if [[ -z "${NO_CALIBRATE:-}" ]]; then  # NO_CALIBRATE=1: a profile already in $XDG_CONFIG_HOME
+  t0=$(date +%s)
+  timeout ${CALIBRATE_S:-150} python3 -m app calibrate ${CALIBRATE_ARGS:-} > "$OUT/calibrate.log" 2>&1
+  echo "calibrate rc=$? wall_s=$(( $(date +%s) - t0 ))" >> "$OUT/rc.txt"
+fi
 cp "$XDG_CONFIG_HOME"/psmlab/profiles/*.toml "$OUT/" 2>/dev/null
-timeout ${FRAME_S:-200} python3 -m app bench --suite frame ${BENCH_ARGS:-"--frames 30 --warmup 5"} --no-plots \
+timeout ${FRAME_S:-200} python3 -m app bench --suite frame $BENCH_ARGS --no-plots \
   --out "$OUT/bench-frame" > "$OUT/bench-frame.log" 2>&1
 echo "frame rc=$?" >> "$OUT/rc.txt"
 timeout ${WINDOW_S:-60} python3 -m app.bench.window_run --window headless --out "$OUT/window-8k" --counts 8192 \

@@ -111,7 +111,7 @@ def test_the_shipped_profiles_parse_and_the_built_in_rule_takes_their_kind():
     assert sw.how == "kind" and sw.profile.software and "calibrate" in sw.describe()
 
 
-def test_the_h200_profile_is_the_bench_runs_decisions():
+def test_a_profile_from_a_bench_run_takes_its_decisions():
     results = Path(__file__).resolve().parents[2] / "shared" / "measurements" / "2026-12-25-h200" / "results.json"
     if not results.exists():
         pytest.skip("../shared/measurements is not beside this checkout")
@@ -119,13 +119,15 @@ def test_the_h200_profile_is_the_bench_runs_decisions():
     from app.bench.merge import load_results
 
     made = profile_from_bench(load_results(results))
-    shipped = load_profile(ASSET_PROFILES / "nvidia-h200.toml")
-    assert {k: c.value for k, c in made.choices.items()} == {k: c.value for k, c in shipped.choices.items()}
-    # what the run measured (tables.md, "Defaults this run decides"), spelled independently
-    assert shipped.choices["render.gbuffer_path"].value == "compute"
-    assert shipped.choices["psm.map_accumulate"].value == "binned"
-    assert shipped.choices["ssao.fused_interleave"].value is True
-    assert (shipped.choices["particles.blend"].value, shipped.choices["particles.resolution"].value) == ("tiled", "full")
+    # what the run measured (its tables.md, "Defaults this run decides"), spelled independently
+    want = {"render.gbuffer_path": "compute", "render.composite_path": "compute", "render.output_path": "compute",
+            "render.screen_group_shape": "16x16", "ssao.path": "compute", "ssao.normal_fetch": "full",
+            "ssao.fused_interleave": True, "psm.map_accumulate": "binned", "particles.upsample_path": "compute",
+            "psm.voxelize": "compute", "particles.blend": "tiled", "particles.resolution": "full"}
+    assert {k: made.choices[k].value for k in want} == want
+    assert made.choices["ssao.group_shape"].value == {1: "16x8", 2: "16x8", 4: "8x8"}
+    assert made.choices["render.gbuffer_path"].ms == {"fragment": pytest.approx(2.2364, abs=1e-4),
+                                                      "compute": pytest.approx(0.4929, abs=1e-4)}
 
 
 def test_frames_run_resolved_settings_and_auto_equals_pinned(ctx, default_scene, tmp_path, monkeypatch):
