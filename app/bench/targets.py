@@ -136,8 +136,8 @@ def cpu_targets(doc: dict) -> list[dict]:
     rows = []
     for particles, limit in CPU_LIMITS_MS.items():
         cpu = next((c for c in doc.get("cpu", []) if c["particles"] == particles), None)
-        frame_ms = cpu["frame"]["median_ms"] if cpu else None
-        size = cpu["settings"]["render.size"] if cpu else None
+        frame_ms = cpu["frame"].get("median_ms") if cpu else None  # a merged row may hold an empty frame
+        size = cpu["settings"].get("render.size") if cpu else None
         count = count_text(particles)
         rows.append({"target": f"CPU time per frame at {count} particles (Python + driver)",
                      "goal": f"<= {limit:g} ms", "measured": frame_ms,
