@@ -86,8 +86,8 @@ def pct(x) -> str:
 
 
 def spread(stats: dict) -> str:
-    """``median [p10–p90]`` in ms."""
-    return f"{fmt_ms(stats['median_ms'])} [{fmt_ms(stats['p10_ms'])}–{fmt_ms(stats['p90_ms'])}]"
+    """``median [p10–p90]`` in ms (a dash for each one a merged row lacks)."""
+    return f"{fmt_ms(stats.get('median_ms'))} [{fmt_ms(stats.get('p10_ms'))}–{fmt_ms(stats.get('p90_ms'))}]"
 
 
 def cell(cfg, scope) -> str:

@@ -420,8 +420,12 @@ def _csv_value(v):
     return v
 
 
+STATS_CELLS = ("median_ms", "p10_ms", "p90_ms", "n")
+
+
 def _stats_cells(stats: dict) -> dict:
-    return {k: _csv_value(v) for k, v in stats.items()}
+    """A scope's statistics as CSV cells (only the columns the CSV has: a merged row may hold others)."""
+    return {k: _csv_value(stats.get(k)) for k in STATS_CELLS if k in stats}
 
 
 def csv_rows(doc: dict) -> list[dict]:
