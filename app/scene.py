@@ -229,9 +229,9 @@ class _Table:
         ok = isinstance(v, (list, tuple)) and len(v) == n and all(
             _finite_number(c) and lo <= c <= hi for c in v)
         if ok and nonzero:
-            ok = sum(float(c) ** 2 for c in v) > 1e-12
+            ok = sum(float(c) ** 2 for c in v) >= 1e-12  # the settings' rule (app/settings.py: vec3)
         if not ok:
-            extra = ", not all zero" if nonzero else ""
+            extra = ", not all zero: a squared length of at least 1e-12 (a length of at least 1e-6)" if nonzero else ""
             raise SceneError(f"{self.where}: '{key}' = {v!r} is not allowed: expected {n} finite numbers in [{lo:g}, {hi:g}]{extra}")
         return tuple(float(c) for c in v)
 

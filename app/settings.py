@@ -44,7 +44,8 @@ class Setting:
         elif self.kind == "size":
             text = f"WxH with {int(self.lo)} <= W, H <= {int(self.hi)}"
         elif self.kind == "vec3":
-            text = "three finite numbers, not all zero (e.g. 0.3,-1,0.2)"
+            text = ("three finite numbers, not all zero: a squared length of at least 1e-12, i.e. a length of "
+                    "at least 1e-6 (e.g. 0.3,-1,0.2)")
         else:
             text = f"{self.kind} in [{_fmt(self.lo)}, {_fmt(self.hi)}]"
         if self.nullable:
@@ -271,13 +272,14 @@ class Settings:
         return self[key]
 
     def set(self, key: str, value: Any, where: str = "") -> None:
-        self._values[key] = lookup(key, where).parse(value, where)
+        self.update({key: value}, where)
 
     __setitem__ = set
 
     def update(self, values: dict[str, Any], where: str = "") -> None:
         """All or nothing: a refused value leaves every key as it was."""
         parsed = {k: lookup(k, where).parse(v, where) for k, v in values.items()}
+        check_combinations({**self._values, **parsed}, where)
         self._values.update(parsed)
 
     def copy(self) -> "Settings":
@@ -338,7 +340,18 @@ def apply_assignments(settings: Settings, assignments: Iterable[str]) -> Setting
     for a in assignments:
         k, v = parse_assignment(a)
         out._values[k] = v
+    check_combinations(out._values, "--set")
     return out
+
+
+def check_combinations(values: dict[str, Any], where: str = "") -> None:
+    """Refuse values that are each allowed but not together (issue 36): psm.coverage_tiles is
+    at most psm.resolution (a coverage tile is at least one PSM texel)."""
+    tiles, n = values.get("psm.coverage_tiles"), values.get("psm.resolution")
+    if tiles is not None and n is not None and tiles > n:
+        prefix = f"{where}: " if where else ""
+        raise SettingsError(f"{prefix}setting 'psm.coverage_tiles' = {tiles} is not allowed with 'psm.resolution' = {n}: "
+                            "psm.coverage_tiles is at most psm.resolution (lower psm.coverage_tiles or raise psm.resolution)")
 
 
 def flatten_table(table: dict, prefix: str = "") -> dict[str, Any]:

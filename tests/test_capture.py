@@ -120,6 +120,11 @@ def test_cli_capture_writes_png_and_json(tmp_path, ctx, default_scene):
     (["capture", "--size", "10x0", "--out", "x.png"], ["render.size"]),
     (["capture", "--view", "nope", "--size", "8x8", "--out", "x.png"], ["--view", "nope"]),
     (["capture"], ["--out"]),
+    # issue 36: each allowed, not together (a coverage tile is at least one PSM texel)
+    (["capture", "--set", "psm.coverage_tiles=64", "--set", "psm.resolution=32", "--out", "x.png"],
+     ["psm.coverage_tiles", "psm.resolution", "at most"]),
+    (["capture", "--set", "light.direction=1e-30,-1e-30,0", "--out", "x.png"],
+     ["light.direction", "squared length of at least 1e-12"]),
 ])
 def test_cli_refuses_bad_input_with_exit_2_and_no_traceback(args, words, tmp_path):
     p = run_cli(*args)

@@ -35,6 +35,8 @@ def test_parse_assignment(text, key, value):
     ("particles.count=1000000000000", ["particles.count", "1000000000000"]),
     ("particles.count=-1", ["particles.count"]),
     ("light.direction=0,0,0", ["light.direction", "not all zero"]),
+    # issue 36: the rule is a squared length of at least 1e-12, and the message says so
+    ("light.direction=1e-30,-1e-30,0", ["light.direction", "squared length of at least 1e-12"]),
     ("render.size=0x10", ["render.size", "WxH"]),
     ("psm.coverage=maybe", ["psm.coverage", "true | false"]),
     ("nokey", ["KEY=VALUE"]),
@@ -51,6 +53,28 @@ def test_update_is_all_or_nothing():
     with pytest.raises(SettingsError):
         s.update({"psm.resolution": 128, "ssao.samples": 999})
     assert s["psm.resolution"] == 256
+
+
+def test_light_direction_at_the_length_rule():
+    assert parse_assignment("light.direction=1e-6,0,0")[1] == (1e-6, 0.0, 0.0)  # squared length 1e-12: allowed
+    with pytest.raises(SettingsError):
+        parse_assignment("light.direction=9.9e-7,0,0")
+
+
+@pytest.mark.parametrize("layer", ["update", "set", "assignments"])
+def test_coverage_tiles_above_the_resolution_are_refused_naming_both_keys(layer):
+    s = Settings({"psm.resolution": 32})
+    with pytest.raises(SettingsError) as e:
+        if layer == "update":
+            s.update({"psm.coverage_tiles": 64})
+        elif layer == "set":
+            s.set("psm.coverage_tiles", 64)
+        else:
+            apply_assignments(Settings(), ["psm.coverage_tiles=64", "psm.resolution=32"])
+    assert "psm.coverage_tiles" in str(e.value) and "psm.resolution" in str(e.value)
+    assert s["psm.coverage_tiles"] == 32  # all or nothing
+    s.update({"psm.coverage_tiles": 64, "psm.resolution": 64})  # together, in one change: allowed
+    assert s["psm.coverage_tiles"] == 64
 
 
 def test_toml_round_trip(tmp_path):

@@ -188,8 +188,9 @@ def test_finer_coverage_masks_give_the_same_psm_and_skip_more(psm, voxelize):
         assert (mask[shadowed] == 255).all(), tiles  # conservative
         empty[tiles] = (mask == 0).mean()
     assert empty[8] < empty[16] < empty[32] <= empty[64]
-    # Tiles above the resolution are clamped to it (one tile per ray).
-    frame = psm.run(p, psm__resolution=32, psm__depth=32, psm__coverage_tiles=64, psm__voxelize=voxelize)
+    # Tiles above the resolution are refused by the settings (issue 36; tests/test_settings.py);
+    # one tile per ray is the finest mask.
+    frame = psm.run(p, psm__resolution=32, psm__depth=32, psm__coverage_tiles=32, psm__voxelize=voxelize)
     assert frame["psm.coverage_mask"].size == (32, 32)
     assert_sound(frame, p)
 
