@@ -10,6 +10,7 @@ import pytest
 
 from app import SCENE_DIR
 from app.scene import load_scene, scene_settings
+from app.errors import SettingsError
 from app.settings import SCHEMA, SCHEMA_BY_KEY
 
 # Caps that keep llvmpipe fast; every other value of the schema is fair game.
@@ -48,7 +49,10 @@ def flip_settings(renderer, rng, n_changes):
     keys = [k.key for k in SCHEMA if k.key not in SKIP]
     for _ in range(n_changes):
         key = keys[rng.integers(len(keys))]
-        s.set(key, random_value(SCHEMA_BY_KEY[key], rng))
+        try:
+            s.set(key, random_value(SCHEMA_BY_KEY[key], rng))
+        except SettingsError:  # values allowed alone, not together (psm.coverage_tiles > psm.resolution)
+            pass
     renderer.settings = s
 
 
@@ -103,7 +107,10 @@ def canonical_sweep(renderer, start):
                 if isinstance(v, int) and not isinstance(v, bool) and s.key in SMALL_CAPS and v > SMALL_CAPS[s.key]:
                     continue
                 settings = start.copy()
-                settings.set(s.key, v)
+                try:
+                    settings.set(s.key, v)
+                except SettingsError:  # refused beside start's other values (psm.coverage_tiles > psm.resolution)
+                    continue
                 renderer.settings = settings
                 renderer.render()
     renderer.settings = start
