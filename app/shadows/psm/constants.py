@@ -41,6 +41,17 @@ BIN_SPLIT_MIN = 4  # a particle over more tiles than u_bin_split goes to its chu
 # Shared memory of binned.comp: the chunk's units (uint per slice and ray) and the staged
 # footprints (vec4 centre/inverse radius, float alpha, int slice).
 BIN_SHARED_BYTES = BIN_CHUNK * BIN_TILE * BIN_TILE * 4 + BIN_STAGE * (16 + 4 + 4)
+# The compute voxelizations' deposit (shaders/shadows/psm/footprint.glsl, issue 36): a particle
+# narrower than DEPOSIT_MIN_RADIUS texels deposits through a disc of that radius (which always
+# holds a texel centre), and one narrower than DEPOSIT_NORMALIZE_RADIUS texels is scaled so that
+# its texels' opacities sum to its exact integral (alpha pi r_x r_y / 3, in texels). Wider
+# particles are point-sampled at texel centres as before: their lattice sum is within 1.5% of
+# the integral from 2 texels on (0.5% at 2.5, 0.2% at 4; 7% at 1, and none at all for most
+# positions below 0.7: the particles the talk's raster path loses).
+DEPOSIT_MIN_RADIUS = 1.0
+DEPOSIT_NORMALIZE_RADIUS = 2.0
+DEPOSIT_BOX = 4  # texel centres a side of a disc narrower than DEPOSIT_NORMALIZE_RADIUS (footprint.glsl unrolls them)
+assert DEPOSIT_BOX == 2 * DEPOSIT_NORMALIZE_RADIUS
 GL_GUARANTEED_SHARED_BYTES = 32768  # GL 4.3's minimum GL_MAX_COMPUTE_SHARED_MEMORY_SIZE
 assert BIN_SHARED_BYTES <= GL_GUARANTEED_SHARED_BYTES
 assert BIN_CHUNK % 4 == 0  # a chunk is whole slice layers
@@ -68,6 +79,9 @@ CONSTANTS = GlslConstants("shadows/psm/constants.glsl", {
     "PSM_OCCUPANCY_TILE": OCCUPANCY_TILE,
     "PSM_SPLAT_ROW": SPLAT_ROW,
     "PSM_SPLAT_ROWS": SPLAT_ROWS,
+    "PSM_DEPOSIT_MIN_RADIUS": DEPOSIT_MIN_RADIUS,
+    "PSM_DEPOSIT_NORMALIZE_RADIUS": DEPOSIT_NORMALIZE_RADIUS,
+    "PSM_DEPOSIT_BOX": DEPOSIT_BOX,
     # image units; one table for every PSM compute shader, so a texture stays bound at its unit
     # from the voxelization to the propagation
     "PSM_IMAGE_PSM": 0,             # the PSM array (clear, propagate)

@@ -50,7 +50,8 @@ shared float s_values[MAP_CHANNELS * PSM_BIN_STAGE];  // [channel][slot]: the va
 void stage(uint slot, uint index) {
     ParticleRecord p = particles[index];
     PsmFootprint f;
-    bin_staged_disc(psm_footprint(p, f), f, s_disc[slot], s_alpha[slot]);  // not binned: adds nothing
+    // the raster splat's disc (bin.comp bins the PSM deposit's box, which holds it): no disc, nothing added
+    bin_staged_disc(psm_disc_footprint(p, f, 0.0), f, s_disc[slot], s_alpha[slot]);
     float depth = clamp((u_world_to_volume * vec4(p.position_radius.xyz, 1.0)).z, 0.0, 1.0);
     float v[MAP_TARGETS * 4];
     for (int c = 0; c < MAP_TARGETS * 4; ++c) v[c] = 0.0;

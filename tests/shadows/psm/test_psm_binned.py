@@ -182,10 +182,14 @@ def test_bins_over_the_budget_and_shared_memory_limits_are_refused(psm, monkeypa
 
 def test_one_million_small_particles(psm):
     p = cloud(1_000_000, seed=5, alpha=0.05, radius=0.05, spread=(2, 1, 2))
-    want, frame = both_paths(psm, p, psm__resolution=64, psm__depth=32)
+    # 256², not 64²: since every sub-texel particle deposits (issue 36) a 64² tile of the cloud's
+    # centre holds over 65,535 entries, and llvmpipe ends a shader's loops after 65,535
+    # iterations in all (its loop limiter), so binned.comp would stop early there (on llvmpipe
+    # only; 400K particles of radius 0.2 at 64² did so before issue 36 as well).
+    want, frame = both_paths(psm, p, psm__resolution=256, psm__depth=32)
     assert np.array_equal(read_transmittance(frame), want)
     used, capacity, _ = bin_totals(psm)
-    assert 0 < used <= capacity  # a disc between texel centres touches none and is binned nowhere
+    assert p.count <= used <= capacity  # every particle deposits (footprint.glsl), none is binned nowhere
     assert want[-1].min() < 0.1
 
 

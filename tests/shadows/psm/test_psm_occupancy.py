@@ -4,6 +4,7 @@ nothing left over from earlier frames."""
 import numpy as np
 import pytest
 
+from app.shadows.psm.constants import DEPOSIT_MIN_RADIUS
 from shadow_frames import PsmRunner, cloud, make_particles, park_framebuffer, shaders  # noqa: F401 (fixtures)
 
 RAYS_PER_TILE = 8  # the occupancy tile: one propagation work group of 8x8 light rays
@@ -32,7 +33,8 @@ def touched_blocks(particles, volume, resolution, depth, margin):
         ranges = []
         for centre, r_uv in ((u, r / volume.extent[0]), (v, r / volume.extent[1])):
             centres = (np.arange(n) + 0.5) / n
-            inside = np.flatnonzero(np.abs(centres - centre) * n <= r_uv * n + margin)
+            # the deposit's box: a disc of at least DEPOSIT_MIN_RADIUS texels (issue 36, footprint.glsl)
+            inside = np.flatnonzero(np.abs(centres - centre) * n <= max(r_uv * n, DEPOSIT_MIN_RADIUS) + margin)
             ranges.append(inside)
         if not all(len(i) for i in ranges):
             continue
