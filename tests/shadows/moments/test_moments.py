@@ -140,8 +140,10 @@ def test_light_leaks_on_the_layers_scene(runner):
     """The known failure, measured on assets/scenes/layers.toml (64² maps, 3 light rays of 96
     points): behind the first of four far-apart layers the bound cannot tell where the optical
     depth sits and lets through too much light: max(T - T_ref) 0.44 at MBOIT's overestimation
-    0.25 and 0.94 with the lower bound, against 0.04 for a 64³ optical-depth PSM."""
+    0.25 and 0.94 with the lower bound, against 0.24 for a 64³ optical-depth PSM (0.04 before
+    issue 36, when its sampling lerped tau between slices: darker inside a slice, which hid the
+    layer's step but darkened a thick cloud's lit front; now it lerps T, as rgba8 does)."""
     leak = {name: layers_leak(runner, **{"psm__mode": "moments", **kw})
             for name, kw in (("moments", {}), ("lower", {"moments__overestimation": 0.0}),
                              ("psm", {"psm__mode": "psm", "psm__format": "optical_depth"}))}
-    assert leak["moments"] > 0.3 and leak["lower"] > 0.7 and leak["psm"] < 0.15, leak
+    assert leak["moments"] > 0.3 and leak["lower"] > 0.7 and leak["psm"] < 0.3 and leak["psm"] < leak["moments"] - 0.1, leak

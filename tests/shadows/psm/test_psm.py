@@ -80,8 +80,9 @@ def test_sampling_reads_the_documented_voxel_convention(psm):
         texel = read_transmittance(frame)[:, int(uvw0[1] * 64), int(uvw0[0] * 64)]
         assert t[0] == pytest.approx(1.0) and t[1] == pytest.approx(1.0)
         assert t[3] == pytest.approx(texel[s], abs=0.01) and t[4] == pytest.approx(t[3], abs=1e-6)  # bilinear
-        # Mid-slice: the lerp of the stored values (T for rgba8, tau for optical depth).
-        mid = (1 + t[3]) / 2 if fmt == "rgba8" else np.sqrt(t[3])
+        # Mid-slice: the lerp of the transmittances, for both formats (issue 36, item 3: a lerp of
+        # tau, sqrt(t[3]) here, is the geometric mean, below it, and darkens a thick cloud's lit front).
+        mid = (1 + t[3]) / 2
         assert t[2] == pytest.approx(mid, abs=2e-3)
         assert t[3] == pytest.approx(centre, abs=0.02)  # bilinear, near the disc centre
 
