@@ -53,6 +53,14 @@ MSM_MATRIX = np.array([[-2.07224649, 13.7948857237, 0.105877704, 9.7924062118],
                        [-68.571074599, 82.0359750338, 9.3496555107, 47.9456096605],
                        [39.3703274134, -35.364903257, -6.6543490743, -23.9728048165]])
 MSM_OFFSET = np.array([0.035955884801, 0.0, 0.0, 0.0])
+# When the biased moments are still outside the moment space (their matrix not positive
+# definite: float16 sums, and the quantization transform's inverse amplifying their rounding,
+# issue 36), the bias is raised REBIAS_FACTOR-fold, up to REBIAS_STEPS times, the last time to 1
+# (the bias distribution itself, always valid): the reconstruction the bias makes conservative,
+# never a failed solve read as full light.
+REBIAS_FACTOR = 10.0
+REBIAS_STEPS = 8
+REBIAS_FLOOR = 1e-7  # a zero bias is raised from here
 
 
 def channel_count(count: int) -> int:
@@ -125,6 +133,10 @@ def support(ch, d, basis: str, count: int, bias: float):
     the receiver's first, weights (n+1,) real, the receiver's position on the line (z) or angle)."""
     n = count // 2
     m = _normalized(ch, basis, count, bias)
+    for k in range(1, REBIAS_STEPS + 1):
+        if np.all(np.linalg.eigvalsh(_moment_matrix(m, basis, n)) > 0.0):
+            break
+        m = _normalized(ch, basis, count, 1.0 if k == REBIAS_STEPS else min(max(bias, REBIAS_FLOOR) * REBIAS_FACTOR ** k, 1.0))
     x0 = 2.0 * d - 1.0 if basis == "power" else np.exp(1j * float(trig_phase(d)))
     v0 = x0 ** np.arange(n + 1)
     q = np.linalg.solve(_moment_matrix(m, basis, n), v0)

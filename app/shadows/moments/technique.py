@@ -44,13 +44,17 @@ import numpy as np
 from app.frame import Frame
 from app.gpu.interface import BlockBuffer, GlslConstants, UniformBlock
 from app.shadows.depth_map import DepthMapBinding, DepthMapTechnique
-from app.shadows.moments.reconstruction import POWER_BIAS, WRAPPING_ZONE, channel_count, quantization_matrices
+from app.shadows.moments.reconstruction import (POWER_BIAS, REBIAS_FACTOR, REBIAS_FLOOR, REBIAS_STEPS, WRAPPING_ZONE,
+                                                channel_count, quantization_matrices)
 from app.shadows.technique import register
 
 DTYPES = {"float32": "f4", "float16": "f2"}
 VARIANT_INCLUDE = "shadows/moments/variant.glsl"
 CONSTANTS = GlslConstants("shadows/moments/constants.glsl", {
     "MOMENTS_PHASE_SCALE": float(np.pi - 0.5 * WRAPPING_ZONE),  # phi = scale (2 depth - 1)
+    "MOMENTS_REBIAS_FACTOR": REBIAS_FACTOR,  # reconstruction.py: the bias raised where the moments are invalid
+    "MOMENTS_REBIAS_STEPS": REBIAS_STEPS,
+    "MOMENTS_REBIAS_FLOOR": REBIAS_FLOOR,
 }, doc="app/shadows/moments/technique.py (reconstruction.py: trig_phase)")
 # Every (basis, count, quantize) the settings allow, as #defines in a generated include.
 VARIANTS = {(basis, count, quantize): GlslConstants(f"shadows/moments/variant_{basis}{count}{'_q' if quantize else ''}.glsl", {

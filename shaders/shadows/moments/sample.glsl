@@ -14,13 +14,25 @@
 // Fraction of the distribution with moments (1, b) in front of depth z: the canonical
 // representation through z has support z and the two roots of a quadratic; the bound sums the
 // weights of the roots before z and u_overestimation of z's own weight.
-float moments_fraction_before(vec4 b, float z) {
-    b = mix(b, u_bias_vector[0], u_bias);
-    // Cholesky factorization of the Hankel matrix of (1, b1, b2, b3, b4).
-    float l21d11 = b.z - b.x * b.y;
-    float d11 = b.y - b.x * b.x;
-    float l21 = l21d11 / d11;
-    float d22 = (b.w - b.y * b.y) - l21d11 * l21;
+float moments_fraction_before(vec4 moments, float z) {
+    // Cholesky factorization of the Hankel matrix of (1, b1, b2, b3, b4), biased. Moments outside
+    // the moment space (float16 sums; the quantization transform's inverse amplifies their
+    // rounding) leave it indefinite after u_bias: the bias is raised until it is positive definite,
+    // at the last step to 1, the bias distribution itself (app/shadows/moments/reconstruction.py:
+    // REBIAS_*). Before issue 36 the solve went on with a negative pivot, and its fraction, clamped
+    // to 0, lit deep shadow fully.
+    vec4 b;
+    float l21d11, d11, l21, d22;
+    for (int k = 0; k <= MOMENTS_REBIAS_STEPS; ++k) {
+        float bias = k == 0 ? u_bias : (k == MOMENTS_REBIAS_STEPS ? 1.0
+                   : min(max(u_bias, MOMENTS_REBIAS_FLOOR) * pow(MOMENTS_REBIAS_FACTOR, float(k)), 1.0));
+        b = mix(moments, u_bias_vector[0], bias);
+        l21d11 = b.z - b.x * b.y;
+        d11 = b.y - b.x * b.x;
+        l21 = l21d11 / d11;
+        d22 = (b.w - b.y * b.y) - l21d11 * l21;
+        if (d11 > 0.0 && d22 > 0.0) break;
+    }
     // Solve B c = (1, z, z^2): the kernel polynomial c0 + c1 x + c2 x^2 has roots z1, z2.
     vec3 c = vec3(1.0, z, z * z);
     c.y -= b.x;
@@ -75,5 +87,7 @@ float particle_transmittance(vec3 world) {
     vec4 b = vec4(c[1], c[2], c[3], c[4]) / b0;
     float f = moments_fraction_before(b, 2.0 * p.z - 1.0);
 #endif
-    return exp(-b0 * clamp(f, 0.0, 1.0));
+    // A solve that still fails (a NaN: coincident roots) counts all of the optical depth in front,
+    // the upper bound, never full light.
+    return exp(-b0 * (isnan(f) ? 1.0 : clamp(f, 0.0, 1.0)));
 }
