@@ -99,6 +99,8 @@ def report(renderer, frame, settings) -> dict:
         "gpu_ms_mean": {row["pass"]: row["mean"] for row in renderer.timings()},
         "cpu_frame_ms": list(renderer.timers.cpu_ms)[-1] if renderer.timers.cpu_ms else None,
         "stats": {k: _jsonable(v) for k, v in frame.stats.items() if k != "passes_run"},
+        # what the frame lost that the image does not say (issue 36: the talk's RGBA8 blending)
+        "warnings": [frame.stats[k] for k in ("psm.precision_loss",) if k in frame.stats],
         "modeled_texture_cache_hit_rate": modeled_cache(settings),
     }
 

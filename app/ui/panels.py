@@ -31,6 +31,7 @@ PANEL_GROUP = {"fom": "psm", "moments": "psm"}
 LABELS = (*(s.key.split(".", 1)[1] for s in SCHEMA), "azimuth (deg)", "elevation (deg)", "W x H")
 
 ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
+WARNING_COLOR = imgui.ImVec4(1.0, 0.8, 0.3, 1.0)
 OK_COLOR = imgui.ImVec4(0.55, 0.9, 0.55, 1.0)
 HIGHLIGHT_COLOR = imgui.ImVec4(1.0, 0.8, 0.25, 1.0)  # compare mode: a key where B differs from A
 
@@ -93,6 +94,8 @@ class SettingsPanel:
             if group == "psm" and "psm.memory_bytes" in self.stats:  # every allocation of the technique, bins included
                 text_disabled_wrapped(f"{settings['psm.mode']} GPU memory: {self.stats['psm.memory_bytes'] / (1 << 20):.2f} MiB")
         imgui.pop_item_width()
+        if "psm.precision_loss" in self.stats:  # the talk's RGBA8 blending drops faint particles (issue 36)
+            warning_text(self.stats["psm.precision_loss"])
         if self.error:
             error_text(self.error)
         return self._changed_to
@@ -326,6 +329,13 @@ def draw_help(keys):
 def error_text(text: str):
     """An error message, wrapped to the panel (shader logs are long)."""
     imgui.push_style_color(imgui.Col_.text, ERROR_COLOR)
+    imgui.text_wrapped(text)
+    imgui.pop_style_color()
+
+
+def warning_text(text: str):
+    """A warning (not an error: the frame rendered, and lost something), wrapped to the panel."""
+    imgui.push_style_color(imgui.Col_.text, WARNING_COLOR)
     imgui.text_wrapped(text)
     imgui.pop_style_color()
 

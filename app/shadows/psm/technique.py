@@ -48,10 +48,12 @@ import numpy as np
 from app.frame import Frame, Resources
 from app.gpu.interface import BlockBuffer
 from app.particles.fit import FittedVolume, GpuVolumeFit
+from app.scene import effective_emitters
 from app.shadows.psm import binned, compute, raster
 from app.shadows.psm.binding import PsmBinding
 from app.shadows.psm.constants import BINS, CONSTANTS, PARAMS, SAMPLE
 from app.shadows.psm.layout import PsmLayout, check_layout
+from app.shadows.psm.loss import precision_loss
 from app.shadows.raster_splat import RasterSplat
 from app.shadows.technique import ParticleShadowTechnique, check_budget, register
 
@@ -196,6 +198,9 @@ class PsmTechnique(ParticleShadowTechnique):
             with frame.step("psm.voxelize"):
                 compute.voxelize(self, frame, defines)
         else:
+            loss = precision_loss(frame.settings, effective_emitters(frame.scene, frame.settings)) if frame.scene else None
+            if loss:  # the talk's 8-bit blending rounds faint particles away: said, not hidden (issue 36)
+                frame.stats["psm.precision_loss"] = loss
             with frame.step("psm.clear"):
                 raster.clear(self, frame, defines)
             with frame.step("psm.voxelize"):
