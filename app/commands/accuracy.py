@@ -17,7 +17,9 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "particles", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "particles", "extremes", "all"), default="all",
+                   help="all: every suite but extremes (the techniques at five extremes of the default scene, "
+                   "app/shadows/extremes.py: a few minutes on llvmpipe)")
     p.add_argument("--plots", metavar="DIR", help="--suite techniques: write techniques_memory.png (error against "
                    "memory) and techniques_ray.png (T along a light ray against the exact reference) there")
     p.add_argument("--faint", action="store_true",
@@ -38,7 +40,16 @@ def run(args) -> int:
         print(ssao_table(scene, settings))
     if args.suite in ("particles", "all"):
         print(particles_table(scene, settings))
+    if args.suite == "extremes":
+        print(extremes_table(scene, settings))
     return 0
+
+
+def extremes_table(scene, settings) -> str:
+    from app.shadows.extremes import EXTREMES, extremes_table as table, format_extremes_table
+
+    return ("Every technique and PSM format at the extremes (" + ", ".join(EXTREMES) + "): cloud RMSE / max "
+            "|T - T_ref| (exact float64 reference)\n\n" + format_extremes_table(table(scene, settings)) + "\n")
 
 
 def fetch_table(scene, settings) -> str:
