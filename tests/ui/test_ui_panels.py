@@ -153,6 +153,21 @@ def test_imgui_draws_a_widget_for_every_key(imgui_frame, scene):
     assert imgui.get_draw_data().total_vtx_count > 1000
 
 
+def test_the_panel_names_the_psm_precision_loss(imgui_frame, scene, monkeypatch):
+    """Issue 36: the talk's RGBA8 loss of faint particles (frame.stats['psm.precision_loss'],
+    app/shadows/psm/loss.py) is shown in the panel, headers open or not, and nothing when absent."""
+    from app.ui import panels
+
+    shown = []
+    monkeypatch.setattr(panels, "warning_text", shown.append)
+    panel = SettingsPanel()
+    _draw_panel(panel, scene_settings(scene), scene, frames=1)
+    assert shown == []
+    panel.stats = {"psm.precision_loss": "PSM precision loss: ... Avoided by psm.voxelize=compute"}
+    _draw_panel(panel, scene_settings(scene), scene, frames=1)
+    assert shown == [panel.stats["psm.precision_loss"]]
+
+
 def test_timings_stack_sums_to_total():
     t = TimingsPanel(history=8)
     for i in range(5):

@@ -45,9 +45,10 @@ def count_splats(technique, particles_buffer, count: int) -> dict:
     """{name: n} of SPLAT_COUNTS for ``count`` particles of ``particles_buffer`` in the grid and
     volume of the technique's last frame: voxelize.comp with PSM_COUNT_SPLATS, which walks the
     loops of the real voxelization and counts the global atomics it would issue, writing
-    nothing else. Every voxelization touches the same texels (shadows/psm/footprint.glsl), so
-    ``accumulator_adds`` is also the raster path's blended texels and the binned path's shared
-    adds. Waits for the GPU (a readback): for measurement, not for a frame."""
+    nothing else. The compute and binned voxelizations touch the same texels
+    (shadows/psm/footprint.glsl), so ``accumulator_adds`` is also the binned path's shared adds,
+    and the raster path's blended texels for particles at least 2 texels wide (narrower ones
+    deposit where the raster path draws nothing, issue 36). Waits for the GPU (a readback): for measurement, not for a frame."""
     t, c = technique, CONSTANTS
     program = t.shaders.compute("shadows/psm/voxelize.comp", defines={**t.layout.defines, "PSM_COUNT_SPLATS": 1}).program
     counts = t.ctx.buffer(bytes(4 * len(SPLAT_COUNTS)))
