@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app import ROOT, math3d
-from app.capture import render_headless
+from app.capture import render_headless, to_json
 from tests.conftest import small_settings
 
 
@@ -111,6 +111,20 @@ def test_cli_capture_writes_png_and_json(tmp_path, ctx, default_scene):
         assert np.array_equal(png, renderer.read_color()[..., :3])
     finally:
         renderer.release()
+
+
+def test_capture_report_lists_the_talks_8_bit_loss_as_a_warning(gl_session, default_scene, tmp_path):
+    """Issue 36: capture --json's report names the raster RGBA8 PSM's loss of faint particles
+    (app/shadows/psm/loss.py) under "warnings", and nothing where nothing is lost."""
+    from app.capture import capture
+
+    faint = small_settings(default_scene, **{"psm.voxelize": "raster", "particles.alpha": 0.001})
+    report = capture(gl_session, default_scene, faint, str(tmp_path / "f.png"), with_report=True)
+    assert len(report["warnings"]) == 1 and "psm.voxelize=compute" in report["warnings"][0]
+    assert report["stats"]["psm.precision_loss"] == report["warnings"][0]
+    json.loads(to_json(report))  # the report stays JSON
+    plain = capture(gl_session, default_scene, small_settings(default_scene), str(tmp_path / "p.png"), with_report=True)
+    assert plain["warnings"] == [] and "psm.precision_loss" not in plain["stats"]
 
 
 @pytest.mark.parametrize("args, words", [
