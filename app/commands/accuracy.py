@@ -127,16 +127,21 @@ def techniques_table(args, settings) -> str:
     from app.bench.plots import write_technique_plots
     from app.scene import load_scene
     from app.settings import layered_settings
-    from app.shadows.accuracy import TECHNIQUE_SCENES, format_technique_table, technique_table
+    from app.shadows.accuracy import (TECHNIQUE_SCENE_OVERRIDES, TECHNIQUE_SCENES, format_technique_front,
+                                      format_technique_table, technique_table)
 
     scenes, base = {}, {}
     for name in TECHNIQUE_SCENES:
-        scene = load_scene(args.scene if name == "dense" else SCENE_DIR / f"{name}.toml")
+        dense = name == "dense" or name in TECHNIQUE_SCENE_OVERRIDES  # thick: the dense scene, made opaque
+        scene = load_scene(args.scene if dense else SCENE_DIR / f"{name}.toml")
         scenes[name] = scene
-        base[name] = settings if name == "dense" else layered_settings(scene.settings, **user_layer(args))
+        base[name] = settings.copy() if dense else layered_settings(scene.settings, **user_layer(args))
+        base[name].update(TECHNIQUE_SCENE_OVERRIDES.get(name, {}), where=f"accuracy techniques ({name})")
     rows = technique_table(scenes, base)
     out = ("Every technique: |T - T_ref| (exact float64 reference) and GPU memory; dense = "
-           f"{Path(args.scene).name}\n\n" + format_technique_table(rows) + "\n")
+           f"{Path(args.scene).name}, thick = it with " + ", ".join(f"{k}={v}" for k, v in TECHNIQUE_SCENE_OVERRIDES["thick"].items())
+           + "\n\n" + format_technique_table(rows) + "\n\nCloud RMSE per scene (memory on the dense scene), and the share of "
+           "the thick scene's fully lit cloud points (exact T > 0.99) read below 0.5:\n\n" + format_technique_front(rows) + "\n")
     if args.plots:
         paths, note = write_technique_plots(rows, scenes, base, args.plots)
         # on stderr: the table on stdout is what `make technique-plots` writes to docs/plots/techniques.md

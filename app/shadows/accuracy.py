@@ -3,8 +3,9 @@
 technique is whichever psm.mode each settings names, sampled through app/shadows/sampling.py.
 
 The techniques table (``psmlab accuracy --suite techniques``): every technique (TECHNIQUE_RUNS)
-on the dense, sparse, sheets and layers scenes (TECHNIQUE_SCENES; the last two are made to
-break FOM and the moments), with its GPU memory; ``technique_label`` names a configuration
+on the dense, sparse, sheets, layers and thick scenes (TECHNIQUE_SCENES; sheets and layers are
+made to break FOM and the moments, thick is the dense scene made opaque, issue 36), with its GPU
+memory; ``technique_label`` names a configuration
 the same way here, in the bench and in the plots."""
 from __future__ import annotations
 
@@ -17,6 +18,10 @@ from app.settings import Settings
 from app.shadows.moments.reconstruction import variant_label
 from app.shadows.psm.volume import fit_particles
 from app.shadows.sampling import sample_transmittance
+
+
+LIT = 0.99  # the exact T above which a point is fully lit
+DARK = 0.5  # and below which a technique's T reads it as shadowed
 
 
 def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int = 40) -> list[dict]:
@@ -53,6 +58,9 @@ def error_table(scene, settings_list, ctx=None, n_cloud: int = 2048, grid: int =
                               ("all", np.ones(len(ps.subset), bool))):
                 for metric, value in error_metrics(t[sel], t_ref[sel]).items():
                     row[f"{name}_{metric}"] = value
+            # the cloud's fully lit points (exact T > LIT) that the technique reads as shadowed (< DARK)
+            lit = (ps.subset == "cloud") & (t_ref > LIT)
+            row["cloud_lit_points"], row["cloud_lit_dark"] = int(lit.sum()), float((t[lit] < DARK).mean()) if lit.any() else 0.0
             rows.append(row)
     finally:
         if own_ctx:
@@ -99,7 +107,11 @@ TECHNIQUE_RUNS = (
 BINNED_FLOAT32 = {"psm.mode": "moments", "moments.resolution": 256, "moments.precision": "float32", "moments.bias": 5e-7}
 TECHNIQUE_RUNS += tuple({**run, "psm.map_accumulate": "binned"} for run in TECHNIQUE_RUNS
                         if run == BINNED_FLOAT32 or run.get("moments.precision") == "float16")
-TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers")  # dense: the main scene
+TECHNIQUE_SCENES = ("dense", "sparse", "sheets", "layers", "thick")  # dense: the main scene
+# thick (issue 36): the dense scene's file with these over the user's settings; 30,000 opaque
+# particles, where FOM and the moments read fully lit points as shadowed
+THICK = {"particles.count": 30_000, "particles.radius": 0.5, "particles.alpha": 0.99}
+TECHNIQUE_SCENE_OVERRIDES = {"thick": THICK}
 
 
 def technique_label(s) -> str:
@@ -148,6 +160,25 @@ def format_technique_table(rows: list[dict]) -> str:
         mib = "" if r["memory_bytes"] is None else f"{r['memory_bytes'] / (1 << 20):.2f}"
         out.append(f"| {r['scene']} | {r['label']} | {mib} | {r['cloud_rmse']:.4f} | {r['cloud_p99']:.4f} | "
                    f"{r['cloud_max']:.4f} | {r['receivers_rmse']:.4f} | {r['receivers_max']:.4f} |")
+    return "\n".join(out)
+
+
+def format_technique_front(rows: list[dict]) -> str:
+    """Markdown: a row per technique (the raster-summed maps; the binned ones have their own
+    table), its memory on the dense scene and its cloud RMSE on every scene, sorted by memory
+    (ties in TECHNIQUE_RUNS order); then the thick scene's fully lit points read dark."""
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    by = {(r["scene"], r["label"]): r for r in rows}
+    labels = [r["label"] for r in rows if r["scene"] == scenes[0] and not r["label"].endswith(" binned")]
+    labels.sort(key=lambda l: by[(scenes[0], l)]["memory_bytes"] or 0)
+    thick = "thick" in scenes
+    out = ["| technique | memory MiB | " + " | ".join(scenes) + (" | thick: lit, read dark |" if thick else " |"),
+           "| --- | ---: |" + " ---: |" * (len(scenes) + thick)]
+    for l in labels:
+        mem = by[(scenes[0], l)]["memory_bytes"]
+        cells = [f"{by[(sc, l)]['cloud_rmse']:.4f}" for sc in scenes]
+        dark = [f"{by[('thick', l)]['cloud_lit_dark']:.1%}"] if thick else []
+        out.append(f"| {l} | {'' if mem is None else f'{mem / (1 << 20):.2f}'} | " + " | ".join(cells + dark) + " |")
     return "\n".join(out)
 
 

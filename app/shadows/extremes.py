@@ -19,12 +19,13 @@ import numpy as np
 from app.gpu.context import create_headless_context
 from app.reference.transmittance import error_metrics, reference_points, reference_transmittance
 from app.scene import light_direction, particles_at
+from app.shadows.accuracy import DARK, LIT, THICK
 from app.shadows.sampling import sample_transmittance
 
 EXTREMES = {
     "faint": {"particles.alpha": 0.001},
     "sub-texel": {"particles.count": 100_000, "particles.radius": 0.01},
-    "thick": {"particles.count": 30_000, "particles.radius": 0.5, "particles.alpha": 0.99},
+    "thick": THICK,
     "grazing": {"light.direction": (1.0, -0.02, 0.3)},
     "pole": {"light.direction": (0.0, -1.0, 0.0)},
 }
@@ -44,8 +45,6 @@ EXTREME_RUNS = (
     ("moments4 q float16 64²", {"psm.mode": "moments", "moments.resolution": 64, "moments.precision": "float16",
                                 "moments.bias": 5e-5, "moments.quantize": True}),
 )
-LIT = 0.99  # the exact T above which a point is fully lit
-DARK = 0.5  # and below which a technique's T reads it as shadowed
 
 
 def extremes_table(scene, base_settings, runs=EXTREME_RUNS, extremes=EXTREMES, n_cloud: int = 2048) -> list[dict]:

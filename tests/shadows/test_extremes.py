@@ -27,3 +27,14 @@ def test_faint_particles_on_the_talks_path_are_the_whole_error(default_scene):
     assert all(r["finite"] for r in rows)
     table = format_extremes_table(rows)
     assert "| technique | faint |" in table and "psm 64³ rgba8 compute" in table
+
+
+def test_the_technique_front_pivots_by_memory_with_the_thick_scenes_lit_points():
+    from app.shadows.accuracy import format_technique_front
+
+    rows = [{"scene": sc, "label": l, "memory_bytes": m << 20, "cloud_rmse": e + k, "cloud_lit_dark": d}
+            for k, sc in enumerate(("dense", "thick"))
+            for l, m, e, d in (("b big", 3, 0.1, 0.5), ("a small", 1, 0.2, 0.0), ("a small binned", 2, 0.3, 0.0))]
+    table = format_technique_front(rows).splitlines()
+    assert table[0] == "| technique | memory MiB | dense | thick | thick: lit, read dark |"
+    assert table[2:] == ["| a small | 1.00 | 0.2000 | 1.2000 | 0.0% |", "| b big | 3.00 | 0.1000 | 1.1000 | 50.0% |"]
