@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from app import ROOT, math3d
-from app.capture import render_headless
+from app.capture import render_headless, to_json
 from tests.conftest import small_settings
 
 
@@ -113,6 +113,20 @@ def test_cli_capture_writes_png_and_json(tmp_path, ctx, default_scene):
         renderer.release()
 
 
+def test_capture_report_lists_the_talks_8_bit_loss_as_a_warning(gl_session, default_scene, tmp_path):
+    """Issue 36: capture --json's report names the raster RGBA8 PSM's loss of faint particles
+    (app/shadows/psm/loss.py) under "warnings", and nothing where nothing is lost."""
+    from app.capture import capture
+
+    faint = small_settings(default_scene, **{"psm.voxelize": "raster", "particles.alpha": 0.001})
+    report = capture(gl_session, default_scene, faint, str(tmp_path / "f.png"), with_report=True)
+    assert len(report["warnings"]) == 1 and "psm.voxelize=compute" in report["warnings"][0]
+    assert report["stats"]["psm.precision_loss"] == report["warnings"][0]
+    json.loads(to_json(report))  # the report stays JSON
+    plain = capture(gl_session, default_scene, small_settings(default_scene), str(tmp_path / "p.png"), with_report=True)
+    assert plain["warnings"] == [] and "psm.precision_loss" not in plain["stats"]
+
+
 @pytest.mark.parametrize("args, words", [
     (["capture", "--set", "psm.resolution=100", "--out", "x.png"], ["psm.resolution", "100", "64 | 128"]),
     (["capture", "--set", "bogus.key=1", "--out", "x.png"], ["unknown setting", "bogus.key"]),
@@ -120,6 +134,11 @@ def test_cli_capture_writes_png_and_json(tmp_path, ctx, default_scene):
     (["capture", "--size", "10x0", "--out", "x.png"], ["render.size"]),
     (["capture", "--view", "nope", "--size", "8x8", "--out", "x.png"], ["--view", "nope"]),
     (["capture"], ["--out"]),
+    # issue 36: each allowed, not together (a coverage tile is at least one PSM texel)
+    (["capture", "--set", "psm.coverage_tiles=64", "--set", "psm.resolution=32", "--out", "x.png"],
+     ["psm.coverage_tiles", "psm.resolution", "at most"]),
+    (["capture", "--set", "light.direction=1e-30,-1e-30,0", "--out", "x.png"],
+     ["light.direction", "squared length of at least 1e-12"]),
 ])
 def test_cli_refuses_bad_input_with_exit_2_and_no_traceback(args, words, tmp_path):
     p = run_cli(*args)

@@ -17,7 +17,9 @@ SSAO_RADII_PX = (4, 8, 16, 32, 64, 128)
 
 def add_arguments(p):
     add_common_arguments(p)
-    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "particles", "all"), default="all")
+    p.add_argument("--suite", choices=("psm", "techniques", "ssao", "fetch", "particles", "extremes", "all"), default="all",
+                   help="all: every suite but extremes (the techniques at five extremes of the default scene, "
+                   "app/shadows/extremes.py: a few minutes on llvmpipe)")
     p.add_argument("--plots", metavar="DIR", help="--suite techniques: write techniques_memory.png (error against "
                    "memory) and techniques_ray.png (T along a light ray against the exact reference) there")
     p.add_argument("--faint", action="store_true",
@@ -38,7 +40,16 @@ def run(args) -> int:
         print(ssao_table(scene, settings))
     if args.suite in ("particles", "all"):
         print(particles_table(scene, settings))
+    if args.suite == "extremes":
+        print(extremes_table(scene, settings))
     return 0
+
+
+def extremes_table(scene, settings) -> str:
+    from app.shadows.extremes import EXTREMES, extremes_table as table, format_extremes_table
+
+    return ("Every technique and PSM format at the extremes (" + ", ".join(EXTREMES) + "): cloud RMSE / max "
+            "|T - T_ref| (exact float64 reference)\n\n" + format_extremes_table(table(scene, settings)) + "\n")
 
 
 def fetch_table(scene, settings) -> str:
@@ -116,16 +127,21 @@ def techniques_table(args, settings) -> str:
     from app.bench.plots import write_technique_plots
     from app.scene import load_scene
     from app.settings import layered_settings
-    from app.shadows.accuracy import TECHNIQUE_SCENES, format_technique_table, technique_table
+    from app.shadows.accuracy import (TECHNIQUE_SCENE_OVERRIDES, TECHNIQUE_SCENES, format_technique_front,
+                                      format_technique_table, technique_table)
 
     scenes, base = {}, {}
     for name in TECHNIQUE_SCENES:
-        scene = load_scene(args.scene if name == "dense" else SCENE_DIR / f"{name}.toml")
+        dense = name == "dense" or name in TECHNIQUE_SCENE_OVERRIDES  # thick: the dense scene, made opaque
+        scene = load_scene(args.scene if dense else SCENE_DIR / f"{name}.toml")
         scenes[name] = scene
-        base[name] = settings if name == "dense" else layered_settings(scene.settings, **user_layer(args))
+        base[name] = settings.copy() if dense else layered_settings(scene.settings, **user_layer(args))
+        base[name].update(TECHNIQUE_SCENE_OVERRIDES.get(name, {}), where=f"accuracy techniques ({name})")
     rows = technique_table(scenes, base)
     out = ("Every technique: |T - T_ref| (exact float64 reference) and GPU memory; dense = "
-           f"{Path(args.scene).name}\n\n" + format_technique_table(rows) + "\n")
+           f"{Path(args.scene).name}, thick = it with " + ", ".join(f"{k}={v}" for k, v in TECHNIQUE_SCENE_OVERRIDES["thick"].items())
+           + "\n\n" + format_technique_table(rows) + "\n\nCloud RMSE per scene (memory on the dense scene), and the share of "
+           "the thick scene's fully lit cloud points (exact T > 0.99) read below 0.5:\n\n" + format_technique_front(rows) + "\n")
     if args.plots:
         paths, note = write_technique_plots(rows, scenes, base, args.plots)
         # on stderr: the table on stdout is what `make technique-plots` writes to docs/plots/techniques.md
