@@ -13,10 +13,14 @@ renders give exactly zero), shown through the debug views' diverging colour scal
 Errors (``errors``) are the accuracy commands' own numbers: the PSM's |T - T_ref| on the
 documented point set (app/shadows/accuracy.py, as ``psmlab accuracy --suite psm`` makes them)
 and the AO's mean |AO - AO_ref| over the pixels with a surface (app/ssao/reference.py). They are
-cached by the pair of settings and the camera, so asking again while nothing changed is free.
+computed for a ``FrozenState`` (``freeze``: both sides' settings, the time and a copy of the
+camera at the moment they were asked for), so a scene that animates on meanwhile does not move
+the frame being measured; they are cached by each side's settings and the camera, so asking
+again while nothing changed is free.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +89,63 @@ def split_image(a_rgba: np.ndarray, b_rgba: np.ndarray, divider: float = 0.5) ->
     if 0 < x < w:
         out[:, x - 1] = 255
     return out
+
+
+# Keys B takes from A every frame: B renders at A's time and size, on A's clock.
+FOLLOWS_A = ("render.time", "render.size", "render.animate")
+
+
+@dataclass(frozen=True)
+class FrozenState:
+    """What the errors are computed for: each side's settings and the camera at one frame."""
+
+    a: Settings
+    b: Settings
+    camera: object  # a copy of the OrbitCamera of that frame
+
+    @property
+    def time(self) -> float:
+        return float(self.a["render.time"])
+
+    def swapped(self) -> "FrozenState":
+        return FrozenState(self.b, self.a, self.camera)
+
+
+def label_boxes(view: str, size, divider: float = 0.5) -> list[tuple[str, tuple[int, int, int, int]]]:
+    """[(label, (x, y, w, h))] of the side labels drawn over a compare image of ``size`` (w, h):
+    'A' at the top left and 'B' at the top right of a split, 'B - A' over a difference, the side's
+    letter over a plain side. Boxes are LABEL_BOX_PX high, top row first."""
+    w, h = size
+    bw = min(LABEL_LETTER_BOX_PX, w)
+    if view == "split":
+        x = int(round(np.clip(divider, 0.0, 1.0) * w))
+        boxes = []
+        if x >= bw + LABEL_INSET_PX:
+            boxes.append(("A", (LABEL_INSET_PX, LABEL_INSET_PX, bw, LABEL_BOX_PX)))
+        if w - x >= bw + LABEL_INSET_PX:
+            boxes.append(("B", (w - LABEL_INSET_PX - bw, LABEL_INSET_PX, bw, LABEL_BOX_PX)))
+        return boxes
+    text = {"diff": "B - A", "a": "A", "b": "B"}[view]
+    box_w = min(LABEL_LETTER_BOX_PX * (2 if view == "diff" else 1) + (16 if view == "diff" else 0), w)
+    return [(text, (LABEL_INSET_PX, LABEL_INSET_PX, box_w, LABEL_BOX_PX))]
+
+
+LABEL_BOX_PX, LABEL_LETTER_BOX_PX, LABEL_INSET_PX = 16, 16, 4
+
+
+def labelled(rgb: np.ndarray, view: str, divider: float = 0.5) -> np.ndarray:
+    """A copy of the compare image ``rgb`` (H, W, 3) with its sides named (``label_boxes``):
+    white text on a black box, PIL's built-in font."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    img = Image.fromarray(np.ascontiguousarray(rgb))
+    draw = ImageDraw.Draw(img)
+    font = ImageFont.load_default()
+    for text, (x, y, w, h) in label_boxes(view, (rgb.shape[1], rgb.shape[0]), divider):
+        draw.rectangle((x, y, x + w - 1, y + h - 1), fill=(0, 0, 0))
+        l, t, r, b = draw.textbbox((0, 0), text, font=font)
+        draw.text((x + (w - (r - l)) // 2 - l, y + (h - (b - t)) // 2 - t), text, fill=(255, 255, 255), font=font)
+    return np.asarray(img)
 
 
 @dataclass
@@ -187,14 +248,19 @@ class Compare:
         return self.a.render(t), self.render_b(t)
 
     def render_b(self, t: float):
-        """B at time ``t`` through A's camera and at A's size (the window renders A itself)."""
+        """B at time ``t`` through A's camera, at A's size and on A's clock (render.animate: a
+        pause pauses both sides); the window renders A itself."""
         self.b.camera = self.a.camera
-        b_settings = self.b.settings
-        if b_settings["render.time"] != t or b_settings["render.size"] != self.a.settings["render.size"]:
-            b_settings = b_settings.copy()
-            b_settings.update({"render.time": t, "render.size": self.a.settings["render.size"]})
-            self.b.settings = b_settings
+        self.b.settings = self._b_following_a(self.b.settings, t)
         return self.b.render(t)
+
+    def _b_following_a(self, b_settings: Settings, t: float) -> Settings:
+        a = self.a.settings
+        want = {"render.time": t, "render.size": a["render.size"], "render.animate": a["render.animate"]}
+        if any(b_settings[k] != v for k, v in want.items()):
+            b_settings = b_settings.copy()
+            b_settings.update(want)
+        return b_settings
 
     def colors(self) -> tuple[np.ndarray, np.ndarray]:
         return self.a.read_color(), self.b.read_color()
@@ -214,43 +280,67 @@ class Compare:
         raise GpuError(f"compare view {view!r} is not known: expected one of {', '.join(VIEWS)}")
 
     # -- numbers ----------------------------------------------------------------------------
-    def _error_key(self, renderer) -> tuple:
-        s = renderer.settings.as_dict()
-        cam = renderer.camera.state(tuple(s["render.size"]))
+    def freeze(self) -> FrozenState:
+        """The state of this moment (A's time, both sides' settings, a copy of the camera), for
+        errors computed over the next frames while the scene moves on."""
+        a = self.a.settings.copy()
+        return FrozenState(a, self._b_following_a(self.b.settings, float(a["render.time"])).copy(),
+                           copy.deepcopy(self.a.camera))
+
+    def _error_key(self, settings: Settings, camera) -> tuple:
+        s = settings.as_dict()
+        cam = camera.state(tuple(s["render.size"]))
         return (tuple(sorted((k, repr(v)) for k, v in s.items())), id(self.scene),
                 cam.view.tobytes(), cam.proj.tobytes())
 
-    def errors_cached(self) -> bool:
-        return all(self._error_key(r) in self._errors for r in (self.a, self.b))
+    def _sides(self, state: FrozenState):
+        return (("a", self.a, state.a), ("b", self.b, state.b))
 
-    def error_steps(self):
-        """Compute both sides' errors one step at a time (the window draws a frame between
-        steps): yields (steps done, steps in all). Renders a frame first where the side has none
-        at its settings. Steps already in the cache cost nothing."""
+    def errors_cached(self, state: FrozenState | None = None) -> bool:
+        state = state or self.freeze()
+        return all(self._error_key(s, state.camera) in self._errors for _, _, s in self._sides(state))
+
+    def error_steps(self, state: FrozenState | None = None):
+        """Compute both sides' errors for ``state`` (this moment's when None) one step at a time
+        (the window draws a frame between steps): yields (steps done, steps in all). The AO step
+        renders the side at the frozen settings and camera, then gives it back its own. Steps
+        already in the cache cost nothing."""
+        state = state or self.freeze()
+        sides = {name: (r, s) for name, r, s in self._sides(state)}
         for i, name in enumerate(ERROR_STEPS):
             side, what = name.split(".")
-            r = self.a if side == "a" else self.b
-            errs = self._errors.setdefault(self._error_key(r), SideErrors())
+            r, s = sides[side]
+            errs = self._errors.setdefault(self._error_key(s, state.camera), SideErrors())
             if what == "psm" and errs.psm is None:
-                errs.psm = psm_error(self.ctx, self.scene, r.settings)
+                errs.psm = psm_error(self.ctx, self.scene, s)
             elif what == "ao" and errs.ao_mean_abs is None:
-                if r.last_frame is None or r.last_frame.settings is not r.settings:
-                    r.render()
-                errs.ao_mean_abs, errs.ao_p99_abs = ao_error(r)
+                errs.ao_mean_abs, errs.ao_p99_abs = self._ao_error_at(r, s, state.camera)
             yield i + 1, len(ERROR_STEPS)
         if len(self._errors) > 64:  # an edited B leaves old keys behind: keep the two in use
-            keep = {self._error_key(r) for r in (self.a, self.b)}
+            keep = {self._error_key(s, state.camera) for _, _, s in self._sides(state)}
             self._errors = {k: v for k, v in self._errors.items() if k in keep}
 
-    def errors(self) -> dict:
-        """{'a': SideErrors, 'b': SideErrors}, computed where not cached."""
-        for _ in self.error_steps():
-            pass
-        return {"a": self._errors[self._error_key(self.a)], "b": self._errors[self._error_key(self.b)]}
+    @staticmethod
+    def _ao_error_at(r: Renderer, settings: Settings, camera) -> tuple[float, float]:
+        own = (r.settings, r.camera)
+        try:
+            r.settings, r.camera = settings, camera
+            r.render()
+            return ao_error(r)
+        finally:
+            r.settings, r.camera = own
 
-    def cached_errors(self) -> dict:
-        """What is in the cache for the current settings of each side (None where not)."""
-        return {"a": self._errors.get(self._error_key(self.a)), "b": self._errors.get(self._error_key(self.b))}
+    def errors(self, state: FrozenState | None = None) -> dict:
+        """{'a': SideErrors, 'b': SideErrors} for ``state`` (now when None), computed where not cached."""
+        state = state or self.freeze()
+        for _ in self.error_steps(state):
+            pass
+        return self.cached_errors(state)
+
+    def cached_errors(self, state: FrozenState | None = None) -> dict:
+        """What is in the cache for ``state`` (now when None), each side (None where not)."""
+        state = state or self.freeze()
+        return {name: self._errors.get(self._error_key(s, state.camera)) for name, _, s in self._sides(state)}
 
     def memory(self) -> dict:
         """Particle-shadow GPU memory of each side, bytes, from the last frames."""

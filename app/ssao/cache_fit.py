@@ -5,7 +5,9 @@ The model's hit rates are shown only beside a fit that predicts (R² of the fitt
 at least ``PREDICTS_R2`` over the bench's sweep), and then labelled with the GPU it was fitted
 on. ``FIT_PATH`` is where a kept fit lives: the bench writes ``cache_fit.json`` into its
 output folder, and it is copied here by hand after a run on the GPU machine (docs/benchmarks.md).
-No fit (the file absent) or one that does not predict: no hit rates are shown.
+Without a kept fit, the shipped one (``SHIPPED_FIT_PATH``: fitted to an NVIDIA H200's times on
+2026-12-25, its ``source`` says by what) is used, and its label says it was shipped. A fit that
+does not predict: no hit rates are shown.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from app.errors import PsmlabError
 from app.ssao.cache_model import CacheConfig
 
 FIT_PATH = Path(__file__).with_name("cache_fit.json")
+SHIPPED_FIT_PATH = Path(__file__).resolve().parents[2] / "assets" / "cache_fit" / "h200-2026-12-25.json"
 # R² of the time model from which its cache parameters count as predicting (the model then
 # explains at least 90% of the variance of the AO-step times over the sweep).
 PREDICTS_R2 = 0.9
@@ -35,6 +38,7 @@ class CacheFit:
     ns_per_fetch: float
     ns_per_miss: float
     region_px: int                # the modeled region's edge the fit was made with
+    source: str = ""              # where a shipped fit comes from (the run, its date); "" for a bench's own
 
     @property
     def predicts(self) -> bool:
@@ -45,8 +49,9 @@ class CacheFit:
 
     def label(self) -> str:
         c = self.config()
+        shipped = f"; shipped: {self.source}" if self.source else ""
         return (f"fitted on {self.gpu}: {c.capacity_bytes // 1024} KiB {c.ways}-way, {c.line_bytes}-byte lines, "
-                f"R² {self.r2:.3f}")
+                f"R² {self.r2:.3f}{shipped}")
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=1) + "\n"
@@ -55,7 +60,8 @@ class CacheFit:
     def from_dict(cls, d: dict, where: str = "cache fit") -> "CacheFit":
         """A fit from its fields (others, as a results document adds, are ignored)."""
         try:
-            fields = {k: d[k] for k in cls.__dataclass_fields__}
+            fields = {k: d[k] for k in cls.__dataclass_fields__ if k != "source"}
+            fields["source"] = str(d.get("source", ""))
             fields["line_texels"], fields["set_grid"] = tuple(fields["line_texels"]), tuple(fields["set_grid"])
             fit = cls(**fields)
             fit.config()  # checks the cache's shape
@@ -72,10 +78,12 @@ class CacheFit:
         return cls.from_dict(d if isinstance(d, dict) else {}, where)
 
 
-def load_fit(path=FIT_PATH) -> CacheFit | None:
-    """The kept fit, if there is one and it predicts; None otherwise."""
+def load_fit(path=FIT_PATH, shipped=SHIPPED_FIT_PATH) -> CacheFit | None:
+    """The kept fit (``path``), else the shipped one, if it predicts; None otherwise."""
     path = Path(path)
     if not path.is_file():
-        return None
+        if shipped is None or not Path(shipped).is_file():
+            return None
+        path = Path(shipped)
     fit = CacheFit.from_json(path.read_text(), str(path))
     return fit if fit.predicts else None

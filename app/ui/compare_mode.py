@@ -6,14 +6,16 @@ viewport shows A | B split at a draggable divider, B - A on the diverging colour
 and B in turn (flicker). The panel section edits B with the same controls as A's (keys where B
 differs are highlighted), shows both timing tables side by side, both particle-shadow memories
 (and why B was refused when it does not fit the budget beside A), and each side's error against
-the exact references, computed on demand one step a frame with a progress bar, then cached
-while neither side changes. Keys: X swaps A and B, K copies B into A.
+the exact references for the frame they were asked at (its time, settings and camera frozen,
+so they appear while the scene animates), computed one step a frame with a progress bar, then
+cached while neither side changes. Keys: X swaps A and B (and every number with its side), K
+copies B into A.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from app.compare import DEFAULT_DIFF_SCALE, ERROR_STEPS, Compare
+from app.compare import DEFAULT_DIFF_SCALE, ERROR_STEPS, Compare, FrozenState
 from app.errors import PsmlabError
 from app.shadows.technique import MIB
 
@@ -33,6 +35,8 @@ class CompareMode:
         self.progress: tuple[int, int] | None = None  # (steps done, steps) of the errors in work
         self._steps = None
         self.last_errors: dict | None = None  # {'a': SideErrors, 'b': SideErrors} of the last computation
+        self.errors_state: FrozenState | None = None  # the frame last_errors are for
+        self._asked: FrozenState | None = None  # the frame of the errors in work
         self._clock_s = 0.0
         self._texture = None
         self.dragging_divider = False
@@ -57,7 +61,7 @@ class CompareMode:
         if self.cmp is not None:
             self.cmp.release()
         self.cmp = None
-        self._steps = self.progress = self.last_errors = None
+        self._steps = self.progress = self.last_errors = self.errors_state = self._asked = None
         self._release_texture()
 
     def set_b(self, settings) -> bool:
@@ -71,9 +75,19 @@ class CompareMode:
             return False
 
     def swap(self, a_live):
-        """Swap A and B: B takes A's live settings; returns A's new ones (B's) for the store."""
-        new_a = self.cmp.b.settings.copy()
-        self.cmp.b.settings = a_live.copy()  # the two fitted beside each other already
+        """Swap A and B: B takes A's live settings; returns A's new ones (B's) for the store.
+        Every number goes with its side: the renderers trade their GPU timers (the means of a
+        side's settings stay that side's), and the errors (done or in work) trade columns."""
+        a, b = self.cmp.a, self.cmp.b
+        new_a = b.settings.copy()
+        b.settings = a_live.copy()  # the two fitted beside each other already
+        a.timers, b.timers = b.timers, a.timers
+        if self.last_errors is not None:
+            self.last_errors = {"a": self.last_errors["b"], "b": self.last_errors["a"]}
+            self.errors_state = self.errors_state.swapped()
+        if self._asked is not None:
+            self._asked = self._asked.swapped()
+            self._steps = self.cmp.error_steps(self._asked)  # the steps done are cached: not redone
         return new_a
 
     def keep(self):
@@ -142,26 +156,45 @@ class CompareMode:
 
     # -- numbers -----------------------------------------------------------------------------
     def ask_errors(self) -> None:
-        """Start computing both sides' errors (nothing to do where they are cached)."""
-        self._steps = self.cmp.error_steps()
+        """Start computing both sides' errors for this frame: its time, settings and camera are
+        frozen for the computation, so the scene may animate on meanwhile."""
+        self._asked = self.cmp.freeze()
+        self._steps = self.cmp.error_steps(self._asked)
         self.progress = (0, len(ERROR_STEPS))
 
     def step_errors(self) -> None:
-        """One step of the errors in work (call once a frame)."""
+        """One step of the errors in work (call once a frame, before the frame's render: a step
+        may render a side at the frozen frame)."""
         if self._steps is None:
             return
         try:
             self.progress = next(self._steps)
         except StopIteration:
             self._steps = self.progress = None
-            self.last_errors = self.cmp.cached_errors()
+            self.errors_state, self._asked = self._asked, None
+            self.last_errors = self.cmp.cached_errors(self.errors_state)
         except PsmlabError as exc:
             self.error = f"errors: {exc}"
-            self._steps = self.progress = None
+            self._steps = self.progress = self._asked = None
+
+    def errors_standing(self) -> str | None:
+        """How the last errors stand against now: 'current' (same settings, time and camera),
+        'moved' (only the scene time moved on: they are the errors of the frame asked for), or
+        'stale' (a side's settings or the camera changed since); None before any."""
+        if self.last_errors is None:
+            return None
+        if self.cmp.errors_cached(self.errors_state) and self.errors_current():
+            return "current"
+        now = self.cmp.freeze()
+        st = self.errors_state
+        same = (_without_time(now.a) == _without_time(st.a) and _without_time(now.b) == _without_time(st.b)
+                and self.cmp._error_key(now.a, now.camera)[2:] == self.cmp._error_key(st.a, st.camera)[2:])
+        return "moved" if same else "stale"
 
     def errors_current(self) -> bool:
         """The last errors are for the settings, time and camera of both sides now."""
-        return self.last_errors is not None and self.cmp.errors_cached()
+        return self.last_errors is not None and self.cmp.errors_cached() and \
+            self.cmp.cached_errors() == self.last_errors
 
     def memory_lines(self) -> list[str]:
         mem = self.cmp.memory()
@@ -178,6 +211,12 @@ class CompareMode:
         rows = [(n, a.get(n), b.get(n)) for n in names]
         rows.append(("total", sum(v for v in a.values() if v is not None), sum(v for v in b.values() if v is not None)))
         return rows
+
+
+def _without_time(settings) -> dict:
+    d = settings.as_dict()
+    d.pop("render.time")
+    return d
 
 
 def _mib(n) -> str:

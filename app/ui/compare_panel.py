@@ -8,12 +8,14 @@ from dataclasses import dataclass
 
 from imgui_bundle import imgui
 
+from app.compare import FOLLOWS_A
 from app.errors import PsmlabError
 from app.ui.compare_mode import MODES, CompareMode
-from app.ui.fit import ButtonRow, text_disabled_wrapped
+from app.ui.fit import ButtonRow, label_room, text_disabled_wrapped
 from app.ui.panels import HIGHLIGHT_COLOR, SettingsPanel, error_text
 
 B_SIZE_NOTE = "B renders at A's size"  # app/compare.py Compare.render_b: B's own render.size is not used
+B_CLOCK_NOTE = "B runs on A's clock (Space pauses both)"  # Compare.render_b: B takes A's render.animate
 
 
 @dataclass
@@ -50,11 +52,11 @@ class ComparePanel:
             imgui.text_wrapped(line)
         self._draw_timings(mode)
         self._draw_errors(mode)
-        changed = sorted(a_settings.diff(mode.cmp.b.settings) - {"render.time", "render.size"})
+        changed = sorted(a_settings.diff(mode.cmp.b.settings) - set(FOLLOWS_A))
         imgui.text_wrapped(f"B differs from A in: {', '.join(changed) if changed else 'nothing'}")
         if imgui.tree_node("B's settings"):
             ev.b_settings = self.settings_panel.draw(mode.cmp.b.settings, scene, buffer_size, highlight=set(changed),
-                                                     notes={"render.size": B_SIZE_NOTE})
+                                                     notes={"render.size": B_SIZE_NOTE, "render.animate": B_CLOCK_NOTE})
             imgui.tree_pop()
         imgui.pop_id()
         return ev
@@ -78,7 +80,10 @@ class ComparePanel:
             if imgui.radio_button(m, mode.mode == m):
                 mode.mode = m
         if mode.mode == "split":
-            _, mode.divider = imgui.slider_float("divider", mode.divider, 0.0, 1.0, "%.2f (or drag it)")
+            # The value is in the label, not in the slider's frame: a text centred there sits under the grab.
+            imgui.set_next_item_width(label_room(["divider 0.00"]))
+            _, mode.divider = imgui.slider_float(f"divider {mode.divider:.2f}###divider", mode.divider, 0.0, 1.0, "")
+            text_disabled_wrapped("or drag the line between A (left) and B (right) in the image")
         elif mode.mode == "diff":
             _, mode.scale = imgui.slider_float("scale (8-bit)", mode.scale, 1.0, 128.0, "+-%.0f",
                                                imgui.SliderFlags_.logarithmic)
@@ -106,14 +111,24 @@ class ComparePanel:
         if mode.progress is not None:
             done, total = mode.progress
             imgui.progress_bar(done / total, imgui.ImVec2(-1, 0), f"errors: step {done} of {total}")
-        elif imgui.button("compute errors against the references"):
+        elif imgui.button("compute errors"):
             mode.ask_errors()
+        if mode.progress is None:
+            text_disabled_wrapped("the errors of the frame shown at the click, against the exact references "
+                                  "(its time and camera held while they compute)")
         cached = mode.last_errors
         if cached is None:
             imgui.text_disabled("errors: not computed yet")
             return
-        if not mode.errors_current():
-            text_disabled_wrapped("errors below are for an earlier state (settings, time or camera changed): compute again")
+        standing = mode.errors_standing()
+        t = mode.errors_state.time
+        if standing == "moved":
+            text_disabled_wrapped(f"errors of the frame at t = {t:.2f} s (asked for then; the scene has animated on since)")
+        elif standing == "stale":
+            text_disabled_wrapped(f"errors below are for an earlier state (t = {t:.2f} s; settings or camera changed "
+                                  f"since): compute again")
+        else:
+            text_disabled_wrapped(f"errors of this frame (t = {t:.2f} s)")
         if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders | imgui.TableFlags_.sizing_stretch_prop):
             for col, weight in (("error", 2.0), ("A", 1.0), ("B", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)

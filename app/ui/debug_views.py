@@ -113,7 +113,7 @@ VIEWS: tuple[ViewSpec, ...] = (
     ViewSpec("sampling_grid", "gbuffer.linear_depth", "SSAO sample positions of one pixel (click to choose) for "
              "full-res jittered, 2x2 and 4x4 interleaved kernels, and which texels each sample index of one "
              "warp fetches, over the linear depth; modeled texture-cache hit rates beside, only with a fit "
-             "of the model to a GPU's AO times that predicts (app/ssao/cache_fit.json), labelled with that GPU.",
+             "of the model to a GPU's AO times that predicts (app/ssao/cache_fit.json, else the shipped H200 fit in assets/cache_fit/), labelled with that GPU.",
              hi=40.0, range_max=300.0, overlay=OVERLAY_SAMPLING_GRID),
     ViewSpec("ssao.diff", "ao", "AO of this interleave factor minus the full-res jittered AO (ssao.interleave = 1, "
              "same settings), computed while this view is shown. Blue: darker than full-res; red: lighter.",

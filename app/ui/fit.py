@@ -58,3 +58,19 @@ def label_room(labels) -> float:
     """The item width (negative: from the right edge) that leaves the longest label room."""
     widest = max((imgui.calc_text_size(shown(lab)).x for lab in labels), default=0.0)
     return -(widest + imgui.get_style().item_inner_spacing.x)
+
+
+TOOLTIP_WRAP_EM = 28.0  # a tooltip's lines wrap at this many font heights (or half the window)
+
+
+def tooltip_wrap_px() -> float:
+    return min(TOOLTIP_WRAP_EM * imgui.get_font_size(), 0.5 * imgui.get_io().display_size.x)
+
+
+def item_tooltip(text: str) -> None:
+    """imgui.set_item_tooltip, wrapped: a long doc line breaks instead of running past the window."""
+    if imgui.begin_item_tooltip():
+        imgui.push_text_wrap_pos(tooltip_wrap_px())
+        imgui.text_unformatted(text)
+        imgui.pop_text_wrap_pos()
+        imgui.end_tooltip()

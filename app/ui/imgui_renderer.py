@@ -219,6 +219,32 @@ class WindowInput:
         names.update({f"F{n}": f"f{n}" for n in range(1, 13)})
         self.keymap = {getattr(keys, k): getattr(imgui.Key, v) for k, v in names.items() if hasattr(keys, k)}
         self._buttons = {wnd.mouse.left: 0, wnd.mouse.right: 1, wnd.mouse.middle: 2}
+        # The pointer's shape follows ImGui's (a resize arrow over the panel's edge). Dear ImGui
+        # resizes a window from its edges only where the backend says it shows those shapes.
+        self._native = getattr(wnd, "_window", None)  # pyglet's window; None headless
+        self._cursor = None
+        self.pointer = (-1.0, -1.0)  # the newest pointer position (UI coordinates); io.mouse_pos is last frame's
+        if self._native is not None and hasattr(self._native, "get_system_mouse_cursor"):
+            self.io.backend_flags |= imgui.BackendFlags_.has_mouse_cursors
+        else:
+            self._native = None
+
+    _CURSORS = {"resize_ew": "CURSOR_SIZE_LEFT_RIGHT", "resize_ns": "CURSOR_SIZE_UP_DOWN",
+                "resize_nwse": "CURSOR_SIZE_DOWN_RIGHT", "resize_nesw": "CURSOR_SIZE_DOWN_LEFT",
+                "text_input": "CURSOR_TEXT", "hand": "CURSOR_HAND", "resize_all": "CURSOR_SIZE",
+                "not_allowed": "CURSOR_NO"}
+
+    def update_cursor(self) -> None:
+        """Show ImGui's pointer shape for this frame (after imgui.render)."""
+        if self._native is None:
+            return
+        want = imgui.get_mouse_cursor()
+        if want == self._cursor:
+            return
+        self._cursor = want
+        name = next((n for n in self._CURSORS if getattr(imgui.MouseCursor_, n, None) == want), None)
+        kind = getattr(self._native, self._CURSORS[name], None) if name else None
+        self._native.set_mouse_cursor(self._native.get_system_mouse_cursor(kind) if kind else None)
 
     def resize(self, width: int, height: int) -> None:
         w, h = self.wnd.size
@@ -241,10 +267,12 @@ class WindowInput:
         return self.io.want_text_input
 
     def mouse_position(self, x, y) -> bool:
+        self.pointer = (float(x), float(y))
         self.io.add_mouse_pos_event(float(x), float(y))
         return self.io.want_capture_mouse
 
     def mouse_button(self, x, y, button, down: bool) -> bool:
+        self.pointer = (float(x), float(y))
         self.io.add_mouse_pos_event(float(x), float(y))
         if button in self._buttons:
             self.io.add_mouse_button_event(self._buttons[button], down)

@@ -21,18 +21,18 @@ from app.ui.ray_plot import RayPlotPanel
 from app.ui.panels import DebugViewPanel, ScenePanel, SettingsPanel, TimingsPanel, draw_errors, draw_help
 from app.ui.presets_panel import PresetsPanel
 
-PANEL_WIDTH_PX = 420
+PANEL_WIDTH_PX = 400  # the panel's first width at most; drag its right edge to resize it
 PANEL_MARGIN_PX = 6
-PANEL_MIN_WIDTH_PX = 280
-PANEL_MAX_SHARE = 0.45  # of the window's width: a small window keeps over half for the image
+PANEL_MIN_WIDTH_PX = 260
+PANEL_SHARE = 0.3  # of the window's width, first: 384 px of 1280, 288 of 960 (the image keeps the rest)
 FREE_AREA_MIN_SHARE = 0.3  # a full-window view narrower than this beside the panel goes under it
 PIP_SHARE = 0.34  # picture-in-picture width, of the window's
 WINDOW_INSET_PX = 8  # the debug-view window's distance from the window's corner
 
 
 def panel_width_px(window_width: int) -> int:
-    """The panel's first width: at most PANEL_WIDTH_PX, leaving over half of a small window to the image."""
-    return int(min(PANEL_WIDTH_PX, max(window_width * PANEL_MAX_SHARE, PANEL_MIN_WIDTH_PX)))
+    """The panel's first width: PANEL_SHARE of the window, inside [PANEL_MIN_WIDTH_PX, PANEL_WIDTH_PX]."""
+    return int(min(PANEL_WIDTH_PX, max(window_width * PANEL_SHARE, PANEL_MIN_WIDTH_PX)))
 
 
 def free_area(buffer_size, panel_right_px: float, show_panel: bool) -> tuple[int, int, int, int]:
@@ -99,31 +99,59 @@ class PanelLayout:
         self.compare_panel = ComparePanel(self.presets_panel)
         self.ray_panel = RayPlotPanel()  # the viewer updates it while its section is open
         self.show_panel = True
-        self.panel_right_px = 0.0  # right edge of the panel, last frame, framebuffer pixels
+        self.panel_right_px = None  # right edge of the panel, last frame, framebuffer pixels (None: not drawn yet)
+        self.panel_collapsed = False  # folded to its title bar (its arrow, or a double-click on it)
+        self.ui_rects: list[tuple[float, float, float, float]] = []  # the windows drawn last frame, UI coordinates
 
     def toggle_panel(self) -> None:
         self.show_panel = not self.show_panel
 
-    def free_area(self, buffer_size):
-        return free_area(buffer_size, self.panel_right_px, self.show_panel)
+    def free_area(self, buffer_size, window_size=None):
+        """The viewport: the window right of the panel (framebuffer pixels); before the panel's
+        first frame, right of where it will open."""
+        right = self.panel_right_px
+        if right is None:
+            ww = (window_size or buffer_size)[0]
+            right = (PANEL_MARGIN_PX + panel_width_px(ww)) * buffer_size[0] / max(ww, 1)
+        return free_area(buffer_size, right, self.show_panel and not self.panel_collapsed)
+
+    def over_ui(self, pos) -> bool:
+        """``pos`` (UI coordinates) is over a window drawn last frame (the panel, a view's)."""
+        x, y = pos[0], pos[1]
+        return any(rx <= x <= rx + rw and ry <= y <= ry + rh for rx, ry, rw, rh in self.ui_rects)
 
     def draw(self, ui, inputs: PanelInputs, view, view_image, shown_rect) -> PanelEvents:
         """The panel (when shown) and the debug-view window, between imgui.new_frame and render."""
         events = PanelEvents()
         self.ray_panel.open = False  # until its section is drawn open
+        self.ui_rects = []
+        compare = inputs.compare if inputs.compare is not None and inputs.compare.on else None
+        if compare is not None:
+            draw_compare_labels(imgui.get_background_draw_list(), compare, shown_rect)
         if self.show_panel:
             self._draw_panel(ui, inputs, events)
         if view is not None:
-            self._draw_view_window(ui, inputs.window_size, view, view_image, shown_rect, events)
+            self._draw_view_window(ui, inputs.window_size, view, view_image, shown_rect, events,
+                                   compare_on=compare is not None)
         return events
+
+    def _note_window(self) -> None:
+        pos, size = imgui.get_window_pos(), imgui.get_window_size()
+        self.ui_rects.append((pos.x, pos.y, size.x, size.y))
 
     def _draw_panel(self, ui, inputs: PanelInputs, events: PanelEvents) -> None:
         w, h = inputs.window_size
         imgui.set_next_window_pos(imgui.ImVec2(PANEL_MARGIN_PX, PANEL_MARGIN_PX), imgui.Cond_.first_use_ever)
         imgui.set_next_window_size(imgui.ImVec2(panel_width_px(w), h - 2 * PANEL_MARGIN_PX), imgui.Cond_.first_use_ever)
-        imgui.begin("psmlab")
+        imgui.set_next_window_size_constraints(imgui.ImVec2(PANEL_MIN_WIDTH_PX * 0.75, 0), imgui.ImVec2(w * 0.9, h))
+        expanded, _ = imgui.begin("psmlab")
+        self._note_window()
+        self.panel_collapsed = not expanded
         scale_x = inputs.buffer_size[0] / max(w, 1)
         self.panel_right_px = (imgui.get_window_pos().x + imgui.get_window_size().x) * scale_x
+        if not expanded:
+            imgui.end()
+            return
         size = inputs.settings["render.size"]
         imgui.text_wrapped(f"{Path(inputs.scene.path).name}  |  render {size[0]}x{size[1]}  |  t = {inputs.scene_time_s:.2f} s")
         events.screenshot = imgui.button("screenshot (P)")
@@ -133,45 +161,69 @@ class PanelLayout:
         for m in inputs.messages:
             text_disabled_wrapped(m)
         self._draw_sections(ui, inputs, events)
-        if imgui.collapsing_header("Help (keys)"):
+        if _header("Help (keys)"):
             draw_help(KEYS)
+            imgui.unindent()
         imgui.end()
 
     def _draw_sections(self, ui, inputs: PanelInputs, events: PanelEvents) -> None:
-        """Each section edits the settings the one before it left (two edits in a frame both count)."""
+        """Each section edits the settings the one before it left (two edits in a frame both count).
+        A section's content is indented under its header."""
         settings = inputs.settings
-        if imgui.collapsing_header("Settings", imgui.TreeNodeFlags_.default_open):
+        if _header("Settings", imgui.TreeNodeFlags_.default_open):
             self.settings_panel.stats = inputs.stats or {}
             settings = _newer(settings, self.settings_panel.draw(settings, inputs.scene, inputs.buffer_size), events)
+            imgui.unindent()
         if inputs.compare is not None:
             open_flags = imgui.TreeNodeFlags_.default_open if inputs.compare.on else 0
-            if imgui.collapsing_header("Compare (A/B)", open_flags):
+            if _header("Compare (A/B)", open_flags):
                 events.compare = self.compare_panel.draw(inputs.compare, settings, inputs.scene, inputs.buffer_size,
                                                          keep_size=self.settings_panel.size_picker.follow_window)
-        if imgui.collapsing_header("GPU timings", imgui.TreeNodeFlags_.default_open):
+                imgui.unindent()
+        if _header("GPU timings", imgui.TreeNodeFlags_.default_open):
             self.timings_panel.draw(inputs.timings)
-        if imgui.collapsing_header("Scene"):
+            imgui.unindent()
+        if _header("Scene"):
             events.scene = self.scene_panel.draw(inputs.scene)
-        if imgui.collapsing_header("Presets"):
+            imgui.unindent()
+        if _header("Presets"):
             new = self.presets_panel.draw(settings, inputs.scene, keep_size=self.settings_panel.size_picker.follow_window)
             settings = _newer(settings, new, events)
+            imgui.unindent()
         ray_flags = imgui.TreeNodeFlags_.default_open if self.ray_panel.start_open else 0
-        self.ray_panel.open = imgui.collapsing_header("Ray plot (T along a light ray)", ray_flags)
+        self.ray_panel.open = _header("Ray plot (T along a light ray)", ray_flags)
         if self.ray_panel.open:
             self.ray_panel.draw(imgui.get_content_region_avail().x)
+            imgui.unindent()
         views_open = imgui.TreeNodeFlags_.default_open if self.views_panel.active else 0
-        if imgui.collapsing_header("Debug view", views_open):
+        if _header("Debug view", views_open):
             _newer(settings, self.views_panel.draw(ui, settings), events)
+            imgui.unindent()
 
-    def _draw_view_window(self, ui, window_size, view, view_image, shown_rect, events: PanelEvents) -> None:
+    def _draw_view_window(self, ui, window_size, view, view_image, shown_rect, events: PanelEvents,
+                          compare_on: bool = False) -> None:
         w, h = window_size
         title = f"debug view: {view.spec.name}"
         overlay = view.overlay
+        if compare_on and view_image is not None:
+            # Compare mode has the viewport: the view is A's, beside it, and says so.
+            imgui.set_next_window_pos(imgui.ImVec2(w - WINDOW_INSET_PX, WINDOW_INSET_PX), imgui.Cond_.always,
+                                      imgui.ImVec2(1.0, 0.0))
+            imgui.begin(f"{title} (A)###{title}", None, imgui.WindowFlags_.always_auto_resize)
+            self._note_window()
+            width = w * PIP_SHARE
+            imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width)
+            imgui.text_disabled(COMPARE_VIEW_NOTE)
+            imgui.pop_text_wrap_pos()
+            events.pick = _picture_in_picture(ui, view, view_image, width)
+            imgui.end()
+            return
         if view_image is None:
             # Say so where the view would be, not only in the panel.
             imgui.set_next_window_pos(imgui.ImVec2(w * 0.5, h * 0.5), imgui.Cond_.always, imgui.ImVec2(0.0, 0.5))
             imgui.set_next_window_size(imgui.ImVec2(min(w * 0.45, 480), 0), imgui.Cond_.always)
             imgui.begin(title, None, imgui.WindowFlags_.no_collapse)
+            self._note_window()
             imgui.text_wrapped(view.status)
             imgui.end()
         elif self.views_panel.full_window:
@@ -182,14 +234,57 @@ class PanelLayout:
                                           imgui.Cond_.first_use_ever, imgui.ImVec2(1.0, 1.0))
                 imgui.set_next_window_bg_alpha(0.8)
                 imgui.begin(title, None, imgui.WindowFlags_.always_auto_resize)
+                self._note_window()
                 overlay.draw_info()
                 imgui.end()
         else:
             imgui.set_next_window_pos(imgui.ImVec2(w - WINDOW_INSET_PX, WINDOW_INSET_PX), imgui.Cond_.first_use_ever,
                                       imgui.ImVec2(1.0, 0.0))
             imgui.begin(title, None, imgui.WindowFlags_.always_auto_resize)
+            self._note_window()
             events.pick = _picture_in_picture(ui, view, view_image, w * PIP_SHARE)
             imgui.end()
+
+
+COMPARE_VIEW_NOTE = "compare mode has the viewport (A | B); this view is side A's"
+LABEL_PAD_PX = 4
+
+
+def _header(label: str, flags: int = 0) -> bool:
+    """A collapsing header; when open, the content after it is indented (the caller unindents)."""
+    opened = imgui.collapsing_header(label, flags)
+    if opened:
+        imgui.indent()
+    return opened
+
+
+def compare_labels(view: str, divider: float, rect) -> list[tuple[str, float, float, str]]:
+    """[(text, x, y, anchor)] naming the sides over compare mode's image at ``rect`` (UI
+    coordinates): 'A' at the split's bottom left, 'B' at its bottom right (clear of a debug
+    view's picture-in-picture at the top right), 'B - A' over the difference, 'A' or 'B' over
+    flicker's side. ``anchor``: 'left' or 'right' (x is that edge); y is the box's top."""
+    rx, ry, rw, rh = rect
+    top = ry + rh - LABEL_PAD_PX - (imgui.get_font_size() + 2 * LABEL_PAD_PX)
+    if view == "split":
+        line = rx + divider * rw
+        out = []
+        if line - rx > 3 * LABEL_PAD_PX:
+            out.append(("A", rx + LABEL_PAD_PX, top, "left"))
+        if rx + rw - line > 3 * LABEL_PAD_PX:
+            out.append(("B", rx + rw - LABEL_PAD_PX, top, "right"))
+        return out
+    return [({"diff": "B - A", "a": "A", "b": "B"}[view], rx + LABEL_PAD_PX, top, "left")]
+
+
+def draw_compare_labels(draw, compare, rect) -> None:
+    """White text on a black box for each of ``compare_labels`` (under every ImGui window)."""
+    for text, x, y, anchor in compare_labels(compare.image_view(), compare.divider, rect):
+        size = imgui.calc_text_size(text)
+        x0 = x if anchor == "left" else x - size.x - 2 * LABEL_PAD_PX
+        lo, hi = imgui.ImVec2(x0, y), imgui.ImVec2(x0 + size.x + 2 * LABEL_PAD_PX, y + size.y + 2 * LABEL_PAD_PX)
+        draw.add_rect_filled(lo, hi, imgui.color_convert_float4_to_u32(imgui.ImVec4(0, 0, 0, 1)))
+        draw.add_text(imgui.ImVec2(x0 + LABEL_PAD_PX, y + LABEL_PAD_PX),
+                      imgui.color_convert_float4_to_u32(imgui.ImVec4(1, 1, 1, 1)), text)
 
 
 def _newer(settings, new, events: PanelEvents):

@@ -19,7 +19,7 @@ from app.errors import PsmlabError
 from app.scene import Scene, load_scene
 from app.settings import GROUPS, SCHEMA, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
-from app.ui.fit import ButtonRow, input_with_button, label_room, shown, text_disabled_wrapped
+from app.ui.fit import ButtonRow, input_with_button, item_tooltip, label_room, shown, text_disabled_wrapped
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
@@ -103,7 +103,7 @@ class SettingsPanel:
         if note is not None:
             text_disabled_wrapped(f"{shown(label)}: {note}")
             if imgui.is_item_hovered():
-                imgui.set_item_tooltip(f"{s.key}: {s.doc}")
+                item_tooltip(f"{s.key}: {s.doc}")
             return
         current = (self._changed_to or settings)[s.key]
         if highlight:
@@ -117,7 +117,7 @@ class SettingsPanel:
         if highlight:
             imgui.pop_style_color()
         if imgui.is_item_hovered():
-            imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
+            item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
         self.drawn_keys.add(s.key)
         if changed:
             try:
@@ -139,6 +139,12 @@ class TimingsPanel:
         self.cpu_ms: deque = deque(maxlen=history)
         self.order: list[str] = []
         self.serialize = False
+        self.legend_drawn: list[str] = []  # the stacked graph's legend entries, last drawn
+
+    def forget(self) -> None:
+        """Drop the graph's history (compare's swap: it was the other side's)."""
+        self.history.clear()
+        self.cpu_ms.clear()
 
     def apply_mode(self, timers) -> bool:
         """Put ``timers`` (a GpuTimers) in this panel's mode; on a change, forget the numbers of
@@ -210,17 +216,47 @@ class TimingsPanel:
             return
         xs, bands, total = self.stacked()
         width = imgui.get_content_region_avail().x
-        if implot.begin_plot("GPU ms per frame (stacked)", imgui.ImVec2(width, 180)):
+        colors = [band_color(i) for i in range(len(bands))]
+        # The legend is drawn under the plot (below), not over it: ImPlot's covered the bands and
+        # showed 6 of 16 passes at the panel's width.
+        if implot.begin_plot("GPU ms per frame (stacked)", imgui.ImVec2(width, 180), implot.Flags_.no_legend):
             implot.setup_axes("frame", "GPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
-            for name, lo, hi in bands:
-                implot.plot_shaded(name, xs, lo, hi, spec=implot.Spec(fill_alpha=0.6))
-            implot.plot_line("total", xs, total)
+            for (name, lo, hi), color in zip(bands, colors):
+                implot.plot_shaded(name, xs, lo, hi, spec=implot.Spec(fill_alpha=0.75, fill_color=color))
+            implot.plot_line("total", xs, total, spec=implot.Spec(line_color=imgui.ImVec4(1, 1, 1, 1)))
             implot.end_plot()
+        self.legend_drawn = _legend([(name, c) for (name, _, _), c in zip(bands, colors)] +
+                                    [("total (line)", imgui.ImVec4(1, 1, 1, 1))], width)
         cpu = np.array(self.cpu_ms, np.float64)
-        if len(cpu) >= 2 and implot.begin_plot("frame CPU ms", imgui.ImVec2(width, 110)):
+        if len(cpu) >= 2 and implot.begin_plot("frame CPU ms", imgui.ImVec2(width, 110), implot.Flags_.no_legend):
             implot.setup_axes("frame", "CPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
             implot.plot_line("cpu", np.arange(len(cpu), dtype=np.float64), cpu)
             implot.end_plot()
+
+
+LEGEND_ENTRY_EM = 9.0  # a legend column's width, in font heights
+
+
+def band_color(i: int) -> imgui.ImVec4:
+    """The stacked graph's colour of its i-th pass: hues a golden angle apart, so 16 passes differ."""
+    r, g, b = imgui.color_convert_hsv_to_rgb((i * 0.618034) % 1.0, 0.65, 0.95)
+    return imgui.ImVec4(r, g, b, 1.0)
+
+
+def _legend(entries, width: float) -> list[str]:
+    """Every entry, a colour swatch and its name, in as many columns as ``width`` holds; the names drawn."""
+    cols = max(1, int(width // (LEGEND_ENTRY_EM * imgui.get_font_size())))
+    drawn = []
+    if imgui.begin_table("gpu_legend", cols, imgui.TableFlags_.sizing_stretch_same):
+        for name, color in entries:
+            imgui.table_next_column()
+            size = imgui.get_font_size() * 0.8
+            imgui.color_button(f"##{name}", color, imgui.ColorEditFlags_.no_tooltip, imgui.ImVec2(size, size))
+            imgui.same_line()
+            imgui.text(name)
+            drawn.append(name)
+        imgui.end_table()
+    return drawn
 
 
 class ScenePanel:

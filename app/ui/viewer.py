@@ -2,9 +2,10 @@
 panels, hot reload and screenshots.
 
 Each frame: reload changed shaders (every HOT_RELOAD_PERIOD_S), render the scene at render.size
-through the SettingsStore (a refused change rolls back), show it (or a full-window debug view)
-scaled to fit, draw the panel and the debug-view window on top, then carry out what the user
-asked for there. Scripted runs step scene time by SCRIPTED_DT_S.
+through the SettingsStore (a refused change rolls back), show it (or a full-window debug view, or
+compare mode's image) scaled to fit the viewport (the window right of the panel; render.size
+follows it unless a size was picked), draw the panel and the debug-view window on top, then
+carry out what the user asked for there. Scripted runs step scene time by SCRIPTED_DT_S.
 """
 from __future__ import annotations
 
@@ -119,7 +120,10 @@ class Viewer:
         self.camera_input.drag(self.renderer.camera, dx, dy, held, self.store.live["render.size"], self.wnd.height)
 
     def _on_scroll(self, dx, dy):
-        if not self.input.scroll(dx, dy):
+        # ImGui's want_capture_mouse is last frame's: a pointer that has just moved onto the panel
+        # still reads False, so the panel's own rectangle decides too.
+        over_ui = self.layout.over_ui(self.input.pointer)
+        if not self.input.scroll(dx, dy) and not over_ui:
             self.camera_input.scroll(self.renderer.camera, dy)
 
     def _pick(self, pos, rect):
@@ -152,6 +156,7 @@ class Viewer:
         """Compare mode: A takes B's settings and B A's."""
         if self.compare.on:
             self.store.change(self.compare.swap(self.store.live))
+            self.layout.timings_panel.forget()  # the graph's history was the other side's
 
     def compare_keep(self):
         """Compare mode: copy B into A ("keep this")."""
@@ -216,13 +221,15 @@ class Viewer:
         if bw < 1 or bh < 1:
             return False
         self._hot_reload()
-        if self.layout.settings_panel.size_picker.follow_window and tuple(self.store.live["render.size"]) != (bw, bh):
-            self.store.set("render.size", (bw, bh))
+        viewport = self.layout.free_area((bw, bh), self.wnd.size)
+        if self.layout.settings_panel.size_picker.follow_window and tuple(self.store.live["render.size"]) != viewport[2:]:
+            self.store.set("render.size", viewport[2:])
+        if self.compare.on:
+            self.compare.step_errors()  # before this frame's render: a step may render the frozen frame
         frame = self._render_scene(dt)
         self.layout.ray_panel.update(self.renderer)  # reads back only while its section is open
         if self.compare.on:
             self.compare.render(frame.time, dt)
-            self.compare.step_errors()
         screen = self.wnd.fbo
         screen.use()
         self.ctx.viewport = (0, 0, bw, bh)
@@ -231,11 +238,11 @@ class Viewer:
         view = self.views.get(self.layout.views_panel.active)
         with timers.scope("present"):
             view_image = view.render(frame) if view is not None else None
-            if view_image is not None and self.layout.views_panel.full_window:
-                shown = self.blit.fit(view_image, self.layout.free_area((bw, bh)), screen)
-            else:
+            if view_image is not None and self.layout.views_panel.full_window and not self.compare.on:
+                shown = self.blit.fit(view_image, viewport, screen)
+            else:  # compare mode takes the viewport; a debug view open meanwhile is A's, beside it
                 image = self.compare.texture() if self.compare.on else frame["color"]
-                shown = self.blit.fit(image, (0, 0, bw, bh), screen)
+                shown = self.blit.fit(image, viewport, screen)
         self.shown_rect = ui_rect(shown, self.wnd.size, (bw, bh))
         self.layout.timings_panel.record(self.renderer.timings(), timers.cpu_ms[-1] if timers.cpu_ms else None)
         with timers.scope("ui"):
@@ -278,6 +285,7 @@ class Viewer:
                              self.renderer.last_frame.stats if self.renderer.last_frame else None)
         events = self.layout.draw(self.ui, inputs, view, view_image, self.shown_rect)
         imgui.render()
+        self.input.update_cursor()
         if events.settings is not None:
             self.store.change(events.settings)
         if events.scene is not None:
@@ -308,7 +316,17 @@ class Viewer:
         from PIL import Image
 
         bw, bh = self.wnd.buffer_size
-        pixels = np.frombuffer(self.wnd.fbo.read(viewport=(0, 0, bw, bh), components=3), np.uint8)
+        # Read through a copy: moderngl's read of the window's own framebuffer names colour
+        # attachment 0 as its read buffer, which the default framebuffer refuses
+        # (GL_INVALID_OPERATION; the pixels came from the back buffer all the same).
+        tex = self.ctx.texture((bw, bh), 4)
+        copy = self.ctx.framebuffer([tex])
+        try:
+            self.ctx.copy_framebuffer(copy, self.wnd.fbo)
+            pixels = np.frombuffer(copy.read(components=3), np.uint8)
+        finally:
+            copy.release()
+            tex.release()
         buf = io.BytesIO()
         Image.fromarray(pixels.reshape(bh, bw, 3)[::-1]).save(buf, format="PNG")
         return atomic_write_bytes(path, buf.getvalue())

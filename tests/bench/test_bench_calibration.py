@@ -95,7 +95,12 @@ def test_report_shows_hit_rates_only_beside_a_predicting_fit(tmp_path):
     assert "does not predict" in md and "| 1920x1200 | 38% |" not in md
     (tmp_path / "bad.json").write_text(json.dumps({**doc["cache_fit"]}))
     assert load_fit(tmp_path / "bad.json") is None  # kept, but it does not predict: nothing shown
-    assert load_fit(tmp_path / "absent.json") is None
+    assert load_fit(tmp_path / "absent.json", shipped=None) is None
+    # No kept fit: the shipped one (an H200's, 2026-12-25), which predicts and names its source.
+    shipped = load_fit(tmp_path / "absent.json")
+    assert shipped is not None and shipped.gpu.startswith("NVIDIA H200") and shipped.r2 >= PREDICTS_R2
+    assert "2026-12-25" in shipped.label() and "shipped" in shipped.label()
+    assert load_fit(written["cache_fit"]).source == ""  # a kept fit comes first, unlabelled as shipped
 
 
 def test_report_states_the_ratios_beyond_the_l2():
