@@ -111,6 +111,10 @@ class FrozenState:
         return FrozenState(self.b, self.a, self.camera)
 
 
+LABEL_BOX_PX, LABEL_LETTER_BOX_PX, LABEL_INSET_PX = 18, 18, 4  # a side label's box: height, a letter's width, inset
+LABEL_FONT_PX = 14
+
+
 def label_boxes(view: str, size, divider: float = 0.5) -> list[tuple[str, tuple[int, int, int, int]]]:
     """[(label, (x, y, w, h))] of the side labels drawn over a compare image of ``size`` (w, h):
     'A' at the top left and 'B' at the top right of a split, 'B - A' over a difference, the side's
@@ -126,11 +130,8 @@ def label_boxes(view: str, size, divider: float = 0.5) -> list[tuple[str, tuple[
             boxes.append(("B", (w - LABEL_INSET_PX - bw, LABEL_INSET_PX, bw, LABEL_BOX_PX)))
         return boxes
     text = {"diff": "B - A", "a": "A", "b": "B"}[view]
-    box_w = min(LABEL_LETTER_BOX_PX * (2 if view == "diff" else 1) + (16 if view == "diff" else 0), w)
+    box_w = min(LABEL_LETTER_BOX_PX * (3 if view == "diff" else 1), w)
     return [(text, (LABEL_INSET_PX, LABEL_INSET_PX, box_w, LABEL_BOX_PX))]
-
-
-LABEL_BOX_PX, LABEL_LETTER_BOX_PX, LABEL_INSET_PX = 16, 16, 4
 
 
 def labelled(rgb: np.ndarray, view: str, divider: float = 0.5) -> np.ndarray:
@@ -140,7 +141,7 @@ def labelled(rgb: np.ndarray, view: str, divider: float = 0.5) -> np.ndarray:
 
     img = Image.fromarray(np.ascontiguousarray(rgb))
     draw = ImageDraw.Draw(img)
-    font = ImageFont.load_default()
+    font = ImageFont.load_default(size=LABEL_FONT_PX)
     for text, (x, y, w, h) in label_boxes(view, (rgb.shape[1], rgb.shape[0]), divider):
         draw.rectangle((x, y, x + w - 1, y + h - 1), fill=(0, 0, 0))
         l, t, r, b = draw.textbbox((0, 0), text, font=font)

@@ -231,11 +231,11 @@ SCHEMA: tuple[Setting, ...] = (
     Setting("ssao.normal_fetch", "choice", "layers", "Where the interleaved AO step reads a pixel's normal: layers (deinterleaved with the depth as RGBA16F, the G-buffer's values, so a layer's AO step reads nothing full-res; issue 14), layers_oct (the same, 32-bit octahedral: half the bytes, the direction within ~1e-4 rad) or full (the full-res normal buffer, the stride-N fetch of before, kept to compare). Full-res ignores it.", choices=("layers", "layers_oct", "full")),
     Setting("ssao.group_shape", "choice", "auto", "Compute AO step's work-group shape, W x H invocations (auto: app/ssao/params.py TUNED_GROUP_SHAPE for the interleave factor; the bench sweeps the others). Raster ignores it.", choices=("auto", "8x4", "8x8", "16x4", "16x8", "32x2", "32x4")),
     Setting("ssao.sample_order", "choice", "auto", "Order of a pixel's samples in the offset table: spiral (the Vogel index, inner first), rows (by offset y, then x), angle (around the disk). The same samples: only the fetch order (and the sum's rounding) changes. auto: app/ssao/params.py TUNED_SAMPLE_ORDER for the interleave factor.", choices=("auto", "spiral", "rows", "angle")),
-    Setting("ssao.radius_px", "float", 128.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
+    Setting("ssao.radius_px", "float", 96.0, "Kernel radius in full-res pixels.", 0.0, 512.0),
     Setting("ssao.samples", "int", 16, "Samples per pixel.", 4, 32),
-    Setting("ssao.intensity", "float", 1.0, "AO strength.", 0.0, 4.0),
+    Setting("ssao.intensity", "float", 3.0, "AO strength.", 0.0, 4.0),
     Setting("ssao.jitter_tile", "choice", 4, "Jitter tile of the full-res baseline and of 4x4 (4: the talk's 4x4 jitter texture; 2: matches 2x2 interleaving pixel by pixel). 2x2 interleaving always uses 2.", choices=(2, 4)),
-    Setting("ssao.blur", "bool", False, "Depth-aware blur of the AO (off in every accuracy comparison).", None, None),
+    Setting("ssao.blur", "bool", True, "Depth-aware blur of the AO (off in every accuracy comparison).", None, None),
 )
 
 SCHEMA_BY_KEY: dict[str, Setting] = {s.key: s for s in SCHEMA}

@@ -184,11 +184,26 @@ def test_cli_writes_split_and_diff_pngs(tmp_path, ctx, default_scene):
     b = layered_settings(a.as_dict(), assignments=["psm.resolution=64"], size="192x108")
     ca, cb = (plain_color(ctx, default_scene, s)[..., :3].astype(np.int32) for s in (a, b))
     assert np.abs(ca - cb).max() >= 3, "the two PSM resolutions must differ somewhere for this test to mean anything"
-    split = images["split"]
-    assert np.array_equal(split[:, :95], ca[:, :95]) and np.array_equal(split[:, 96:], cb[:, 96:])
+    # Each side named: white text on a black box ('A' top left, 'B' top right, 'B - A' on the
+    # difference); everywhere else the images as rendered.
+    from app.compare import label_boxes
+
+    masks = {}
+    for view in ("split", "diff"):
+        boxes = label_boxes(view, (192, 108), 0.5)
+        assert [t for t, _ in boxes] == (["A", "B"] if view == "split" else ["B - A"])
+        masks[view] = np.zeros((108, 192), bool)
+        for _, (x, y, w, h) in boxes:
+            box = images[view][y:y + h, x:x + w]
+            assert (box.max(axis=2) == 0).mean() > 0.5 and (box.min(axis=2) > 200).sum() >= 8
+            masks[view][y:y + h, x:x + w] = True
+    split, keep = images["split"], ~masks["split"]
+    assert np.array_equal(split[:, :95][keep[:, :95]], ca[:, :95][keep[:, :95]])
+    assert np.array_equal(split[:, 96:][keep[:, 96:]], cb[:, 96:][keep[:, 96:]])
     assert (split[:, 95] == 255).all()  # the divider line at half the width
-    diff = images["diff"]
-    lum = (cb.sum(axis=-1) - ca.sum(axis=-1)) / 3.0
+    diff = images["diff"].copy()
+    diff[masks["diff"]] = 255  # under the label: compared as if equal (skipped below)
+    lum = np.where(masks["diff"], 0, (cb.sum(axis=-1) - ca.sum(axis=-1)) / 3.0)
     assert (diff[lum == 0] == 255).all()  # equal pixels are white on the diverging scale
     darker, lighter = lum <= -1, lum >= 1
     assert darker.any() or lighter.any()

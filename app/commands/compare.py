@@ -26,7 +26,7 @@ def add_arguments(p):
     p.add_argument("--b-from-defaults", action="store_true",
                    help="B starts from the scene's settings instead of A's preset and --a-set")
     p.add_argument("--frames", type=int, default=None, help="frames each side renders before reading (sets render.frames)")
-    p.add_argument("--out", default=None, help="PNG of the comparison (see --view)")
+    p.add_argument("--out", default=None, help="PNG of the comparison (see --view), its sides named in its top corners")
     p.add_argument("--view", default="split", help="split (A left, B right; default), diff (B - A, colour-mapped), a, b")
     p.add_argument("--divider", type=float, default=0.5, help="split: where A ends, a fraction of the width (0..1)")
     p.add_argument("--scale", type=float, default=DEFAULT_DIFF_SCALE,
@@ -105,7 +105,9 @@ def compare_headless(ctx, scene, a, b, args) -> dict:
         for r in (cmp.a, cmp.b):
             r.timers.drain()
         if args.out is not None:
-            write_png(args.out, cmp.image(args.view, args.divider, args.scale))
+            from app.compare import labelled
+
+            write_png(args.out, labelled(cmp.image(args.view, args.divider, args.scale), args.view, args.divider))
         report = cmp.report(with_errors=args.json and not args.no_errors)
         report.update({"device": describe(ctx), "view": args.view, "out": args.out})
         return report

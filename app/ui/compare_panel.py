@@ -85,6 +85,7 @@ class ComparePanel:
             _, mode.divider = imgui.slider_float(f"divider {mode.divider:.2f}###divider", mode.divider, 0.0, 1.0, "")
             text_disabled_wrapped("or drag the line between A (left) and B (right) in the image")
         elif mode.mode == "diff":
+            imgui.set_next_item_width(label_room(["scale (8-bit)"]))
             _, mode.scale = imgui.slider_float("scale (8-bit)", mode.scale, 1.0, 128.0, "+-%.0f",
                                                imgui.SliderFlags_.logarithmic)
             _diverging_legend()
@@ -96,7 +97,7 @@ class ComparePanel:
     def _draw_timings(mode: CompareMode):
         flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("compare_timings", 3, flags):
-            for col, weight in (("pass (mean GPU ms)", 2.0), ("A", 1.0), ("B", 1.0)):
+            for col, weight in (("pass (mean ms)", 2.0), ("A", 1.0), ("B", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for name, a, b in mode.timing_rows():
@@ -130,7 +131,7 @@ class ComparePanel:
         else:
             text_disabled_wrapped(f"errors of this frame (t = {t:.2f} s)")
         if imgui.begin_table("compare_errors", 3, imgui.TableFlags_.borders | imgui.TableFlags_.sizing_stretch_prop):
-            for col, weight in (("error", 2.0), ("A", 1.0), ("B", 1.0)):
+            for col, weight in (("error", 3.0), ("A", 1.0), ("B", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for label, get in (("PSM RMSE, receivers", lambda e: (e.psm or {}).get("receivers_rmse")),

@@ -28,9 +28,11 @@ class ButtonRow:
         if self.first:
             self.first = False
             return
-        imgui.same_line()  # the cursor past the last button and the item spacing
-        if imgui.get_content_region_avail().x < width:
-            imgui.new_line()
+        # Decided before same_line: a same_line then new_line left the cursor past the edge,
+        # which counts in the window's content width.
+        edge = imgui.get_cursor_screen_pos().x + imgui.get_content_region_avail().x
+        if imgui.get_item_rect_max().x + imgui.get_style().item_spacing.x + width <= edge:
+            imgui.same_line()  # the cursor past the last button and the item spacing
 
     def button(self, label: str) -> bool:
         self.place(button_width(label))

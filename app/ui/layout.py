@@ -23,10 +23,11 @@ from app.ui.presets_panel import PresetsPanel
 
 PANEL_WIDTH_PX = 400  # the panel's first width at most; drag its right edge to resize it
 PANEL_MARGIN_PX = 6
-PANEL_MIN_WIDTH_PX = 260
-PANEL_SHARE = 0.3  # of the window's width, first: 384 px of 1280, 288 of 960 (the image keeps the rest)
+PANEL_MIN_WIDTH_PX = 320
+PANEL_SHARE = 0.3  # of the window's width, first: 384 px of 1280, 320 of 960 (the image keeps the rest)
 FREE_AREA_MIN_SHARE = 0.3  # a full-window view narrower than this beside the panel goes under it
 PIP_SHARE = 0.34  # picture-in-picture width, of the window's
+COMPARE_PIP_SHARE = 0.4  # in compare mode at most this share of the viewport's width
 WINDOW_INSET_PX = 8  # the debug-view window's distance from the window's corner
 
 
@@ -163,7 +164,7 @@ class PanelLayout:
         self._draw_sections(ui, inputs, events)
         if _header("Help (keys)"):
             draw_help(KEYS)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         imgui.end()
 
     def _draw_sections(self, ui, inputs: PanelInputs, events: PanelEvents) -> None:
@@ -173,32 +174,32 @@ class PanelLayout:
         if _header("Settings", imgui.TreeNodeFlags_.default_open):
             self.settings_panel.stats = inputs.stats or {}
             settings = _newer(settings, self.settings_panel.draw(settings, inputs.scene, inputs.buffer_size), events)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         if inputs.compare is not None:
             open_flags = imgui.TreeNodeFlags_.default_open if inputs.compare.on else 0
             if _header("Compare (A/B)", open_flags):
                 events.compare = self.compare_panel.draw(inputs.compare, settings, inputs.scene, inputs.buffer_size,
                                                          keep_size=self.settings_panel.size_picker.follow_window)
-                imgui.unindent()
+                imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         if _header("GPU timings", imgui.TreeNodeFlags_.default_open):
             self.timings_panel.draw(inputs.timings)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         if _header("Scene"):
             events.scene = self.scene_panel.draw(inputs.scene)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         if _header("Presets"):
             new = self.presets_panel.draw(settings, inputs.scene, keep_size=self.settings_panel.size_picker.follow_window)
             settings = _newer(settings, new, events)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         ray_flags = imgui.TreeNodeFlags_.default_open if self.ray_panel.start_open else 0
         self.ray_panel.open = _header("Ray plot (T along a light ray)", ray_flags)
         if self.ray_panel.open:
             self.ray_panel.draw(imgui.get_content_region_avail().x)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
         views_open = imgui.TreeNodeFlags_.default_open if self.views_panel.active else 0
         if _header("Debug view", views_open):
             _newer(settings, self.views_panel.draw(ui, settings), events)
-            imgui.unindent()
+            imgui.unindent(SECTION_INDENT_EM * imgui.get_font_size())
 
     def _draw_view_window(self, ui, window_size, view, view_image, shown_rect, events: PanelEvents,
                           compare_on: bool = False) -> None:
@@ -211,7 +212,7 @@ class PanelLayout:
                                       imgui.ImVec2(1.0, 0.0))
             imgui.begin(f"{title} (A)###{title}", None, imgui.WindowFlags_.always_auto_resize)
             self._note_window()
-            width = w * PIP_SHARE
+            width = min(w * PIP_SHARE, shown_rect[2] * COMPARE_PIP_SHARE)  # the split stays in sight
             imgui.push_text_wrap_pos(imgui.get_cursor_pos_x() + width)
             imgui.text_disabled(COMPARE_VIEW_NOTE)
             imgui.pop_text_wrap_pos()
@@ -246,6 +247,7 @@ class PanelLayout:
             imgui.end()
 
 
+SECTION_INDENT_EM = 0.75  # a section's content under its header (ImGui's tree indent is 21 px: too much room lost)
 COMPARE_VIEW_NOTE = "compare mode has the viewport (A | B); this view is side A's"
 LABEL_PAD_PX = 4
 
@@ -254,7 +256,7 @@ def _header(label: str, flags: int = 0) -> bool:
     """A collapsing header; when open, the content after it is indented (the caller unindents)."""
     opened = imgui.collapsing_header(label, flags)
     if opened:
-        imgui.indent()
+        imgui.indent(SECTION_INDENT_EM * imgui.get_font_size())
     return opened
 
 

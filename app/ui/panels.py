@@ -166,11 +166,13 @@ class TimingsPanel:
             self.cpu_ms.append(cpu_ms)
 
     def draw(self, rows: list[dict]):
-        _, self.serialize = imgui.checkbox("time each pass alone (GPU idle before each pass)", self.serialize)
+        _, self.serialize = imgui.checkbox("time each pass alone", self.serialize)
+        if imgui.is_item_hovered():
+            item_tooltip("the GPU idle before each pass, so a pass's time is its own and not queued work's")
         total = {k: sum(r[k] for r in rows if r[k] is not None) for k in ("last", "mean")}
         flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("gpu_timings", 5, flags):
-            for col, weight in (("pass", 2.2), ("last ms", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
+            for col, weight in (("pass (ms)", 2.2), ("last", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for r in rows:
@@ -314,6 +316,13 @@ class DebugViewPanel:
 
     def draw(self, ui, settings: Settings) -> Settings | None:
         """Returns new settings when the user asks to turn on what the view needs."""
+        imgui.push_item_width(label_room(("view", "show as", "PSM slice", "layer", "range", "colour scale")))
+        try:
+            return self._draw(ui, settings)
+        finally:
+            imgui.pop_item_width()
+
+    def _draw(self, ui, settings: Settings) -> Settings | None:
         names = ["(none)", *self.views]
         current = names.index(self.active) if self.active in self.views else 0
         changed, current = imgui.combo("view", current, names)
@@ -327,7 +336,9 @@ class DebugViewPanel:
         imgui.text_wrapped(view.status)
         missing = view.spec.missing(settings)
         if view.image is None or missing:
-            if missing and imgui.button("enable: " + ", ".join(f"{k} = {v}" for k, v in missing.items())):
+            if missing:
+                text_disabled_wrapped("needs " + ", ".join(f"{k} = {v}" for k, v in missing.items()))
+            if missing and imgui.button("enable what it needs"):
                 out = settings.copy()
                 out.update(missing, "debug view")
                 return out
@@ -355,7 +366,8 @@ class DebugViewPanel:
 def draw_help(keys):
     imgui.text_wrapped("Mouse: left drag orbits, right drag pans, wheel zooms (outside the panel).")
     for key, what in keys:
-        imgui.bullet_text(f"{key}: {what}")
+        imgui.bullet()
+        imgui.text_wrapped(f"{key}: {what}")
     text_disabled_wrapped("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
 
 

@@ -243,7 +243,32 @@ def panel(out: Path, size) -> dict:
     return seen
 
 
-SCENARIOS = {"compare": compare, "views": views,
+def ssao(out: Path, extra=()) -> dict:
+    """Item 10: the default SSAO in the final image: a screenshot, then SSAO's 'enabled' box
+    unticked in the panel (Settings > SSAO), another; the difference is what the AO darkens."""
+    viewer, wnd = open_viewer((640, 360), ["render.animate=false", "render.shadow_map_size=512", "psm.resolution=64",
+                                           "psm.depth=64", "particles.count=2048", *extra])
+    d = Driver(setattr, viewer, wnd)
+    seen = {}
+    try:
+        d.move(620, 180)
+        d.frame(3)
+        viewer.save_window(out / "ssao_on.png")
+        seen["layout"] = layout_of(d)
+        d.click_item(("tree_node", "collapsing_header"), "SSAO", "psmlab")
+        d.click_item("checkbox", "enabled##ssao.enabled")
+        d.move(620, 180)
+        d.frame(2)
+        seen["enabled_after"] = viewer.store.live["ssao.enabled"]
+        viewer.save_window(out / "ssao_off.png")
+        seen["ssao"] = {k: viewer.store.live[k] for k in ("ssao.radius_px", "ssao.intensity", "ssao.blur")}
+    finally:
+        close(viewer, wnd)
+    return seen
+
+
+SCENARIOS = {"compare": compare, "views": views, "ssao": ssao,
+             "ssao_before_35": lambda out: ssao(out, ["ssao.radius_px=128", "ssao.intensity=1", "ssao.blur=false"]),
              "panel_1280": lambda out: panel(out, (1280, 720)), "panel_960": lambda out: panel(out, (960, 540))}
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from imgui_bundle import imgui
 
-ITEMS = ("text", "text_disabled", "text_colored", "text_wrapped", "bullet_text", "button", "small_button",
+ITEMS = ("text", "text_disabled", "text_colored", "text_wrapped", "bullet_text", "button", "small_button", "color_button", "bullet", "separator_text",
          "checkbox", "radio_button", "slider_int", "slider_float", "drag_float2", "combo", "input_text",
          "input_int", "input_int2", "progress_bar", "dummy", "image", "collapsing_header", "tree_node",
          "label_text", "selectable")

@@ -37,6 +37,11 @@ def views(display, tmp_path_factory):
     return _session(display, tmp_path_factory, "views")
 
 
+@pytest.fixture(scope="module", params=["ssao", "ssao_before_35"])
+def ssao(display, tmp_path_factory, request):
+    return request.param, _session(display, tmp_path_factory, request.param)
+
+
 @pytest.fixture(scope="module", params=["panel_1280", "panel_960"])
 def panel(display, tmp_path_factory, request):
     return _session(display, tmp_path_factory, request.param)
@@ -165,7 +170,7 @@ def test_the_panel_leaves_the_image_its_room_and_resizes_and_folds(panel):
     first = seen["first"]
     ww, wh = first["window"]
     px, py, pw, ph = first["panel"]
-    assert pw <= 0.31 * ww and ph <= wh
+    assert pw <= ww / 3 + 1 and ph <= wh  # 44% of a 960 window before issue 35
     x, y, w, h = _viewport(first)
     assert x >= px + pw - 1 and x + w == ww and h == wh  # the image beside the panel, not under it
     # The right edge dragged 80 px left: the panel narrows, the image widens, the camera stays.
@@ -216,3 +221,32 @@ def test_the_sampling_grid_shows_hit_rates_from_the_shipped_fit(views):
     assert head and "NVIDIA H200" in head[0] and "shipped" in head[0] and "2026-12-25" in head[0]
     rates = [s for s in texts if s.endswith("%") and s[:-1].replace(".", "").isdigit()]
     assert len(rates) == 6 and all(0.0 <= float(r[:-1]) <= 100.0 for r in rates)
+
+
+# -- item 10 ------------------------------------------------------------------------------------
+SSAO_P99_DROP_MIN = 18.0  # 8-bit luminance: the darkest 1% of what SSAO takes off the final image
+SSAO_DITHER_MAX = 0.12  # of that darkening, the share left in a 4x4 pattern (what a 4x4 box filter removes)
+
+
+def _ssao_drop(seen, out):
+    x, y, w, h = _viewport(seen["layout"])
+    on, off = (load(out / f"ssao_{k}.png")[y:y + h, x:x + w].astype(float).mean(axis=2) for k in ("on", "off"))
+    drop = off - on
+    pad = np.pad(drop, 2, mode="edge")
+    box = sum(pad[i:i + h, j:j + w] for i in range(4) for j in range(4)) / 16.0
+    dark = drop > 2.0
+    return float(np.percentile(drop, 99)), float(np.abs(drop - box)[dark].mean() / drop[dark].mean())
+
+
+def test_the_default_ssao_darkens_contacts_visibly_without_a_4x4_dither(ssao):
+    """The panel's SSAO 'enabled' box unticked: the final image's difference is the AO's darkening.
+    The defaults chosen for issue 35 (radius 96 px, intensity 3, blur on) pass; the defaults before
+    it (128 px, 1, no blur: the 'ssao_before_35' run) are held to fail the same checks."""
+    name, (seen, out) = ssao
+    assert seen["enabled_after"] is False  # the click took
+    p99, dither = _ssao_drop(seen, out)
+    if name == "ssao":
+        assert seen["ssao"] == {"ssao.radius_px": 96.0, "ssao.intensity": 3.0, "ssao.blur": True}
+        assert p99 >= SSAO_P99_DROP_MIN and dither <= SSAO_DITHER_MAX, (p99, dither)
+    else:
+        assert p99 < SSAO_P99_DROP_MIN and dither > SSAO_DITHER_MAX, (p99, dither)

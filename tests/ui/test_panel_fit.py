@@ -64,9 +64,9 @@ def _draw(layout, r, mode, ui, settings, size, bounds, frames=3):
     bounds.checking = False
 
 
-@pytest.mark.parametrize("size", [(1280, 720), (1920, 1080)])
+@pytest.mark.parametrize("size", [(960, 540), (1280, 720), (1920, 1080)])
 def test_every_section_open_draws_nothing_past_the_panel_edge(panel_env, default_scene, monkeypatch, size):
-    from app.ui.layout import PANEL_WIDTH_PX
+    from app.ui.layout import panel_width_px
     from app.ui.ray_plot import RayCurve
 
     layout, r, mode, ui = panel_env
@@ -98,7 +98,7 @@ def test_every_section_open_draws_nothing_past_the_panel_edge(panel_env, default
         assert mode.set_b(b_side), mode.error
         _draw(layout, r, mode, ui, a_side, size, bounds)
     w = imgui.internal.find_window_by_name("psmlab")
-    assert w.size.x == PANEL_WIDTH_PX  # the default width, as drawn
+    assert w.size.x == panel_width_px(size[0])  # the default width, as drawn
     assert not bounds.overflows, "\n".join(dict.fromkeys(bounds.overflows))
 
 

@@ -6,9 +6,9 @@ import pytest
 from app.ui.layout import PANEL_WIDTH_PX, fit_viewport, free_area, panel_width_px, ui_rect
 
 
-@pytest.mark.parametrize("window_w, expect", [(2000, PANEL_WIDTH_PX), (934, 420), (800, 360), (512, 280), (300, 280)])
+@pytest.mark.parametrize("window_w, expect", [(2000, PANEL_WIDTH_PX), (1280, 384), (960, 320), (512, 320), (300, 320)])
 def test_panel_width(window_w, expect):
-    # At most 420 px, else 45 % of the window, never under 280 px.
+    # At most 400 px, else 30 % of the window (issue 35: it was 44 % of 960), never under 320 px.
     assert panel_width_px(window_w) == expect
 
 

@@ -108,20 +108,20 @@ def test_window_shows_panel_over_the_scene(display, tmp_path, ctx, default_scene
     from app.settings import apply_assignments
     from conftest import small_settings
 
-    s = apply_assignments(small_settings(default_scene), [*SETTINGS, f"render.size={W}x{H}"])
+    # The scene fills the viewport right of the panel, rendered at that size (render.size follows it).
+    right = panel_columns()
+    s = apply_assignments(small_settings(default_scene), [*SETTINGS, f"render.size={W - right}x{H}"])
     renderer, frame = render_headless(ctx, default_scene, s)
     try:
         scene_img = renderer.read_color()[..., :3].astype(np.int16)
     finally:
         renderer.release()
-    right = panel_columns()
     panel_area = slice(20, right - 20)
-    assert dark_grey(img[:, panel_area]) > 0.25 > 0.05 > dark_grey(scene_img[:, panel_area])
-    view = slice(right + 8, W)
-    diff_view = np.abs(img[:, view] - scene_img[:, view]).mean()
-    diff_panel = np.abs(img[:, 10:right - 10] - scene_img[:, 10:right - 10]).mean()
+    assert dark_grey(img[:, panel_area]) > 0.25 > 0.05 > dark_grey(scene_img)
+    diff_view = np.abs(img[:, right + 8:] - scene_img[:, 8:]).mean()
     assert diff_view < 4.0, f"the scene beside the panel differs from the headless render by {diff_view:.1f}"
-    assert diff_panel > 25.0, f"the panel area looks like the scene (diff {diff_panel:.1f})"
+    # Beside it, the panel over the window's background: nothing of the scene under it.
+    assert np.abs(img[:, 10:right - 10].mean(axis=(0, 1)) - scene_img.mean(axis=(0, 1))).max() > 25.0
     # The panel has text: bright glyphs on the dark window.
     panel = img[40:H - 20, 10:right - 10].mean(axis=2)
     assert (panel > 180).mean() > 0.005
@@ -183,7 +183,8 @@ def check_frame_log(log: dict, frames: int):
     assert 0 <= log["warmup_frames"] <= frames // 4 and kept.size >= 1
     assert log["frame_ms_stats"]["median_ms"] == pytest.approx(float(np.median(kept)))
     assert log["fps_mean"] == pytest.approx(kept.size / (kept.sum() / 1e3))
-    assert log["window_size"] == [W, H] and log["render_size"] == [W, H]
+    # render.size follows the viewport: the window right of the panel (issue 35).
+    assert log["window_size"] == [W, H] and log["render_size"] == [W - panel_columns(), H]
     assert log["device"] and log["particles"] > 0
     assert {"simulate", "composite", "ui"} <= set(log["gpu_ms"]), sorted(log["gpu_ms"])
 
