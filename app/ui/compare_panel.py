@@ -11,7 +11,7 @@ from imgui_bundle import imgui
 from app.compare import FOLLOWS_A
 from app.errors import PsmlabError
 from app.ui.compare_mode import MODES, CompareMode
-from app.ui.fit import ButtonRow, label_room, text_disabled_wrapped
+from app.ui.fit import ButtonRow, label_room, ms_text, text_disabled_wrapped
 from app.ui.panels import HIGHLIGHT_COLOR, SettingsPanel, error_text
 
 B_SIZE_NOTE = "B renders at A's size"  # app/compare.py Compare.render_b: B's own render.size is not used
@@ -162,4 +162,4 @@ def _diverging_legend(height: float = 10.0):
 
 
 def _ms(v) -> str:
-    return "-" if v is None else f"{v:.3f}"
+    return ms_text(v)

@@ -76,3 +76,12 @@ def item_tooltip(text: str) -> None:
         imgui.text_unformatted(text)
         imgui.pop_text_wrap_pos()
         imgui.end_tooltip()
+
+
+def ms_text(v) -> str:
+    """A time in ms in at most 7 characters ('-' for none): 3 decimals below 10 ms, fewer above,
+    so a table column of a slow frame (llvmpipe's 1,035 ms) is not clipped."""
+    if v is None:
+        return "-"
+    a = abs(v)
+    return f"{v:.3f}" if a < 10 else f"{v:.2f}" if a < 100 else f"{v:.1f}" if a < 1000 else f"{v:.0f}"

@@ -19,7 +19,7 @@ from app.errors import PsmlabError
 from app.scene import Scene, load_scene
 from app.settings import GROUPS, SCHEMA, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
-from app.ui.fit import ButtonRow, input_with_button, item_tooltip, label_room, shown, text_disabled_wrapped
+from app.ui.fit import ButtonRow, input_with_button, item_tooltip, label_room, ms_text, shown, text_disabled_wrapped
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
@@ -172,7 +172,7 @@ class TimingsPanel:
         total = {k: sum(r[k] for r in rows if r[k] is not None) for k in ("last", "mean")}
         flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("gpu_timings", 5, flags):
-            for col, weight in (("pass (ms)", 2.2), ("last", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
+            for col, weight in (("pass (ms)", 2.6), ("last", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for r in rows:
@@ -181,14 +181,14 @@ class TimingsPanel:
                 imgui.text(r["pass"])
                 for k in ("last", "mean", "min", "max"):
                     imgui.table_next_column()
-                    imgui.text("-" if r[k] is None else f"{r[k]:.3f}")
+                    imgui.text(ms_text(r[k]))
             imgui.table_next_row()
             imgui.table_next_column()
             imgui.text("total")
             imgui.table_next_column()
-            imgui.text(f"{total['last']:.3f}")
+            imgui.text(ms_text(total['last']))
             imgui.table_next_column()
-            imgui.text(f"{total['mean']:.3f}")
+            imgui.text(ms_text(total['mean']))
             imgui.end_table()
         cpu = list(self.cpu_ms)
         if cpu:
