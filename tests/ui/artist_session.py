@@ -60,6 +60,8 @@ def compare(out: Path) -> dict:
         d.frame(3)
         seen["start"] = layout_of(d)
         seen["start_texts"] = d.texts("psmlab")
+        slider = d.find("slider_float", "divider")
+        seen["divider_slider"] = [slider.label, slider.args[4]]
         (out / "compare_split.png").write_bytes(viewer.save_window(out / "compare_split.png").read_bytes())
         # Item 1: ask for the errors while animating; the panel's header says the time of the frame asked for.
         header = d.find("text_wrapped", "default.toml").label
@@ -176,6 +178,9 @@ def panel(out: Path, size) -> dict:
         d.move(w - 20, h / 2)
         d.frame(3)
         seen["first"] = layout_of(d)
+        seen["indent"] = {label: d.find(kind, label, "psmlab").rect[0] for kind, label in
+                          (("collapsing_header", "Settings"), ("collapsing_header", "Render"),
+                           ("collapsing_header", "GPU timings"), ("checkbox", "time each pass alone"))}
         viewer.save_window(out / f"panel_{tag}.png")
         # The wheel, the pointer having just moved onto the panel (no frame between): the panel scrolls.
         px, py, pw, ph = d.windows["psmlab"]

@@ -126,8 +126,11 @@ def test_the_diff_view_is_named_and_the_divider_value_is_beside_its_slider(compa
     x, y, w, h = _viewport(seen["diff"])
     black, white = _label_box(img, x, x + 70, h - 30, h)  # 'B - A'
     assert black > 0.1 and white >= 8
-    labels = [s for s in seen["start_texts"] if s.startswith("or drag the line")]
-    assert labels  # the slider's hint is its own line of text, not in the slider under its grab
+    # The divider's value is in the slider's label beside it; the slider's frame draws no text
+    # (a format of ""), so nothing sits under its grab; the hint is a line of its own.
+    label, fmt = seen["divider_slider"]
+    assert label.startswith("divider 0.50") and fmt == ""
+    assert any(s.startswith("or drag the line") for s in seen["start_texts"])
 
 
 # -- item 4 -------------------------------------------------------------------------------------
@@ -184,6 +187,13 @@ def test_the_panel_leaves_the_image_its_room_and_resizes_and_folds(panel):
     assert _viewport(f) == (0, 0, ww, wh) and f["camera"] == r["camera"]
     opened, folded = (load(out / f"panel_{ww}x{wh}{tag}.png")[60:wh - 40, 20:int(px + pw) - 20] for tag in ("", "_folded"))
     assert dark_grey(opened) > 0.5 and dark_grey(folded) < 0.1  # where the panel was, the scene
+
+
+def test_the_panel_s_sections_are_indented_under_their_headers(panel):
+    seen, _ = panel
+    x = seen["indent"]
+    assert x["Render"] >= x["Settings"] + 6  # Settings > Render
+    assert x["time each pass alone"] >= x["GPU timings"] + 6
 
 
 def test_the_panel_scrolls_under_the_wheel_without_moving_the_camera(panel):
