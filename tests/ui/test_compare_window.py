@@ -24,7 +24,8 @@ def test_identical_sides_show_a_white_difference_and_a_changed_b_does_not(displa
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
     proc = run_app(display, changed, "--compare-set", "psm.mode=off", "--compare-view", "diff")
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
-    view = (slice(0, H), slice(panel_columns() + 8, W))
+    # The viewport right of the panel, above the 'B - A' label in its bottom-left corner.
+    view = (slice(0, H - 30), slice(panel_columns() + 8, W))
     assert (load(same)[view] == 255).all()  # zero difference: the scale's white middle everywhere
     blue = load(changed)[view]
     # No particle shadow in B: B is lighter where A is shadowed -> red on the diverging scale.
