@@ -7,7 +7,8 @@ storage-buffer and uniform-block binding of shaders/ssao/); ``RUN_BLOCK`` as
 ``#include "gen/ssao/run_block.glsl"``: the std140 block ``SsaoRun`` of everything that is
 fixed for one SSAO run (one ``SsaoPass.run``), written when it changes and bound once per run.
 What differs per draw of one program is the draw's number (the raster deinterleave's and AO
-step's layers: common/fullscreen.vert's v_draw) or a loose uniform (u_dir of the blur).
+step's layers: common/fullscreen.vert's v_draw); the blur's two directions are two programs
+(a define each).
 """
 from __future__ import annotations
 

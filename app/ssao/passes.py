@@ -41,7 +41,6 @@ from app.gpu.glext import attach_layers
 from app.gpu.interface import BlockBuffer
 from app.gpu.limits import cover
 from app.gpu.state import NEUTRAL, Drawables
-from app.gpu.uniforms import write_uniform
 from app.ssao.interface import (B_DEPTH_LAYERS, B_KERNEL, GROUP, I_NORMALS, I_OUT, RUN_BLOCK, U_AO_IN, U_AO_LAYERS,
                                 U_DEPTH, U_DEPTH_LAYERS, U_NORMAL, U_NORMAL_LAYERS, kernel_entries, layer_buffer_layout,
                                 run_values)
@@ -307,13 +306,13 @@ class SsaoPass(Pass):
         self._fill(handle, params.compute, self.ao, self.ao_fbo, layer_size(frame.size, n), BARRIER_OUTPUT)
 
     def _blur(self, frame, params):
-        handle = self._program("ssao/blur.glsl", params.compute)
         frame["gbuffer.linear_depth"].use(U_DEPTH)
-        for src, dst, fbo, direction, barrier in (
+        for src, dst, fbo, (dx, dy), barrier in (
                 (self.ao, self.ao_half_blurred, self.half_fbo, (1, 0), BARRIER_NEXT_STEP),
                 (self.ao_half_blurred, self.ao_blurred, self.blurred_fbo, (0, 1), BARRIER_OUTPUT)):
+            # One program per direction (a define), so a frame like the last writes no uniform.
+            handle = self._program("ssao/blur.glsl", params.compute, SSAO_BLUR_DIR_X=dx, SSAO_BLUR_DIR_Y=dy)
             src.use(U_AO_IN)
-            write_uniform(handle.program, "u_dir", direction)
             self._fill(handle, params.compute, dst, fbo, frame.size, barrier)
 
     def release(self):

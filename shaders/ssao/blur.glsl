@@ -1,4 +1,4 @@
-// "ssao.blur": one direction (u_dir) of a separable depth-aware Gaussian on the full-res AO.
+// "ssao.blur": one direction (BLUR_DIR) of a separable depth-aware Gaussian on the full-res AO.
 // A tap's weight falls with its depth difference relative to the centre depth, so AO does not
 // bleed across silhouettes; sky and far-plane taps are left out. SSAO_COMPUTE selects the
 // entry point.
@@ -11,7 +11,9 @@ const float BLUR_DEPTH_TOLERANCE = 0.04;  // relative depth difference that cost
 #include "gen/ssao/run_block.glsl"
 layout(binding = SSAO_U_AO_IN) uniform sampler2D u_ao_in;
 layout(binding = SSAO_U_DEPTH) uniform sampler2D u_depth;
-uniform ivec2 u_dir;  // per draw: (1, 0), then (0, 1)
+// The direction is injected (SSAO_BLUR_DIR_X/Y: (1, 0), then (0, 1)), one program each: as a
+// uniform alternating on one program it was two writes every frame (issue 35 turned the blur on).
+const ivec2 BLUR_DIR = ivec2(SSAO_BLUR_DIR_X, SSAO_BLUR_DIR_Y);
 
 float blurred_ao(ivec2 p) {
     float a = texelFetch(u_ao_in, p, 0).r;
@@ -20,7 +22,7 @@ float blurred_ao(ivec2 p) {
     float sum = a;
     float wsum = 1.0;
     for (int i = -BLUR_RADIUS_PX; i <= BLUR_RADIUS_PX; ++i) {
-        ivec2 q = p + u_dir * i;
+        ivec2 q = p + BLUR_DIR * i;
         if (i == 0 || any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, u_size))) continue;
         float z = texelFetch(u_depth, q, 0).r;
         if (!(z > 0.0 && z < u_far)) continue;

@@ -86,7 +86,7 @@ VARIANTS = [
                                   "SSAO_NORMALS_PACKED": pk, "SSAO_LAYER_BUFFER": lb}, None)
       for n in (2, 4) for ln in (0, 1) for pk in (0, 1) for lb in (0, 1)),
     *(("ssao/interleave.glsl", {"SSAO_COMPUTE": 1, "SSAO_GRID": n}, None) for n in (2, 4)),
-    ("ssao/blur.glsl", {"SSAO_COMPUTE": 1}, None),
+    *(("ssao/blur.glsl", {"SSAO_COMPUTE": 1, "SSAO_BLUR_DIR_X": x, "SSAO_BLUR_DIR_Y": 1 - x}, None) for x in (0, 1)),
     *(("ssao/ao_main.glsl", {"SSAO_COMPUTE": 1, "SSAO_INTERLEAVED": i, "SSAO_FUSED_INTERLEAVE": f,
                              "SSAO_LAYER_BUFFER": b, "SSAO_AO_GROUP_X": 8, "SSAO_AO_GROUP_Y": 8}, None)
       for i in (0, 1) for f in (0, 1) for b in (0, 1)),

@@ -122,7 +122,7 @@ def test_real_programs_bind_what_python_binds(ctx):
         assert p["u_depth"].value == interface.U_DEPTH
         assert p["SsaoRun"].binding == RUN_BLOCK.binding
         assert p["SsaoKernel"].binding == interface.B_KERNEL
-        blur = lib.program("common/fullscreen.vert", "ssao/blur.glsl", defines={"SSAO_COMPUTE": 0}).program
+        blur = lib.program("common/fullscreen.vert", "ssao/blur.glsl", defines={"SSAO_COMPUTE": 0, "SSAO_BLUR_DIR_X": 1, "SSAO_BLUR_DIR_Y": 0}).program
         assert (blur["u_ao_in"].value, blur["u_depth"].value) == (interface.U_AO_IN, interface.U_DEPTH)
     finally:
         lib.release()
