@@ -31,7 +31,8 @@ from app.ssao.reference import texture_to_array
 from conftest import small_settings
 
 FINAL_MAX_255 = 1      # the final image: at most 1/255 a channel ...
-FINAL_MAX_PIXELS = 2   # ... at no more than this many pixels (measured: 0, or 1 at half + edge refine)
+FINAL_MAX_PIXELS = 3   # ... at no more than this many pixels (measured: 0, or at half + edge refine 1 with the
+                       # SSAO defaults before issue 35, 3 with its stronger AO under the same HDR ulps)
 HDR_MAX_ULPS = 1       # the HDR image: float16 values at most 1 ulp apart ...
 HDR_MAX_PIXELS = 16    # ... at no more than this many pixels (measured: at most 11)
 # psm.fetch=vertex, 4x4 cells: 16 times the triangles, each vertex interpolating a shadow of its
