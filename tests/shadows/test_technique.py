@@ -95,10 +95,12 @@ def test_off_renders_the_composite_of_psm_mode_off_before_the_interface(make_ren
     One change since is meant to show: bac0e88's particles wrote depth (its
     ``ctx.depth_mask = False`` set nothing: moderngl keeps the mask on the framebuffer), so a
     disc drawn later lost its pixels behind an intersecting one drawn before it. Now they do not
-    write depth. On this image that moves 8 pixels by one 8-bit step; every other pixel is equal."""
+    write depth. On this image that moves 8 pixels by one 8-bit step; every other pixel is equal.
+    The SSAO is the one the image was made with (the defaults before issue 35 changed them)."""
     from PIL import Image
 
-    r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off"}))
+    image_ssao = {"ssao.radius_px": 128.0, "ssao.intensity": 1.0, "ssao.blur": False}
+    r = make_renderer(default_scene, small_settings(default_scene, **{"psm.mode": "off", **image_ssao}))
     frame = r.render()
     want = np.asarray(Image.open(IMAGES / "psm_off_192x108.png").convert("RGB"))
     diff = np.abs(r.read_color()[..., :3].astype(int) - want.astype(int)).max(axis=2)
