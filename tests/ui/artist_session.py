@@ -10,9 +10,12 @@ import json
 import sys
 from pathlib import Path
 
+from imgui_bundle import imgui
+
 from app import DEFAULT_SCENE
 from app.scene import load_scene
-from app.settings import layered_settings
+from app.settings import SCHEMA, layered_settings
+from app.ui.fit import tooltip_wrap_px
 from tests.ui.window_driver import Driver
 
 FAST = ["render.shadow_map_size=512", "psm.resolution=64", "psm.depth=64", "particles.count=2048", "ssao.samples=8"]
@@ -187,7 +190,7 @@ def panel(out: Path, size) -> dict:
         d.move(px + pw / 2, py + ph / 2)
         d.scroll(-3)
         d.frame(2)
-        panel_window = __import__("imgui_bundle").imgui.internal.find_window_by_name("psmlab")
+        panel_window = imgui.internal.find_window_by_name("psmlab")
         seen["after_wheel"] = layout_of(d)
         seen["panel_scroll"] = [panel_window.scroll.y, panel_window.scroll_max.y]
         # The wheel over the image still zooms.
@@ -197,8 +200,6 @@ def panel(out: Path, size) -> dict:
         d.frame()
         seen["after_image_wheel"] = layout_of(d)
         # A tooltip of the key with the longest doc (its tree opened with a click), hovered.
-        from app.settings import SCHEMA, GROUPS  # noqa: F401
-
         d.move(px + pw / 2, py + 40)
         d.scroll(10)  # back to the top
         d.frame(2)
@@ -211,8 +212,7 @@ def panel(out: Path, size) -> dict:
         d.move(item.rect[0] + 20, item.centre[1])
         d.frame(30)  # past Dear ImGui's hover delay
         tips = {k: v for k, v in d.windows.items() if k.startswith("##Tooltip")}
-        seen["tooltip"] = {"key": key.key, "doc_len": len(key.doc), "windows": tips,
-                           "wrap_px": __import__("app.ui.fit", fromlist=["x"]).tooltip_wrap_px()}
+        seen["tooltip"] = {"key": key.key, "doc_len": len(key.doc), "windows": tips, "wrap_px": tooltip_wrap_px()}
         d.move(w - 20, h / 2)  # off the panel: the tooltip goes
         d.frame()
         # The stacked GPU graph's legend, under the plot (scrolled into view).
@@ -236,8 +236,6 @@ def panel(out: Path, size) -> dict:
         seen["camera_before_resize"] = camera
         # Fold it to its title bar with the arrow: the image takes the window.
         px, py, pw, ph = d.windows["psmlab"]
-        from imgui_bundle import imgui
-
         arrow = (px + imgui.get_style().frame_padding.x + imgui.get_font_size() / 2, py + imgui.get_frame_height() / 2)
         d.click(arrow)
         d.frame(2)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 from imgui_bundle import imgui, implot
 
 ITEMS = ("text", "text_disabled", "text_colored", "text_wrapped", "text_unformatted", "button", "radio_button",
@@ -44,6 +43,7 @@ class Driver:
         self.windows: dict[str, tuple] = {}  # window name -> (x, y, w, h), the last frame's
         self._drawing: list[Item] = []
         self._plots: list = []
+        self._plot_rects: list = []
         self._titles: list[str] = []
         for name in ITEMS:
             monkeypatch_setattr(imgui, name, self._wrap(name, getattr(imgui, name)))
@@ -176,19 +176,3 @@ class Driver:
         import pyglet
 
         return pyglet.window.mouse.LEFT
-
-    # -- pixels -----------------------------------------------------------------------------
-    def screenshot(self) -> np.ndarray:
-        """(H, W, 3) int16 of the window as drawn (what P saves), top row first."""
-        from PIL import Image
-        import io as _io
-        import tempfile
-        from pathlib import Path
-
-        with tempfile.TemporaryDirectory() as d:
-            path = self.viewer.save_window(Path(d) / "w.png")
-            return np.asarray(Image.open(_io.BytesIO(path.read_bytes())).convert("RGB")).astype(np.int16)
-
-
-def panel_rect(driver: Driver) -> tuple:
-    return driver.windows["psmlab"]
