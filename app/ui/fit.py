@@ -28,9 +28,11 @@ class ButtonRow:
         if self.first:
             self.first = False
             return
-        imgui.same_line()  # the cursor past the last button and the item spacing
-        if imgui.get_content_region_avail().x < width:
-            imgui.new_line()
+        # Decided before same_line: a same_line then new_line left the cursor past the edge,
+        # which counts in the window's content width.
+        edge = imgui.get_cursor_screen_pos().x + imgui.get_content_region_avail().x
+        if imgui.get_item_rect_max().x + imgui.get_style().item_spacing.x + width <= edge:
+            imgui.same_line()  # the cursor past the last button and the item spacing
 
     def button(self, label: str) -> bool:
         self.place(button_width(label))
@@ -58,3 +60,28 @@ def label_room(labels) -> float:
     """The item width (negative: from the right edge) that leaves the longest label room."""
     widest = max((imgui.calc_text_size(shown(lab)).x for lab in labels), default=0.0)
     return -(widest + imgui.get_style().item_inner_spacing.x)
+
+
+TOOLTIP_WRAP_EM = 28.0  # a tooltip's lines wrap at this many font heights (or half the window)
+
+
+def tooltip_wrap_px() -> float:
+    return min(TOOLTIP_WRAP_EM * imgui.get_font_size(), 0.5 * imgui.get_io().display_size.x)
+
+
+def item_tooltip(text: str) -> None:
+    """imgui.set_item_tooltip, wrapped: a long doc line breaks instead of running past the window."""
+    if imgui.begin_item_tooltip():
+        imgui.push_text_wrap_pos(tooltip_wrap_px())
+        imgui.text_unformatted(text)
+        imgui.pop_text_wrap_pos()
+        imgui.end_tooltip()
+
+
+def ms_text(v) -> str:
+    """A time in ms in at most 7 characters ('-' for none): 3 decimals below 10 ms, fewer above,
+    so a table column of a slow frame (llvmpipe's 1,035 ms) is not clipped."""
+    if v is None:
+        return "-"
+    a = abs(v)
+    return f"{v:.3f}" if a < 10 else f"{v:.2f}" if a < 100 else f"{v:.1f}" if a < 1000 else f"{v:.0f}"

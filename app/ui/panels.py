@@ -20,7 +20,7 @@ from app.scene import Scene, load_scene
 from app.profile import PATH_KEY_BY_NAME, PATH_KEYS
 from app.settings import GROUPS, SCHEMA, SCHEMA_BY_KEY, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
-from app.ui.fit import ButtonRow, input_with_button, label_room, shown, text_disabled_wrapped
+from app.ui.fit import ButtonRow, input_with_button, item_tooltip, label_room, ms_text, shown, text_disabled_wrapped
 from app.ui.widgets import Nullable, SizePicker, widget_for
 
 GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "Light", "psm": "PSM", "ssao": "SSAO"}
@@ -134,7 +134,7 @@ class SettingsPanel:
         if note is not None:
             text_disabled_wrapped(f"{shown(label)}: {note}")
             if imgui.is_item_hovered():
-                imgui.set_item_tooltip(f"{s.key}: {s.doc}")
+                item_tooltip(f"{s.key}: {s.doc}")
             return
         current = (self._changed_to or settings)[s.key]
         if highlight:
@@ -148,7 +148,7 @@ class SettingsPanel:
         if highlight:
             imgui.pop_style_color()
         if imgui.is_item_hovered():
-            imgui.set_item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
+            item_tooltip(f"{s.key}: {s.doc}\nallowed: {s.allowed()}")
         self.drawn_keys.add(s.key)
         if changed:
             try:
@@ -188,6 +188,12 @@ class TimingsPanel:
         self.order: list[str] = []
         self.serialize = False
         self.frame: tuple[dict, float | None] | None = None  # (the frame's own GPU time summary, untimed ms)
+        self.legend_drawn: list[str] = []  # the stacked graph's legend entries, last drawn
+
+    def forget(self) -> None:
+        """Drop the graph's history (compare's swap: it was the other side's)."""
+        self.history.clear()
+        self.cpu_ms.clear()
 
     def apply_mode(self, timers) -> bool:
         """Put ``timers`` (a GpuTimers) in this panel's mode; on a change, forget the numbers of
@@ -210,11 +216,13 @@ class TimingsPanel:
             self.cpu_ms.append(cpu_ms)
 
     def draw(self, rows: list[dict]):
-        _, self.serialize = imgui.checkbox("time each pass alone (GPU idle before each pass)", self.serialize)
+        _, self.serialize = imgui.checkbox("time each pass alone", self.serialize)
+        if imgui.is_item_hovered():
+            item_tooltip("the GPU idle before each pass, so a pass's time is its own and not queued work's")
         total = {k: sum(r[k] for r in rows if r[k] is not None) for k in ("last", "mean")}
         flags = imgui.TableFlags_.borders | imgui.TableFlags_.row_bg | imgui.TableFlags_.sizing_stretch_prop
         if imgui.begin_table("gpu_timings", 5, flags):
-            for col, weight in (("pass", 2.2), ("last ms", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
+            for col, weight in (("pass (ms)", 2.6), ("last", 1.0), ("mean", 1.0), ("min", 1.0), ("max", 1.0)):
                 imgui.table_setup_column(col, imgui.TableColumnFlags_.width_stretch, weight)
             imgui.table_headers_row()
             for r in rows:
@@ -223,14 +231,14 @@ class TimingsPanel:
                 imgui.text(r["pass"])
                 for k in ("last", "mean", "min", "max"):
                     imgui.table_next_column()
-                    imgui.text("-" if r[k] is None else f"{r[k]:.3f}")
+                    imgui.text(ms_text(r[k]))
             imgui.table_next_row()
             imgui.table_next_column()
             imgui.text("total")
             imgui.table_next_column()
-            imgui.text(f"{total['last']:.3f}")
+            imgui.text(ms_text(total['last']))
             imgui.table_next_column()
-            imgui.text(f"{total['mean']:.3f}")
+            imgui.text(ms_text(total['mean']))
             summary, untimed = self.frame if self.frame is not None else ({}, None)
             if summary.get("n"):
                 imgui.table_next_row()
@@ -238,7 +246,7 @@ class TimingsPanel:
                 imgui.text("frame (outer)")
                 for k in ("last", "mean", "min", "max"):
                     imgui.table_next_column()
-                    imgui.text(f"{summary[k]:.3f}")
+                    imgui.text(ms_text(summary[k]))
             imgui.end_table()
         summary, untimed = self.frame if self.frame is not None else ({}, None)
         if summary.get("n") and untimed is not None:
@@ -273,17 +281,47 @@ class TimingsPanel:
             return
         xs, bands, total = self.stacked()
         width = imgui.get_content_region_avail().x
-        if implot.begin_plot("GPU ms per frame (stacked)", imgui.ImVec2(width, 180)):
+        colors = [band_color(i) for i in range(len(bands))]
+        # The legend is drawn under the plot (below), not over it: ImPlot's covered the bands and
+        # showed 6 of 16 passes at the panel's width.
+        if implot.begin_plot("GPU ms per frame (stacked)", imgui.ImVec2(width, 180), implot.Flags_.no_legend):
             implot.setup_axes("frame", "GPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
-            for name, lo, hi in bands:
-                implot.plot_shaded(name, xs, lo, hi, spec=implot.Spec(fill_alpha=0.6))
-            implot.plot_line("total", xs, total)
+            for (name, lo, hi), color in zip(bands, colors):
+                implot.plot_shaded(name, xs, lo, hi, spec=implot.Spec(fill_alpha=0.75, fill_color=color))
+            implot.plot_line("total", xs, total, spec=implot.Spec(line_color=imgui.ImVec4(1, 1, 1, 1)))
             implot.end_plot()
+        self.legend_drawn = _legend([(name, c) for (name, _, _), c in zip(bands, colors)] +
+                                    [("total (line)", imgui.ImVec4(1, 1, 1, 1))], width)
         cpu = np.array(self.cpu_ms, np.float64)
-        if len(cpu) >= 2 and implot.begin_plot("frame CPU ms", imgui.ImVec2(width, 110)):
+        if len(cpu) >= 2 and implot.begin_plot("frame CPU ms", imgui.ImVec2(width, 110), implot.Flags_.no_legend):
             implot.setup_axes("frame", "CPU ms", implot.AxisFlags_.auto_fit, implot.AxisFlags_.auto_fit)
             implot.plot_line("cpu", np.arange(len(cpu), dtype=np.float64), cpu)
             implot.end_plot()
+
+
+LEGEND_ENTRY_EM = 9.0  # a legend column's width, in font heights
+
+
+def band_color(i: int) -> imgui.ImVec4:
+    """The stacked graph's colour of its i-th pass: hues a golden angle apart, so 16 passes differ."""
+    r, g, b = imgui.color_convert_hsv_to_rgb((i * 0.618034) % 1.0, 0.65, 0.95)
+    return imgui.ImVec4(r, g, b, 1.0)
+
+
+def _legend(entries, width: float) -> list[str]:
+    """Every entry, a colour swatch and its name, in as many columns as ``width`` holds; the names drawn."""
+    cols = max(1, int(width // (LEGEND_ENTRY_EM * imgui.get_font_size())))
+    drawn = []
+    if imgui.begin_table("gpu_legend", cols, imgui.TableFlags_.sizing_stretch_same):
+        for name, color in entries:
+            imgui.table_next_column()
+            size = imgui.get_font_size() * 0.8
+            imgui.color_button(f"##{name}", color, imgui.ColorEditFlags_.no_tooltip, imgui.ImVec2(size, size))
+            imgui.same_line()
+            imgui.text(name)
+            drawn.append(name)
+        imgui.end_table()
+    return drawn
 
 
 class ScenePanel:
@@ -341,6 +379,13 @@ class DebugViewPanel:
 
     def draw(self, ui, settings: Settings) -> Settings | None:
         """Returns new settings when the user asks to turn on what the view needs."""
+        imgui.push_item_width(label_room(("view", "show as", "PSM slice", "layer", "range", "colour scale")))
+        try:
+            return self._draw(ui, settings)
+        finally:
+            imgui.pop_item_width()
+
+    def _draw(self, ui, settings: Settings) -> Settings | None:
         names = ["(none)", *self.views]
         current = names.index(self.active) if self.active in self.views else 0
         changed, current = imgui.combo("view", current, names)
@@ -354,7 +399,9 @@ class DebugViewPanel:
         imgui.text_wrapped(view.status)
         missing = view.spec.missing(settings)
         if view.image is None or missing:
-            if missing and imgui.button("enable: " + ", ".join(f"{k} = {v}" for k, v in missing.items())):
+            if missing:
+                text_disabled_wrapped("needs " + ", ".join(f"{k} = {v}" for k, v in missing.items()))
+            if missing and imgui.button("enable what it needs"):
                 out = settings.copy()
                 out.update(missing, "debug view")
                 return out
@@ -382,7 +429,8 @@ class DebugViewPanel:
 def draw_help(keys):
     imgui.text_wrapped("Mouse: left drag orbits, right drag pans, wheel zooms (outside the panel).")
     for key, what in keys:
-        imgui.bullet_text(f"{key}: {what}")
+        imgui.bullet()
+        imgui.text_wrapped(f"{key}: {what}")
     text_disabled_wrapped("Hover a setting for its key, meaning and allowed values; ctrl+click a slider to type.")
 
 
