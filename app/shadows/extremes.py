@@ -47,10 +47,15 @@ EXTREME_RUNS = (
 )
 
 
-def extremes_table(scene, base_settings, runs=EXTREME_RUNS, extremes=EXTREMES, n_cloud: int = 2048) -> list[dict]:
+def extremes_table(scene, base_settings, runs=EXTREME_RUNS, extremes=EXTREMES, n_cloud: int = 2048,
+                   ctx=None) -> list[dict]:
     """One row per (extreme, run): cloud rmse / p99 / max, and on every extreme the share of
-    fully lit points (T_ref > LIT) read below DARK."""
-    ctx = create_headless_context()
+    fully lit points (T_ref > LIT) read below DARK. Without ``ctx``, on a headless context of
+    its own (a caller with a context passes it: a second context made and released in the same
+    process leaves the first one's GL calls failing on llvmpipe)."""
+    own_ctx = ctx is None
+    if own_ctx:
+        ctx = create_headless_context()
     rows = []
     try:
         for name, overrides in extremes.items():
@@ -72,7 +77,8 @@ def extremes_table(scene, base_settings, runs=EXTREME_RUNS, extremes=EXTREMES, n
                 row.update(error_metrics(t, t_ref))
                 rows.append(row)
     finally:
-        ctx.release()
+        if own_ctx:
+            ctx.release()
     return rows
 
 

@@ -9,11 +9,11 @@ from app.shadows.extremes import EXTREME_RUNS, EXTREMES, extremes_table, format_
 from shadow_frames import park_framebuffer  # noqa: F401 (fixture)
 
 
-def test_faint_particles_on_the_talks_path_are_the_whole_error(default_scene):
+def test_faint_particles_on_the_talks_path_are_the_whole_error(ctx, default_scene):
     runs = [r for r in EXTREME_RUNS if r[0] in ("psm 64³ rgba8 raster (the talk's)", "psm 64³ rgba8 compute")]
     base = scene_settings(default_scene)
     base.update({"particles.count": 2048})
-    rows = extremes_table(default_scene, base, runs=runs, extremes={"faint": EXTREMES["faint"]}, n_cloud=256)
+    rows = extremes_table(default_scene, base, runs=runs, extremes={"faint": EXTREMES["faint"]}, n_cloud=256, ctx=ctx)
     by = {r["label"]: r for r in rows}
     # The talk's RGBA8 blending rounds every factor to 1: its error is 1 - T_ref, computed here.
     s = base.copy()
