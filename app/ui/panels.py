@@ -18,6 +18,7 @@ from app import SCENE_DIR
 from app.errors import PsmlabError
 from app.scene import Scene, load_scene
 from app.profile import PATH_KEY_BY_NAME, PATH_KEYS
+from app.shadows.technique import technique_class
 from app.settings import GROUPS, SCHEMA, SCHEMA_BY_KEY, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
 from app.ui.fit import ButtonRow, input_with_button, item_tooltip, label_room, ms_text, shown, text_disabled_wrapped
@@ -27,9 +28,40 @@ GROUP_TITLES = {"render": "Render", "particles": "Scene / Particles", "light": "
 # Groups drawn inside another's header: the particle-shadow techniques' own settings sit under
 # PSM (psm.mode picks the technique), labelled with their whole key.
 PANEL_GROUP = {"fom": "psm", "moments": "psm"}
+# Controls named for what they do, with their unit, where the key's last part alone would not say
+# it (three keys end in "resolution"); the tooltip names the key. Other keys: their last part.
+CONTROL_NAMES = {
+    "render.shadow_map_size": "shadow map (texels per side)", "render.exposure": "exposure (linear)",
+    "particles.radius": "radius (world units)", "particles.alpha": "peak opacity",
+    "psm.resolution": "PSM size (texels per side)", "psm.depth": "PSM slices along the light",
+    "psm.coverage": "coverage mask (skip empty rays)", "psm.coverage_tiles": "coverage tiles per side",
+    "psm.format": "PSM storage", "psm.fetch": "self-shadow fetched per", "psm.fetch_grid": "fetch grid (cells per side)",
+    "psm.memory_budget_mb": "memory budget (MiB)", "psm.keep_local": "keep voxelized copy (debug view)",
+    "psm.mode": "particle shadows", "fom.resolution": "FOM map (texels per side)", "fom.coefficients": "Fourier terms K",
+    "fom.window": "window (against ringing)", "moments.resolution": "moment map (texels per side)",
+    "moments.count": "moments per texel", "ssao.radius_px": "AO radius (px)", "ssao.samples": "samples per pixel",
+    "ssao.interleave": "interleave (1 = full-res)", "light.intensity": "sun intensity", "light.ambient": "sky intensity",
+}
+# The particle-shadow settings every technique answers to; the others show under the technique
+# psm.mode picks (its settings_keys, app/shadows/*/technique.py), the path keys in their own section.
+SHARED_SHADOW_KEYS = ("psm.mode", "psm.fetch", "psm.fetch_grid", "psm.memory_budget_mb")
+
+
+def control_name(key: str) -> str:
+    return CONTROL_NAMES.get(key, key.split(".", 1)[1])
+
+
+def technique_shows(key: str, settings) -> bool:
+    """Whether a particle-shadow key (psm.*, fom.*, moments.*) applies under settings' psm.mode."""
+    if key in SHARED_SHADOW_KEYS:
+        return True
+    mode = settings["psm.mode"]
+    return mode != "off" and key in technique_class(mode).settings_keys
+
+
 # What the settings' controls are labelled with (the widgets' own sub-labels too): the controls
 # leave the longest of them room at the panel's right edge.
-LABELS = (*(s.key.split(".", 1)[1] for s in SCHEMA), "azimuth (deg)", "elevation (deg)", "W x H")
+LABELS = (*(control_name(s.key) for s in SCHEMA), "azimuth (deg)", "elevation (deg)", "W x H")
 
 ERROR_COLOR = imgui.ImVec4(1.0, 0.45, 0.4, 1.0)
 WARNING_COLOR = imgui.ImVec4(1.0, 0.8, 0.3, 1.0)
@@ -90,8 +122,11 @@ class SettingsPanel:
                 continue
             subgroup = group
             # The header's own keys first, then each technique's (fom.*, moments.*) in schema order.
-            for s in sorted((s for s in SCHEMA if PANEL_GROUP.get(s.group, s.group) == group and s.key not in PATH_KEY_BY_NAME),
-                            key=lambda s: s.group != group):
+            keys = [s for s in SCHEMA if PANEL_GROUP.get(s.group, s.group) == group and s.key not in PATH_KEY_BY_NAME]
+            if group == "psm":  # only the technique psm.mode picks (and what every technique shares)
+                current = self._changed_to or settings
+                keys = [s for s in keys if technique_shows(s.key, current)]
+            for s in sorted(keys, key=lambda s: s.group != group):
                 if s.group != subgroup:  # fom.*, moments.*: under a heading, labelled without the prefix
                     subgroup = s.group
                     imgui.separator_text(s.group)
@@ -130,7 +165,7 @@ class SettingsPanel:
 
     def _draw_key(self, s, settings: Settings, scene: Scene, window_size, highlight: bool, note: str | None):
         widget = self.widgets[s.key]
-        label = s.key.split(".", 1)[1] + f"##{s.key}"
+        label = control_name(s.key) + f"##{s.key}"
         if note is not None:
             text_disabled_wrapped(f"{shown(label)}: {note}")
             if imgui.is_item_hovered():

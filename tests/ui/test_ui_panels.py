@@ -144,19 +144,51 @@ def _draw_panel(panel, settings, scene, frames=2):
     return new
 
 
-def test_imgui_draws_a_widget_for_every_key(imgui_frame, scene):
-    panel = SettingsPanel()
-    base = scene_settings(scene)
-    assert _draw_panel(panel, base, scene) is None  # nothing clicked, nothing changed
-    assert panel.drawn_keys == set(SCHEMA_BY_KEY)
+# What each psm.mode shows of the particle-shadow keys, spelled out here (not from the techniques'
+# settings_keys): the technique's own, what every technique shares, the path keys in their section.
+SHARED = {"psm.mode", "psm.fetch", "psm.fetch_grid", "psm.memory_budget_mb"}
+OWN = {"psm": {"psm.resolution", "psm.depth", "psm.format", "psm.coverage", "psm.coverage_tiles", "psm.keep_local"},
+       "external": {"psm.resolution"}, "off": set(),
+       "fom": {"fom.coefficients", "fom.window", "fom.resolution"},
+       "moments": {"moments.basis", "moments.count", "moments.precision", "moments.quantize", "moments.bias",
+                   "moments.overestimation", "moments.resolution"}}
+SHADOW_GROUPS = ("psm", "fom", "moments")
+
+
+def test_imgui_draws_a_widget_for_every_key_of_the_active_technique(imgui_frame, scene):
+    from app.profile import PATH_KEYS
+
+    paths = {pk.key for pk in PATH_KEYS}
+    others = {s.key for s in SCHEMA if s.group not in SHADOW_GROUPS}
+    drawn_anywhere = set()
+    for mode, own in OWN.items():
+        panel = SettingsPanel()
+        base = scene_settings(scene)
+        base.set("psm.mode", mode)
+        assert _draw_panel(panel, base, scene) is None  # nothing clicked, nothing changed
+        shadow = {k for k in panel.drawn_keys if k.split(".")[0] in SHADOW_GROUPS and k not in paths}
+        assert shadow == SHARED | own, mode  # no other technique's controls
+        assert panel.drawn_keys >= others | paths, mode
+        drawn_anywhere |= panel.drawn_keys
+    assert drawn_anywhere == set(SCHEMA_BY_KEY)  # every key has a control under some mode
     # With every override on and a fixed size, the inner controls draw too.
-    overridden = base.copy()
+    panel = SettingsPanel()
+    overridden = scene_settings(scene)
     overridden.update({s.key: scene_value(scene, s.key) for s in SCHEMA if s.nullable})
     overridden.set("render.size", (1920, 1200))
     panel.size_picker.follow_window = False
     _draw_panel(panel, overridden, scene)
-    assert panel.drawn_keys == set(SCHEMA_BY_KEY)
+    assert panel.drawn_keys >= {s.key for s in SCHEMA if s.nullable}
     assert imgui.get_draw_data().total_vtx_count > 1000
+
+
+def test_controls_are_named_for_what_they_do_with_units():
+    from app.ui.panels import control_name
+
+    names = [control_name(s.key) for s in SCHEMA if s.group in SHADOW_GROUPS or s.group == "ssao"]
+    assert "resolution" not in names  # three keys end in it: each says whose map it sizes
+    assert control_name("psm.memory_budget_mb") == "memory budget (MiB)" and control_name("ssao.radius_px").endswith("(px)")
+    assert len(set(names)) == len(names)
 
 
 def test_the_panel_names_the_psm_precision_loss(imgui_frame, scene, monkeypatch):
