@@ -15,6 +15,7 @@ from imgui_bundle import imgui
 from app import DEFAULT_SCENE
 from app.scene import load_scene
 from app.settings import SCHEMA, layered_settings
+from app.profile import PATH_KEY_BY_NAME
 from app.ui.fit import tooltip_wrap_px
 from tests.ui.window_driver import Driver
 
@@ -203,7 +204,9 @@ def panel(out: Path, size) -> dict:
         d.move(px + pw / 2, py + 40)
         d.scroll(10)  # back to the top
         d.frame(2)
-        key = max((s for s in SCHEMA if s.group in ("psm", "ssao")), key=lambda s: len(s.doc))
+        # (a path key sits in its own section, "How it is computed": app/profile.py)
+        key = max((s for s in SCHEMA if s.group in ("psm", "ssao") and s.key not in PATH_KEY_BY_NAME),
+                  key=lambda s: len(s.doc))
         title = {"psm": "PSM", "ssao": "SSAO"}[key.group]
         d.click_item(("tree_node", "collapsing_header"), title, "psmlab")
         d.frame()
