@@ -104,6 +104,11 @@ PATH_KEY_BY_NAME: dict[str, PathKey] = {p.key: p for p in PATH_KEYS}
 AUTO = "auto"
 
 
+def value_text(v) -> str:
+    """A setting's value as text, a bool as TOML and --set spell it (true / false)."""
+    return str(v).lower() if isinstance(v, bool) else str(v)
+
+
 def at_reference(values: dict, key: str) -> bool:
     """Whether a bench row's per-interleave key (ssao.group_shape, ssao.sample_order) is at its
     reference: "auto" in a document written before auto resolved per GPU, or the value itself."""

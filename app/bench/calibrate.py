@@ -31,17 +31,13 @@ from app.bench.frame_suite import load_rows
 from app.bench.lookup import scope_ms, talk_psm, talk_ssao
 from app.passes.particles_error import is_reference, particle_errors
 from app.profile import (AUTO, PARTICLE_ERROR_BAR, PATH_KEY_BY_NAME, PATH_KEYS, Choice, DeviceProfile, PathKey,
-                         is_software, resolve)
+                         is_software, resolve, value_text)
 from app.renderer import Renderer
 from app.settings import SCHEMA_BY_KEY
 from app.ssao.params import TUNED_GROUP_SHAPE, TUNED_SAMPLE_ORDER
 
 PARTICLE_PATHS = (("full", "raster"), ("full", "tiled"), ("half", "raster"), ("half", "tiled"),
                   ("quarter", "raster"), ("quarter", "tiled"))
-
-
-def _text(v) -> str:
-    return str(v).lower() if isinstance(v, bool) else str(v)
 
 
 @dataclass
@@ -137,7 +133,7 @@ def calibrate(ctx, scene, base, *, frames: int = 20, warmup: int = 5, keys=None,
                 for key in ("particles.resolution", "particles.blend"):
                     if base[key] == AUTO:
                         prof.choices[key] = choice[key]
-                        current._values[key] = choice[key].value
+                        current.set(key, choice[key].value)
                 continue
             pers = (None,) if pk.per is None else _per_values(pk)
             picked, ms = {}, {}
@@ -148,18 +144,18 @@ def calibrate(ctx, scene, base, *, frames: int = 20, warmup: int = 5, keys=None,
                 for value in pk.candidates:
                     at.set(pk.key, value)
                     timed[value] = frame_ms(at.copy())
-                    tick(f"{pk.key}={_text(value)}" + (f" ({pk.per}={per})" if per is not None else ""))
+                    tick(f"{pk.key}={value_text(value)}" + (f" ({pk.per}={per})" if per is not None else ""))
                 ref = pk.reference_for(at)
                 picked[per] = _pick(timed, ref)
-                ms[per] = {_text(v): round(t.median_ms, 4) for v, t in timed.items()}
-            where = ", ".join(f"{k}={_text(v)}" for k, v in pk.context.items())
+                ms[per] = {value_text(v): round(t.median_ms, 4) for v, t in timed.items()}
+            where = ", ".join(f"{k}={value_text(v)}" for k, v in pk.context.items())
             rule = f"whole frame at {base['render.size'][0]}x{base['render.size'][1]}" + (f", {where}" if where else "")
             if pk.per is None:
                 prof.choices[pk.key] = Choice(picked[None], rule, ms[None])
-                current._values[pk.key] = picked[None]
+                current.set(pk.key, picked[None])
             else:
                 prof.choices[pk.key] = Choice(picked, rule + f", per {pk.per}", {str(k): v for k, v in ms.items()})
-                current._values[pk.key] = picked.get(current[pk.per], pk.reference_for(current))
+                current.set(pk.key, picked.get(current[pk.per], pk.reference_for(current)))
     finally:
         renderer.release()
     return prof
@@ -203,10 +199,10 @@ def profile_table(prof: DeviceProfile) -> list[str]:
     for pk in PATH_KEYS:
         c = prof.choices.get(pk.key)
         if c is None:
-            out.append(f"| `{pk.key}` | {_text(pk.reference if pk.per is None else 'reference')} (not measured: reference) | — | — |")
+            out.append(f"| `{pk.key}` | {value_text(pk.reference if pk.per is None else 'reference')} (not measured: reference) | — | — |")
             continue
-        value = (", ".join(f"{pk.per.split('.')[1]} {k}: {_text(v)}" for k, v in c.value.items())
-                 if isinstance(c.value, dict) else _text(c.value))
+        value = (", ".join(f"{pk.per.split('.')[1]} {k}: {value_text(v)}" for k, v in c.value.items())
+                 if isinstance(c.value, dict) else value_text(c.value))
         ms = "; ".join(f"{k}: " + (", ".join(f"{a} {b:.3f}" for a, b in v.items()) if isinstance(v, dict) else f"{v:.3f}")
                        for k, v in c.ms.items()) if c.ms else "—"
         out.append(f"| `{pk.key}` | {value} | {c.decided_by} | {ms} |")
@@ -227,7 +223,7 @@ def profile_from_bench(doc: dict, command: str = "", commit: str = "") -> Device
     for key, rule, d in decisions(doc, current_defaults()):
         if d["pick"] is None:
             continue
-        ms = {_text(d["default"]): d["default_ms"], _text(d["pick"]): d["pick_ms"]}
+        ms = {value_text(d["default"]): d["default_ms"], value_text(d["pick"]): d["pick_ms"]}
         ms = {k: v for k, v in ms.items() if v is not None}
         name = key.split("[")[0]
         if name in per:

@@ -20,7 +20,7 @@ def auto_lines() -> list[str]:
     """The auto settings as this GPU resolves them (the defaults: no scene, preset or --set)."""
     from app.errors import PsmlabError
     from app.gpu.context import create_headless_context
-    from app.profile import PATH_KEYS, find_profile, resolve
+    from app.profile import PATH_KEYS, resolution_for, resolve, value_text
     from app.settings import Settings
 
     try:
@@ -28,10 +28,9 @@ def auto_lines() -> list[str]:
     except PsmlabError as exc:
         return [f"auto: not resolved here ({exc})"]
     try:
-        renderer = str(ctx.info.get("GL_RENDERER", ""))
+        renderer, res = str(ctx.info.get("GL_RENDERER", "")), resolution_for(ctx)
     finally:
         ctx.release()
-    res = find_profile(renderer)
     _, origins = resolve(Settings(), res)
     out = [f"## auto on this GPU: {renderer}", "", res.describe(), *[f"(refused: {p})" for p in res.problems], "",
            "| key | auto resolves to | from |", "| --- | --- | --- |"]
@@ -40,5 +39,5 @@ def auto_lines() -> list[str]:
         if pk.per is not None and res.profile is not None and pk.key in res.profile.choices:
             per = res.profile.choices[pk.key].value
             value = ", ".join(f"{pk.per}={k}: {v}" for k, v in per.items())
-        out.append(f"| `{pk.key}` | {str(value).lower() if isinstance(value, bool) else value} | {origin} |")
+        out.append(f"| `{pk.key}` | {value_text(value)} | {origin} |")
     return out

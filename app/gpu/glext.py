@@ -44,7 +44,7 @@ _LAYER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uin
 _entries: dict[tuple[int, str], object] = {}
 
 
-def _entry(ctx: moderngl.Context, name: str, proto, needed_by: str):
+def gl_function(ctx: moderngl.Context, name: str, proto, needed_by: str):
     """The GL function ``name`` of this context, loaded once."""
     fn = _entries.get((id(ctx), name))
     if fn is None:
@@ -59,7 +59,7 @@ _GL_COLOR_ATTACHMENT0 = 0x8CE0
 
 def attach_layers(ctx: moderngl.Context, fbo: moderngl.Framebuffer, array: moderngl.TextureArray, first_layer: int) -> None:
     """Colour attachment i of ``fbo`` (made as ctx.framebuffer([array] * n)) -> layer first_layer + i."""
-    fn = _entry(ctx, "glFramebufferTextureLayer", _LAYER_PROTO, "SSAO deinterleaving")
+    fn = gl_function(ctx, "glFramebufferTextureLayer", _LAYER_PROTO, "SSAO deinterleaving")
     fbo.use()
     for i in range(len(fbo.color_attachments)):
         fn(_GL_FRAMEBUFFER, _GL_COLOR_ATTACHMENT0 + i, array.glo, 0, first_layer + i)
@@ -70,7 +70,7 @@ _GET_INTEGER_PROTO = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.POINTER(ctypes
 
 def get_integer(ctx: moderngl.Context, pname: int) -> int:
     """glGetIntegerv for a limit moderngl's ``ctx.info`` leaves out (e.g. GL_MAX_COMPUTE_SHARED_MEMORY_SIZE)."""
-    fn = _entry(ctx, "glGetIntegerv", _GET_INTEGER_PROTO, "GPU limits")
+    fn = gl_function(ctx, "glGetIntegerv", _GET_INTEGER_PROTO, "GPU limits")
     value = ctypes.c_int(0)
     fn(pname, ctypes.byref(value))
     return int(value.value)

@@ -39,6 +39,8 @@ from math import fsum
 
 import moderngl
 
+from app.gpu.glext import gl_function
+
 RING = 4
 HISTORY = 240  # frames kept for rolling statistics
 
@@ -106,7 +108,6 @@ _NO_SCOPE = nullcontext()
 
 GL_TIMESTAMP = 0x8E28
 GL_QUERY_RESULT = 0x8866
-GL_QUERY_RESULT_AVAILABLE = 0x8867
 _GEN = ctypes.CFUNCTYPE(None, ctypes.c_int, ctypes.POINTER(ctypes.c_uint))
 _COUNTER = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint)
 _RESULT = ctypes.CFUNCTYPE(None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_uint64))
@@ -117,11 +118,9 @@ class _FrameClock:
     no timestamp query; the context's own loader gives glQueryCounter). Pooled per context."""
 
     def __init__(self, ctx):
-        load = ctx.mglo._context.load_opengl_function
-        names = [load(n) for n in ("glGenQueries", "glQueryCounter", "glGetQueryObjectui64v")]
-        if not all(names):
-            raise RuntimeError("no glQueryCounter (ARB_timer_query, core since OpenGL 3.3)")
-        gen, self._counter, self._result = _GEN(names[0]), _COUNTER(names[1]), _RESULT(names[2])
+        gen, self._counter, self._result = (gl_function(ctx, name, proto, "the frame's GPU time (ARB_timer_query)")
+                                            for name, proto in (("glGenQueries", _GEN), ("glQueryCounter", _COUNTER),
+                                                                ("glGetQueryObjectui64v", _RESULT)))
         ids = (ctypes.c_uint * (2 * RING))()
         gen(2 * RING, ids)
         self.begin_ids, self.end_ids = list(ids[:RING]), list(ids[RING:])

@@ -17,7 +17,7 @@ from imgui_bundle import imgui, implot
 from app import SCENE_DIR
 from app.errors import PsmlabError
 from app.scene import Scene, load_scene
-from app.profile import PATH_KEY_BY_NAME, PATH_KEYS
+from app.profile import PATH_KEY_BY_NAME, PATH_KEYS, value_text
 from app.shadows.technique import technique_class
 from app.settings import GROUPS, SCHEMA, SCHEMA_BY_KEY, Settings
 from app.ui.debug_views import COLORMAPS, LAYOUT_PSM_SLICE, VALUE_VECTOR
@@ -161,7 +161,7 @@ class SettingsPanel:
             self._draw_key(s, settings, scene, window_size, s.key in highlight, (notes or {}).get(s.key))
             if pk.key in choices:
                 value, origin = choices[pk.key]
-                text_disabled_wrapped(f"  auto -> {_shown_value(value)} ({origin}){_ms_text(profile, pk, settings)}")
+                text_disabled_wrapped(f"  auto -> {value_text(value)} ({origin}){_ms_text(profile, pk, settings)}")
 
     def _draw_key(self, s, settings: Settings, scene: Scene, window_size, highlight: bool, note: str | None):
         widget = self.widgets[s.key]
@@ -191,10 +191,6 @@ class SettingsPanel:
                 self.error = None
             except PsmlabError as exc:
                 self.error = str(exc)
-
-
-def _shown_value(v) -> str:
-    return str(v).lower() if isinstance(v, bool) else str(v)
 
 
 def _ms_text(profile, pk, settings) -> str:

@@ -15,6 +15,7 @@ import numpy as np
 from imgui_bundle import imgui
 
 from app import math3d
+from app.profile import value_text
 from app.settings import Setting
 from app.ui.fit import text_disabled_wrapped
 
@@ -96,11 +97,10 @@ class AutoCombo(Combo):
     def __init__(self, s: Setting):
         self.s = s
         self.values = ["auto", *(c for c in ((False, True) if s.kind == "bool" else s.choices) if c != "auto")]
-        self.labels = [str(v).lower() if isinstance(v, bool) else str(v) for v in self.values]
+        self.labels = [value_text(v) for v in self.values]
 
     def draw(self, label, value):
-        text = str(value).lower() if isinstance(value, bool) else str(value)
-        return imgui.combo(label, self.labels.index(text), self.labels)
+        return imgui.combo(label, self.labels.index(value_text(value)), self.labels)
 
     def write(self, raw: int):
         return self.values[int(raw)]
